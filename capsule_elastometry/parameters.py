@@ -1,0 +1,136 @@
+"""Physical parameters of a capsule at a liquid-liquid interface and their scales.
+
+The solver works in natural units: lengths in units of the rest radius R0 and
+tensions in units of a tension scale T, which is the 2D Young's modulus Y_2D for
+elastic capsules and the capsule-liquid tension gamma for a liquid droplet
+(DESIGN.md section 5). This module validates user input and converts between
+the two descriptions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, asdict
+
+MODELS = ("liquid", "membrane", "shell")
+
+
+@dataclass(frozen=True)
+class ShapeParameters:
+    """Physical parameters of one forward problem (any consistent units, SI by convention).
+
+    Parameters
+    ----------
+    model : {'liquid', 'membrane', 'shell'}
+        Laplace-Young droplet, Hookean membrane (no bending rigidity, kinked rim)
+        or Hookean shell (with bending rigidity, smooth rim).
+    sigma : float
+        Tension of the liquid-liquid interface (the interface load), N/m.
+        Positive stretches the capsule into a lens; negative (contractile)
+        gives dumbbells.
+    gamma : float
+        Capsule-liquid surface tension, N/m (the same on both sides here).
+    young : float
+        2D Young's modulus Y_2D, N/m (0 for a liquid).
+    bending : float
+        Bending modulus E_B, N m (0 for a liquid or a membrane).
+    poisson : float
+        2D Poisson ratio nu, in (-1, 1).
+    radius : float
+        Rest radius R0 of the spherical rest shape, m.
+    """
+
+    model: str
+    sigma: float
+    gamma: float = 0.0
+    young: float = 0.0
+    bending: float = 0.0
+    poisson: float = 0.5
+    radius: float = 1.0
+
+    def __post_init__(self):
+        _validate(self)
+
+    @property
+    def tension_scale(self) -> float:
+        """Tension unit T of the dimensionless problem: Y_2D, or gamma for a liquid."""
+        return self.gamma if self.model == "liquid" else self.young
+
+    def dimensionless(self) -> "DimensionlessParameters":
+        """The same problem in units of R0 and the tension scale."""
+        scale = self.tension_scale
+        return DimensionlessParameters(
+            model=self.model,
+            sigma=self.sigma / scale,
+            gamma=self.gamma / scale,
+            bending=self.bending / (scale * self.radius**2),
+            poisson=self.poisson,
+        )
+
+    def as_dict(self) -> dict:
+        """Plain dictionary of the parameters (for JSON and HDF5 metadata)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class DimensionlessParameters:
+    """Parameters in units of R0 and the tension scale (Y_2D, or gamma for a liquid).
+
+    Attributes
+    ----------
+    model : str
+    sigma : float
+        sigma / T.
+    gamma : float
+        gamma / T (exactly 1 for a liquid).
+    bending : float
+        E_B / (T R0^2) (the inverse Foppl-von Karman number for elastic models).
+    poisson : float
+    """
+
+    model: str
+    sigma: float
+    gamma: float
+    bending: float
+    poisson: float
+
+    def replace(self, **changes) -> "DimensionlessParameters":
+        """Copy with some fields changed."""
+        values = asdict(self)
+        values.update(changes)
+        return DimensionlessParameters(**values)
+
+
+def _require_finite(name: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"`{name}` must be a finite number, got {value!r}")
+
+
+def _validate(p: ShapeParameters) -> None:
+    if p.model not in MODELS:
+        raise ValueError(f"`model` must be one of {', '.join(MODELS)}, got {p.model!r}")
+    for name in ("sigma", "gamma", "young", "bending", "poisson", "radius"):
+        _require_finite(name, getattr(p, name))
+    for name in ("gamma", "young", "bending"):
+        if getattr(p, name) < 0:
+            raise ValueError(f"`{name}` must be non-negative, got {getattr(p, name)!r}")
+    if p.radius <= 0:
+        raise ValueError(f"`radius` must be positive, got {p.radius!r}")
+    if not -1.0 < p.poisson < 1.0:
+        raise ValueError(f"`poisson` must lie in (-1, 1), got {p.poisson!r}")
+    _validate_model_moduli(p)
+
+
+def _validate_model_moduli(p: ShapeParameters) -> None:
+    if p.model == "liquid":
+        if p.young != 0 or p.bending != 0:
+            raise ValueError("model 'liquid' has no elastic moduli: leave `young` and `bending` at 0")
+        if p.gamma <= 0:
+            raise ValueError("model 'liquid' needs a positive `gamma` (it is the only tension)")
+        return
+    if p.young <= 0:
+        raise ValueError(f"model {p.model!r} needs a positive `young` (2D Young's modulus)")
+    if p.model == "membrane" and p.bending != 0:
+        raise ValueError("model 'membrane' has no bending rigidity: use model 'shell' for `bending` > 0")
+    if p.model == "shell" and p.bending <= 0:
+        raise ValueError("model 'shell' needs a positive `bending`; use model 'membrane' for E_B = 0")

@@ -1,0 +1,184 @@
+"""Shape equations of an axisymmetric capsule (paper eqs. shape-equations,
+thin-shape-equations, laplace-young-se) and the series start at the apex.
+
+Dimensionless units: lengths in R0, tensions in the tension scale T (Y_2D for
+elastic models, gamma for the liquid), so the rest shape is the unit sphere with
+rest arc length s0 in [0, pi] measured from the lower apex and r0 = sin(s0).
+The liquid has no rest shape: its s0 is the arc length itself.
+
+The state vector has N_STATE entries for every model (unused ones stay 0):
+r, z, psi, tau_s, m_s, q, and the running integrals of the enclosed volume,
+the stretching energy, the bending energy and the deformed area.
+
+``par`` is the float array (p0, gamma, E_B, nu).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .constitutive import (
+    bending_energy_density,
+    hoop_moment,
+    hoop_tension,
+    isotropic_tension,
+    meridional_bending_strain,
+    meridional_stretch,
+    stretching_energy_density,
+)
+
+LIQUID, MEMBRANE, SHELL = 0, 1, 2
+MODEL_CODES = {"liquid": LIQUID, "membrane": MEMBRANE, "shell": SHELL}
+
+R, Z, PSI, TAU, MOMENT, SHEAR, VOLUME, STRETCHING, BENDING, AREA = range(10)
+N_STATE = 10
+#: state entries that the equations feed back on (the others are plain integrals)
+COUPLED = {
+    LIQUID: (R, PSI),
+    MEMBRANE: (R, PSI, TAU),
+    SHELL: (R, PSI, TAU, MOMENT, SHEAR),
+}
+#: entries that are running integrals, summed over shooting segments
+INTEGRALS = (Z, VOLUME, STRETCHING, BENDING, AREA)
+
+P0, GAMMA, EB, NU = range(4)
+#: number of closure quantities returned by `closure`
+N_CLOSURE = 8
+LAMBDA_S, LAMBDA_PHI, TAU_PHI, KAPPA_S, KAPPA_PHI, M_PHI, K_S, K_PHI = range(N_CLOSURE)
+
+
+@njit(cache=True)
+def closure(model, s0, y, par):
+    """Close the state with the constitutive law.
+
+    Returns
+    -------
+    tuple of float
+        (lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, m_phi, K_s, K_phi);
+        NaNs where the state is unphysical (r <= 0, lambda_s <= 0, or a
+        membrane with tau_s <= 0, for which the equations are singular).
+    """
+    nan = math.nan
+    r, psi, tau = y[R], y[PSI], y[TAU]
+    p0, gamma, bending, poisson = par[P0], par[GAMMA], par[EB], par[NU]
+    if not r > 0.0:
+        return nan, nan, nan, nan, nan, nan, nan, nan
+    kappa_phi = math.sin(psi) / r
+    if model == LIQUID:
+        return 1.0, 1.0, gamma, p0 / gamma - kappa_phi, kappa_phi, 0.0, 0.0, 0.0
+    lambda_phi = r / math.sin(s0)
+    lambda_s = meridional_stretch(tau, lambda_phi, gamma, poisson)
+    if not lambda_s > 0.0:
+        return nan, nan, nan, nan, nan, nan, nan, nan
+    tau_phi = hoop_tension(lambda_s, lambda_phi, gamma, poisson)
+    if model == MEMBRANE:
+        if not tau > 0.0:
+            return nan, nan, nan, nan, nan, nan, nan, nan
+        kappa_s = (p0 - kappa_phi * tau_phi) / tau
+        return lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, 0.0, 0.0, 0.0
+    hoop_strain = lambda_phi * kappa_phi - 1.0
+    meridional_strain = meridional_bending_strain(y[MOMENT], hoop_strain, lambda_phi, bending, poisson)
+    kappa_s = (meridional_strain + 1.0) / lambda_s
+    m_phi = hoop_moment(meridional_strain, hoop_strain, lambda_s, bending, poisson)
+    return lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, m_phi, meridional_strain, hoop_strain
+
+
+@njit(cache=True)
+def rhs(model, s0, y, par, dyds):
+    """Write d(state)/ds0 into ``dyds`` (all NaN for an unphysical state)."""
+    lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, m_phi, k_s, k_phi = closure(model, s0, y, par)
+    r, psi, tau, m_s, q = y[R], y[PSI], y[TAU], y[MOMENT], y[SHEAR]
+    cos_psi = math.cos(psi)
+    sin_psi = math.sin(psi)
+    dyds[R] = lambda_s * cos_psi
+    dyds[Z] = lambda_s * sin_psi
+    dyds[PSI] = lambda_s * kappa_s
+    dyds[VOLUME] = math.pi * r * r * lambda_s * sin_psi
+    dyds[AREA] = 2.0 * math.pi * r * lambda_s
+    dyds[TAU] = 0.0
+    dyds[MOMENT] = 0.0
+    dyds[SHEAR] = 0.0
+    dyds[STRETCHING] = 0.0
+    dyds[BENDING] = 0.0
+    if model == LIQUID:
+        return
+    rest_area = 2.0 * math.pi * math.sin(s0)
+    dyds[TAU] = lambda_s * ((tau_phi - tau) / r * cos_psi + kappa_s * q)
+    dyds[STRETCHING] = stretching_energy_density(lambda_s, lambda_phi, par[NU]) * rest_area
+    if model == SHELL:
+        dyds[MOMENT] = lambda_s * ((m_phi - m_s) / r * cos_psi - q)
+        dyds[SHEAR] = lambda_s * (-kappa_s * tau - kappa_phi * tau_phi - q / r * cos_psi + par[P0])
+        dyds[BENDING] = bending_energy_density(k_s, k_phi, par[EB], par[NU]) * rest_area
+
+
+@njit(cache=True)
+def apex_state(model, stretch0, curvature0, par, eps):
+    """State at s0 = eps from the series solution about the (singular) apex.
+
+    The apex is isotropic: lambda_s = lambda_phi = stretch0, tau_s = tau_phi = tau0,
+    kappa_s = kappa_phi = kappa0. To first order in s0, r = lambda0 s0,
+    psi = lambda0 kappa0 s0, z = lambda0^2 kappa0 s0^2 / 2, q = q1 s0 with
+    q1 = lambda0 (p0/2 - tau0 kappa0) (from the q equation, or the z force balance),
+    tau_s and m_s constant; the neglected terms are O(eps^2) relative.
+
+    Parameters
+    ----------
+    stretch0 : float
+        Apex stretch lambda0 (ignored for the liquid).
+    curvature0 : float
+        Apex curvature kappa0 (shell only; the membrane has kappa0 = p0 / (2 tau0)
+        and the liquid kappa0 = p0 / (2 gamma)).
+    par : ndarray
+        (p0, gamma, E_B, nu).
+    eps : float
+        Start offset from the apex, in units of R0.
+    """
+    p0, gamma, bending, poisson = par[P0], par[GAMMA], par[EB], par[NU]
+    y = np.zeros(N_STATE)
+    area0 = math.pi * eps * eps
+    if model == LIQUID:
+        kappa0 = p0 / (2.0 * gamma)
+        y[R] = eps
+        y[PSI] = kappa0 * eps
+        y[Z] = 0.5 * kappa0 * eps * eps
+        y[TAU] = gamma
+        y[VOLUME] = 0.25 * math.pi * kappa0 * eps**4
+        y[AREA] = area0
+        return y
+    tau0 = isotropic_tension(stretch0, gamma, poisson)
+    kappa0 = curvature0 if model == SHELL else p0 / (2.0 * tau0)
+    y[R] = stretch0 * math.sin(eps)
+    y[PSI] = stretch0 * kappa0 * eps
+    y[Z] = 0.5 * stretch0 * stretch0 * kappa0 * eps * eps
+    y[TAU] = tau0
+    y[VOLUME] = 0.25 * math.pi * stretch0**4 * kappa0 * eps**4
+    y[STRETCHING] = stretching_energy_density(stretch0, stretch0, poisson) * area0
+    y[AREA] = stretch0 * stretch0 * area0
+    if model == SHELL:
+        strain0 = stretch0 * kappa0 - 1.0
+        y[MOMENT] = bending * (1.0 + poisson) * strain0 / stretch0
+        y[SHEAR] = stretch0 * (0.5 * p0 - tau0 * kappa0) * eps
+        y[BENDING] = bending_energy_density(strain0, strain0, bending, poisson) * area0
+    return y
+
+
+@njit(cache=True)
+def profile_closure(model, s0, states, par):
+    """Closure quantities at every point of a profile.
+
+    Parameters
+    ----------
+    s0 : ndarray of shape (N,)
+    states : ndarray of shape (N, N_STATE)
+
+    Returns
+    -------
+    ndarray of shape (N, N_CLOSURE), columns as in `closure`.
+    """
+    out = np.empty((s0.size, N_CLOSURE))
+    for i in range(s0.size):
+        values = closure(model, s0[i], states[i], par)
+        for j in range(N_CLOSURE):
+            out[i, j] = values[j]
+    return out

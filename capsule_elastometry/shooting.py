@@ -1,0 +1,331 @@
+"""Multiple shooting for the symmetric capsule (gamma_A = gamma_B).
+
+By mirror symmetry only the lower half, rest arc length s0 in [eps, pi/2], is
+integrated (DESIGN.md section 3). The half is cut into M segments; the unknowns
+are the apex values, the pressure p0 and the coupled state at every inner node:
+
+- liquid:   (p0, l)             conditions 2 cos psi(l) = sigma/gamma, V = 2 pi/3
+- membrane: (lambda0, p0)       conditions 2 tau_s cos psi = sigma, V = 2 pi/3
+- shell:    (lambda0, kappa0, p0) conditions psi = pi/2, q = -sigma/2, V = 2 pi/3
+
+plus continuity of the coupled state at every inner node. Newton's method runs
+on a frozen integration mesh (built adaptively close to the solution and
+replayed for the finite-difference Jacobian), with a backtracking line search.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import integrator as integ
+from .parameters import DimensionlessParameters
+from .shape_equations import (
+    COUPLED,
+    INTEGRALS,
+    LIQUID,
+    MEMBRANE,
+    MODEL_CODES,
+    N_STATE,
+    PSI,
+    R,
+    SHEAR,
+    SHELL,
+    TAU,
+    VOLUME,
+    apex_state,
+)
+
+HALF_VOLUME = 2.0 * math.pi / 3.0
+HALF_ARC = 0.5 * math.pi
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Numerical settings of the shooting solver (dimensionless).
+
+    Attributes
+    ----------
+    rtol, atol : float
+        Local error tolerances of the adaptive integrator.
+    apex_offset : float
+        Rest arc length eps at which the series start hands over to the integrator.
+    tolerance : float
+        Newton stops when the largest residual (dimensionless) is below this.
+    max_iterations : int
+        Newton iterations per solve (per continuation step).
+    n_segments : int or None
+        Shooting segments per half contour; None chooses from the bending length.
+    integrator : {'compiled', 'scipy'}
+        Compiled Dormand-Prince (fast) or scipy DOP853 on the Python right-hand side.
+    max_steps : int
+        Step budget of one adaptive integration.
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    apex_offset: float = 1e-6
+    tolerance: float = 1e-11
+    max_iterations: int = 25
+    n_segments: int | None = None
+    integrator: str = "compiled"
+    max_steps: int = 50000
+
+
+def default_segments(params: DimensionlessParameters) -> int:
+    """Number of shooting segments for a half contour.
+
+    A shell under tension tau has a bending boundary layer of width
+    xi = sqrt(E_B / tau), and the shape equations carry modes growing like
+    exp(s / xi). Segments of length ~ 5 xi keep the growth per segment near
+    e^5 ~ 150, which Newton's method handles comfortably.
+    """
+    if params.model != "shell":
+        return 1
+    tension = max(params.gamma + abs(params.sigma), 0.05)
+    xi = min(math.sqrt(params.bending / tension), params.bending**0.25)
+    return int(min(48, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
+
+
+class SymmetricShooting:
+    """Residuals of the symmetric shooting problem as a function of the unknowns.
+
+    Parameters
+    ----------
+    params : DimensionlessParameters
+    settings : SolverSettings
+    n_segments : int
+    """
+
+    def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int):
+        self.params = params
+        self.settings = settings
+        self.model = MODEL_CODES[params.model]
+        self.n_segments = 1 if self.model == LIQUID else n_segments
+        self.coupled = np.array(COUPLED[self.model])
+        self.integrals = np.array(INTEGRALS)
+        self.n_apex = 3 if self.model == SHELL else 2
+        self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
+        eps = settings.apex_offset
+        self.nodes = np.linspace(eps, HALF_ARC, self.n_segments + 1)
+
+    # ---- unpacking -------------------------------------------------------
+    def pressure_index(self) -> int:
+        """Position of p0 in the unknown vector."""
+        return 0 if self.model == LIQUID else self.n_apex - 1
+
+    def par(self, x: np.ndarray) -> np.ndarray:
+        """Right-hand-side parameter array (p0, gamma, E_B, nu)."""
+        p = self.params
+        return np.array([x[self.pressure_index()], p.gamma, p.bending, p.poisson])
+
+    def segment_bounds(self, x: np.ndarray, k: int) -> tuple[float, float]:
+        """Rest arc-length interval of segment k (the liquid's end is the unknown l)."""
+        if self.model == LIQUID:
+            return self.settings.apex_offset, float(x[1])
+        return float(self.nodes[k]), float(self.nodes[k + 1])
+
+    def segment_start(self, x: np.ndarray, k: int, par: np.ndarray) -> np.ndarray:
+        """Initial state of segment k: the apex series, or the node unknowns."""
+        if k == 0:
+            stretch0 = x[0] if self.model != LIQUID else 1.0
+            curvature0 = x[1] if self.model == SHELL else 0.0
+            return apex_state(self.model, stretch0, curvature0, par, self.settings.apex_offset)
+        y0 = np.zeros(N_STATE)
+        n_c = len(self.coupled)
+        start = self.n_apex + n_c * (k - 1)
+        y0[self.coupled] = x[start:start + n_c]
+        return y0
+
+    # ---- integration -----------------------------------------------------
+    def integrate_segment(self, x, k, par, mesh=None):
+        """Integrate segment k adaptively, or replay ``mesh`` on the compiled path.
+
+        The scipy reference path always integrates adaptively.
+
+        Returns
+        -------
+        mesh : ndarray, states : ndarray of shape (len(mesh), N_STATE), ok : bool
+        """
+        y0 = self.segment_start(x, k, par)
+        s_start, s_end = self.segment_bounds(x, k)
+        st = self.settings
+        if mesh is not None and st.integrator == "compiled":
+            mesh = _stretch_mesh(mesh, s_start, s_end)
+            states = integ.integrate_on_mesh(self.model, par, y0, mesh)
+            return mesh, states, bool(np.all(np.isfinite(states[-1])))
+        if st.integrator == "scipy":
+            mesh, states, status = integ.integrate_scipy(self.model, par, y0, s_start, s_end, st.rtol, st.atol)
+        else:
+            mesh, states, status = integ.integrate_adaptive(
+                self.model, par, y0, s_start, s_end, st.rtol, st.atol, st.max_steps)
+        ok = status == integ.OK and bool(np.all(np.isfinite(states[-1])))
+        return mesh, states, ok
+
+    def evaluate(self, x, meshes=None):
+        """Residuals at x, integrating adaptively (meshes None) or on given meshes.
+
+        Returns
+        -------
+        residual : ndarray or None (None if the integration left the physical domain)
+        ends : list of end states per segment
+        meshes : list of meshes per segment
+        """
+        par = self.par(x)
+        ends, new_meshes = [], []
+        for k in range(self.n_segments):
+            mesh, states, ok = self.integrate_segment(x, k, par, None if meshes is None else meshes[k])
+            if not ok:
+                return None, None, None
+            ends.append(states[-1])
+            new_meshes.append(mesh)
+        return self.residual(x, ends), ends, new_meshes
+
+    def residual(self, x, ends) -> np.ndarray:
+        """Continuity mismatches at inner nodes followed by the end conditions."""
+        n_c = len(self.coupled)
+        mismatch = [ends[k][self.coupled] - x[self.n_apex + n_c * k: self.n_apex + n_c * (k + 1)]
+                    for k in range(self.n_segments - 1)]
+        last = ends[-1]
+        volume = sum(end[VOLUME] for end in ends)
+        p = self.params
+        if self.model == SHELL:
+            conditions = [last[PSI] - HALF_ARC, last[SHEAR] + 0.5 * p.sigma]
+        elif self.model == MEMBRANE:
+            conditions = [2.0 * last[TAU] * math.cos(last[PSI]) - p.sigma]
+        else:
+            conditions = [2.0 * p.gamma * math.cos(last[PSI]) - p.sigma]
+        conditions.append(volume - HALF_VOLUME)
+        return np.concatenate(mismatch + [np.array(conditions)])
+
+    def jacobian(self, x, ends, meshes) -> np.ndarray:
+        """Forward-difference Jacobian, replaying the frozen meshes.
+
+        A node unknown only moves its own segment; p0 moves all of them; the
+        other apex unknowns move the first segment.
+        """
+        jac = np.empty((self.n_unknowns, self.n_unknowns))
+        base = self.residual(x, ends)
+        n_c = len(self.coupled)
+        for j in range(self.n_unknowns):
+            step = 1e-7 * max(abs(x[j]), self._typical(j))
+            xp = x.copy()
+            xp[j] += step
+            par = self.par(xp)
+            if j == self.pressure_index():
+                segments = range(self.n_segments)
+            elif j < self.n_apex:
+                segments = [0]
+            else:
+                segments = [1 + (j - self.n_apex) // n_c]
+            perturbed = list(ends)
+            for k in segments:
+                perturbed[k] = self.integrate_segment(xp, k, par, meshes[k])[1][-1]
+            jac[:, j] = (self.residual(xp, perturbed) - base) / step
+        return jac
+
+    def _typical(self, j: int) -> float:
+        """Typical magnitude of unknown j, setting the finite-difference step."""
+        if j < self.n_apex:
+            return 1.0
+        entry = self.coupled[(j - self.n_apex) % len(self.coupled)]
+        return max(self.params.bending, 1e-6) if entry == 4 else 1.0
+
+    # ---- profile -----------------------------------------------------------
+    def profile(self, x, meshes):
+        """Whole lower-half profile on the meshes, integrals accumulated across segments.
+
+        Returns
+        -------
+        s0 : ndarray of shape (N,), states : ndarray of shape (N, N_STATE)
+        """
+        par = self.par(x)
+        s_parts, y_parts = [], []
+        offset = np.zeros(N_STATE)
+        for k in range(self.n_segments):
+            mesh, states, _ = self.integrate_segment(x, k, par, meshes[k])
+            states = states.copy()
+            states[:, self.integrals] += offset[self.integrals]
+            offset = states[-1].copy()
+            keep = slice(0, None) if k == 0 else slice(1, None)
+            s_parts.append(mesh[keep])
+            y_parts.append(states[keep])
+        return np.concatenate(s_parts), np.concatenate(y_parts)
+
+    def unknowns_from_profile(self, s0, states, apex) -> np.ndarray:
+        """Unknown vector from apex values and a profile sampled at increasing s0."""
+        n_c = len(self.coupled)
+        x = np.empty(self.n_unknowns)
+        x[: self.n_apex] = apex
+        for k in range(1, self.n_segments):
+            for i, entry in enumerate(self.coupled):
+                x[self.n_apex + n_c * (k - 1) + i] = np.interp(self.nodes[k], s0, states[:, entry])
+        return x
+
+
+def _stretch_mesh(mesh, s_start, s_end):
+    """Map a mesh affinely onto [s_start, s_end] (identity if it already spans it)."""
+    if mesh[0] == s_start and mesh[-1] == s_end:
+        return mesh
+    scaled = s_start + (mesh - mesh[0]) * ((s_end - s_start) / (mesh[-1] - mesh[0]))
+    scaled[-1] = s_end
+    return scaled
+
+
+@dataclass
+class NewtonOutcome:
+    """Result of one Newton solve on the shooting residuals."""
+
+    x: np.ndarray
+    meshes: list | None
+    success: bool
+    message: str
+    iterations: int
+    residual_norm: float
+
+
+def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | None = None) -> NewtonOutcome:
+    """Damped Newton iteration on a frozen (periodically rebuilt) integration mesh."""
+    st = problem.settings
+    max_iterations = st.max_iterations if max_iterations is None else max_iterations
+    x = np.array(x0, dtype=float)
+    residual, ends, meshes = problem.evaluate(x)
+    if residual is None:
+        return NewtonOutcome(x, None, False, "the starting shape leaves the physical domain", 0, math.inf)
+    for iteration in range(max_iterations + 1):
+        norm = float(np.max(np.abs(residual)))
+        if norm < st.tolerance:
+            return NewtonOutcome(x, meshes, True, "converged", iteration, norm)
+        if iteration == max_iterations:
+            break
+        jac = problem.jacobian(x, ends, meshes)
+        try:
+            step = np.linalg.solve(jac, -residual)
+        except np.linalg.LinAlgError:
+            return NewtonOutcome(x, meshes, False, "singular shooting Jacobian", iteration, norm)
+        accepted = _line_search(problem, x, step, residual, meshes)
+        if accepted is None:
+            return NewtonOutcome(x, meshes, False, "line search failed: no decrease of the residual",
+                                 iteration, norm)
+        x, residual, ends, meshes = accepted
+    return NewtonOutcome(x, meshes, False, f"no convergence in {max_iterations} Newton iterations "
+                         f"(residual {norm:.2e})", max_iterations, norm)
+
+
+def _line_search(problem, x, step, residual, meshes):
+    """Backtracking on the residual 2-norm; re-mesh adaptively while steps are large."""
+    norm = float(np.linalg.norm(residual))
+    tolerance = problem.settings.tolerance
+    t = 1.0
+    while t > 1e-3:
+        trial = x + t * step
+        remesh = float(np.max(np.abs(t * step))) > 1e-5
+        new_residual, ends, new_meshes = problem.evaluate(trial, None if remesh else meshes)
+        if new_residual is not None:
+            new_norm = float(np.linalg.norm(new_residual))
+            if new_norm <= (1.0 - 1e-4 * t) * norm or np.max(np.abs(new_residual)) < tolerance:
+                return trial, new_residual, ends, new_meshes
+        t *= 0.5
+    return None

@@ -1,0 +1,262 @@
+"""The solved shape as a result object in the units of the input.
+
+A `ShapeSolution` carries the whole closed contour, the scalar observables of
+the paper (height, contact radius and angle, edge curvature, pressure, volume,
+energies, adsorption energies), the validity warnings of DESIGN.md section 4,
+and the solver's verdict. Non-convergence is a value (``success`` False with a
+message and NaN observables), never an exception.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .parameters import ShapeParameters
+from .shape_equations import (
+    AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI,
+    VOLUME, Z, MODEL_CODES, profile_closure,
+)
+
+#: |lambda - 1| beyond which the linearised Hookean law is outside its regime
+STRAIN_WARNING = 0.3
+#: tensions below -this * T count as compressive (rounding of the sphere's 0 does not)
+COMPRESSION_THRESHOLD = 1e-9
+
+#: dimension of every contour field: (power of the length unit, power of the tension unit)
+CONTOUR_DIMENSIONS = {
+    "s0": (1, 0), "r": (1, 0), "z": (1, 0), "psi": (0, 0), "tau_s": (0, 1), "tau_phi": (0, 1),
+    "m_s": (1, 1), "q": (0, 1), "lambda_s": (0, 0), "lambda_phi": (0, 0), "kappa_s": (-1, 0),
+}
+
+
+def si_unit(length_power: int, tension_power: int) -> str:
+    """SI unit string of a quantity with the given powers of m and N/m."""
+    newton = tension_power
+    metre = length_power - tension_power
+    parts = []
+    if newton:
+        parts.append("N" if newton == 1 else f"N^{newton}")
+    if metre:
+        parts.append("m" if metre == 1 else f"m^{metre}")
+    return " ".join(parts) if parts else "1"
+
+
+@dataclass(frozen=True)
+class Contour:
+    """Whole closed contour from the lower apex (s0 = 0) to the upper apex (s0 = pi R0).
+
+    The contact-line point s0 = pi R0 / 2 appears twice, as the end of the
+    lower branch and the start of the upper one, so kinks (psi) and jumps (q)
+    are kept. Units follow `CONTOUR_DIMENSIONS` in the units of the input
+    (SI: m, N/m, N for m_s, 1/m for kappa_s); psi in radians.
+    """
+
+    s0: np.ndarray
+    r: np.ndarray
+    z: np.ndarray
+    psi: np.ndarray
+    tau_s: np.ndarray
+    tau_phi: np.ndarray
+    m_s: np.ndarray
+    q: np.ndarray
+    lambda_s: np.ndarray
+    lambda_phi: np.ndarray
+    kappa_s: np.ndarray
+
+    def as_dict(self) -> dict:
+        """Field name -> array."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Energies:
+    """Energy contributions of the whole capsule (units of tension x length^2, J in SI)."""
+
+    stretching: float
+    bending: float
+    surface: float
+
+
+@dataclass(frozen=True)
+class ShapeSolution:
+    """A solved (or failed) capsule shape; lengths, tensions, energies in the input's units.
+
+    Attributes
+    ----------
+    height : float
+        z of the upper apex above the interface.
+    contact_radius : float
+        r at the contact line.
+    contact_angle : float or None
+        psi^-(l) in radians (liquid, membrane); None for the smooth shell.
+    effective_contact_angle : float
+        From the height via cos(theta_eff) = 2 (1 - h^3) / (2 + h^3), h = height/R0.
+    edge_curvature : float or None
+        Meridional curvature kappa_s at the contact line (shell); None if kinked.
+    pressure : float
+        Lagrange multiplier p0 of the volume constraint.
+    volume : float
+    energy : Energies
+        Stretching, bending and surface gamma (A - A0).
+    adsorption_energy : float
+        dE_soft = -sigma pi r(l)^2 + integral (w - gamma) dA0 (eq. Esoft).
+    hard_adsorption_energy : float
+        dE_hard = -sigma pi R0^2.
+    adsorption_ratio : float
+        dE_soft / dE_hard (NaN at sigma = 0).
+    lambda_s_range, lambda_phi_range : tuple of float
+        (min, max) stretches along the contour.
+    min_tension : float
+        Smallest of tau_s and tau_phi along the contour.
+    """
+
+    parameters: ShapeParameters
+    success: bool
+    message: str
+    warnings: tuple = ()
+    contour: Contour | None = None
+    height: float = math.nan
+    contact_radius: float = math.nan
+    contact_angle: float | None = math.nan
+    effective_contact_angle: float = math.nan
+    edge_curvature: float | None = math.nan
+    pressure: float = math.nan
+    volume: float = math.nan
+    energy: Energies = field(default_factory=lambda: Energies(math.nan, math.nan, math.nan))
+    adsorption_energy: float = math.nan
+    hard_adsorption_energy: float = math.nan
+    adsorption_ratio: float = math.nan
+    lambda_s_range: tuple = (math.nan, math.nan)
+    lambda_phi_range: tuple = (math.nan, math.nan)
+    min_tension: float = math.nan
+    residual_norm: float = math.nan
+    iterations: int = 0
+    continuation_steps: int = 0
+    n_segments: int = 0
+    #: solver state for continuing from this solution (opaque; not part of the output)
+    warm_start: object = field(default=None, repr=False, compare=False)
+
+    def __bool__(self) -> bool:
+        return self.success
+
+
+def effective_contact_angle(reduced_height: float) -> float:
+    """theta_eff from cos(theta_eff) = 2 (1 - h^3) / (2 + h^3) (NaN outside its range)."""
+    cosine = 2.0 * (1.0 - reduced_height**3) / (2.0 + reduced_height**3)
+    return math.acos(cosine) if -1.0 <= cosine <= 1.0 else math.nan
+
+
+def failed_solution(parameters: ShapeParameters, message: str, **counters) -> ShapeSolution:
+    """A ShapeSolution for a solve that did not converge."""
+    return ShapeSolution(parameters=parameters, success=False, message=message, **counters)
+
+
+def package_solution(parameters: ShapeParameters, s0: np.ndarray, states: np.ndarray,
+                     pressure: float, **counters) -> ShapeSolution:
+    """Build the result from the converged dimensionless lower-half profile.
+
+    Parameters
+    ----------
+    parameters : ShapeParameters
+        The physical problem.
+    s0 : ndarray of shape (N,)
+        Rest arc length of the lower half, from eps to pi/2 (units of R0).
+    states : ndarray of shape (N, N_STATE)
+        Integrated states on s0 (dimensionless).
+    pressure : float
+        Dimensionless p0.
+    counters
+        residual_norm, iterations, continuation_steps, n_segments.
+    """
+    dimless = parameters.dimensionless()
+    model = MODEL_CODES[parameters.model]
+    par = np.array([pressure, dimless.gamma, dimless.bending, dimless.poisson])
+    closure = profile_closure(model, s0, states, par)
+    half = _half_contour(s0, states, closure)
+    contour = _scale_contour(_mirror(half), parameters)
+    scalars = _scalars(parameters, states, closure, pressure)
+    return ShapeSolution(parameters=parameters, success=True, message="converged",
+                         warnings=_warnings(parameters, contour), contour=contour, **scalars, **counters)
+
+
+def _half_contour(s0, states, closure) -> dict:
+    """Lower half with the apex point itself prepended (the series start is at s0 = eps)."""
+    half = {
+        "s0": s0, "r": states[:, R], "z": states[:, Z], "psi": states[:, PSI], "tau_s": states[:, TAU],
+        "tau_phi": closure[:, TAU_PHI], "m_s": states[:, MOMENT], "q": states[:, SHEAR],
+        "lambda_s": closure[:, LAMBDA_S], "lambda_phi": closure[:, LAMBDA_PHI],
+        "kappa_s": closure[:, KAPPA_S],
+    }
+    apex = {name: values[0] for name, values in half.items()}
+    apex.update(s0=0.0, r=0.0, z=0.0, psi=0.0, q=0.0)  # the apex is isotropic and on the axis
+    half = {name: np.concatenate([[apex[name]], values]) for name, values in half.items()}
+    half["z"] = half["z"] - states[-1, Z]  # contact line at z = 0
+    return half
+
+
+def _mirror(half: dict) -> dict:
+    """Whole contour from the lower half by the mirror z -> -z (traversal reversed)."""
+    upper = {name: values[::-1] for name, values in half.items()}
+    upper["s0"] = math.pi - upper["s0"]
+    upper["z"] = -upper["z"]
+    upper["psi"] = math.pi - upper["psi"]
+    upper["q"] = -upper["q"]
+    return {name: np.concatenate([half[name], upper[name]]) for name in half}
+
+
+def _scale_contour(contour: dict, parameters: ShapeParameters) -> Contour:
+    length, tension = parameters.radius, parameters.tension_scale
+    return Contour(**{name: values * length**CONTOUR_DIMENSIONS[name][0] * tension**CONTOUR_DIMENSIONS[name][1]
+                      for name, values in contour.items()})
+
+
+def _scalars(parameters: ShapeParameters, states, closure, pressure) -> dict:
+    """Scalar observables in physical units from the dimensionless half profile."""
+    dimless = parameters.dimensionless()
+    length, tension = parameters.radius, parameters.tension_scale
+    energy_unit = tension * length**2
+    end = states[-1]
+    height = end[Z]  # the apex series starts at z = 0
+    contact_radius = end[R]
+    stretching = 2.0 * end[STRETCHING]
+    bending = 2.0 * end[BENDING]
+    surface = dimless.gamma * (2.0 * end[AREA] - 4.0 * math.pi)
+    adsorption = -dimless.sigma * math.pi * contact_radius**2 + stretching + bending + surface
+    hard = -dimless.sigma * math.pi
+    kinked = parameters.model != "shell"
+    tensions = np.concatenate([states[:, TAU], closure[:, TAU_PHI]])
+    return {
+        "height": height * length,
+        "contact_radius": contact_radius * length,
+        "contact_angle": float(end[PSI]) if kinked else None,
+        "effective_contact_angle": effective_contact_angle(height),
+        "edge_curvature": None if kinked else float(closure[-1, KAPPA_S]) / length,
+        "pressure": pressure * tension / length,
+        "volume": 2.0 * end[VOLUME] * length**3,
+        "energy": Energies(stretching * energy_unit, bending * energy_unit, surface * energy_unit),
+        "adsorption_energy": adsorption * energy_unit,
+        "hard_adsorption_energy": hard * energy_unit,
+        "adsorption_ratio": adsorption / hard if hard != 0 else math.nan,
+        "lambda_s_range": (float(closure[:, LAMBDA_S].min()), float(closure[:, LAMBDA_S].max())),
+        "lambda_phi_range": (float(closure[:, LAMBDA_PHI].min()), float(closure[:, LAMBDA_PHI].max())),
+        "min_tension": float(tensions.min()) * tension,
+    }
+
+
+def _warnings(parameters: ShapeParameters, contour: Contour) -> tuple:
+    """Validity warnings of DESIGN.md section 4 (elastic models only)."""
+    if parameters.model == "liquid":
+        return ()
+    messages = []
+    strain = max(np.max(np.abs(contour.lambda_s - 1.0)), np.max(np.abs(contour.lambda_phi - 1.0)))
+    if strain > STRAIN_WARNING:
+        messages.append(f"large strain: max |lambda - 1| = {strain:.3g} > {STRAIN_WARNING}, "
+                        "beyond the small-strain regime of the Hookean law")
+    min_tension = min(contour.tau_s.min(), contour.tau_phi.min())
+    if min_tension < -COMPRESSION_THRESHOLD * parameters.tension_scale:
+        messages.append(f"compressive tension: min(tau_s, tau_phi) = {min_tension:.3g} < 0; "
+                        "the shell would wrinkle there, which the model does not describe")
+    return tuple(messages)

@@ -1,0 +1,93 @@
+"""Forward shape solver: physical parameters in, `ShapeSolution` out.
+
+This is the public entry point of the symmetric solver. It non-dimensionalises
+the problem, walks by continuation from the sphere (or from a previous
+solution), and packages the result in the input's units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable, Iterable
+
+from .continuation import ShootingSolution, solve_by_continuation
+from .parameters import ShapeParameters
+from .shooting import SolverSettings, default_segments
+from .solution import ShapeSolution, failed_solution, package_solution
+
+__all__ = ["SolverSettings", "solve_shape", "solve_sweep"]
+
+
+def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = None,
+                start: ShapeSolution | None = None) -> ShapeSolution:
+    """Solve the symmetric capsule shape for the given physical parameters.
+
+    Parameters
+    ----------
+    parameters : ShapeParameters
+        Model, loads and moduli (gamma_A = gamma_B = gamma).
+    settings : SolverSettings, optional
+        Numerical settings; defaults are tight enough for fitting.
+    start : ShapeSolution, optional
+        A converged solution of the same model to continue from (sweeps); by
+        default the continuation starts from the undeformed sphere.
+
+    Returns
+    -------
+    ShapeSolution
+        ``success`` False with a message if the shooting did not converge.
+    """
+    settings = settings or SolverSettings()
+    shooting = _solve_dimensionless(parameters, settings, None if start is None else start.warm_start)
+    return _package(parameters, shooting)
+
+
+def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: SolverSettings | None = None,
+                progress: Callable[[ShapeSolution], None] | None = None) -> list[ShapeSolution]:
+    """Solve a sequence of interface loads by continuation, one after the other.
+
+    Each value starts from the previous converged solution; after a failure the
+    next value starts again from the sphere, so one bad point does not end the sweep.
+
+    Parameters
+    ----------
+    parameters : ShapeParameters
+        Everything but sigma (its sigma is ignored).
+    sigmas : iterable of float
+        Interface loads, in the units of ``parameters``.
+    progress : callable, optional
+        Called with each solution as it is found.
+    """
+    settings = settings or SolverSettings()
+    previous = None
+    solutions = []
+    for sigma in sigmas:
+        point = replace(parameters, sigma=float(sigma))
+        shooting = _solve_dimensionless(point, settings, previous)
+        solution = _package(point, shooting)
+        previous = shooting if shooting.success else None
+        solutions.append(solution)
+        if progress is not None:
+            progress(solution)
+    return solutions
+
+
+def _solve_dimensionless(parameters: ShapeParameters, settings: SolverSettings,
+                         start: ShootingSolution | None) -> ShootingSolution:
+    target = parameters.dimensionless()
+    n_segments = settings.n_segments or default_segments(target)
+    if start is not None and start.params.model != target.model:
+        start = None
+    return solve_by_continuation(target, settings, n_segments, start)
+
+
+def _package(parameters: ShapeParameters, shooting: ShootingSolution) -> ShapeSolution:
+    outcome = shooting.outcome
+    counters = dict(residual_norm=outcome.residual_norm, iterations=outcome.iterations,
+                    continuation_steps=shooting.continuation_steps,
+                    n_segments=shooting.problem.n_segments)
+    if not outcome.success:
+        return failed_solution(parameters, outcome.message, **counters)
+    s0, states = shooting.problem.profile(outcome.x, outcome.meshes)
+    pressure = outcome.x[shooting.problem.pressure_index()]
+    return package_solution(parameters, s0, states, pressure, warm_start=shooting, **counters)
