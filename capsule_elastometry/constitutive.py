@@ -13,7 +13,7 @@ them; they also run as plain Python (``func.py_func``) for the reference path.
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def meridional_stretch(tau_s, lambda_phi, gamma, poisson):
     """lambda_s from the meridional tension tau_s and the hoop stretch lambda_phi.
 
@@ -22,31 +22,31 @@ def meridional_stretch(tau_s, lambda_phi, gamma, poisson):
     return 1.0 - poisson * (lambda_phi - 1.0) + (1.0 - poisson * poisson) * lambda_phi * (tau_s - gamma)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hoop_tension(lambda_s, lambda_phi, gamma, poisson):
     """tau_phi = (e_phi + nu e_s) / ((1 - nu^2) lambda_s) + gamma."""
     return (lambda_phi - 1.0 + poisson * (lambda_s - 1.0)) / ((1.0 - poisson * poisson) * lambda_s) + gamma
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def isotropic_tension(stretch, gamma, poisson):
     """Tension of an isotropic stretch lambda_s = lambda_phi = stretch (the apex state)."""
     return (stretch - 1.0) / ((1.0 - poisson) * stretch) + gamma
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def meridional_bending_strain(m_s, hoop_bending_strain, lambda_phi, bending, poisson):
     """K_s from the meridional moment: inverts m_s = E_B (K_s + nu K_phi) / lambda_phi."""
     return lambda_phi * m_s / bending - poisson * hoop_bending_strain
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hoop_moment(meridional_strain, hoop_strain, lambda_s, bending, poisson):
     """m_phi = E_B (K_phi + nu K_s) / lambda_s."""
     return bending * (hoop_strain + poisson * meridional_strain) / lambda_s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stretching_energy_density(lambda_s, lambda_phi, poisson):
     """Stretching energy per rest area, (e_s^2 + 2 nu e_s e_phi + e_phi^2) / (2 (1 - nu^2))."""
     e_s = lambda_s - 1.0
@@ -54,7 +54,7 @@ def stretching_energy_density(lambda_s, lambda_phi, poisson):
     return 0.5 * (e_s * e_s + 2.0 * poisson * e_s * e_phi + e_phi * e_phi) / (1.0 - poisson * poisson)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bending_energy_density(meridional_strain, hoop_strain, bending, poisson):
     """Bending energy per rest area, E_B (K_s^2 + 2 nu K_s K_phi + K_phi^2) / 2."""
     k_s = meridional_strain

@@ -18,8 +18,6 @@ from .shape_equations import N_STATE, PSI, R, TAU
 
 #: a membrane's equations are singular at tau_s = 0, so its sphere needs gamma > 0
 MEMBRANE_START_GAMMA = 0.05
-#: shells start from this E_B and are continued down to smaller ones
-SHELL_START_BENDING = 1e-2
 MIN_STEP = 1e-4
 
 
@@ -55,13 +53,16 @@ def sphere_unknowns(problem: SymmetricShooting) -> np.ndarray:
 
 
 def start_parameters(target: DimensionlessParameters) -> DimensionlessParameters:
-    """The easy sphere problem that the continuation starts from."""
-    gamma, bending = target.gamma, target.bending
+    """The sphere problem that the continuation starts from.
+
+    The unit sphere with lambda = 1, tau = gamma, p0 = 2 gamma solves every model
+    at sigma = 0 for any E_B, so only a membrane with gamma near 0 (singular
+    tensions) starts elsewhere, at MEMBRANE_START_GAMMA.
+    """
+    gamma = target.gamma
     if target.model == "membrane":
         gamma = max(gamma, MEMBRANE_START_GAMMA)
-    if target.model == "shell":
-        bending = max(bending, SHELL_START_BENDING)
-    return target.replace(sigma=0.0, gamma=gamma, bending=bending)
+    return target.replace(sigma=0.0, gamma=gamma)
 
 
 def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float) -> DimensionlessParameters:
@@ -82,8 +83,8 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
                           start: ShootingSolution | None = None) -> ShootingSolution:
     """Solve ``target``, continuing from ``start`` or else from the sphere.
 
-    From the sphere the path runs first in sigma (at the easy gamma and E_B),
-    then in gamma and E_B to the target values.
+    From the sphere the path runs first in sigma (at the starting gamma), then
+    in gamma to the target value.
     """
     if start is None:
         easy = start_parameters(target)
@@ -98,7 +99,7 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
     outcome = None
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         if a == b and outcome is not None:
-            continue
+            continue  # nothing to walk (the sphere is not solved for itself)
         outcome, steps = _continue_leg(a, b, x, settings, n_segments)
         total_steps += steps
         if not outcome.success:
@@ -120,23 +121,24 @@ def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray
 def _continue_leg(a, b, x, settings, n_segments):
     """Walk t from 0 to 1 on the path a -> b with an adaptive step.
 
+    ``x`` is taken as the solution at t = 0 (it is only solved for when a == b).
     Returns the outcome at t = 1 (or the first failure) and the number of steps.
     """
-    history = []  # (t, x) of converged points, for the secant predictor
-    t, dt, steps = 0.0, 1.0, 0
-    outcome = newton(SymmetricShooting(a, settings, n_segments), x)
-    if not outcome.success:
-        return outcome, steps
-    history.append((0.0, outcome.x))
-    while t < 1.0:
+    if a == b:
+        return newton(SymmetricShooting(b, settings, n_segments), x), 1
+    history = [(0.0, x)]  # converged points (t, x) for the secant predictor
+    t, dt, steps, jacobian = 0.0, 1.0, 0, None
+    while True:
         t_new = min(1.0, t + dt)
         problem = SymmetricShooting(interpolate(a, b, t_new), settings, n_segments)
-        trial = newton(problem, _predict(history, t_new), max_iterations=12)
+        trial = newton(problem, _predict(history, t_new), max_iterations=12, jacobian=jacobian)
         steps += 1
         if trial.success:
-            t, outcome = t_new, trial
+            if t_new == 1.0:
+                return trial, steps
+            t, jacobian = t_new, trial.jacobian
             history = (history + [(t, trial.x)])[-2:]
-            dt = min(2.0 * dt, 1.0) if trial.iterations <= 5 else dt
+            dt = min(2.0 * dt, 1.0) if trial.iterations <= 8 else dt
             continue
         dt *= 0.25
         if dt < MIN_STEP:
@@ -144,7 +146,6 @@ def _continue_leg(a, b, x, settings, n_segments):
             trial.message = (f"continuation stalled after sigma/T = {sigma:.6g} "
                              f"(no solution found beyond it): {trial.message}")
             return trial, steps
-    return outcome, steps
 
 
 def _predict(history, t_new):

@@ -50,7 +50,7 @@ STATUS_MESSAGES = {
 }
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stages(model, par, s, y, h, k, y_new):
     """Fill stages k[1:] (k[0] = f(s, y) given) and write the 5th-order y_new."""
     n = y.size
@@ -63,7 +63,7 @@ def _stages(model, par, s, y, h, k, y_new):
         rhs(model, s + C[stage] * h, y_new, par, k[stage])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _error_norm(y, y_new, k, h, rtol, atol):
     total = 0.0
     n = y.size
@@ -76,7 +76,7 @@ def _error_norm(y, y_new, k, h, rtol, atol):
     return np.sqrt(total / n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
     """Adaptive Dormand-Prince integration from s_start to s_end.
 
@@ -128,7 +128,7 @@ def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
     return s_out[: count + 1], y_out[: count + 1], TOO_MANY_STEPS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_on_mesh(model, par, y0, mesh):
     """Replay the Dormand-Prince step sequence of ``mesh`` without step control.
 
@@ -171,3 +171,25 @@ def integrate_scipy(model, par, y0, s_start, s_end, rtol, atol):
     finite = np.all(np.isfinite(sol.y))
     status = OK if sol.success and finite and sol.t[-1] == s_end else STEP_UNDERFLOW
     return sol.t, sol.y.T, status
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_batch_on_mesh(model, pars, starts, mesh):
+    """End states of several trajectories replayed on one mesh (finite-difference columns).
+
+    Parameters
+    ----------
+    pars : ndarray of shape (T, 4)
+        Right-hand-side parameters of each trajectory.
+    starts : ndarray of shape (T, N_STATE)
+        Initial states.
+    mesh : ndarray of shape (M,)
+
+    Returns
+    -------
+    ndarray of shape (T, N_STATE)
+    """
+    ends = np.empty_like(starts)
+    for t in range(starts.shape[0]):
+        ends[t] = integrate_on_mesh(model, pars[t], starts[t], mesh)[-1]
+    return ends

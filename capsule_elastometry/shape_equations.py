@@ -48,7 +48,7 @@ N_CLOSURE = 8
 LAMBDA_S, LAMBDA_PHI, TAU_PHI, KAPPA_S, KAPPA_PHI, M_PHI, K_S, K_PHI = range(N_CLOSURE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def closure(model, s0, y, par):
     """Close the state with the constitutive law.
 
@@ -84,7 +84,7 @@ def closure(model, s0, y, par):
     return lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, m_phi, meridional_strain, hoop_strain
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(model, s0, y, par, dyds):
     """Write d(state)/ds0 into ``dyds`` (all NaN for an unphysical state)."""
     lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, m_phi, k_s, k_phi = closure(model, s0, y, par)
@@ -112,7 +112,7 @@ def rhs(model, s0, y, par, dyds):
         dyds[BENDING] = bending_energy_density(k_s, k_phi, par[EB], par[NU]) * rest_area
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def apex_state(model, stretch0, curvature0, par, eps):
     """State at s0 = eps from the series solution about the (singular) apex.
 
@@ -163,7 +163,7 @@ def apex_state(model, stretch0, curvature0, par, eps):
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def profile_closure(model, s0, states, par):
     """Closure quantities at every point of a profile.
 

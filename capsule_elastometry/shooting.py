@@ -170,7 +170,7 @@ class SymmetricShooting:
         Returns
         -------
         residual : ndarray or None (None if the integration left the physical domain)
-        ends : list of end states per segment
+        ends : ndarray of shape (n_segments, N_STATE), end state of every segment
         meshes : list of meshes per segment
         """
         par = self.par(x)
@@ -181,50 +181,76 @@ class SymmetricShooting:
                 return None, None, None
             ends.append(states[-1])
             new_meshes.append(mesh)
+        ends = np.array(ends)
         return self.residual(x, ends), ends, new_meshes
 
     def residual(self, x, ends) -> np.ndarray:
-        """Continuity mismatches at inner nodes followed by the end conditions."""
+        """Continuity mismatches at inner nodes followed by the end conditions.
+
+        ``ends`` is the array of segment end states, shape (n_segments, N_STATE).
+        """
         n_c = len(self.coupled)
-        mismatch = [ends[k][self.coupled] - x[self.n_apex + n_c * k: self.n_apex + n_c * (k + 1)]
-                    for k in range(self.n_segments - 1)]
+        mismatch = ends[:-1, self.coupled] - x[self.n_apex:].reshape(self.n_segments - 1, n_c)
         last = ends[-1]
-        volume = sum(end[VOLUME] for end in ends)
+        volume = ends[:, VOLUME].sum()
         p = self.params
         if self.model == SHELL:
-            conditions = [last[PSI] - HALF_ARC, last[SHEAR] + 0.5 * p.sigma]
+            first, second = last[PSI] - HALF_ARC, last[SHEAR] + 0.5 * p.sigma
         elif self.model == MEMBRANE:
-            conditions = [2.0 * last[TAU] * math.cos(last[PSI]) - p.sigma]
+            first, second = 2.0 * last[TAU] * math.cos(last[PSI]) - p.sigma, volume - HALF_VOLUME
         else:
-            conditions = [2.0 * p.gamma * math.cos(last[PSI]) - p.sigma]
-        conditions.append(volume - HALF_VOLUME)
-        return np.concatenate(mismatch + [np.array(conditions)])
+            first, second = 2.0 * p.gamma * math.cos(last[PSI]) - p.sigma, volume - HALF_VOLUME
+        conditions = [first, second, volume - HALF_VOLUME] if self.model == SHELL else [first, second]
+        return np.concatenate([mismatch.ravel(), conditions])
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward-difference Jacobian, replaying the frozen meshes.
 
         A node unknown only moves its own segment; p0 moves all of them; the
-        other apex unknowns move the first segment.
+        other apex unknowns move the first segment. On the compiled path all
+        perturbed trajectories of one segment are replayed in one call.
         """
-        jac = np.empty((self.n_unknowns, self.n_unknowns))
         base = self.residual(x, ends)
-        n_c = len(self.coupled)
+        steps = np.array([1e-7 * max(abs(x[j]), self._typical(j)) for j in range(self.n_unknowns)])
+        moved = [self._segments_moved_by(j) for j in range(self.n_unknowns)]
+        perturbed_ends = {}
+        if self.settings.integrator == "compiled" and self.model != LIQUID:
+            for k in range(self.n_segments):
+                columns = [j for j in range(self.n_unknowns) if k in moved[j]]
+                starts, pars = [], []
+                for j in columns:
+                    xp = x.copy()
+                    xp[j] += steps[j]
+                    par = self.par(xp)
+                    starts.append(self.segment_start(xp, k, par))
+                    pars.append(par)
+                batch = integ.integrate_batch_on_mesh(self.model, np.array(pars), np.array(starts), meshes[k])
+                for j, end in zip(columns, batch):
+                    perturbed_ends[j, k] = end
+        else:
+            for j in range(self.n_unknowns):
+                xp = x.copy()
+                xp[j] += steps[j]
+                par = self.par(xp)
+                for k in moved[j]:
+                    perturbed_ends[j, k] = self.integrate_segment(xp, k, par, meshes[k])[1][-1]
+        jac = np.empty((self.n_unknowns, self.n_unknowns))
         for j in range(self.n_unknowns):
-            step = 1e-7 * max(abs(x[j]), self._typical(j))
             xp = x.copy()
-            xp[j] += step
-            par = self.par(xp)
-            if j == self.pressure_index():
-                segments = range(self.n_segments)
-            elif j < self.n_apex:
-                segments = [0]
-            else:
-                segments = [1 + (j - self.n_apex) // n_c]
-            perturbed = list(ends)
-            for k in segments:
-                perturbed[k] = self.integrate_segment(xp, k, par, meshes[k])[1][-1]
-            jac[:, j] = (self.residual(xp, perturbed) - base) / step
+            xp[j] += steps[j]
+            column_ends = ends.copy()
+            for k in moved[j]:
+                column_ends[k] = perturbed_ends[j, k]
+            jac[:, j] = (self.residual(xp, column_ends) - base) / steps[j]
         return jac
+
+    def _segments_moved_by(self, j: int) -> tuple:
+        """Segments whose integration depends on unknown j."""
+        if j == self.pressure_index():
+            return tuple(range(self.n_segments))
+        if j < self.n_apex:
+            return (0,)
+        return (1 + (j - self.n_apex) // len(self.coupled),)
 
     def _typical(self, j: int) -> float:
         """Typical magnitude of unknown j, setting the finite-difference step."""
@@ -284,42 +310,67 @@ class NewtonOutcome:
     message: str
     iterations: int
     residual_norm: float
+    jacobian: np.ndarray | None = None
 
 
-def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | None = None) -> NewtonOutcome:
-    """Damped Newton iteration on a frozen (periodically rebuilt) integration mesh."""
+def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | None = None,
+           jacobian: np.ndarray | None = None) -> NewtonOutcome:
+    """Damped quasi-Newton iteration on a frozen (periodically rebuilt) integration mesh.
+
+    The Jacobian is computed by finite differences when none is given or when
+    the last step did not reduce the residual well, and is otherwise updated
+    with Broyden's rank-one formula (each update saves a full Jacobian).
+    """
     st = problem.settings
     max_iterations = st.max_iterations if max_iterations is None else max_iterations
     x = np.array(x0, dtype=float)
     residual, ends, meshes = problem.evaluate(x)
     if residual is None:
         return NewtonOutcome(x, None, False, "the starting shape leaves the physical domain", 0, math.inf)
+    jac = None if jacobian is None or jacobian.shape != (x.size, x.size) else jacobian.copy()
+    fresh = False
     for iteration in range(max_iterations + 1):
         norm = float(np.max(np.abs(residual)))
         if norm < st.tolerance:
-            return NewtonOutcome(x, meshes, True, "converged", iteration, norm)
+            return NewtonOutcome(x, meshes, True, "converged", iteration, norm, jac)
         if iteration == max_iterations:
             break
-        jac = problem.jacobian(x, ends, meshes)
+        if jac is None:
+            jac, fresh = problem.jacobian(x, ends, meshes), True
         try:
             step = np.linalg.solve(jac, -residual)
         except np.linalg.LinAlgError:
-            return NewtonOutcome(x, meshes, False, "singular shooting Jacobian", iteration, norm)
-        accepted = _line_search(problem, x, step, residual, meshes)
+            step = None
+        accepted = None if step is None else _line_search(problem, x, step, residual, meshes, full_only=not fresh)
         if accepted is None:
-            return NewtonOutcome(x, meshes, False, "line search failed: no decrease of the residual",
-                                 iteration, norm)
-        x, residual, ends, meshes = accepted
+            if fresh:
+                message = "singular shooting Jacobian" if step is None else \
+                    "line search failed: no decrease of the residual"
+                return NewtonOutcome(x, meshes, False, message, iteration, norm)
+            jac = None  # the updated Jacobian was poor: rebuild it and retry
+            continue
+        x_new, new_residual, ends, meshes = accepted
+        if np.linalg.norm(new_residual) > 0.5 * np.linalg.norm(residual):
+            jac = None
+        else:
+            dx, df = x_new - x, new_residual - residual
+            jac = jac + np.outer(df - jac @ dx, dx) / (dx @ dx)
+            fresh = False
+        x, residual = x_new, new_residual
     return NewtonOutcome(x, meshes, False, f"no convergence in {max_iterations} Newton iterations "
                          f"(residual {norm:.2e})", max_iterations, norm)
 
 
-def _line_search(problem, x, step, residual, meshes):
-    """Backtracking on the residual 2-norm; re-mesh adaptively while steps are large."""
+def _line_search(problem, x, step, residual, meshes, full_only=False):
+    """Backtracking on the residual 2-norm; re-mesh adaptively while steps are large.
+
+    With ``full_only`` only the full step is tried (a quasi-Newton step that
+    fails is better answered by a fresh Jacobian than by backtracking).
+    """
     norm = float(np.linalg.norm(residual))
     tolerance = problem.settings.tolerance
     t = 1.0
-    while t > 1e-3:
+    while t > (0.75 if full_only else 1e-3):
         trial = x + t * step
         remesh = float(np.max(np.abs(t * step))) > 1e-5
         new_residual, ends, new_meshes = problem.evaluate(trial, None if remesh else meshes)

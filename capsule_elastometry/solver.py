@@ -8,6 +8,7 @@ solution), and packages the result in the input's units.
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import lru_cache
 from typing import Callable, Iterable
 
 from .continuation import ShootingSolution, solve_by_continuation
@@ -78,7 +79,17 @@ def _solve_dimensionless(parameters: ShapeParameters, settings: SolverSettings,
     n_segments = settings.n_segments or default_segments(target)
     if start is not None and start.params.model != target.model:
         start = None
-    return solve_by_continuation(target, settings, n_segments, start)
+    # The shooting systems are small (<= ~250 unknowns): threaded BLAS only adds
+    # contention, which made solves up to 10x slower on a loaded 2-core machine.
+    with _blas_controller().limit(limits=1, user_api="blas"):
+        return solve_by_continuation(target, settings, n_segments, start)
+
+
+@lru_cache(maxsize=1)
+def _blas_controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _package(parameters: ShapeParameters, shooting: ShootingSolution) -> ShapeSolution:

@@ -104,13 +104,13 @@ def _scalar(array, name):
     return float(array)
 
 
-def _height(value, name="h", touching_allowed=True):
-    array = _positive(value, name)
+def _height(value, touching_allowed=True):
+    array = _positive(value, "h")
     top = _TOUCHING_SPHERES_HEIGHT
     if np.any(array > top) or (not touching_allowed and np.any(array == top)):
         bound = "<=" if touching_allowed else "<"
         raise ValueError(
-            f"`{name}` must be {bound} 4**(1/3) = {top:.6f} (two touching spheres), got {value!r}"
+            f"`h` must be {bound} 4**(1/3) = {top:.6f} (two touching spheres), got {value!r}"
         )
     return array
 
@@ -145,7 +145,9 @@ def _twice_cosine(h):
 
 
 def cap_radius(h):
-    """Radius of a spherical cap of height ``h`` holding half the volume (eqn:cap-volume-constraint_app).
+    """Radius of the spherical cap of height ``h`` holding half the volume.
+
+    Volume constraint eqn:cap-volume-constraint_app, pi h^2 (3 R - h) / 3 = 2 pi / 3.
 
     Parameters
     ----------
@@ -200,7 +202,9 @@ def cap_base_radius(h):
 
 
 def cap_height_from_angle(theta):
-    """Reduced height of the half-volume cap with contact angle ``theta`` (inverse of `cap_contact_angle`).
+    """Reduced height of the half-volume cap with contact angle ``theta``.
+
+    The inverse of `cap_contact_angle`.
 
     Parameters
     ----------

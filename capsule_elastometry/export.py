@@ -1,0 +1,301 @@
+"""Solved shapes as plain records, text reports and files.
+
+One table, `SCALARS`, names every scalar output of a `ShapeSolution` with its
+dimension and a description; the JSON record, the HDF5 file and the printed
+reports are all built from it, so a quantity added there appears everywhere
+with its unit.
+
+Units: every number is in the units of the input (any consistent system). The
+unit names given here assume SI input (lengths in m, tensions in N/m, bending
+modulus in N m): pressures are then in N m^-2 (Pa) and energies in N m (J).
+Angles are in radians.
+
+Every file is written through `write_atomically`: a reader never sees a
+half-written file, and a failed write leaves an existing file untouched.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+from typing import Callable, Iterable
+
+import numpy as np
+
+from . import __version__
+from .solution import CONTOUR_DIMENSIONS, ShapeSolution, si_unit
+
+#: dimension marker for angles (radians)
+ANGLE = "rad"
+
+#: scalar outputs: (name, dimension, description); dimension is (length power,
+#: tension power) or ANGLE; "energy/stretching" is the field stretching of the
+#: solution's `energy`
+SCALARS = (
+    ("height", (1, 0), "height h of the upper apex above the interface"),
+    ("contact_radius", (1, 0), "contact radius r(l)"),
+    ("contact_angle", ANGLE, "contact angle theta = psi^-(l) (kinked models)"),
+    ("effective_contact_angle", ANGLE, "effective contact angle theta_eff from h"),
+    ("edge_curvature", (-1, 0), "edge curvature kappa_s(l) (shell)"),
+    ("pressure", (-1, 1), "pressure p0 (Lagrange multiplier of the volume)"),
+    ("volume", (3, 0), "enclosed volume V"),
+    ("energy/stretching", (2, 1), "stretching energy"),
+    ("energy/bending", (2, 1), "bending energy"),
+    ("energy/surface", (2, 1), "surface energy gamma (A - A0)"),
+    ("adsorption_energy", (2, 1), "adsorption energy dE_soft"),
+    ("hard_adsorption_energy", (2, 1), "hard-sphere adsorption energy dE_hard = -sigma pi R0^2"),
+    ("adsorption_ratio", (0, 0), "dE_soft / dE_hard"),
+    ("lambda_s_range", (0, 0), "meridional stretch lambda_s (min, max)"),
+    ("lambda_phi_range", (0, 0), "hoop stretch lambda_phi (min, max)"),
+    ("min_tension", (0, 1), "smallest tension min(tau_s, tau_phi)"),
+)
+
+#: solver counters: (name, description); all dimensionless
+SOLVER_COUNTERS = (
+    ("residual_norm", "largest residual of the shooting conditions (dimensionless)"),
+    ("iterations", "Newton iterations of the last continuation step"),
+    ("continuation_steps", "continuation steps from the start shape"),
+    ("n_segments", "shooting segments per half contour"),
+)
+
+#: dimension of each input parameter (length power, tension power)
+PARAMETER_DIMENSIONS = {
+    "sigma": (0, 1), "gamma": (0, 1), "young": (0, 1), "bending": (2, 1), "poisson": (0, 0), "radius": (1, 0),
+}
+
+#: dimensionless groups: record key -> (printed label, field of `DimensionlessParameters`)
+DIMENSIONLESS_GROUPS = {
+    "sigma_over_tension_scale": ("sigma/T", "sigma"),
+    "gamma_over_tension_scale": ("gamma/T", "gamma"),
+    "bending_over_tension_scale_radius_squared": ("E_B/(T R0^2)", "bending"),
+}
+
+
+def unit_name(dimension) -> str:
+    """SI unit name of a dimension from `SCALARS` or `CONTOUR_DIMENSIONS` ('1' if dimensionless)."""
+    return ANGLE if dimension == ANGLE else si_unit(*dimension)
+
+
+def contour_units() -> dict:
+    """Contour field -> unit name (psi in radians)."""
+    return {name: ANGLE if name == "psi" else unit_name(dimension)
+            for name, dimension in CONTOUR_DIMENSIONS.items()}
+
+
+def parameter_units() -> dict:
+    """Input parameter -> unit name."""
+    return {name: unit_name(dimension) for name, dimension in PARAMETER_DIMENSIONS.items()}
+
+
+def tension_scale_name(model: str) -> str:
+    """Which input is the tension unit T of the dimensionless problem."""
+    return "gamma" if model == "liquid" else "young"
+
+
+def dimensionless_groups(parameters) -> dict:
+    """sigma/T, gamma/T and E_B/(T R0^2) under the keys of `DIMENSIONLESS_GROUPS`."""
+    reduced = parameters.dimensionless()
+    return {key: getattr(reduced, field) for key, (_, field) in DIMENSIONLESS_GROUPS.items()}
+
+
+def scalar_quantities(solution: ShapeSolution) -> dict:
+    """Flat name -> (value, unit) of every scalar output, solver counters included.
+
+    Names are those of `SCALARS`, ``dimensionless/<key>`` and ``solver/<name>``.
+    Values are as the solution holds them: NaN after a failure, None for a
+    quantity the model does not have (contact angle of a shell, edge curvature
+    of a kinked model), a (min, max) pair for the stretch ranges.
+    """
+    quantities = {}
+    for name, dimension, _ in SCALARS:
+        value = solution
+        for part in name.split("/"):
+            value = getattr(value, part)
+        quantities[name] = (value, unit_name(dimension))
+    for key, value in dimensionless_groups(solution.parameters).items():
+        quantities[f"dimensionless/{key}"] = (value, "1")
+    for name, _ in SOLVER_COUNTERS:
+        quantities[f"solver/{name}"] = (getattr(solution, name), "1")
+    return quantities
+
+
+def solution_record(solution: ShapeSolution) -> dict:
+    """JSON-ready description of one solution (plain floats; NaN and absent -> None).
+
+    Keys: model, parameters, converged, message, warnings, the scalars of
+    `SCALARS` (energy as an object with stretching, bending, surface),
+    dimensionless (sigma/T, gamma/T, E_B/(T R0^2) and which input is T),
+    solver (counters), software_version and units (the unit of every number,
+    with the same nesting). The contour is not included (see `hdf5_io`).
+    """
+    parameters = solution.parameters
+    quantities = scalar_quantities(solution)
+    record = {
+        "model": parameters.model,
+        "parameters": parameters.as_dict(),
+        "converged": bool(solution.success),
+        "message": str(solution.message),
+        "warnings": list(solution.warnings),
+        **_nest({name: value for name, (value, _) in quantities.items()}),
+        "software_version": __version__,
+        "units": {"parameters": parameter_units(), **_nest({name: unit for name, (_, unit) in quantities.items()})},
+    }
+    record["dimensionless"] = {"tension_scale": tension_scale_name(parameters.model), **record["dimensionless"]}
+    return _plain(record)
+
+
+def json_text(data) -> str:
+    """Strict JSON (no NaN) of records from `solution_record`, ending in a newline."""
+    return json.dumps(data, indent=2, allow_nan=False) + "\n"
+
+
+def write_json(path, data) -> None:
+    """Write `json_text(data)` to ``path`` atomically."""
+    text = json_text(data)
+
+    def write(temporary):
+        with open(temporary, "w", encoding="utf-8") as file:
+            file.write(text)
+
+    write_atomically(path, write)
+
+
+def write_atomically(path, write_function: Callable[[str], None]) -> None:
+    """Create ``path`` by writing a temporary file beside it and renaming it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to create or replace.
+    write_function : callable
+        Called with the temporary path (a str, in the same directory as
+        ``path``, already existing and empty); it writes the whole content there.
+
+    If ``write_function`` raises, the temporary file is removed, an existing
+    ``path`` is left untouched and the exception propagates. The new file gets
+    the permissions of the file it replaces, or the usual ones for a new file.
+    """
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
+    os.close(handle)
+    try:
+        write_function(temporary)
+        _flush_to_disk(temporary)
+        os.chmod(temporary, _new_file_mode(path))
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(temporary)
+        raise
+
+
+def format_summary(solution: ShapeSolution) -> str:
+    """Readable report of one solution: parameters, dimensionless groups, verdict, scalars, warnings."""
+    parameters = solution.parameters
+    units = parameter_units()
+    lines = [f"capsule-elastometry {__version__}: model {parameters.model}", "Parameters"]
+    for name, value in parameters.as_dict().items():
+        if name != "model":
+            lines.append(f"  {name:<10} {_number(value):>14}  {units[name]}")
+    lines.append(f"Dimensionless groups (T = {tension_scale_name(parameters.model)})")
+    for key, value in dimensionless_groups(parameters).items():
+        lines.append(f"  {DIMENSIONLESS_GROUPS[key][0]:<14} {_number(value):>14}")
+    lines.append(_verdict(solution))
+    if solution.success:
+        lines.append("Results")
+        quantities = scalar_quantities(solution)
+        for name, _, description in SCALARS:
+            value, unit = quantities[name]
+            if value is not None:
+                lines.append(f"  {name.replace('/', ' '):<24} {_number(value):>28}  {unit:<7} {description}")
+    if solution.warnings:
+        lines.append("Warnings")
+        lines.extend(f"  - {warning}" for warning in solution.warnings)
+    return "\n".join(lines)
+
+
+def format_table(solutions: Iterable[ShapeSolution]) -> str:
+    """One row per solution of a sweep, then the failures and warnings by sigma."""
+    solutions = list(solutions)
+    if not solutions:
+        return "(no solutions)"
+    model = solutions[0].parameters.model
+    angle = "edge_curvature" if model == "shell" else "contact_angle"
+    columns = ["height", "contact_radius", angle, "pressure", "adsorption_energy", "adsorption_ratio"]
+    units = {name: unit_name(dimension) for name, dimension, _ in SCALARS}
+    header = [f"sigma [{parameter_units()['sigma']}]", "converged"] + [f"{name} [{units[name]}]" for name in columns]
+    rows = [[_number(s.parameters.sigma), "yes" if s.success else "NO"]
+            + [_number(getattr(s, name)) if s.success else "-" for name in columns] for s in solutions]
+    widths = [max(len(row[i]) for row in [header] + rows) for i in range(len(header))]
+    lines = ["  ".join(cell.rjust(width) for cell, width in zip(row, widths)) for row in [header] + rows]
+    for solution in solutions:
+        label = f"sigma = {_number(solution.parameters.sigma)}"
+        if not solution.success:
+            lines.append(f"{label}: did not converge: {solution.message}")
+        lines.extend(f"{label}: warning: {warning}" for warning in solution.warnings)
+    return "\n".join(lines)
+
+
+def _verdict(solution: ShapeSolution) -> str:
+    counters = (f"residual {solution.residual_norm:.3g}, {solution.iterations} Newton iterations, "
+                f"{solution.continuation_steps} continuation steps, {solution.n_segments} segments")
+    if solution.success:
+        return f"Converged ({counters})"
+    return f"DID NOT CONVERGE: {solution.message}\n  ({counters}); no results"
+
+
+def _number(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_number(v) for v in value) + ")"
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return str(value)
+    return f"{float(value):.10g}"
+
+
+def _nest(flat: dict) -> dict:
+    """{'a/b': 1} -> {'a': {'b': 1}}, keeping the order of first appearance."""
+    nested = {}
+    for name, value in flat.items():
+        *groups, leaf = name.split("/")
+        target = nested
+        for group in groups:
+            target = target.setdefault(group, {})
+        target[leaf] = value
+    return nested
+
+
+def _plain(value):
+    """Recursively convert to JSON types: numpy scalars to Python, tuples to lists, non-finite to None."""
+    if isinstance(value, dict):
+        return {str(key): _plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(item) for item in value]
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    raise TypeError(f"cannot convert {type(value).__name__} to JSON")
+
+
+def _flush_to_disk(path: str) -> None:
+    # the rename is only atomic across a crash if the data reached the disk first
+    with open(path, "rb") as file:
+        os.fsync(file.fileno())
+
+
+def _new_file_mode(path: str) -> int:
+    with contextlib.suppress(FileNotFoundError):
+        return os.stat(path).st_mode & 0o7777
+    umask = os.umask(0)  # the umask can only be read by setting it
+    os.umask(umask)
+    return 0o666 & ~umask
