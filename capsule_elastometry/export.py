@@ -148,8 +148,8 @@ def solution_record(solution: ShapeSolution) -> dict:
 
 
 def json_text(data) -> str:
-    """Strict JSON (no NaN) of records from `solution_record`, ending in a newline."""
-    return json.dumps(data, indent=2, allow_nan=False) + "\n"
+    """Strict JSON of records from `solution_record` (NaN written as null), ending in a newline."""
+    return json.dumps(_plain(data), indent=2, allow_nan=False) + "\n"
 
 
 def write_json(path, data) -> None:

@@ -4,7 +4,8 @@ Layout (every dataset has a ``units`` attribute; unit names assume SI input,
 see `export`)::
 
     /                         attrs: software, software_version, created (UTC, ISO 8601),
-                                     command_line, n_solutions, solver_settings (JSON)
+                                     command_line, n_solutions, solver_settings (JSON),
+                                     input_hash (SHA-256 of the parameters and settings)
     /solution_000             attrs: model, sigma, gamma, young, bending, poisson, radius,
                                      parameter_units (JSON), tension_scale, converged,
                                      message, warnings (array of str)
@@ -24,6 +25,7 @@ contour group; its ``converged`` attribute is False and ``message`` says why.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import asdict, is_dataclass
 from datetime import datetime, timezone
@@ -51,12 +53,15 @@ def write_solutions_hdf5(path, solutions: Iterable[ShapeSolution], command_line:
     command_line : str, optional
         Recorded as the root attribute ``command_line``.
     settings : SolverSettings, optional
-        Recorded as the root attribute ``solver_settings`` (JSON).
+        Recorded as the root attribute ``solver_settings`` (JSON; null if not given).
     """
     import h5py
 
     solutions = list(solutions)
     created = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    settings_text = json.dumps(asdict(settings) if is_dataclass(settings) else settings, sort_keys=True)
+    inputs = json.dumps({"parameters": [s.parameters.as_dict() for s in solutions], "settings": settings_text},
+                        sort_keys=True)
 
     def write(temporary):
         with h5py.File(temporary, "w") as file:
@@ -65,8 +70,8 @@ def write_solutions_hdf5(path, solutions: Iterable[ShapeSolution], command_line:
             file.attrs["created"] = created
             file.attrs["command_line"] = command_line or ""
             file.attrs["n_solutions"] = len(solutions)
-            if settings is not None:
-                file.attrs["solver_settings"] = json.dumps(asdict(settings) if is_dataclass(settings) else settings)
+            file.attrs["solver_settings"] = settings_text
+            file.attrs["input_hash"] = hashlib.sha256(inputs.encode()).hexdigest()
             for index, solution in enumerate(solutions):
                 _write_solution(file.create_group(f"{GROUP_PREFIX}{index:03d}"), solution)
 

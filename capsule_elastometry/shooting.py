@@ -28,6 +28,7 @@ from .shape_equations import (
     LIQUID,
     MEMBRANE,
     MODEL_CODES,
+    MOMENT,
     N_STATE,
     PSI,
     R,
@@ -40,6 +41,8 @@ from .shape_equations import (
 
 HALF_VOLUME = 2.0 * math.pi / 3.0
 HALF_ARC = 0.5 * math.pi
+#: cap on the automatic segment count (E_B / tau down to ~1e-6)
+MAX_SEGMENTS = 128
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,7 @@ def default_segments(params: DimensionlessParameters) -> int:
         return 1
     tension = max(params.gamma + abs(params.sigma), 0.05)
     xi = min(math.sqrt(params.bending / tension), params.bending**0.25)
-    return int(min(48, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
+    return int(min(MAX_SEGMENTS, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
 
 
 class SymmetricShooting:
@@ -110,6 +113,13 @@ class SymmetricShooting:
         self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
         eps = settings.apex_offset
         self.nodes = np.linspace(eps, HALF_ARC, self.n_segments + 1)
+        # tension-like residuals are measured relative to the largest tension in play
+        self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
+        scales = np.where(np.isin(self.coupled, (TAU, SHEAR)), self.tension_ref, 1.0)
+        self.residual_scale = np.concatenate([np.tile(scales, self.n_segments - 1),
+                                              [self.tension_ref if self.model != SHELL else 1.0,
+                                               self.tension_ref if self.model == SHELL else 1.0]
+                                              + ([1.0] if self.model == SHELL else [])])
 
     # ---- unpacking -------------------------------------------------------
     def pressure_index(self) -> int:
@@ -201,7 +211,7 @@ class SymmetricShooting:
         else:
             first, second = 2.0 * p.gamma * math.cos(last[PSI]) - p.sigma, volume - HALF_VOLUME
         conditions = [first, second, volume - HALF_VOLUME] if self.model == SHELL else [first, second]
-        return np.concatenate([mismatch.ravel(), conditions])
+        return np.concatenate([mismatch.ravel(), conditions]) / self.residual_scale
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward-difference Jacobian, replaying the frozen meshes.
@@ -257,7 +267,9 @@ class SymmetricShooting:
         if j < self.n_apex:
             return 1.0
         entry = self.coupled[(j - self.n_apex) % len(self.coupled)]
-        return max(self.params.bending, 1e-6) if entry == 4 else 1.0
+        if entry == MOMENT:
+            return max(self.params.bending, 1e-6)
+        return self.tension_ref if entry in (TAU, SHEAR) else 1.0
 
     # ---- profile -----------------------------------------------------------
     def profile(self, x, meshes):

@@ -112,6 +112,28 @@ def test_liquid_lens_rejects_loads_without_a_lens(sigma_over_gamma):
         theory.liquid_lens_height(sigma_over_gamma)
 
 
+def test_cap_theory_tensions_and_pressure_by_hand():
+    # An independent route at h = 0.8: theta by arccos, R_B = R sin(theta), the Hookean
+    # law of eqn:constitutive-laws written out. Same arithmetic to rounding: 1e-13.
+    h, gamma, poisson = 0.8, 0.2, 0.4
+    radius = (2 / h**2 + h) / 3
+    theta = np.arccos(1 - h / radius)
+    stretch_s, stretch_phi = 2 * theta * radius / np.pi, radius * np.sin(theta)
+    compliance = 1 - poisson**2
+    tau_s = ((stretch_s - 1) + poisson * (stretch_phi - 1)) / (compliance * stretch_phi) + gamma
+    tau_phi = ((stretch_phi - 1) + poisson * (stretch_s - 1)) / (compliance * stretch_s) + gamma
+    assert theory.cap_theory_stretches(h) == pytest.approx((stretch_s, stretch_phi), rel=1e-13)
+    tensions = theory.cap_theory_tensions(h, gamma, poisson)
+    assert tensions == pytest.approx((tau_s, tau_phi), rel=1e-13)
+    # Laplace: p0 = kappa_s tau_s + kappa_phi tau_phi with both curvatures 1 / R.
+    assert theory.cap_theory_pressure(h, gamma, poisson) == pytest.approx(
+        (tau_s + tau_phi) / radius, rel=1e-13)
+    assert theory.cap_theory_load(h, gamma, poisson) == pytest.approx(
+        2 * tau_s * np.cos(theta), rel=1e-13)
+    # The paper's remark below eqn:spherical-strain_app: lambda_s < lambda_phi, tau_s < tau_phi.
+    assert stretch_s < stretch_phi and tau_s < tau_phi
+
+
 @pytest.mark.parametrize("poisson", [MONOTONE_POISSON, 0.3, 0.5, 0.9])
 def test_cap_theory_elastic_tension_is_non_negative_and_decreasing(poisson):
     # This is the monotonicity argument of cap_theory_height's docstring: with
@@ -215,7 +237,7 @@ def test_edge_curvature_round_trip_and_exponents():
 
 def test_prefactor_is_required():
     with pytest.raises(TypeError):
-        theory.edge_curvature(1e-15, 0.2, 0.01)  # pylint: disable=missing-kwoa
+        theory.edge_curvature(1e-15, 0.2, 0.01)
 
 
 @pytest.mark.parametrize("poisson", [0.0, 0.3, 0.5])
@@ -225,7 +247,8 @@ def test_moduli_from_thickness_are_consistent(poisson):
     bending, young = theory.moduli_from_curvature_and_thickness(
         kappa, thickness, sigma, poisson, prefactor=c)
     # The pair must satisfy both eqn:eb and eqn:EBkappa1; 1e-12 covers the fractional powers.
-    assert theory.thickness_from_moduli(bending, young, poisson) == pytest.approx(thickness, rel=1e-12)
+    thickness_again = theory.thickness_from_moduli(bending, young, poisson)
+    assert thickness_again == pytest.approx(thickness, rel=1e-12)
     assert theory.bending_from_curvature(kappa, young, sigma, prefactor=c) == pytest.approx(
         bending, rel=1e-12)
 

@@ -114,7 +114,11 @@ def default_layer_width(sigma, gamma, bending):
 
     Uses the smaller of ``sqrt(E_B / (sigma + gamma))`` (tension-dominated
     bending layer) and ``sqrt(E_B) / (6.4 sigma**(2/3))`` (inverse edge
-    curvature of the paper's scaling law), divided by 3.
+    curvature from the prefactor of the paper's eq. EBkappa1), divided by 3.
+    This is deliberately on the small side (the computed edge radius is
+    closer to ``sqrt(E_B) sigma**(-2/3)``): the logarithmic clustering of
+    :func:`rest_mesh` resolves every scale above the layer width equally
+    well, so too small a value only costs a few nodes.
 
     Parameters
     ----------
@@ -152,6 +156,8 @@ class ShellProblem:
         Poisson ratio ``nu``.
     nodes : ndarray
         Rest arc-length nodes from :func:`rest_mesh`.
+    target_volume : float, optional
+        Enclosed volume imposed on the whole capsule (default ``4 pi / 3``).
     """
 
     sigma: float
@@ -159,6 +165,7 @@ class ShellProblem:
     bending: float
     poisson: float
     nodes: np.ndarray
+    target_volume: float = VOLUME
 
     def __post_init__(self):
         self.h = np.diff(self.nodes)
@@ -366,7 +373,7 @@ def lagrangian_hessian(prob, x, pressure, block=256):
 def _kkt_residual(prob, x, pressure):
     """Stationarity and volume residuals."""
     return np.append(lagrangian_gradient(prob, x, pressure),
-                     volume(prob, x) - VOLUME)
+                     volume(prob, x) - prob.target_volume)
 
 
 def _newton_step(prob, x, pressure):
@@ -449,7 +456,7 @@ def is_local_minimum(prob, x, pressure):
 
 
 def project_to_volume(prob, x, tol=1e-14):
-    """Move ``x`` along the volume gradient until ``V = 4 pi / 3``.
+    """Move ``x`` along the volume gradient onto the target volume.
 
     Parameters
     ----------
@@ -465,7 +472,7 @@ def project_to_volume(prob, x, tol=1e-14):
     t = 0.0
     for _ in range(50):
         y = x + t * direction
-        excess = volume(prob, y) - VOLUME
+        excess = volume(prob, y) - prob.target_volume
         if abs(excess) < tol:
             break
         t -= excess / np.dot(volume_gradient(prob, y), direction)
@@ -566,7 +573,7 @@ def solve_with_continuation(prob, n_steps):
     converged = True
     for sigma in np.linspace(0.0, prob.sigma, n_steps + 1)[1:]:
         step = ShellProblem(sigma, prob.gamma, prob.bending, prob.poisson,
-                            prob.nodes)
+                            prob.nodes, prob.target_volume)
         x, pressure, ok, _ = solve_kkt(step, x, pressure)
         converged &= ok
     return x, pressure, converged

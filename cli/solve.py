@@ -1,0 +1,218 @@
+"""`capsule-solve`: the forward shape of a capsule at a liquid-liquid interface.
+
+A thin layer over `capsule_elastometry`: it parses options, calls the solver
+and the writers, and turns bad input into one line on stderr. Heavy modules
+(the numba-compiled solver, h5py, matplotlib) are imported inside `main` so
+that ``capsule-solve --help`` answers at once.
+
+Exit codes: 0 solved, 1 a solve did not converge (outputs still written),
+2 bad input or an output that cannot be written.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shlex
+
+import click
+
+EXIT_NOT_CONVERGED = 1
+EXIT_BAD_INPUT = 2
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+class InputError(click.ClickException):
+    """Bad input found after parsing: printed as one ``Error: ...`` line, exit code 2."""
+
+    exit_code = EXIT_BAD_INPUT
+
+
+class OneLineErrors(click.Command):
+    """A command whose usage errors print one line, without the usage text.
+
+    It also keeps the raw arguments in ``ctx.meta`` for the HDF5 file's
+    ``command_line`` attribute.
+    """
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        raw = list(args)
+        try:
+            context = super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as error:
+            # without ctx, click prints no usage text; some of its messages span lines
+            raise click.UsageError(" ".join(error.format_message().split())) from None
+        context.meta["command_line"] = shlex.join([info_name or "capsule-solve", *raw])
+        return context
+
+
+class SigmaValues(click.ParamType):
+    """One number, a list ``a,b,c`` or an inclusive range ``start:stop:count``.
+
+    Converts to a float for one number and to a tuple of floats for a list or
+    a range (a sweep, even of one value).
+    """
+
+    name = "SIGMA"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, (float, tuple)):
+            return value
+        text = str(value).strip()
+        if ":" in text:
+            return self._range(text, param, ctx)
+        if "," in text:
+            return tuple(self._number(item, param, ctx) for item in text.split(",") if item.strip())
+        return self._number(text, param, ctx)
+
+    def _range(self, text, param, ctx):
+        parts = text.split(":")
+        if len(parts) != 3:
+            self.fail(f"a range is start:stop:count, got {text!r}", param, ctx)
+        start, stop = (self._number(part, param, ctx) for part in parts[:2])
+        try:
+            count = int(parts[2])
+        except ValueError:
+            self.fail(f"the count of a range start:stop:count must be an integer, got {parts[2]!r}", param, ctx)
+        if count < 2:
+            self.fail(f"the count of a range start:stop:count must be at least 2, got {count}", param, ctx)
+        import numpy
+        return tuple(float(value) for value in numpy.linspace(start, stop, count))
+
+    def _number(self, text, param, ctx):
+        try:
+            number = float(text)
+        except ValueError:
+            self.fail(f"not a number: {text.strip()!r}", param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"must be finite, got {text.strip()!r}", param, ctx)
+        return number
+
+
+class OutputPath(click.ParamType):
+    """A file that can be created: its directory exists and is writable ('-' allowed if ``allow_dash``)."""
+
+    name = "FILE"
+
+    def __init__(self, allow_dash=False, suffixes=None):
+        self.allow_dash = allow_dash
+        self.suffixes = suffixes
+
+    def convert(self, value, param, ctx):
+        if self.allow_dash and value == "-":
+            return value
+        directory = os.path.dirname(os.path.abspath(value))
+        if os.path.isdir(value):
+            self.fail(f"{value!r} is a directory", param, ctx)
+        if not os.path.isdir(directory):
+            self.fail(f"directory {directory!r} does not exist", param, ctx)
+        if not os.access(directory, os.W_OK | os.X_OK) or (os.path.exists(value) and not os.access(value, os.W_OK)):
+            self.fail(f"cannot write {value!r}: permission denied", param, ctx)
+        if self.suffixes and os.path.splitext(value)[1].lower() not in self.suffixes:
+            self.fail(f"{value!r} must end in one of {', '.join(self.suffixes)}", param, ctx)
+        return value
+
+
+@click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("--model", required=True, type=click.Choice(["liquid", "membrane", "shell"]),
+              help="liquid (Laplace-Young), membrane (Hookean, no bending) or shell (Hookean with bending).")
+@click.option("--sigma", required=True, type=SigmaValues(),
+              help="Interface tension (load), N/m: a value, a list 0.1,0.2,0.5 or a range start:stop:count "
+                   "(inclusive, e.g. 0:1:21) solved by continuation.")
+@click.option("--gamma", type=float, default=0.0, show_default=True, help="Capsule-liquid surface tension, N/m.")
+@click.option("--young", type=float, default=0.0, help="2D Young's modulus Y_2D, N/m (membrane, shell).")
+@click.option("--bending", type=float, default=0.0, help="Bending modulus E_B, N m (shell).")
+@click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio, in (-1, 1).")
+@click.option("--radius", type=float, default=1.0, show_default=True, help="Rest radius R0, m.")
+@click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the results as JSON ('-': stdout).")
+@click.option("--hdf5", "hdf5_path", type=OutputPath(), help="Write contours and scalars to an HDF5 file.")
+@click.option("--plot", "plot_path", type=OutputPath(suffixes=PLOT_SUFFIXES),
+              help="Draw the profiles (PNG, PDF or SVG).")
+@click.option("--quiet", "-q", is_flag=True, help="No summary or progress bar (failures still reported on stderr).")
+@click.pass_context
+def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, hdf5_path, plot_path, quiet):
+    """Solve the shape of a capsule adsorbed at a liquid-liquid interface.
+
+    Any consistent units (SI by convention); with --radius 1 --young 1 all is
+    dimensionless. Example:
+
+        capsule-solve --model shell --sigma 0.5 --gamma 0.1 --young 1 --bending 1e-3
+    """
+    from capsule_elastometry import export
+    from capsule_elastometry.parameters import ShapeParameters
+
+    sweep = isinstance(sigma, tuple)
+    sigmas = sigma if sweep else (sigma,)
+    try:
+        points = [ShapeParameters(model, value, gamma=gamma, young=young, bending=bending,
+                                  poisson=poisson, radius=radius) for value in sigmas]
+    except ValueError as error:
+        raise InputError(_option_names(str(error))) from None
+    if not points:
+        raise InputError("--sigma: no values given")
+
+    from capsule_elastometry.solver import SolverSettings, solve_shape, solve_sweep
+
+    settings = SolverSettings()
+    report = click.get_text_stream("stderr") if json_path == "-" else click.get_text_stream("stdout")
+    if sweep:
+        solutions = _sweep(points[0], sigmas, settings, solve_sweep, quiet)
+    else:
+        solutions = [solve_shape(points[0], settings)]
+    if not quiet:
+        click.echo(export.format_table(solutions) if sweep else export.format_summary(solutions[0]), file=report)
+
+    _write_outputs(solutions, sweep, settings, ctx.meta.get("command_line"), json_path, hdf5_path, plot_path,
+                   report, quiet)
+    failed = sum(not solution.success for solution in solutions)
+    if failed:
+        if quiet:
+            what = solutions[0].message if not sweep else f"{failed} of {len(solutions)} points"
+            click.echo(f"capsule-solve: did not converge: {what}", err=True)
+        ctx.exit(EXIT_NOT_CONVERGED)
+
+
+def _sweep(parameters, sigmas, settings, solve_sweep, quiet):
+    if quiet:
+        return solve_sweep(parameters, sigmas, settings)
+    with click.progressbar(length=len(sigmas), label=f"Solving {len(sigmas)} values of sigma",
+                           file=click.get_text_stream("stderr"),
+                           item_show_func=lambda s: None if s is None else f"sigma = {s.parameters.sigma:.4g}") as bar:
+        return solve_sweep(parameters, sigmas, settings, progress=lambda solution: bar.update(1, solution))
+
+
+def _write_outputs(solutions, sweep, settings, command_line, json_path, hdf5_path, plot_path, report, quiet):
+    from capsule_elastometry import export
+
+    records = [export.solution_record(solution) for solution in solutions]
+    data = records if sweep else records[0]
+    if json_path == "-":
+        click.echo(export.json_text(data), nl=False)
+    elif json_path:
+        _write(json_path, "JSON", lambda: export.write_json(json_path, data), report, quiet)
+    if hdf5_path:
+        from capsule_elastometry.hdf5_io import write_solutions_hdf5
+        _write(hdf5_path, "HDF5", lambda: write_solutions_hdf5(hdf5_path, solutions, command_line, settings),
+               report, quiet)
+    if plot_path:
+        from capsule_elastometry.plotting import plot_profiles
+        _write(plot_path, "plot", lambda: plot_profiles(solutions, plot_path), report, quiet)
+
+
+def _write(path, what, write, report, quiet):
+    try:
+        write()
+    except OSError as error:
+        raise InputError(f"cannot write {what} file {path!r}: {error.strerror or error}") from None
+    if not quiet:
+        click.echo(f"wrote {what}: {path}", file=report)
+
+
+def _option_names(message: str) -> str:
+    """Name options as typed: `young` -> --young."""
+    return re.sub(r"`(\w+)`", lambda match: f"--{match.group(1)}", message.splitlines()[0])
+
+
+if __name__ == "__main__":
+    main()
