@@ -43,6 +43,7 @@ HALF_VOLUME = 2.0 * math.pi / 3.0
 HALF_ARC = 0.5 * math.pi
 #: cap on the automatic segment count (E_B / tau down to ~1e-6)
 MAX_SEGMENTS = 128
+MEMBRANE_SEGMENTS = 4
 
 
 @dataclass(frozen=True)
@@ -83,10 +84,15 @@ def default_segments(params: DimensionlessParameters) -> int:
     A shell under tension tau has a bending boundary layer of width
     xi = sqrt(E_B / tau), and the shape equations carry modes growing like
     exp(s / xi). Segments of length ~ 5 xi keep the growth per segment near
-    e^5 ~ 150, which Newton's method handles comfortably.
+    e^5 ~ 150, which Newton's method handles comfortably. A membrane at small
+    tension (gamma -> 0, small sigma) is similarly sensitive to its apex values
+    (shooting Jacobian entries ~1e4 at gamma = 0, sigma = 0.05): four segments
+    made every load of a sweep sigma = 0.01 ... 2 converge where one failed.
     """
-    if params.model != "shell":
+    if params.model == "liquid":
         return 1
+    if params.model == "membrane":
+        return MEMBRANE_SEGMENTS
     tension = max(params.gamma + abs(params.sigma), 0.05)
     xi = min(math.sqrt(params.bending / tension), params.bending**0.25)
     return int(min(MAX_SEGMENTS, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
