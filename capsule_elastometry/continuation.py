@@ -29,6 +29,8 @@ class ShootingSolution:
     problem: SymmetricShooting
     outcome: NewtonOutcome
     continuation_steps: int
+    #: (params, unknowns) of the solution this one was continued from, for a secant predictor
+    predecessor: tuple | None = None
 
     @property
     def success(self) -> bool:
@@ -86,27 +88,49 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
     From the sphere the path runs first in sigma (at the starting gamma), then
     in gamma to the target value.
     """
+    jacobian, predecessor = None, None
     if start is None:
         easy = start_parameters(target)
         problem = SymmetricShooting(easy, settings, n_segments)
         x = sphere_unknowns(problem)
         waypoints = [easy, easy.replace(sigma=target.sigma), target]
+        history = [(0.0, x)]
     else:
         problem = SymmetricShooting(start.params, settings, n_segments)
         x = _transfer(start, problem)
         waypoints = [start.params, target]
+        history = _warm_history(start, target, x)
+        if start.problem.n_segments == n_segments:
+            jacobian = start.outcome.jacobian
+            predecessor = (start.params, start.outcome.x)
     total_steps = 0
     outcome = None
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         if a == b and outcome is not None:
             continue  # nothing to walk (the sphere is not solved for itself)
-        outcome, steps = _continue_leg(a, b, x, settings, n_segments)
+        outcome, steps = _continue_leg(a, b, history, settings, n_segments, jacobian)
         total_steps += steps
         if not outcome.success:
             break
-        x = outcome.x
+        history, jacobian = [(0.0, outcome.x)], outcome.jacobian
     final_problem = SymmetricShooting(target, settings, n_segments)
-    return ShootingSolution(target, final_problem, outcome, total_steps)
+    return ShootingSolution(target, final_problem, outcome, total_steps, predecessor)
+
+
+def _warm_history(start: ShootingSolution, target: DimensionlessParameters, x: np.ndarray) -> list:
+    """Points (t, x) behind a warm start on the path start -> target, for the secant.
+
+    The solution before ``start`` is used when the three points differ in sigma only.
+    """
+    history = [(0.0, x)]
+    if start.predecessor is None or start.params.sigma == target.sigma:
+        return history
+    params, unknowns = start.predecessor
+    same_path = all(p.replace(sigma=start.params.sigma) == start.params for p in (params, target))
+    if not same_path or unknowns.shape != x.shape or params.sigma == start.params.sigma:
+        return history
+    t_previous = (params.sigma - start.params.sigma) / (target.sigma - start.params.sigma)
+    return [(t_previous, unknowns), (0.0, x)]
 
 
 def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray:
@@ -118,16 +142,16 @@ def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray
     return problem.unknowns_from_profile(s0, states, start.outcome.x[: old.n_apex])
 
 
-def _continue_leg(a, b, x, settings, n_segments):
+def _continue_leg(a, b, history, settings, n_segments, jacobian=None):
     """Walk t from 0 to 1 on the path a -> b with an adaptive step.
 
-    ``x`` is taken as the solution at t = 0 (it is only solved for when a == b).
+    ``history`` holds converged points (t, x), the last one at t = 0 (it is only
+    solved for when a == b); ``jacobian`` approximates the shooting Jacobian there.
     Returns the outcome at t = 1 (or the first failure) and the number of steps.
     """
     if a == b:
-        return newton(SymmetricShooting(b, settings, n_segments), x), 1
-    history = [(0.0, x)]  # converged points (t, x) for the secant predictor
-    t, dt, steps, jacobian = 0.0, 1.0, 0, None
+        return newton(SymmetricShooting(b, settings, n_segments), history[-1][1], jacobian=jacobian), 1
+    t, dt, steps = 0.0, 1.0, 0
     while True:
         t_new = min(1.0, t + dt)
         problem = SymmetricShooting(interpolate(a, b, t_new), settings, n_segments)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import integrator as integ
+from . import segment_kernels as kernels
 from .parameters import DimensionlessParameters
 from .shape_equations import (
     COUPLED,
@@ -43,6 +44,7 @@ HALF_VOLUME = 2.0 * math.pi / 3.0
 HALF_ARC = 0.5 * math.pi
 #: cap on the automatic segment count (E_B / tau down to ~1e-6)
 MAX_SEGMENTS = 128
+#: shooting segments of a membrane with gamma < 0.1 Y_2D
 MEMBRANE_SEGMENTS = 4
 
 
@@ -85,14 +87,15 @@ def default_segments(params: DimensionlessParameters) -> int:
     xi = sqrt(E_B / tau), and the shape equations carry modes growing like
     exp(s / xi). Segments of length ~ 5 xi keep the growth per segment near
     e^5 ~ 150, which Newton's method handles comfortably. A membrane at small
-    tension (gamma -> 0, small sigma) is similarly sensitive to its apex values
-    (shooting Jacobian entries ~1e4 at gamma = 0, sigma = 0.05): four segments
-    made every load of a sweep sigma = 0.01 ... 2 converge where one failed.
+    gamma is similarly sensitive to its apex values (shooting Jacobian entries
+    ~1e4 at gamma = 0, sigma = 0.05): four segments made every load from
+    sigma = 0.01 to 2 converge where one failed, while for gamma >= 0.1 a single
+    segment converges from the sphere in one step and is cheaper.
     """
     if params.model == "liquid":
         return 1
     if params.model == "membrane":
-        return MEMBRANE_SEGMENTS
+        return MEMBRANE_SEGMENTS if params.gamma < 0.1 else 1
     tension = max(params.gamma + abs(params.sigma), 0.05)
     xi = min(math.sqrt(params.bending / tension), params.bending**0.25)
     return int(min(MAX_SEGMENTS, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
@@ -137,68 +140,65 @@ class SymmetricShooting:
         p = self.params
         return np.array([x[self.pressure_index()], p.gamma, p.bending, p.poisson])
 
-    def segment_bounds(self, x: np.ndarray, k: int) -> tuple[float, float]:
-        """Rest arc-length interval of segment k (the liquid's end is the unknown l)."""
-        if self.model == LIQUID:
-            return self.settings.apex_offset, float(x[1])
-        return float(self.nodes[k]), float(self.nodes[k + 1])
+    def bounds(self, x: np.ndarray) -> np.ndarray:
+        """Rest arc-length interval of every segment, shape (n_segments, 2).
 
-    def segment_start(self, x: np.ndarray, k: int, par: np.ndarray) -> np.ndarray:
-        """Initial state of segment k: the apex series, or the node unknowns."""
-        if k == 0:
-            stretch0 = x[0] if self.model != LIQUID else 1.0
-            curvature0 = x[1] if self.model == SHELL else 0.0
-            return apex_state(self.model, stretch0, curvature0, par, self.settings.apex_offset)
-        y0 = np.zeros(N_STATE)
-        n_c = len(self.coupled)
-        start = self.n_apex + n_c * (k - 1)
-        y0[self.coupled] = x[start:start + n_c]
-        return y0
+        The liquid's single segment ends at the unknown arc length l.
+        """
+        if self.model == LIQUID:
+            return np.array([[self.settings.apex_offset, float(x[1])]])
+        return np.column_stack([self.nodes[:-1], self.nodes[1:]])
+
+    def starts(self, x: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """Initial states of all segments, shape (n_segments, N_STATE)."""
+        return kernels.segment_starts(self.model, x, self.n_apex, self.coupled, self.n_segments, par,
+                                      self.settings.apex_offset)
 
     # ---- integration -----------------------------------------------------
-    def integrate_segment(self, x, k, par, mesh=None):
-        """Integrate segment k adaptively, or replay ``mesh`` on the compiled path.
-
-        The scipy reference path always integrates adaptively.
-
-        Returns
-        -------
-        mesh : ndarray, states : ndarray of shape (len(mesh), N_STATE), ok : bool
-        """
-        y0 = self.segment_start(x, k, par)
-        s_start, s_end = self.segment_bounds(x, k)
-        st = self.settings
-        if mesh is not None and st.integrator == "compiled":
-            mesh = _stretch_mesh(mesh, s_start, s_end)
-            states = integ.integrate_on_mesh(self.model, par, y0, mesh)
-            return mesh, states, bool(np.all(np.isfinite(states[-1])))
-        if st.integrator == "scipy":
-            mesh, states, status = integ.integrate_scipy(self.model, par, y0, s_start, s_end, st.rtol, st.atol)
-        else:
-            mesh, states, status = integ.integrate_adaptive(
-                self.model, par, y0, s_start, s_end, st.rtol, st.atol, st.max_steps)
-        ok = status == integ.OK and bool(np.all(np.isfinite(states[-1])))
-        return mesh, states, ok
-
     def evaluate(self, x, meshes=None):
-        """Residuals at x, integrating adaptively (meshes None) or on given meshes.
+        """Residuals at x, integrating adaptively (meshes None) or replaying ``meshes``.
+
+        ``meshes`` is the pair (flat mesh, offsets) that an adaptive evaluation
+        returns; the scipy reference path always integrates adaptively.
 
         Returns
         -------
         residual : ndarray or None (None if the integration left the physical domain)
         ends : ndarray of shape (n_segments, N_STATE), end state of every segment
-        meshes : list of meshes per segment
+        meshes : (ndarray, ndarray of int)
         """
         par = self.par(x)
-        ends, new_meshes = [], []
+        starts, bounds = self.starts(x, par), self.bounds(x)
+        st = self.settings
+        if st.integrator == "scipy":
+            ends, meshes, ok = self._evaluate_scipy(par, starts, bounds)
+        elif meshes is None:
+            ends, flat, offsets, ok = kernels.integrate_segments_adaptive(
+                self.model, par, starts, bounds, st.rtol, st.atol, st.max_steps)
+            meshes = (flat, offsets)
+        else:
+            ends, ok = kernels.integrate_segments_on_mesh(self.model, par, starts, bounds, *meshes)
+        if not ok:
+            return None, None, None
+        return self.residual(x, ends), ends, meshes
+
+    def _evaluate_scipy(self, par, starts, bounds):
+        st = self.settings
+        ends, parts = np.empty_like(starts), []
         for k in range(self.n_segments):
-            mesh, states, ok = self.integrate_segment(x, k, par, None if meshes is None else meshes[k])
-            if not ok:
-                return None, None, None
-            ends.append(states[-1])
-            new_meshes.append(mesh)
-        ends = np.array(ends)
-        return self.residual(x, ends), ends, new_meshes
+            mesh, states, status = integ.integrate_scipy(self.model, par, starts[k], bounds[k, 0], bounds[k, 1],
+                                                         st.rtol, st.atol)
+            if status != integ.OK:
+                return None, None, False
+            ends[k] = states[-1]
+            parts.append(mesh)
+        offsets = np.concatenate([[0], np.cumsum([part.size for part in parts])])
+        return ends, (np.concatenate(parts), offsets), True
+
+    def segment_mesh(self, meshes, k, bounds) -> np.ndarray:
+        """Mesh of segment k mapped onto its (possibly moved) bounds."""
+        flat, offsets = meshes
+        return kernels.stretch_mesh(flat[offsets[k]:offsets[k + 1]], bounds[k, 0], bounds[k, 1])
 
     def residual(self, x, ends) -> np.ndarray:
         """Continuity mismatches at inner nodes followed by the end conditions.
@@ -230,26 +230,23 @@ class SymmetricShooting:
         steps = np.array([1e-7 * max(abs(x[j]), self._typical(j)) for j in range(self.n_unknowns)])
         moved = [self._segments_moved_by(j) for j in range(self.n_unknowns)]
         perturbed_ends = {}
-        if self.settings.integrator == "compiled" and self.model != LIQUID:
-            for k in range(self.n_segments):
-                columns = [j for j in range(self.n_unknowns) if k in moved[j]]
-                starts, pars = [], []
-                for j in columns:
-                    xp = x.copy()
-                    xp[j] += steps[j]
-                    par = self.par(xp)
-                    starts.append(self.segment_start(xp, k, par))
-                    pars.append(par)
-                batch = integ.integrate_batch_on_mesh(self.model, np.array(pars), np.array(starts), meshes[k])
-                for j, end in zip(columns, batch):
-                    perturbed_ends[j, k] = end
-        else:
-            for j in range(self.n_unknowns):
+        for k in range(self.n_segments):
+            columns = [j for j in range(self.n_unknowns) if k in moved[j]]
+            starts, pars, bounds = [], [], None
+            for j in columns:
                 xp = x.copy()
                 xp[j] += steps[j]
                 par = self.par(xp)
-                for k in moved[j]:
-                    perturbed_ends[j, k] = self.integrate_segment(xp, k, par, meshes[k])[1][-1]
+                starts.append(self.starts(xp, par)[k])
+                pars.append(par)
+                bounds = self.bounds(xp)
+            if self.settings.integrator == "scipy" or self.model == LIQUID:
+                batch = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
+            else:
+                batch = integ.integrate_batch_on_mesh(self.model, np.array(pars), np.array(starts),
+                                                      self.segment_mesh(meshes, k, bounds))
+            for j, end in zip(columns, batch):
+                perturbed_ends[j, k] = end
         jac = np.empty((self.n_unknowns, self.n_unknowns))
         for j in range(self.n_unknowns):
             xp = x.copy()
@@ -259,6 +256,18 @@ class SymmetricShooting:
                 column_ends[k] = perturbed_ends[j, k]
             jac[:, j] = (self.residual(xp, column_ends) - base) / steps[j]
         return jac
+
+    def _end_of(self, x, j, step, k, meshes):
+        """End state of segment k with unknown j moved by step (one trajectory)."""
+        xp = x.copy()
+        xp[j] += step
+        par = self.par(xp)
+        bounds = self.bounds(xp)
+        if self.settings.integrator == "scipy":
+            return integ.integrate_scipy(self.model, par, self.starts(xp, par)[k], bounds[k, 0], bounds[k, 1],
+                                         self.settings.rtol, self.settings.atol)[1][-1]
+        return integ.integrate_on_mesh(self.model, par, self.starts(xp, par)[k],
+                                       self.segment_mesh(meshes, k, bounds))[-1]
 
     def _segments_moved_by(self, j: int) -> tuple:
         """Segments whose integration depends on unknown j."""
@@ -286,11 +295,17 @@ class SymmetricShooting:
         s0 : ndarray of shape (N,), states : ndarray of shape (N, N_STATE)
         """
         par = self.par(x)
+        starts, bounds = self.starts(x, par), self.bounds(x)
         s_parts, y_parts = [], []
         offset = np.zeros(N_STATE)
+        st = self.settings
         for k in range(self.n_segments):
-            mesh, states, _ = self.integrate_segment(x, k, par, meshes[k])
-            states = states.copy()
+            if st.integrator == "scipy":
+                mesh, states, _ = integ.integrate_scipy(self.model, par, starts[k], bounds[k, 0], bounds[k, 1],
+                                                        st.rtol, st.atol)
+            else:
+                mesh = self.segment_mesh(meshes, k, bounds)
+                states = integ.integrate_on_mesh(self.model, par, starts[k], mesh)
             states[:, self.integrals] += offset[self.integrals]
             offset = states[-1].copy()
             keep = slice(0, None) if k == 0 else slice(1, None)
@@ -309,21 +324,12 @@ class SymmetricShooting:
         return x
 
 
-def _stretch_mesh(mesh, s_start, s_end):
-    """Map a mesh affinely onto [s_start, s_end] (identity if it already spans it)."""
-    if mesh[0] == s_start and mesh[-1] == s_end:
-        return mesh
-    scaled = s_start + (mesh - mesh[0]) * ((s_end - s_start) / (mesh[-1] - mesh[0]))
-    scaled[-1] = s_end
-    return scaled
-
-
 @dataclass
 class NewtonOutcome:
     """Result of one Newton solve on the shooting residuals."""
 
     x: np.ndarray
-    meshes: list | None
+    meshes: tuple | None
     success: bool
     message: str
     iterations: int

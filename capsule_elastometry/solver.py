@@ -76,13 +76,25 @@ def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: 
 def _solve_dimensionless(parameters: ShapeParameters, settings: SolverSettings,
                          start: ShootingSolution | None) -> ShootingSolution:
     target = parameters.dimensionless()
-    n_segments = settings.n_segments or default_segments(target)
     if start is not None and start.params.model != target.model:
         start = None
+    n_segments = settings.n_segments or _segments_for(target, start)
     # The shooting systems are small (<= ~250 unknowns): threaded BLAS only adds
     # contention, which made solves up to 10x slower on a loaded 2-core machine.
     with _blas_controller().limit(limits=1, user_api="blas"):
         return solve_by_continuation(target, settings, n_segments, start)
+
+
+def _segments_for(target, start) -> int:
+    """Default segment count, kept from a warm start unless the target needs many more.
+
+    Keeping the count lets a continuation reuse the previous Jacobian and
+    extrapolate the unknowns (the heuristic count changes with sigma).
+    """
+    needed = default_segments(target)
+    if start is not None and needed <= 1.5 * start.problem.n_segments:
+        return start.problem.n_segments
+    return needed
 
 
 @lru_cache(maxsize=1)
