@@ -235,9 +235,11 @@ def test_edge_curvature_round_trip_and_exponents():
         kappa / 2, rel=CLOSED_FORM_RTOL)
 
 
-def test_prefactor_is_required():
-    with pytest.raises(TypeError):
-        theory.edge_curvature(1e-15, 0.2, 0.01)
+def test_prefactor_defaults_to_the_measured_one():
+    default = theory.edge_curvature(1e-15, 0.2, 0.01)
+    measured = theory.edge_curvature(1e-15, 0.2, 0.01, prefactor=theory.MEASURED_CURVATURE_PREFACTOR)
+    assert default == measured
+    assert theory.edge_curvature(1e-15, 0.2, 0.01, prefactor=theory.PAPER_CURVATURE_PREFACTOR) > default
 
 
 @pytest.mark.parametrize("poisson", [0.0, 0.3, 0.5])
