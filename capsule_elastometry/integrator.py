@@ -1,44 +1,34 @@
 """Integrators for the shape equations.
 
-The compiled path is an adaptive Dormand-Prince 5(4) Runge-Kutta method
-(Dormand & Prince 1980; the tableau below is data, the stepping code knows
-nothing of its numbers). Every adaptive run returns its mesh of accepted steps;
-`integrate_on_mesh` replays exactly that step sequence, so finite-difference
-Jacobians of the shooting residuals are smooth (no step-size jitter).
+The compiled path is an adaptive explicit Runge-Kutta method of order 8, the
+Dormand-Prince DOP853 tableau with its combined 5th/3rd-order error estimate
+(Hairer, Norsett & Wanner, Solving ODEs I, sec. II.10). The tableau is data,
+taken from scipy at import; the stepping code here knows nothing of its numbers.
+At the tolerances the shooting needs (rtol ~1e-10) the 8th order takes about
+a fifth of the steps of a 5th-order method. Every adaptive run returns its mesh
+of accepted steps; `integrate_on_mesh` replays exactly that step sequence, so
+finite-difference Jacobians of the shooting residuals are smooth (no step-size
+jitter).
 
-The reference path (`integrate_scipy`) uses scipy's DOP853 on the plain Python
-version of the right-hand side and shares no integration code with the compiled
-path; the tests compare the two.
+The reference path (`integrate_scipy`) runs scipy's own DOP853 implementation
+on the plain Python version of the right-hand side; it shares no integration
+code with the compiled path (only the published coefficients), and the tests
+compare the two.
 """
 
 import numpy as np
 from numba import njit
+from scipy.integrate._ivp import dop853_coefficients as _tableau
 
 from .shape_equations import N_STATE, rhs
 
-# Dormand-Prince 5(4) tableau: nodes C, coefficients A, 5th-order weights B (the
-# last row of A, first-same-as-last), and error weights E = B - B_hat (4th order).
-C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0, 0.0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0, 0.0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0, 0.0],
-    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0],
-])
-E = np.array([
-    35 / 384 - 5179 / 57600,
-    0.0,
-    500 / 1113 - 7571 / 16695,
-    125 / 192 - 393 / 640,
-    -2187 / 6784 + 92097 / 339200,
-    11 / 84 - 187 / 2100,
-    -1 / 40,
-])
-ORDER = 5
-N_STAGES = 7
+N_STAGES = _tableau.N_STAGES  # 12 stages; stage 12 is f at the new point (reused next step)
+A = np.ascontiguousarray(_tableau.A[:N_STAGES, :N_STAGES])
+B = np.ascontiguousarray(_tableau.B)
+C = np.ascontiguousarray(_tableau.C[:N_STAGES])
+E5 = np.ascontiguousarray(_tableau.E5)  # weights of the 5th-order error estimate (13 stages)
+E3 = np.ascontiguousarray(_tableau.E3)  # weights of the 3rd-order error estimate
+ERROR_EXPONENT = -1.0 / 8.0
 
 #: integration status codes
 OK, TOO_MANY_STEPS, STEP_UNDERFLOW = 0, 1, 2
@@ -52,7 +42,7 @@ STATUS_MESSAGES = {
 
 @njit(cache=True, error_model="numpy")
 def _stages(model, par, s, y, h, k, y_new):
-    """Fill stages k[1:] (k[0] = f(s, y) given) and write the 5th-order y_new."""
+    """Fill stages k[1:N_STAGES] (k[0] = f(s, y) given), write y_new, and k[N_STAGES] = f(s + h, y_new)."""
     n = y.size
     for stage in range(1, N_STAGES):
         for i in range(n):
@@ -61,24 +51,45 @@ def _stages(model, par, s, y, h, k, y_new):
                 acc += A[stage, j] * k[j, i]
             y_new[i] = y[i] + h * acc
         rhs(model, s + C[stage] * h, y_new, par, k[stage])
+    for i in range(n):
+        acc = 0.0
+        for j in range(N_STAGES):
+            acc += B[j] * k[j, i]
+        y_new[i] = y[i] + h * acc
+    rhs(model, s + h, y_new, par, k[N_STAGES])
 
 
 @njit(cache=True, error_model="numpy")
 def _error_norm(y, y_new, k, h, rtol, atol):
-    total = 0.0
+    """DOP853's error measure: |h| e5^2 / sqrt(n (e5^2 + 0.01 e3^2)) in scaled norms."""
+    e5_squared = 0.0
+    e3_squared = 0.0
     n = y.size
     for i in range(n):
-        err = 0.0
-        for j in range(N_STAGES):
-            err += E[j] * k[j, i]
+        err5 = 0.0
+        err3 = 0.0
+        for j in range(N_STAGES + 1):
+            err5 += E5[j] * k[j, i]
+            err3 += E3[j] * k[j, i]
         scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
-        total += (h * err / scale) ** 2
-    return np.sqrt(total / n)
+        e5_squared += (err5 / scale) ** 2
+        e3_squared += (err3 / scale) ** 2
+    if e5_squared == 0.0 and e3_squared == 0.0:
+        return 0.0
+    return abs(h) * e5_squared / np.sqrt(n * (e5_squared + 0.01 * e3_squared))
+
+
+@njit(cache=True, error_model="numpy")
+def _grown(buffer, capacity):
+    """Copy of ``buffer`` with room for ``capacity`` rows."""
+    bigger = np.empty((capacity,) + buffer.shape[1:])
+    bigger[: buffer.shape[0]] = buffer
+    return bigger
 
 
 @njit(cache=True, error_model="numpy")
 def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
-    """Adaptive Dormand-Prince integration from s_start to s_end.
+    """Adaptive DOP853 integration from s_start to s_end.
 
     Returns
     -------
@@ -90,9 +101,10 @@ def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
         OK, TOO_MANY_STEPS or STEP_UNDERFLOW.
     """
     span = s_end - s_start
-    s_out = np.empty(max_steps + 1)
-    y_out = np.empty((max_steps + 1, N_STATE))
-    k = np.empty((N_STAGES, N_STATE))
+    capacity = 64  # output buffers grow by doubling: most segments take < 30 steps
+    s_out = np.empty(capacity)
+    y_out = np.empty((capacity, N_STATE))
+    k = np.empty((N_STAGES + 1, N_STATE))
     y = y0.copy()
     y_new = np.empty(N_STATE)
     s = s_start
@@ -112,16 +124,20 @@ def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
             s = s_end if h == s_end - s else s + h
             y[:] = y_new
             count += 1
+            if count == capacity:
+                capacity *= 2
+                s_out = _grown(s_out, capacity)
+                y_out = _grown(y_out, capacity)
             s_out[count] = s
             y_out[count] = y
             if s == s_end:
                 return s_out[: count + 1], y_out[: count + 1], OK
-            k[0] = k[N_STAGES - 1]
-            factor = 5.0 if err == 0.0 else min(5.0, 0.9 * err ** (-1.0 / ORDER))
+            k[0] = k[N_STAGES]
+            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** ERROR_EXPONENT)
             h *= max(factor, 0.2)
         else:
             # err is NaN for a state outside the physical domain: shrink hard
-            factor = 0.25 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1.0 / ORDER))
+            factor = 0.25 if not np.isfinite(err) else max(0.2, 0.9 * err ** ERROR_EXPONENT)
             h *= factor
             if h < 1e-13 * span:
                 return s_out[: count + 1], y_out[: count + 1], STEP_UNDERFLOW
@@ -130,14 +146,14 @@ def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
 
 @njit(cache=True, error_model="numpy")
 def integrate_on_mesh(model, par, y0, mesh):
-    """Replay the Dormand-Prince step sequence of ``mesh`` without step control.
+    """Replay the step sequence of ``mesh`` without step control.
 
     Returns
     -------
     ndarray of shape (len(mesh), N_STATE)
         States on the mesh (NaN from the first unphysical state on).
     """
-    k = np.empty((N_STAGES, N_STATE))
+    k = np.empty((N_STAGES + 1, N_STATE))
     y_out = np.empty((mesh.size, N_STATE))
     y_out[0] = y0
     y_new = np.empty(N_STATE)

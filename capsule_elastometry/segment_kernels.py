@@ -96,3 +96,34 @@ def integrate_segments_on_mesh(model, par, starts, bounds, mesh, offsets):
         if not _all_finite(ends[k]):
             return ends, False
     return ends, True
+
+
+@njit(cache=True, error_model="numpy")
+def profile_on_mesh(model, par, starts, bounds, mesh, offsets, integrals):
+    """States along the whole lower half, segment after segment, on the frozen mesh.
+
+    Running integrals (the entries listed in ``integrals``) are continued across
+    segment joints; each inner node appears once.
+
+    Returns
+    -------
+    s0 : ndarray of shape (N,), states : ndarray of shape (N, N_STATE)
+    """
+    n_segments = starts.shape[0]
+    total = offsets[-1] - (n_segments - 1)
+    s0 = np.empty(total)
+    states = np.empty((total, N_STATE))
+    carried = np.zeros(N_STATE)
+    row = 0
+    for k in range(n_segments):
+        part = stretch_mesh(mesh[offsets[k]:offsets[k + 1]], bounds[k, 0], bounds[k, 1])
+        segment = integrate_on_mesh(model, par, starts[k], part)
+        for i in integrals:
+            segment[:, i] += carried[i]
+        first = 0 if k == 0 else 1
+        count = part.size - first
+        s0[row:row + count] = part[first:]
+        states[row:row + count] = segment[first:]
+        row += count
+        carried[:] = segment[-1]
+    return s0, states

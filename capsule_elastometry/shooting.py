@@ -72,7 +72,7 @@ class SolverSettings:
 
     rtol: float = 1e-10
     atol: float = 1e-12
-    apex_offset: float = 1e-6
+    apex_offset: float = 1e-4
     tolerance: float = 1e-11
     max_iterations: int = 25
     n_segments: int | None = None
@@ -122,13 +122,14 @@ class SymmetricShooting:
         self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
         eps = settings.apex_offset
         self.nodes = np.linspace(eps, HALF_ARC, self.n_segments + 1)
+        self.node_bounds = np.column_stack([self.nodes[:-1], self.nodes[1:]])
         # tension-like residuals are measured relative to the largest tension in play
         self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
-        scales = np.where(np.isin(self.coupled, (TAU, SHEAR)), self.tension_ref, 1.0)
-        self.residual_scale = np.concatenate([np.tile(scales, self.n_segments - 1),
-                                              [self.tension_ref if self.model != SHELL else 1.0,
-                                               self.tension_ref if self.model == SHELL else 1.0]
-                                              + ([1.0] if self.model == SHELL else [])])
+        node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in COUPLED[self.model]]
+        end_scales = [1.0, 1.0, 1.0] if self.model == SHELL else [self.tension_ref, 1.0]
+        self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
+        self.columns_moving = self._moving_columns()
+        self.typical = self._typical_magnitudes()
 
     # ---- unpacking -------------------------------------------------------
     def pressure_index(self) -> int:
@@ -147,7 +148,7 @@ class SymmetricShooting:
         """
         if self.model == LIQUID:
             return np.array([[self.settings.apex_offset, float(x[1])]])
-        return np.column_stack([self.nodes[:-1], self.nodes[1:]])
+        return self.node_bounds
 
     def starts(self, x: np.ndarray, par: np.ndarray) -> np.ndarray:
         """Initial states of all segments, shape (n_segments, N_STATE)."""
@@ -155,11 +156,13 @@ class SymmetricShooting:
                                       self.settings.apex_offset)
 
     # ---- integration -----------------------------------------------------
-    def evaluate(self, x, meshes=None):
+    def evaluate(self, x, meshes=None, rtol=None):
         """Residuals at x, integrating adaptively (meshes None) or replaying ``meshes``.
 
         ``meshes`` is the pair (flat mesh, offsets) that an adaptive evaluation
         returns; the scipy reference path always integrates adaptively.
+        ``rtol`` overrides the settings' tolerance of an adaptive integration
+        (Newton iterates far from the solution need no 1e-10 accuracy).
 
         Returns
         -------
@@ -170,11 +173,12 @@ class SymmetricShooting:
         par = self.par(x)
         starts, bounds = self.starts(x, par), self.bounds(x)
         st = self.settings
+        rtol = st.rtol if rtol is None else rtol
         if st.integrator == "scipy":
             ends, meshes, ok = self._evaluate_scipy(par, starts, bounds)
         elif meshes is None:
             ends, flat, offsets, ok = kernels.integrate_segments_adaptive(
-                self.model, par, starts, bounds, st.rtol, st.atol, st.max_steps)
+                self.model, par, starts, bounds, rtol, st.atol * rtol / st.rtol, st.max_steps)
             meshes = (flat, offsets)
         else:
             ends, ok = kernels.integrate_segments_on_mesh(self.model, par, starts, bounds, *meshes)
@@ -205,19 +209,23 @@ class SymmetricShooting:
 
         ``ends`` is the array of segment end states, shape (n_segments, N_STATE).
         """
-        n_c = len(self.coupled)
-        mismatch = ends[:-1, self.coupled] - x[self.n_apex:].reshape(self.n_segments - 1, n_c)
-        last = ends[-1]
-        volume = ends[:, VOLUME].sum()
+        return self.residuals(x[None], ends[None])[0]
+
+    def residuals(self, xs, ends) -> np.ndarray:
+        """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
+        batch, n_c = xs.shape[0], len(self.coupled)
+        mismatch = ends[:, :-1][:, :, self.coupled] - xs[:, self.n_apex:].reshape(batch, self.n_segments - 1, n_c)
+        last = ends[:, -1]
+        volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME
         p = self.params
         if self.model == SHELL:
-            first, second = last[PSI] - HALF_ARC, last[SHEAR] + 0.5 * p.sigma
+            conditions = [last[:, PSI] - HALF_ARC, last[:, SHEAR] + 0.5 * p.sigma, volume]
         elif self.model == MEMBRANE:
-            first, second = 2.0 * last[TAU] * math.cos(last[PSI]) - p.sigma, volume - HALF_VOLUME
+            conditions = [2.0 * last[:, TAU] * np.cos(last[:, PSI]) - p.sigma, volume]
         else:
-            first, second = 2.0 * p.gamma * math.cos(last[PSI]) - p.sigma, volume - HALF_VOLUME
-        conditions = [first, second, volume - HALF_VOLUME] if self.model == SHELL else [first, second]
-        return np.concatenate([mismatch.ravel(), conditions]) / self.residual_scale
+            conditions = [2.0 * p.gamma * np.cos(last[:, PSI]) - p.sigma, volume]
+        stacked = np.concatenate([mismatch.reshape(batch, -1), np.column_stack(conditions)], axis=1)
+        return stacked / self.residual_scale
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward-difference Jacobian, replaying the frozen meshes.
@@ -226,36 +234,30 @@ class SymmetricShooting:
         other apex unknowns move the first segment. On the compiled path all
         perturbed trajectories of one segment are replayed in one call.
         """
-        base = self.residual(x, ends)
-        steps = np.array([1e-7 * max(abs(x[j]), self._typical(j)) for j in range(self.n_unknowns)])
-        moved = [self._segments_moved_by(j) for j in range(self.n_unknowns)]
-        perturbed_ends = {}
+        n = self.n_unknowns
+        steps = 1e-7 * np.maximum(np.abs(x), self.typical)
+        perturbed = x + np.diag(steps)  # row j: x with unknown j moved
+        all_ends = np.repeat(ends[None], n, axis=0)
+        bounds = self.bounds(x)
+        base_starts = self.starts(x, self.par(x))
+        pressure = self.pressure_index()
         for k in range(self.n_segments):
-            columns = [j for j in range(self.n_unknowns) if k in moved[j]]
-            starts, pars, bounds = [], [], None
-            for j in columns:
-                xp = x.copy()
-                xp[j] += steps[j]
-                par = self.par(xp)
-                starts.append(self.starts(xp, par)[k])
-                pars.append(par)
-                bounds = self.bounds(xp)
+            columns = self.columns_moving[k]
             if self.settings.integrator == "scipy" or self.model == LIQUID:
-                batch = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
-            else:
-                batch = integ.integrate_batch_on_mesh(self.model, np.array(pars), np.array(starts),
-                                                      self.segment_mesh(meshes, k, bounds))
-            for j, end in zip(columns, batch):
-                perturbed_ends[j, k] = end
-        jac = np.empty((self.n_unknowns, self.n_unknowns))
-        for j in range(self.n_unknowns):
-            xp = x.copy()
-            xp[j] += steps[j]
-            column_ends = ends.copy()
-            for k in moved[j]:
-                column_ends[k] = perturbed_ends[j, k]
-            jac[:, j] = (self.residual(xp, column_ends) - base) / steps[j]
-        return jac
+                all_ends[columns, k] = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
+                continue
+            pars = np.tile(self.par(x), (len(columns), 1))
+            starts = np.tile(base_starts[k], (len(columns), 1))
+            for row, j in enumerate(columns):
+                if j == pressure:
+                    pars[row, 0] = perturbed[j, j]
+                if k == 0:
+                    starts[row] = self.starts(perturbed[j], pars[row])[0]
+                elif j != pressure:
+                    starts[row, self.coupled[(j - self.n_apex) % len(self.coupled)]] += steps[j]
+            all_ends[columns, k] = integ.integrate_batch_on_mesh(self.model, pars, starts,
+                                                                 self.segment_mesh(meshes, k, bounds))
+        return ((self.residuals(perturbed, all_ends) - self.residual(x, ends)) / steps[:, None]).T
 
     def _end_of(self, x, j, step, k, meshes):
         """End state of segment k with unknown j moved by step (one trajectory)."""
@@ -269,22 +271,27 @@ class SymmetricShooting:
         return integ.integrate_on_mesh(self.model, par, self.starts(xp, par)[k],
                                        self.segment_mesh(meshes, k, bounds))[-1]
 
-    def _segments_moved_by(self, j: int) -> tuple:
-        """Segments whose integration depends on unknown j."""
-        if j == self.pressure_index():
-            return tuple(range(self.n_segments))
-        if j < self.n_apex:
-            return (0,)
-        return (1 + (j - self.n_apex) // len(self.coupled),)
+    def _moving_columns(self) -> list:
+        """For every segment, the unknowns its integration depends on.
 
-    def _typical(self, j: int) -> float:
-        """Typical magnitude of unknown j, setting the finite-difference step."""
-        if j < self.n_apex:
-            return 1.0
-        entry = self.coupled[(j - self.n_apex) % len(self.coupled)]
-        if entry == MOMENT:
-            return max(self.params.bending, 1e-6)
-        return self.tension_ref if entry in (TAU, SHEAR) else 1.0
+        p0 moves all segments, the other apex unknowns the first one, and a
+        node unknown only the segment that starts at its node.
+        """
+        n_c = len(self.coupled)
+        columns = []
+        for k in range(self.n_segments):
+            own = list(range(self.n_apex)) if k == 0 else \
+                list(range(self.n_apex + n_c * (k - 1), self.n_apex + n_c * k))
+            if k > 0:
+                own.append(self.pressure_index())
+            columns.append(np.array(sorted(own)))
+        return columns
+
+    def _typical_magnitudes(self) -> np.ndarray:
+        """Typical magnitude of every unknown, setting its finite-difference step."""
+        node = [max(self.params.bending, 1e-6) if entry == MOMENT else
+                self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in COUPLED[self.model]]
+        return np.array([1.0] * self.n_apex + node * (self.n_segments - 1))
 
     # ---- profile -----------------------------------------------------------
     def profile(self, x, meshes):
@@ -296,16 +303,14 @@ class SymmetricShooting:
         """
         par = self.par(x)
         starts, bounds = self.starts(x, par), self.bounds(x)
+        st = self.settings
+        if st.integrator == "compiled":
+            return kernels.profile_on_mesh(self.model, par, starts, bounds, *meshes, self.integrals)
         s_parts, y_parts = [], []
         offset = np.zeros(N_STATE)
-        st = self.settings
         for k in range(self.n_segments):
-            if st.integrator == "scipy":
-                mesh, states, _ = integ.integrate_scipy(self.model, par, starts[k], bounds[k, 0], bounds[k, 1],
-                                                        st.rtol, st.atol)
-            else:
-                mesh = self.segment_mesh(meshes, k, bounds)
-                states = integ.integrate_on_mesh(self.model, par, starts[k], mesh)
+            mesh, states, _ = integ.integrate_scipy(self.model, par, starts[k], bounds[k, 0], bounds[k, 1],
+                                                    st.rtol, st.atol)
             states[:, self.integrals] += offset[self.integrals]
             offset = states[-1].copy()
             keep = slice(0, None) if k == 0 else slice(1, None)
@@ -343,11 +348,14 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
 
     The Jacobian is computed by finite differences when none is given or when
     the last step did not reduce the residual well, and is otherwise updated
-    with Broyden's rank-one formula (each update saves a full Jacobian).
+    with Broyden's rank-one formula (each update saves a full Jacobian). Far
+    from the solution the integration runs at a looser tolerance, tied to the
+    residual; convergence is only accepted on a mesh built at the settings' rtol.
     """
     st = problem.settings
     max_iterations = st.max_iterations if max_iterations is None else max_iterations
     x = np.array(x0, dtype=float)
+    mesh_rtol = st.rtol
     residual, ends, meshes = problem.evaluate(x)
     if residual is None:
         return NewtonOutcome(x, None, False, "the starting shape leaves the physical domain", 0, math.inf)
@@ -355,7 +363,7 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
     fresh = False
     for iteration in range(max_iterations + 1):
         norm = float(np.max(np.abs(residual)))
-        if norm < st.tolerance:
+        if norm < st.tolerance and mesh_rtol == st.rtol:
             return NewtonOutcome(x, meshes, True, "converged", iteration, norm, jac)
         if iteration == max_iterations:
             break
@@ -365,7 +373,9 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
             step = np.linalg.solve(jac, -residual)
         except np.linalg.LinAlgError:
             step = None
-        accepted = None if step is None else _line_search(problem, x, step, residual, meshes, full_only=not fresh)
+        rtol = _working_rtol(norm, st.rtol)
+        accepted = None if step is None else _line_search(problem, x, step, residual, meshes, rtol,
+                                                          remesh=mesh_rtol > rtol, full_only=not fresh)
         if accepted is None:
             if fresh:
                 message = "singular shooting Jacobian" if step is None else \
@@ -373,7 +383,9 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
                 return NewtonOutcome(x, meshes, False, message, iteration, norm)
             jac = None  # the updated Jacobian was poor: rebuild it and retry
             continue
-        x_new, new_residual, ends, meshes = accepted
+        x_new, new_residual, ends, new_meshes = accepted
+        if new_meshes is not meshes:
+            meshes, mesh_rtol = new_meshes, rtol
         if np.linalg.norm(new_residual) > 0.5 * np.linalg.norm(residual):
             jac = None
         else:
@@ -385,8 +397,14 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
                          f"(residual {norm:.2e})", max_iterations, norm)
 
 
-def _line_search(problem, x, step, residual, meshes, full_only=False):
-    """Backtracking on the residual 2-norm; re-mesh adaptively while steps are large.
+def _working_rtol(residual_norm: float, rtol: float) -> float:
+    """Integration tolerance for the next iterate: 1e-3 of the residual, within [rtol, 1e-6]."""
+    return max(rtol, min(1e-8, 1e-5 * residual_norm))
+
+
+def _line_search(problem, x, step, residual, meshes, rtol, remesh=False, full_only=False):
+    """Backtracking on the residual 2-norm; re-mesh adaptively (at ``rtol``) while
+    steps are large or when ``remesh`` asks for a finer mesh.
 
     With ``full_only`` only the full step is tried (a quasi-Newton step that
     fails is better answered by a fresh Jacobian than by backtracking).
@@ -396,8 +414,8 @@ def _line_search(problem, x, step, residual, meshes, full_only=False):
     t = 1.0
     while t > (0.75 if full_only else 1e-3):
         trial = x + t * step
-        remesh = float(np.max(np.abs(t * step))) > 1e-5
-        new_residual, ends, new_meshes = problem.evaluate(trial, None if remesh else meshes)
+        rebuild = remesh or float(np.max(np.abs(t * step))) > 1e-5
+        new_residual, ends, new_meshes = problem.evaluate(trial, None if rebuild else meshes, rtol)
         if new_residual is not None:
             new_norm = float(np.linalg.norm(new_residual))
             if new_norm <= (1.0 - 1e-4 * t) * norm or np.max(np.abs(new_residual)) < tolerance:

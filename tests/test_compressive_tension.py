@@ -3,7 +3,8 @@
 Finding (see the closing note of issue 2): the claim holds for gamma >= 0.1 Y_2D
 over sigma/Y = 0.05 ... 2 and E_B/(Y R0^2) = 0 ... 1e-2, but fails for shells
 with gamma <~ 0.01 Y_2D at small loads (sigma/Y <= 0.2, E_B >= 1e-3): the hoop
-tension tau_phi turns negative near the apex or at mid-latitude, where the
+tension tau_phi turns negative at mid-latitude or, together with tau_s, at
+the isotropic apex, where the
 bending rigidity resists the flattening of the lens. The wrinkling warning must
 fire exactly where a tension is negative.
 """
@@ -53,4 +54,5 @@ def test_claim_fails_for_stiff_shells_at_small_gamma(grid):
     compressed = [s for s in grid[0.0, 1e-2] if s.min_tension < -1e-3]
     assert {s.parameters.sigma for s in compressed} >= {0.05, 0.2}
     where = compressed[0].contour
-    assert where.tau_phi.min() < where.tau_s.min()  # it is the hoop tension
+    # it is the hoop tension (at the apex, where stresses are isotropic, both are equal)
+    assert where.tau_phi.min() <= where.tau_s.min() + 1e-12

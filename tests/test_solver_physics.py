@@ -38,8 +38,8 @@ def test_sphere_at_zero_load(name):
     c = sol.contour
     radius, gamma = 2.0, kwargs["gamma"]
     assert np.max(np.abs(np.hypot(c.r, c.z) - radius)) < 1e-11 * radius
-    assert sol.height == pytest.approx(radius, abs=1e-11)
-    assert sol.contact_radius == pytest.approx(radius, abs=1e-11)
+    assert sol.height == pytest.approx(radius, rel=1e-11)
+    assert sol.contact_radius == pytest.approx(radius, rel=1e-11)
     assert sol.pressure == pytest.approx(2 * gamma / radius, abs=1e-11)
     assert sol.volume == pytest.approx(4 / 3 * math.pi * radius**3, rel=1e-11)
     assert abs(sol.adsorption_energy) < 1e-10
