@@ -129,9 +129,28 @@ class OutputPath(click.ParamType):
 @click.option("--hdf5", "hdf5_path", type=OutputPath(), help="Write contours and scalars to an HDF5 file.")
 @click.option("--plot", "plot_path", type=OutputPath(suffixes=PLOT_SUFFIXES),
               help="Draw the profiles (PNG, PDF or SVG).")
+@click.option("--render", "render_path", type=OutputPath(suffixes=(".png", ".tif", ".tiff")),
+              help="Render the shape as a synthetic side-view image (PNG or TIFF; single --sigma only).")
+@click.option("--render-radius", type=float, default=150.0, show_default=True, help="Rendered R0, px.")
+@click.option("--render-size", default="640x400", show_default=True, help="Rendered image size WIDTHxHEIGHT, px.")
+@click.option("--render-appearance", type=click.Choice(["dark", "rim"]), default="dark", show_default=True,
+              help="Dark silhouette, or bright interior inside a dark rim.")
+@click.option("--render-rim-width", type=float, default=4.0, show_default=True, help="Rim width, px.")
+@click.option("--render-blur", type=float, default=1.5, show_default=True, help="Gaussian blur sd, px.")
+@click.option("--render-noise", type=float, default=0.02, show_default=True,
+              help="Noise sd as a fraction of the background-capsule contrast.")
+@click.option("--render-tilt", type=float, default=0.0, show_default=True, help="Interface tilt, rad (clockwise).")
+@click.option("--render-line-width", type=float, default=2.0, show_default=True, help="Interface line width, px.")
+@click.option("--render-illumination", type=float, default=0.0, show_default=True,
+              help="Relative illumination gradient across the image.")
+@click.option("--render-specks", type=int, default=0, show_default=True, help="Number of dust specks.")
+@click.option("--render-bit-depth", type=click.Choice(["8", "16"]), default="8", show_default=True)
+@click.option("--render-seed", type=int, default=0, show_default=True, help="Seed of noise and specks.")
 @click.option("--quiet", "-q", is_flag=True, help="No summary or progress bar (failures still reported on stderr).")
 @click.pass_context
-def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, hdf5_path, plot_path, quiet):
+def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, hdf5_path, plot_path, render_path,
+         render_radius, render_size, render_appearance, render_rim_width, render_blur, render_noise, render_tilt,
+         render_line_width, render_illumination, render_specks, render_bit_depth, render_seed, quiet):
     """Solve the shape of a capsule adsorbed at a liquid-liquid interface.
 
     Any consistent units (SI by convention); with --radius 1 --young 1 all is
@@ -151,6 +170,13 @@ def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, h
         raise InputError(_option_names(str(error))) from None
     if not points:
         raise InputError("--sigma: no values given")
+    render_settings = None
+    if render_path:
+        if sweep:
+            raise InputError("--render needs a single --sigma value, not a sweep")
+        render_settings = _render_settings(render_radius, render_size, render_appearance, render_rim_width,
+                                           render_blur, render_noise, render_tilt, render_line_width,
+                                           render_illumination, render_specks, render_bit_depth, render_seed)
 
     from capsule_elastometry.solver import SolverSettings, solve_shape, solve_sweep
 
@@ -165,6 +191,10 @@ def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, h
 
     _write_outputs(solutions, sweep, settings, ctx.meta.get("command_line"), json_path, hdf5_path, plot_path,
                    report, quiet)
+    if render_path and solutions[0].success:
+        _render(solutions[0], render_settings, render_path, report, quiet)
+    elif render_path:
+        click.echo(f"capsule-solve: not rendered ({render_path}): the shape did not converge", err=True)
     failed = sum(not solution.success for solution in solutions)
     if failed:
         if quiet:
@@ -207,6 +237,36 @@ def _write(path, what, write, report, quiet):
         raise InputError(f"cannot write {what} file {path!r}: {error.strerror or error}") from None
     if not quiet:
         click.echo(f"wrote {what}: {path}", file=report)
+
+
+def _render_settings(radius, size, appearance, rim_width, blur, noise, tilt, line_width, illumination, specks,
+                     bit_depth, seed):
+    """(ImageGeometry, Appearance) from the --render-* options; bad values are one-line errors."""
+    from capsule_elastometry.rendering import Appearance, ImageGeometry
+
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", size)
+    if not match:
+        raise InputError(f"--render-size must be WIDTHxHEIGHT in px, got {size!r}")
+    try:
+        geometry = ImageGeometry(rest_radius=radius, width=int(match.group(1)), height=int(match.group(2)),
+                                 tilt=tilt)
+        look = Appearance(kind=appearance, rim_width=rim_width, blur=blur, noise=noise, line_width=line_width,
+                          illumination=illumination, specks=specks, bit_depth=int(bit_depth), seed=seed)
+    except ValueError as error:
+        names = {"rest_radius": "render-radius", "width": "render-size", "height": "render-size",
+                 "kind": "render-appearance", "bit_depth": "render-bit-depth"}
+        message = re.sub(r"`(\w+)`", lambda m: f"--{names.get(m.group(1), 'render-' + m.group(1).replace('_', '-'))}",
+                         str(error))
+        raise InputError(message) from None
+    return geometry, look
+
+
+def _render(solution, settings, path, report, quiet):
+    from capsule_elastometry.rendering import render_shape, write_image
+
+    geometry, look = settings
+    rendered = render_shape(solution, geometry, look)
+    _write(path, "image", lambda: write_image(path, rendered.image), report, quiet)
 
 
 def _option_names(message: str) -> str:

@@ -263,3 +263,35 @@ def test_help_does_not_import_heavy_modules():
             "print(sorted(m for m in heavy if m in sys.modules))")
     output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert output.strip() == "[]"
+
+
+def test_render_writes_an_image_the_extractor_reads(tmp_path):
+    import cv2
+    from capsule_elastometry.contour import extract_contour
+
+    path = tmp_path / "capsule.png"
+    result = run(*MEMBRANE, "--sigma", "0.5", "--render", str(path), "--render-radius", "80",
+                 "--render-size", "320x200", "--render-appearance", "rim", "--render-bit-depth", "16", "-q")
+    assert result.exit_code == 0, result.output
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    assert image.shape == (200, 320) and image.dtype == np.uint16
+    extracted = extract_contour(path)
+    assert extracted.success and extracted.appearance == "rim"
+    assert extracted.profile.rest_radius == pytest.approx(80.0, rel=3e-3)
+
+
+@pytest.mark.parametrize("options, text", [
+    (["--render-size", "big"], "--render-size"),
+    (["--render-blur", "-1"], "--render-blur"),
+    (["--render-radius", "0"], "--render-radius"),
+])
+def test_render_bad_options_are_one_line_errors(tmp_path, options, text):
+    result = run(*MEMBRANE, "--sigma", "0.5", "--render", str(tmp_path / "x.png"), *options)
+    assert result.exit_code == 2 and text in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_render_refuses_sweeps_and_other_suffixes(tmp_path):
+    result = run(*MEMBRANE, "--sigma", "0.1,0.2", "--render", str(tmp_path / "x.png"))
+    assert result.exit_code == 2 and "single --sigma" in result.output
+    result = run(*MEMBRANE, "--sigma", "0.1", "--render", str(tmp_path / "x.jpg"))
+    assert result.exit_code == 2 and "--render" in result.output

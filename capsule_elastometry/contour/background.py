@@ -1,0 +1,108 @@
+"""The bright background: a smooth illumination field per liquid, fitted robustly.
+
+The two liquids may differ in gray level, so the image above and below the
+interface line get separate low-order polynomial surfaces in x and y, fitted
+on a coarse grid of pixels away from the line and the capsule with iterative
+rejection of outliers (specks, the capsule before it is known). The result has
+a sharp step at the line; dividing the image by it gives a transmission-like
+image, 1 on the background, the same whatever the lighting.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: grid step of the pixels the surfaces are fitted to, px
+GRID_STEP = 4
+#: polynomial degree in x and y together
+DEGREE = 2
+
+
+def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
+    """Background field of the image, same shape.
+
+    Parameters
+    ----------
+    image : ndarray of shape (height, width)
+    line : InterfaceLine
+        Separates the two liquids; pixels within ``band`` px of it are not used.
+    excluded : ndarray of bool, shape (height, width), optional
+        Pixels not to use (the capsule and its surroundings).
+    band : float
+        Half-width of the strip around the line left out, px.
+    degree : int
+
+    Returns
+    -------
+    field : ndarray of shape (height, width), float64
+        The upper liquid's surface above the line, the lower one's below it.
+    upper, lower : ndarray of shape (height, width), float64
+        Each liquid's surface evaluated over the whole image.
+    """
+    rows, columns = image.shape
+    # about 20,000 fitting points whatever the image size
+    step = max(GRID_STEP, int(np.sqrt(rows * columns / 20000)))
+    grid_y, grid_x = np.mgrid[step // 2:rows:step, step // 2:columns:step]
+    grid_x, grid_y = grid_x.ravel(), grid_y.ravel()
+    values = image[grid_y, grid_x]
+    side = line.offset(grid_x, grid_y)
+    usable = np.abs(side) > band
+    if excluded is not None:
+        usable &= ~excluded[grid_y, grid_x]
+    floor = 1e-12 * max(float(np.max(image)), 1.0)
+    surfaces = []
+    for lower in (False, True):
+        chosen = usable & ((side > 0) == lower)
+        coefficients = _robust_surface(grid_x[chosen], grid_y[chosen], values[chosen], image.shape, degree)
+        if coefficients is None:
+            coefficients = _robust_surface(grid_x[usable], grid_y[usable], values[usable], image.shape, degree)
+        if coefficients is None:
+            coefficients = np.zeros((degree + 1) * (degree + 2) // 2)
+            coefficients[0] = float(np.median(image))
+        surfaces.append(np.maximum(_evaluate(coefficients, image.shape, degree), floor))
+    upper, lower = surfaces
+    all_y, all_x = np.indices(image.shape, sparse=True)
+    return np.where(line.offset(all_x, all_y) > 0, lower, upper), upper, lower
+
+
+def _evaluate(coefficients, shape, degree):
+    """The polynomial on the whole pixel grid, evaluated separably (outer products)."""
+    rows, columns = shape
+    u = (np.arange(columns, dtype=float) - columns / 2) / max(columns, 1)
+    v = (np.arange(rows, dtype=float) - rows / 2) / max(rows, 1)
+    surface = np.zeros(shape)
+    index = 0
+    for i in range(degree + 1):
+        column_factor = np.zeros(rows)
+        for j in range(degree + 1 - i):
+            column_factor += coefficients[index] * v**j
+            index += 1
+        surface += np.outer(column_factor, u**i)
+    return surface
+
+
+def _design(x, y, shape, degree):
+    rows, columns = shape
+    u = (np.asarray(x, float) - columns / 2) / max(columns, 1)
+    v = (np.asarray(y, float) - rows / 2) / max(rows, 1)
+    return np.column_stack([u**i * v**j for i in range(degree + 1) for j in range(degree + 1 - i)])
+
+
+def _robust_surface(x, y, values, shape, degree):
+    """Least squares with rejection of dark outliers and of bright ones beyond 4 sd."""
+    terms = (degree + 1) * (degree + 2) // 2
+    if values.size < 3 * terms:
+        return None
+    design = _design(x, y, shape, degree)
+    keep = np.ones(values.size, bool)
+    # a plain median start keeps a large dark capsule from tilting the first fit
+    keep &= values > np.median(values) - 0.5 * (np.median(values) - np.min(values))
+    coefficients = None
+    for _ in range(6):
+        if np.sum(keep) < 3 * terms:
+            break
+        coefficients = np.linalg.lstsq(design[keep], values[keep], rcond=None)[0]
+        residual = values - design @ coefficients
+        spread = 1.4826 * np.median(np.abs(residual[keep])) + 1e-12
+        keep = (residual > -3.0 * spread) & (residual < 4.0 * spread)
+    return coefficients

@@ -1,0 +1,426 @@
+"""Subpixel outline: mid-level crossings along normals, corrected by a forward model.
+
+Every outline point is found on a line along the local outward normal, at the
+crossing of the local mid level between the inside and outside gray levels of
+that line's own profile (robust to uneven lighting: the image is also
+divided by its background first). Two effects bias such crossings and are
+removed by a forward model of the image rather than by ad-hoc rules:
+
+- blur pulls the crossing of a curved edge towards its centre of curvature
+  (by kappa s^2 / 2 for a Gaussian of sd s: 0.2 px on a 7 px rim at s = 1.5);
+- the dark interface line darkens the outside level near the contact points.
+
+The model image is the current outline rendered with exact pixel coverage,
+the fitted interface line (hidden behind the capsule), the fitted levels, rim
+and blur, on the fitted background. Measuring it exactly as the image was
+measured gives each point's bias; the outline is the measured crossings minus
+the the outline is moved by the mismatch between the crossings measured on the image and on the
+model, smoothed along the outline so that the correction does not amplify
+noise, until they agree (a few rounds).
+
+Pixel convention: x right, y down, pixel centres at integers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Gaussian smoothing applied to the image (and to the model) before sampling, px
+PRESMOOTH = 1.0
+#: spacing of outline points, px
+SPACING = 0.5
+#: profile sampling step along the normals, px
+STEP = 0.2
+#: rounds of forward-model correction
+ROUNDS = 4
+#: sd of the smoothing along the outline of the image-model mismatch, in points
+RESIDUAL_SMOOTHING = 2.0
+#: points within line.width / 2 + BLIND_REACH * total blur of the line, normals within BLIND_ANGLE (rad)
+#: of it, take their correction from their neighbours
+BLIND_REACH = 1.0
+BLIND_ANGLE = 0.6
+#: fraction of the mismatch applied per round
+DAMPING = 1.0
+
+
+@dataclass(frozen=True)
+class EdgeModel:
+    """How the capsule's edge looks in the background-normalised image.
+
+    Attributes
+    ----------
+    kind : {'dark', 'rim'}
+    blur : float
+        Gaussian point-spread sd, px (without the pixel's own area).
+    dark_level : float
+        Normalised level of the silhouette or rim, above the interface.
+    interior_level : float
+        Normalised level inside the rim above the interface (rim only; else equal to dark_level).
+    rim_width : float
+        px (rim only; else inf).
+    dark_level_lower, interior_level_lower : float
+        The same below the interface (levels are relative to each liquid's
+        background, so they differ when the capsule's own brightness does not
+        follow the liquid behind it). Default: as above.
+    """
+
+    kind: str
+    blur: float
+    dark_level: float
+    interior_level: float
+    rim_width: float
+    dark_level_lower: float = math.nan
+    interior_level_lower: float = math.nan
+
+    def levels(self, lower: bool) -> tuple:
+        """(dark, interior) levels on one side of the interface."""
+        if lower and math.isfinite(self.dark_level_lower):
+            return self.dark_level_lower, self.interior_level_lower
+        return self.dark_level, self.interior_level
+
+    @property
+    def total_blur(self) -> float:
+        """sd of the edge spread seen in sampled profiles (blur, pixel area, presmoothing), px."""
+        return math.sqrt(self.blur**2 + 1.0 / 12.0 + PRESMOOTH**2)
+
+
+def mask_outline(mask):
+    """Boundary of a mask as a closed curve, counter-clockwise on screen, px."""
+    import cv2
+
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contour = max(contours, key=len)[:, 0, :].astype(float)
+    x, y = contour[:, 0], contour[:, 1]
+    return orient(x, y)
+
+
+def orient(x, y):
+    """Reverse a closed curve if needed so that it runs counter-clockwise on screen."""
+    area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    return (x, y) if area < 0 else (x[::-1].copy(), y[::-1].copy())
+
+
+def resample(x, y, spacing=SPACING, smoothing=0.0):
+    """Closed curve smoothed (Gaussian of ``smoothing`` px along the arc) and evenly resampled.
+
+    Returns ``x, y, normal_x, normal_y`` (outward unit normals for a
+    counter-clockwise-on-screen curve), each of shape (M,).
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    step = np.hypot(np.diff(x, append=x[0]), np.diff(y, append=y[0]))
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    length = arc[-1]
+    count = max(int(round(length / spacing)), 8)
+    even = np.linspace(0.0, length, count, endpoint=False)
+    xe = np.interp(even, arc, np.append(x, x[0]))
+    ye = np.interp(even, arc, np.append(y, y[0]))
+    if smoothing > 0:
+        xe = gaussian_filter1d(xe, smoothing / (length / count), mode="wrap")
+        ye = gaussian_filter1d(ye, smoothing / (length / count), mode="wrap")
+    tangent_x, tangent_y = np.roll(xe, -1) - np.roll(xe, 1), np.roll(ye, -1) - np.roll(ye, 1)
+    norm = np.maximum(np.hypot(tangent_x, tangent_y), 1e-300)
+    # counter-clockwise on screen (y down): the outward normal is (-t_y, t_x)
+    return xe, ye, -tangent_y / norm, tangent_x / norm
+
+
+def spline_window(image, x, y, margin):
+    """Cubic spline coefficients of the part of ``image`` within ``margin`` px of the points, and its origin."""
+    from scipy.ndimage import spline_filter
+
+    top, bottom, left, right = _window(x, y, image.shape, margin)
+    return spline_filter(np.asarray(image[top:bottom, left:right], dtype=np.float64), order=3), (left, top)
+
+
+def sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin=(0, 0)):
+    """Image values along the normals: array of shape (M, len(offsets)).
+
+    ``coefficients`` is the cubic spline filter of the image (scipy.ndimage.spline_filter);
+    ``origin`` is the (x, y) of its pixel [0, 0].
+    """
+    from scipy.ndimage import map_coordinates
+
+    px = x[:, None] + offsets[None, :] * normal_x[:, None] - origin[0]
+    py = y[:, None] + offsets[None, :] * normal_y[:, None] - origin[1]
+    values = map_coordinates(coefficients, [py.ravel(), px.ravel()], order=3, prefilter=False, mode="nearest")
+    return values.reshape(px.shape)
+
+
+def crossings(profiles, offsets, inside, outside, search=None):
+    """Offset of the crossing of each profile's local mid level nearest to 0 (NaN if none).
+
+    Parameters
+    ----------
+    profiles : ndarray of shape (M, K)
+        Values along the outward normals at ``offsets`` (shape (K,), px).
+    inside, outside : float
+        Offsets (px, inside < 0 < outside) where the inside and outside levels
+        are read (mean over +-0.5 px).
+    search : tuple of float, optional
+        Offset range searched for the crossing; default (inside, outside).
+    """
+    low, high = search if search is not None else (inside, outside)
+    inner = np.abs(offsets - inside) <= 0.5 + 1e-9
+    outer = np.abs(offsets - outside) <= 0.5 + 1e-9
+    level_in = profiles[:, inner].mean(axis=1)
+    level_out = profiles[:, outer].mean(axis=1)
+    middle = 0.5 * (level_in + level_out)
+    direction = np.sign(level_out - level_in)[:, None]
+    difference = (profiles - middle[:, None]) * direction
+    first, second = difference[:, :-1], difference[:, 1:]
+    window = (offsets[:-1] >= low - 1e-9) & (offsets[1:] <= high + 1e-9)
+    up = (first < 0) & (second >= 0) & window[None, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = first / (first - second)
+    position = offsets[:-1][None, :] + fraction * np.diff(offsets)[None, :]
+    position = np.where(up, position, np.inf)
+    best = np.argmin(np.abs(position), axis=1)
+    found = position[np.arange(len(best)), best]
+    weak = np.abs(level_out - level_in) < 0.03
+    return np.where(np.isfinite(found) & ~weak, found, np.nan)
+
+
+def fill_gaps(values):
+    """Replace NaNs of a periodic sequence by linear interpolation between valid neighbours."""
+    values = np.asarray(values, float).copy()
+    bad = ~np.isfinite(values)
+    if bad.all() or not bad.any():
+        return values
+    index = np.arange(values.size)
+    good = index[~bad]
+    values[bad] = np.interp(index[bad], good, values[good], period=values.size)
+    return values
+
+
+def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
+    """Fit the edge's blur, levels and (if any) rim from median profiles across the outline.
+
+    Parameters
+    ----------
+    normalized : ndarray of shape (height, width)
+        Background-normalised image (not presmoothed).
+    x, y, normal_x, normal_y : ndarray of shape (M,)
+        Points near the edge and outward normals.
+    upper, lower : ndarray of bool, shape (M,)
+        Points above and below the interface, away from it.
+
+    Returns
+    -------
+    EdgeModel
+        Kind, blur and rim width from all points; levels per side.
+    """
+    offsets = np.arange(-25.0, 10.0 + STEP / 2, STEP)
+    coefficients, origin = spline_window(normalized, x, y, 30.0)
+    profiles = sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin)
+    both = upper | lower
+    overall = _fit_edge(offsets, np.median(profiles[both], axis=0), None)
+    if not (np.sum(upper) > 20 and np.sum(lower) > 20):
+        return overall
+    (dark_up, interior_up), (dark_low, interior_low) = (
+        _fit_levels(offsets, np.median(profiles[chosen], axis=0), overall) for chosen in (upper, lower))
+    return EdgeModel(overall.kind, overall.blur, dark_up, interior_up, overall.rim_width, dark_low, interior_low)
+
+
+def _fit_edge(offsets, profile, kind):
+    """Dark or rim model of one median profile; ``kind`` None chooses the better one."""
+    dark = _fit_dark(offsets, profile)
+    if kind == "dark":
+        return dark[0]
+    rim = _fit_rim(offsets, profile, dark)
+    if kind == "rim":
+        return rim[0] if rim is not None else dark[0]
+    return rim[0] if rim is not None and rim[1] < 0.3 * dark[1] else dark[0]
+
+
+def _fit_levels(offsets, profile, model):
+    """(dark, interior) levels of one side's median profile, blur and rim width fixed to ``model``'s."""
+    from scipy.optimize import least_squares
+    from scipy.special import ndtr
+
+    spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
+    width = model.rim_width if model.kind == "rim" else 1e6
+
+    def residual(p):
+        centre, level, interior = p
+        return (1.0 - (1.0 - level) * ndtr(-(offsets - centre) / spread)
+                + (interior - level) * ndtr(-(offsets - centre + width) / spread)) - profile
+
+    start = [0.0, model.dark_level, model.interior_level]
+    fit = least_squares(residual, start, bounds=([-5, -0.5, -0.5], [5, 0.98, 1.5]))
+    _, level, interior = fit.x
+    return float(level), float(interior if model.kind == "rim" else level)
+
+
+def _fit_dark(offsets, profile):
+    from scipy.optimize import least_squares
+    from scipy.special import ndtr
+
+    def residual(p):
+        centre, spread, level = p
+        return level + (1.0 - level) * ndtr((offsets - centre) / spread) - profile
+
+    fit = least_squares(residual, [0.0, 1.5, float(np.min(profile))], bounds=([-5, 0.3, -0.5], [5, 20, 0.98]))
+    centre, spread, level = fit.x
+    blur = math.sqrt(max(spread**2 - 1.0 / 12.0, 0.05))
+    return EdgeModel("dark", blur, float(level), float(level), math.inf), float(np.sum(fit.fun**2))
+
+
+def _fit_rim(offsets, profile, dark):
+    from scipy.optimize import least_squares
+    from scipy.special import ndtr
+
+    def model(p):
+        centre, spread, level, interior, width = p
+        return (1.0 - (1.0 - level) * ndtr(-(offsets - centre) / spread)
+                + (interior - level) * ndtr(-(offsets - centre + width) / spread))
+
+    minimum = int(np.argmin(profile))
+    start = [0.0, dark[0].blur, float(profile[minimum]), float(np.median(profile[offsets < -15])),
+             max(-2.0 * offsets[minimum], 1.0)]
+    start = np.clip(start, [-5, 0.3, -0.5, -0.5, 0.3], [5, 20, 0.98, 1.5, 20])
+    try:
+        fit = least_squares(lambda p: model(p) - profile, start, bounds=([-5, 0.3, -0.5, -0.5, 0.3],
+                                                                           [5, 20, 0.98, 1.5, 20]))
+    except ValueError:
+        return None
+    centre, spread, level, interior, width = fit.x
+    if interior - level < 0.1 or width >= 19.0:
+        return None
+    blur = math.sqrt(max(spread**2 - 1.0 / 12.0, 0.05))
+    return EdgeModel("rim", blur, float(level), float(interior), float(width)), float(np.sum(fit.fun**2))
+
+
+def level_offsets(model):
+    """Offsets (inside, outside) at which the crossing estimator reads its two levels, px."""
+    reach = 3.0 * model.total_blur + 0.5
+    inside = -reach if model.kind == "dark" else -max(model.rim_width / 2.0, 0.5)
+    return round(inside / STEP) * STEP, round(reach / STEP) * STEP
+
+
+def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_removed=None):
+    """Subpixel outline: crossings on the image corrected by the forward model.
+
+    Parameters
+    ----------
+    normalized, background : ndarray of shape (height, width)
+        Image divided by its background, and the background.
+    line : InterfaceLine
+        With ``width`` and ``darkness`` fitted (NaN: no line drawn in the model).
+    model : EdgeModel
+    x, y, normal_x, normal_y : ndarray of shape (M,)
+        Sampling lines: points near the edge, outward unit normals.
+    line_removed : ndarray of shape (height, width), optional
+        ``normalized`` with the line's profile divided out: where a sampling
+        line runs along the interface line, the start comes from it.
+
+    Returns
+    -------
+    outline_x, outline_y : ndarray of shape (M,)
+    missing : int
+        Points without a crossing in the image (filled in from neighbours).
+    correction : float
+        RMS of the forward-model correction applied, px.
+    """
+    import cv2
+    from scipy.ndimage import gaussian_filter1d, spline_filter
+
+    inside, outside = level_offsets(model)
+    offsets = np.arange(inside - 1.0, outside + 1.0 + STEP / 2, STEP)
+    window = _window(x, y, normalized.shape, outside + 4.0 * model.blur + 12.0)
+    top, bottom, left, right = window
+    origin = (left, top)
+    observed = cv2.GaussianBlur(normalized[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
+    measured = crossings(sample_profiles(spline_filter(observed, order=3), x, y, normal_x, normal_y, offsets,
+                                         origin), offsets, inside, outside)
+    missing = int(np.sum(~np.isfinite(measured)))
+    # along the line the crossings see the line more than the outline: their mismatch is not used,
+    # the outline there follows its neighbours' correction
+    blind = _along_line(x, y, normal_x, normal_y, line, model)
+    if line_removed is not None and np.any(blind):
+        cleaned = cv2.GaussianBlur(line_removed[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
+        start = crossings(sample_profiles(spline_filter(cleaned, order=3), x, y, normal_x, normal_y, offsets,
+                                          origin), offsets, inside, outside)
+        measured_start = np.where(blind, start, measured)
+    else:
+        measured_start = measured
+    # start smooth and stay smooth: the crossings cannot see outline detail finer than the blur, so
+    # detail is never copied from them, only the smoothed mismatch between image and model is added
+    position = gaussian_filter1d(fill_gaps(measured_start), RESIDUAL_SMOOTHING, mode="wrap")
+    start = position.copy()
+    local_background = background[top:bottom, left:right]
+    for _ in range(ROUNDS):
+        outline_x, outline_y = x + position * normal_x, y + position * normal_y
+        synthetic = render_model(outline_x - left, outline_y - top, local_background, line, model, origin)
+        synthetic = cv2.GaussianBlur(synthetic, (0, 0), PRESMOOTH)
+        found = crossings(sample_profiles(spline_filter(synthetic, order=3), x, y, normal_x, normal_y, offsets,
+                                          origin), offsets, inside, outside)
+        mismatch = np.where(blind, np.nan, measured - found)
+        position = position + DAMPING * gaussian_filter1d(fill_gaps(mismatch), RESIDUAL_SMOOTHING, mode="wrap")
+    correction = float(np.sqrt(np.mean((position - start) ** 2)))
+    return x + position * normal_x, y + position * normal_y, missing, correction
+
+
+def _along_line(x, y, normal_x, normal_y, line, model):
+    """Points whose sampling line runs inside the blurred interface line (within BLIND_ANGLE of it)."""
+    if not (np.isfinite(line.width) and line.darkness > 0):
+        return np.zeros(x.shape, bool)
+    norm = math.hypot(1.0, line.slope)
+    along = np.abs(normal_x * 1.0 + normal_y * line.slope) / norm
+    reach = line.width / 2 + BLIND_REACH * model.total_blur
+    return (np.abs(line.offset(x, y)) < reach) & (along > math.cos(BLIND_ANGLE))
+
+
+def _window(x, y, shape, margin):
+    rows, columns = shape
+    top = max(int(math.floor(np.min(y) - margin)), 0)
+    bottom = min(int(math.ceil(np.max(y) + margin)) + 1, rows)
+    left = max(int(math.floor(np.min(x) - margin)), 0)
+    right = min(int(math.ceil(np.max(x) + margin)) + 1, columns)
+    return top, bottom, left, right
+
+
+def render_model(outline_x, outline_y, background, line, model, origin):
+    """Model of the normalised image in a window: outline (window px), line, levels, blur.
+
+    ``origin`` is the full-image (x, y) of the window's pixel [0, 0], to place the line.
+    Returns the model image divided by ``background`` (shape of ``background``).
+    """
+    import cv2
+    from ..coverage import polygon_coverage
+    from ..rendering import offset_polygon
+
+    shape = background.shape
+    transmission = np.ones(shape)
+    if np.isfinite(line.width) and line.darkness > 0:
+        transmission -= line.darkness * _band(line, origin, shape)
+    rows, columns = np.mgrid[0:shape[0], 0:shape[1]]
+    below = line.offset(columns + origin[0], rows + origin[1]) > 0
+    (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
+    dark = np.where(below, dark_low, dark_up)
+    outer = polygon_coverage(outline_x, outline_y, shape)
+    if model.kind == "dark":
+        transmission = transmission * (1 - outer) + dark * outer
+    else:
+        interior = np.where(below, interior_low, interior_up)
+        inner = np.minimum(polygon_coverage(*offset_polygon(outline_x, outline_y, -model.rim_width), shape), outer)
+        transmission = transmission * (1 - outer) + dark * (outer - inner) + interior * inner
+    scene = background * transmission
+    blurred = cv2.GaussianBlur(scene, (2 * int(math.ceil(4 * model.blur)) + 1,) * 2, model.blur,
+                               borderType=cv2.BORDER_REPLICATE)
+    return blurred / background
+
+
+def _band(line, origin, shape):
+    from ..coverage import polygon_coverage
+
+    rows, columns = shape
+    norm = math.hypot(1.0, line.slope)
+    half = line.width / 2 * norm
+    x = np.array([-2.0, columns + 2.0, columns + 2.0, -2.0])
+    centre = line.y_at(x + origin[0]) - origin[1]
+    y = centre + np.array([-half, -half, half, half])
+    return polygon_coverage(x, y, shape)

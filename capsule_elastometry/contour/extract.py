@@ -1,0 +1,194 @@
+"""Image -> subpixel outline -> folded profile and geometry: the extraction pipeline.
+
+Steps (each in its own module): load (`loading`); interface line from the
+columns showing it (`interface`); background per liquid (`background`); the
+capsule as the dark object crossing the line (`segmentation`); subpixel
+outline along normals with forward-model bias correction (`edges`); axis,
+fold and geometry (`profile`).
+
+Pixel convention: x right, y down, pixel centres at integer coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import background as background_module
+from . import edges, interface, profile as profile_module, segmentation
+from .loading import load_image
+from .result import ContourResult
+
+#: fraction of outline points without an edge crossing above which a warning is given
+MISSING_WARNING = 0.01
+
+
+def extract_contour(source, roi=None) -> ContourResult:
+    """Extract the capsule's outline and profile from a side-view image.
+
+    Parameters
+    ----------
+    source : str, path-like or ndarray
+        Image file or array (see `load_image`): bright background, dark
+        interface line, dark capsule or dark-rimmed capsule across it.
+    roi : tuple of 4 int, optional
+        ``(x, y, width, height)`` region of interest, px.
+
+    Returns
+    -------
+    ContourResult
+        ``success`` False with a message if the image holds no interface line,
+        no capsule crossing it, several candidates, or a capsule cut by the border.
+
+    Raises
+    ------
+    ImageError
+        Missing, unreadable, empty or constant image, not an image.
+    ValueError
+        Malformed ``roi``.
+    """
+    image, offset = load_image(source, roi)
+    result = _extract(image)
+    return _shift(result, offset) if result.success and offset != (0.0, 0.0) else result
+
+
+def _extract(image):
+    line = interface.find_interface_line(image)
+    if line is None:
+        return ContourResult(False, "no interface line: no thin dark line crosses the image")
+    field, _, _ = background_module.fit_background(image, line)
+    seg = segmentation.segment_capsule(_divide_line(image / field, line), line, _noise(image / field, line, None))
+    if not seg.success:
+        return ContourResult(False, seg.message, interface=line, interface_tilt=line.tilt)
+    line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask)
+    normalized = image / _join(upper, lower, line)
+    removed = _divide_line(normalized, line)
+    x, y, nx, ny = _first_pass(removed, seg)
+    offset = line.offset(x, y)
+    model = edges.estimate_edge_model(normalized, x, y, nx, ny, offset < -15.0, offset > 15.0)
+    line = _line_model(image / upper, line, seg.mask, model)
+    background = _join(upper, lower, line)
+    normalized = image / background
+    outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
+                                                             _divide_line(normalized, line))
+    return _package(outline_x, outline_y, line, model, missing, seg, correction)
+
+
+def _join(upper, lower, line):
+    """Background field: the upper liquid's surface above the line, the lower one's below."""
+    rows, columns = np.indices(upper.shape, sparse=True)
+    return np.where(line.offset(columns, rows) > 0, lower, upper)
+
+
+def _noise(normalized, line, excluded):
+    """Robust noise sd of a normalised image on the background away from the line."""
+    rows, columns = np.indices(normalized.shape, sparse=True)
+    far = np.abs(line.offset(columns, rows)) > 10
+    if excluded is not None:
+        far &= ~excluded
+    residual = normalized[far] - 1.0
+    return 1.4826 * float(np.median(np.abs(residual - np.median(residual)))) if residual.size else 0.0
+
+
+def _divide_line(normalized, line):
+    """Divide out the line's median column profile so that it does not join the capsule to the borders."""
+    columns = np.arange(normalized.shape[1])
+    offsets, profile = interface.line_profile(normalized, line, columns)
+    profile = profile / max(float(np.median(np.concatenate([profile[:8], profile[-8:]]))), 1e-12)
+    rows, cols = np.mgrid[0:normalized.shape[0], 0:normalized.shape[1]]
+    distance = line.offset(cols, rows)
+    near = np.abs(distance) < offsets[-1]
+    divided = normalized.copy()
+    divided[near] /= np.maximum(np.interp(distance[near], offsets, profile), 0.05)
+    return divided
+
+
+def _refit_without_capsule(image, line, mask):
+    import cv2
+
+    surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
+    refit = interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0))
+    line = refit if refit is not None else line
+    _, upper, lower = background_module.fit_background(image, line, surroundings)
+    return line, upper, lower, surroundings
+
+
+def _first_pass(normalized, seg):
+    """Outline points near the edge from the mask, moved to the segmentation level's crossing."""
+    import cv2
+
+    x, y = edges.mask_outline(seg.mask)
+    x, y, nx, ny = edges.resample(x, y, spacing=1.0, smoothing=2.0)
+    offsets = np.arange(-12.0, 12.0 + edges.STEP / 2, edges.STEP)
+    coefficients, origin = edges.spline_window(cv2.GaussianBlur(normalized, (0, 0), edges.PRESMOOTH), x, y, 16.0)
+    profiles = edges.sample_profiles(coefficients, x, y, nx, ny, offsets, origin)
+    # a fixed level here: local levels need the edge model, which needs these points
+    found = _fixed_level_crossing(profiles, offsets, seg.threshold)
+    position = edges.fill_gaps(found)
+    return edges.resample(x + position * nx, y + position * ny, spacing=edges.SPACING, smoothing=1.0)
+
+
+def _fixed_level_crossing(profiles, offsets, level):
+    difference = profiles - level
+    first, second = difference[:, :-1], difference[:, 1:]
+    up = (first < 0) & (second >= 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        position = offsets[:-1][None, :] + first / (first - second) * np.diff(offsets)[None, :]
+    position = np.where(up, position, np.inf)
+    best = np.argmin(np.abs(position), axis=1)
+    found = position[np.arange(len(best)), best]
+    return np.where(np.isfinite(found), found, np.nan)
+
+
+def _line_model(relative, line, mask, model):
+    """Fit the line's band on ``relative`` (image / upper liquid's background) outside the capsule."""
+    import cv2
+
+    surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)
+    columns = np.flatnonzero(~surroundings.any(axis=0))
+    columns = columns[(columns > 10) & (columns < relative.shape[1] - 11)]
+    if columns.size < 10:
+        return line
+    offsets, profile = interface.line_profile(relative, line, columns)
+    # the profile is sampled unsmoothed: blur plus the pixel's own area
+    return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
+
+
+def _package(outline_x, outline_y, line, model, missing, seg, correction):
+    u, z = profile_module.to_interface_frame(outline_x, outline_y, line)
+    folded = profile_module.fold_outline(u, z)
+    axis_x, interface_y = profile_module.from_interface_frame(folded.axis_u, 0.0, line)
+    warnings = _warnings(folded, missing, outline_x.size, model)
+    return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
+                         float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
+                         extra={"edge_model": model, "correction_rms": correction,
+                                "ignored_objects": seg.ignored})
+
+
+def _warnings(folded, missing, count, model):
+    warnings = []
+    if not folded.edge_resolved:
+        warnings.append(f"rim radius {folded.edge_radius:.2g} px is below {profile_module.UNRESOLVED_EDGE_RADIUS:g}"
+                        " px: not resolved (the curvature is a lower bound, E_B an upper bound)")
+    limit = max(profile_module.ASYMMETRY_PX, profile_module.ASYMMETRY_FRACTION * folded.rest_radius)
+    if folded.asymmetry > limit:
+        warnings.append(f"left and right halves differ by {folded.asymmetry:.2g} px RMS: the capsule looks "
+                        "tilted or not axisymmetric")
+    if missing > MISSING_WARNING * count:
+        warnings.append(f"{missing} of {count} outline points had no edge crossing (filled from neighbours)")
+    if model.kind == "rim" and model.rim_width < 2 * model.blur:
+        warnings.append(f"rim width {model.rim_width:.2g} px is below twice the blur ({model.blur:.2g} px)")
+    return warnings
+
+
+def _shift(result, offset):
+    """Move a result from region-of-interest px to full-image px."""
+    from dataclasses import replace
+
+    dx, dy = offset
+    line = result.interface
+    moved = interface.InterfaceLine(line.intercept + dy - line.slope * dx, line.slope, line.columns, line.residual,
+                                    line.width, line.darkness)
+    return replace(result, outline_x=result.outline_x + dx, outline_y=result.outline_y + dy,
+                   axis_x=result.axis_x + dx, interface_y=result.interface_y + dy, interface=moved)

@@ -1,0 +1,235 @@
+"""From an outline in image px to the axisymmetric profile r(z) and its geometry.
+
+Coordinates: u along the interface line (to the right), z up from it
+(z = 0 on the line), both px. The symmetry axis is the u at which the left
+and right halves, mirrored, agree best; the halves are folded onto
+r = |u - u_axis| >= 0 and their disagreement is the asymmetry.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: below this edge radius (px) the rim is not resolved by the optics
+UNRESOLVED_EDGE_RADIUS = 2.0
+#: asymmetry (RMS difference of the half radii) flagged above max(this px, ASYMMETRY_FRACTION * R0)
+ASYMMETRY_PX = 0.3
+ASYMMETRY_FRACTION = 0.002
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The folded profile and the geometry of the capsule, px.
+
+    Attributes
+    ----------
+    r, z : ndarray of shape (N,)
+        Folded points of both halves (r >= 0 from the axis, z up from the
+        interface), each half from its lower to its upper apex.
+    side : ndarray of int, shape (N,)
+        +1 for points of the right half, -1 for the left.
+    axis_u : float
+        Axis position along the interface line, px from the line's point at x = 0.
+    rest_radius : float
+        R0 of the sphere of equal volume (volume of revolution, mean of both halves).
+    volume : float
+        px^3.
+    height_upper, height_lower : float
+        Apex heights above and below the interface (both > 0 for a capsule across it).
+    contact_radius : float
+        r at z = 0 (mean of both halves).
+    edge_curvature, edge_radius : float
+        Meridional curvature (1/px) of the rim at the contact line from a circle
+        fit (mean of both halves), and its inverse.
+    edge_resolved : bool
+        False if the edge radius is below `UNRESOLVED_EDGE_RADIUS` px.
+    asymmetry : float
+        RMS difference between the right and left half radii, px (NaN for a single half).
+    """
+
+    r: np.ndarray
+    z: np.ndarray
+    side: np.ndarray
+    axis_u: float
+    rest_radius: float
+    volume: float
+    height_upper: float
+    height_lower: float
+    contact_radius: float
+    edge_curvature: float
+    edge_radius: float
+    edge_resolved: bool
+    asymmetry: float
+
+
+def to_interface_frame(x, y, line):
+    """(u, z) of image points: u along the line from its point at x = 0, z up (px)."""
+    tilt = line.tilt
+    cos_t, sin_t = math.cos(tilt), math.sin(tilt)
+    dx, dy = np.asarray(x, float), np.asarray(y, float) - line.intercept
+    return dx * cos_t + dy * sin_t, dx * sin_t - dy * cos_t
+
+
+def from_interface_frame(u, z, line):
+    """Image (x, y) of points given in the interface frame (inverse of `to_interface_frame`)."""
+    tilt = line.tilt
+    cos_t, sin_t = math.cos(tilt), math.sin(tilt)
+    u, z = np.asarray(u, float), np.asarray(z, float)
+    return u * cos_t + z * sin_t, line.intercept + u * sin_t - z * cos_t
+
+
+def fold_outline(u, z):
+    """Profile and geometry of a closed outline given in the interface frame (px).
+
+    Parameters
+    ----------
+    u, z : ndarray of shape (N,)
+        Closed outline, counter-clockwise on screen (up the right side).
+    """
+    u, z = np.asarray(u, float), np.asarray(z, float)
+    axis = _symmetry_axis(u, z)
+    right, left = _halves(u, z, axis)
+    halves = [(u[right] - axis, z[right]), (axis - u[left][::-1], z[left][::-1])]
+    return _geometry(halves, axis, _asymmetry(halves))
+
+
+def half_profile_geometry(r, z):
+    """Profile and geometry of one half profile r(z) >= 0 (lower to upper apex), px or any unit."""
+    r, z = np.asarray(r, float), np.asarray(z, float)
+    if z[0] > z[-1]:
+        r, z = r[::-1], z[::-1]
+    return _geometry([(r, z)], 0.0, math.nan)
+
+
+def _symmetry_axis(u, z):
+    axis = 0.5 * (np.min(u) + np.max(u))
+    for _ in range(6):
+        right, left = _halves(u, z, axis)
+        grid, radius_right, radius_left = _on_common_grid((u[right] - axis, z[right]),
+                                                          (axis - u[left][::-1], z[left][::-1]))
+        shift = 0.5 * float(np.mean(radius_right - radius_left))
+        axis += shift
+        if abs(shift) < 1e-6:
+            break
+    return axis
+
+
+def _halves(u, z, axis):
+    """Index arrays of the right half (lower to upper apex) and the left half (upper to lower)."""
+    count = u.size
+    start = int(np.argmin(np.where(u >= axis, z, np.inf)))   # lowest point on the right: near the lower apex
+    order = (np.arange(count) + start) % count
+    on_right = u[order] >= axis
+    # the right half is the first run of right-side points, the left half the run after it
+    change = np.flatnonzero(np.diff(on_right.astype(int)) != 0)
+    end_right = change[0] + 1 if change.size else count
+    right = order[:end_right]
+    rest = order[end_right:]
+    left = rest[u[rest] < axis]
+    return right, left
+
+
+def _on_common_grid(first, second, trim=0.1):
+    """Both half radii on a z grid leaving out the apex caps (``trim`` of the height at each end)."""
+    z_low = max(np.min(first[1]), np.min(second[1]))
+    z_high = min(np.max(first[1]), np.max(second[1]))
+    span = z_high - z_low
+    grid = np.linspace(z_low + trim * span, z_high - trim * span, 200)
+    return grid, _radius_at(first, grid), _radius_at(second, grid)
+
+
+def _radius_at(half, grid):
+    r, z = half
+    order = np.argsort(z, kind="stable")
+    return np.interp(grid, z[order], r[order])
+
+
+def _asymmetry(halves):
+    _, right, left = _on_common_grid(*halves)
+    return float(np.sqrt(np.mean((right - left) ** 2)))
+
+
+def _geometry(halves, axis, asymmetry):
+    apexes = [(_apex(r, z, upper=True), _apex(r, z, upper=False)) for r, z in halves]
+    height_upper = float(np.mean([top for top, _ in apexes]))
+    height_lower = float(-np.mean([bottom for _, bottom in apexes]))
+    volume = float(np.mean([_volume(r, z, bottom, top) for (r, z), (top, bottom) in zip(halves, apexes)]))
+    rest_radius = (3.0 * volume / (4.0 * math.pi)) ** (1.0 / 3.0)
+    contact = float(np.mean([_contact_radius(r, z) for r, z in halves]))
+    curvatures = [_edge_curvature(r, z, contact, rest_radius) for r, z in halves]
+    curvature = float(np.mean(curvatures))
+    radius = 1.0 / curvature if curvature > 0 else math.inf
+    r_all = np.concatenate([r for r, _ in halves])
+    z_all = np.concatenate([z for _, z in halves])
+    side = np.concatenate([np.full(halves[0][0].size, 1)] + [np.full(h[0].size, -1) for h in halves[1:]])
+    return Profile(r_all, z_all, side, axis, rest_radius, volume, height_upper, height_lower, contact,
+                   curvature, radius, bool(radius >= UNRESOLVED_EDGE_RADIUS), asymmetry)
+
+
+def _apex(r, z, upper):
+    """z of the apex from a quadratic z(r^2)... fitted to the points nearest the axis."""
+    chosen = (z > 0) if upper else (z < 0)
+    if np.sum(chosen) < 3:
+        return float(np.max(z) if upper else np.min(z))
+    rr, zz = r[chosen], z[chosen]
+    near = rr <= max(np.sort(rr)[min(5, rr.size - 1)], 0.05 * np.max(r))
+    if np.sum(near) < 3:
+        return float(zz[np.argmin(rr)])
+    # symmetric about the axis: z = a + b r^2 (+ c r^4)
+    design = np.column_stack([np.ones(np.sum(near)), rr[near] ** 2])
+    coefficients = np.linalg.lstsq(design, zz[near], rcond=None)[0]
+    return float(coefficients[0])
+
+
+def _volume(r, z, bottom, top):
+    """Volume of revolution of the half profile closed to the axis at its apexes (frusta)."""
+    rr = np.concatenate([[0.0], r, [0.0]])
+    zz = np.concatenate([[bottom], z, [top]])
+    return float(np.sum(math.pi / 3.0 * (rr[:-1] ** 2 + rr[:-1] * rr[1:] + rr[1:] ** 2) * np.diff(zz)))
+
+
+def _contact_radius(r, z):
+    """r where the half profile crosses z = 0 (the crossing of largest r)."""
+    sign_change = np.flatnonzero(np.signbit(z[:-1]) != np.signbit(z[1:]))
+    if sign_change.size == 0:
+        return float(r[np.argmin(np.abs(z))])
+    values = []
+    for k in sign_change:
+        fraction = z[k] / (z[k] - z[k + 1]) if z[k] != z[k + 1] else 0.0
+        values.append(r[k] + fraction * (r[k + 1] - r[k]))
+    return float(max(values))
+
+
+def _edge_curvature(r, z, contact, rest_radius):
+    """Curvature of a circle fitted to the half profile around its contact point, 1/px."""
+    distance = np.hypot(r - contact, z)
+    window = 6.0
+    curvature = math.nan
+    for _ in range(3):
+        near = distance <= window
+        if np.sum(near) < 5:
+            break
+        radius = _fit_circle(r[near], z[near])
+        if not np.isfinite(radius):
+            break
+        curvature = 1.0 / radius
+        window = float(np.clip(0.7 * radius, 3.0, 0.2 * rest_radius))
+    return curvature
+
+
+def _fit_circle(x, y):
+    """Radius of the geometric least-squares circle through points (algebraic start)."""
+    from scipy.optimize import least_squares
+
+    design = np.column_stack([x, y, np.ones_like(x)])
+    b, c, d = np.linalg.lstsq(design, -(x**2 + y**2), rcond=None)[0]
+    centre = np.array([-b / 2, -c / 2])
+    radius2 = centre @ centre - d
+    if not np.isfinite(radius2) or radius2 <= 0:
+        return math.nan
+    start = [centre[0], centre[1], math.sqrt(radius2)]
+    fit = least_squares(lambda p: np.hypot(x - p[0], y - p[1]) - p[2], start)
+    return float(abs(fit.x[2]))

@@ -1,0 +1,144 @@
+"""`capsule-fit`: elastic moduli from a side-view image of a capsule at a liquid interface.
+
+Only the first stage exists yet: ``--stage contour`` extracts the subpixel
+outline, the interface line, the symmetry axis and the geometry (issue 4);
+the fits (closed forms, full least squares) come with issue 5 and are refused
+with a clear message until then.
+
+Exit codes: 0 success, 1 no usable contour in the image (no line, no capsule,
+several candidates, capsule cut by the border), 2 bad input (missing or
+unreadable file, not an image, empty or constant image, bad options, an
+output that cannot be written), 3 a stage that is not implemented yet.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import click
+
+from cli.solve import OneLineErrors, OutputPath
+
+EXIT_NO_CONTOUR = 1
+EXIT_BAD_INPUT = 2
+EXIT_NOT_IMPLEMENTED = 3
+STAGES = ("contour", "closed-form", "full")
+CONTOUR_SUFFIXES = (".csv", ".txt")
+
+
+class InputError(click.ClickException):
+    """Bad input: one ``Error: ...`` line, exit code 2."""
+
+    exit_code = EXIT_BAD_INPUT
+
+
+class NoContour(click.ClickException):
+    """The image holds no usable capsule contour: one line, exit code 1."""
+
+    exit_code = EXIT_NO_CONTOUR
+
+
+class NotImplementedStage(click.ClickException):
+    exit_code = EXIT_NOT_IMPLEMENTED
+
+
+class Region(click.ParamType):
+    """``x,y,width,height`` in px."""
+
+    name = "X,Y,W,H"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        try:
+            numbers = tuple(int(part) for part in str(value).split(","))
+        except ValueError:
+            self.fail(f"must be four integers x,y,width,height, got {value!r}", param, ctx)
+        if len(numbers) != 4 or numbers[2] < 1 or numbers[3] < 1 or min(numbers[:2]) < 0:
+            self.fail(f"must be four integers x,y,width,height (width, height >= 1), got {value!r}", param, ctx)
+        return numbers
+
+
+@click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
+@click.argument("image", type=click.Path(dir_okay=True))
+@click.option("--stage", type=click.Choice(STAGES), default="full", show_default=True,
+              help="Stop after this stage; only 'contour' exists yet (the fits come with issue 5).")
+@click.option("--pixel-size", type=float, help="Pixel size in m: report lengths in m instead of px.")
+@click.option("--roi", type=Region(), help="Region of interest x,y,width,height in px.")
+@click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the geometry as JSON ('-': stdout).")
+@click.option("--plot", "plot_path", type=OutputPath(suffixes=(".png",)),
+              help="Overlay of outline, interface line and axis on the image (PNG).")
+@click.option("--quiet", "-q", is_flag=True, help="No summary.")
+def main(image, stage, pixel_size, roi, json_path, plot_path, quiet):
+    """Extract a capsule's contour and geometry from IMAGE (PNG/TIFF/JPEG, or a CSV contour x,y or r,z).
+
+    Example: capsule-fit capsule.png --stage contour --pixel-size 1e-7 --json out.json
+    """
+    if stage != "contour":
+        raise NotImplementedStage(f"--stage {stage}: not implemented yet (issue 5); use --stage contour")
+    if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
+        raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
+    result = _extract(image, roi)
+    if not result.success:
+        raise NoContour(f"{image}: {result.message}")
+    record = result.record(pixel_size)
+    report = click.get_text_stream("stderr") if json_path == "-" else click.get_text_stream("stdout")
+    if not quiet:
+        click.echo(_summary(record), file=report)
+    _write_outputs(result, record, image, json_path, plot_path, report, quiet)
+
+
+def _extract(image, roi):
+    from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
+
+    try:
+        if os.path.splitext(image)[1].lower() in CONTOUR_SUFFIXES:
+            if roi is not None:
+                raise InputError("--roi applies to images, not to contour files")
+            return read_contour_file(image)
+        return extract_contour(image, roi=roi)
+    except ImageError as error:
+        raise InputError(str(error)) from None
+    except ValueError as error:
+        raise InputError(str(error).replace("`roi`", "--roi")) from None
+
+
+def _summary(record) -> str:
+    units = record["units"]
+    lines = [f"capsule contour ({record['source']}, {record.get('appearance') or 'contour'}), lengths in {units}"]
+    rows = [("rest radius R0", "rest_radius", units), ("height above interface", "height_upper", units),
+            ("height below interface", "height_lower", units), ("contact radius", "contact_radius", units),
+            ("edge curvature", "edge_curvature", f"1/{units}"), ("interface tilt", "interface_tilt", "rad"),
+            ("axis x", "axis_x", units), ("interface y at axis", "interface_y", units),
+            ("asymmetry (RMS)", "asymmetry", units)]
+    for label, key, unit in rows:
+        value = record[key]
+        lines.append(f"  {label:<24s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
+    lines += [f"  warning: {warning}" for warning in record["warnings"]]
+    return "\n".join(lines)
+
+
+def _write_outputs(result, record, image, json_path, plot_path, report, quiet):
+    from capsule_elastometry import export
+
+    if json_path == "-":
+        click.echo(export.json_text(record), nl=False)
+    elif json_path:
+        _write(json_path, "JSON", lambda: export.write_json(json_path, record), report, quiet)
+    if plot_path:
+        from capsule_elastometry.contour.overlay import plot_overlay
+        _write(plot_path, "plot", lambda: plot_overlay(result, image, plot_path), report, quiet)
+
+
+def _write(path, what, write, report, quiet):
+    try:
+        write()
+    except OSError as error:
+        raise InputError(f"cannot write {what} file {path!r}: {error.strerror or error}") from None
+    if not quiet:
+        click.echo(f"wrote {what}: {path}", file=report)
+
+
+if __name__ == "__main__":
+    main()

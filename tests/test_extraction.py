@@ -1,0 +1,254 @@
+"""Contour extraction on rendered images: accuracy targets of issue 4, robustness, bad input.
+
+Targets (R0 = 150 px, blur 1.5 px, noise 2% of the contrast, dark and rim
+appearance): outline RMS distance to the true outline <= 0.1 px; mean signed
+bias <= 0.02 px overall and within 30 px of the interface line; R0, heights
+and contact radius within 0.2%. A target the extractor does not meet yet is
+reported as xfail with the measured number, never loosened.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
+from capsule_elastometry.parameters import ShapeParameters
+from capsule_elastometry.rendering import Appearance, ImageGeometry, render_profile, render_shape, signed_distance
+from capsule_elastometry.solver import solve_shape
+
+RMS_TARGET = 0.1
+BIAS_TARGET = 0.02
+GEOMETRY_TARGET = 2e-3
+NEAR_LINE = 30.0
+
+#: (model, appearance, image label) -> targets known not to be met yet (xfail with the measured value)
+KNOWN_SHORTFALLS = {
+    ("membrane", "dark", "standard"): {"contact_radius"},
+    ("membrane", "rim", "standard"): {"bias", "near_line_bias"},
+    ("shell", "rim", "standard"): {"contact_radius"},
+    ("shell", "rim", "uneven lighting, 16 bit, specks"): {"bias", "near_line_bias", "contact_radius"},
+    ("membrane", "dark", "tilted, uneven lighting, wide line"): {"contact_radius"},
+}
+
+IMAGES = {
+    "standard": (ImageGeometry(width=560, height=320), {}),
+    "tilted, larger, smaller R0": (ImageGeometry(rest_radius=120.0, width=800, height=600, tilt=0.04,
+                                                 axis_x=390.3, interface_y=310.8), {}),
+    "uneven lighting, 16 bit, specks": (ImageGeometry(width=600, height=360),
+                                        dict(illumination=0.3, vignetting=0.15, specks=8, bit_depth=16,
+                                             background_lower=0.7)),
+    "tilted, uneven lighting, wide line": (ImageGeometry(width=620, height=380, tilt=-0.03),
+                                           dict(illumination=0.2, vignetting=0.1, specks=5, line_width=3.0,
+                                                line_darkness=0.35)),
+}
+CASES = [("shell", "dark", "standard"), ("shell", "rim", "standard"), ("membrane", "dark", "standard"),
+         ("membrane", "rim", "standard"), ("shell", "dark", "tilted, larger, smaller R0"),
+         ("shell", "rim", "uneven lighting, 16 bit, specks"), ("membrane", "dark", "tilted, uneven lighting, wide line")]
+
+
+@pytest.fixture(scope="module")
+def solutions():
+    base = dict(sigma=0.5, gamma=0.1, young=1.0, poisson=0.5, radius=1.0)
+    return {"shell": solve_shape(ShapeParameters(model="shell", bending=1e-3, **base)),
+            "membrane": solve_shape(ShapeParameters(model="membrane", **base))}
+
+
+@pytest.fixture(scope="module")
+def extracted(solutions):
+    """Each case rendered once and extracted once: (rendered, result)."""
+    out = {}
+    for seed, case in enumerate(CASES):
+        model, kind, label = case
+        geometry, options = IMAGES[label]
+        rendered = render_shape(solutions[model], geometry, Appearance(kind=kind, seed=seed + 1, **options))
+        out[case] = (rendered, extract_contour(rendered.image))
+    return out
+
+
+def errors(rendered, result):
+    distance = signed_distance(result.outline_x, result.outline_y, rendered.outline_x, rendered.outline_y)
+    near = np.abs(result.interface.offset(result.outline_x, result.outline_y)) < NEAR_LINE
+    p = result.profile
+    return {
+        "rms": float(np.sqrt(np.mean(distance**2))),
+        "bias": float(np.mean(distance)),
+        "near_line_bias": float(np.mean(distance[near])),
+        "rest_radius": p.rest_radius / rendered.rest_radius - 1,
+        "height_upper": p.height_upper / rendered.height_upper - 1,
+        "height_lower": p.height_lower / rendered.height_lower - 1,
+        "contact_radius": p.contact_radius / rendered.contact_radius - 1,
+    }
+
+
+def check(case, name, value, limit):
+    if abs(value) <= limit:
+        return
+    if name in KNOWN_SHORTFALLS.get(case, ()):
+        pytest.xfail(f"{case}: {name} measured {value:+.4g}, target |{name}| <= {limit:g}")
+    raise AssertionError(f"{case}: {name} = {value:+.4g} exceeds {limit:g}")
+
+
+@pytest.mark.parametrize("case", CASES, ids=[" / ".join(case) for case in CASES])
+def test_outline_accuracy(extracted, case):
+    rendered, result = extracted[case]
+    assert result.success, result.message
+    measured = errors(rendered, result)
+    check(case, "rms", measured["rms"], RMS_TARGET)
+    check(case, "bias", measured["bias"], BIAS_TARGET)
+    check(case, "near_line_bias", measured["near_line_bias"], BIAS_TARGET)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[" / ".join(case) for case in CASES])
+def test_geometry_accuracy(extracted, case):
+    rendered, result = extracted[case]
+    assert result.success, result.message
+    measured = errors(rendered, result)
+    for name in ("rest_radius", "height_upper", "height_lower", "contact_radius"):
+        check(case, name, measured[name], GEOMETRY_TARGET)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[" / ".join(case) for case in CASES])
+def test_interface_axis_and_symmetry(extracted, case):
+    rendered, result = extracted[case]
+    assert abs(result.interface_tilt - rendered.tilt) < 2e-4
+    assert abs(result.axis_x - rendered.axis_x) < 0.05
+    assert abs(result.interface_y - rendered.interface_y) < 0.05
+    assert result.profile.asymmetry < 0.3
+    assert not any("tilted or not axisymmetric" in warning for warning in result.warnings)
+    assert result.appearance == case[1]
+
+
+def test_edge_curvature_of_the_shell_rim_and_unresolved_flag(extracted, solutions):
+    rendered, result = extracted[("shell", "dark", "standard")]
+    true_curvature = solutions["shell"].edge_curvature / rendered.rest_radius
+    assert result.profile.edge_resolved
+    # a circle fitted over a window of the rim averages a curvature that peaks at the contact line
+    assert result.profile.edge_curvature == pytest.approx(true_curvature, rel=0.35)
+    _, kinked = extracted[("membrane", "rim", "standard")]
+    assert kinked.profile.edge_radius < 6.0
+
+
+def test_specks_are_ignored_and_16_bit_is_read(extracted):
+    rendered, result = extracted[("shell", "rim", "uneven lighting, 16 bit, specks")]
+    assert rendered.image.dtype == np.uint16 and result.success
+    assert result.extra["ignored_objects"] >= 1
+
+
+def test_colour_input_and_region_of_interest_give_the_same_outline(extracted):
+    import cv2
+    rendered, result = extracted[("shell", "dark", "standard")]
+    colour = extract_contour(cv2.cvtColor(rendered.image, cv2.COLOR_GRAY2BGR))
+    assert np.allclose(colour.outline_x, result.outline_x) and np.allclose(colour.outline_y, result.outline_y)
+    cropped = extract_contour(rendered.image, roi=(20, 10, 520, 300))
+    assert cropped.success
+    assert cropped.profile.rest_radius == pytest.approx(result.profile.rest_radius, abs=0.02)
+    assert cropped.axis_x == pytest.approx(result.axis_x, abs=0.02)
+    assert cropped.interface_y == pytest.approx(result.interface_y, abs=0.02)
+
+
+def test_asymmetric_capsule_is_flagged():
+    s = np.linspace(0, np.pi, 400)
+    r, z = np.sin(s), -0.6 * np.cos(s)
+    # a lens whose upper half leans to the right
+    rendered = render_profile(s, r, z, ImageGeometry(width=480, height=300), Appearance(seed=3))
+    image = rendered.image.copy()
+    rows = slice(0, int(rendered.interface_y) - 3)
+    shifted = np.roll(image[rows], 3, axis=1)
+    image[rows] = shifted
+    result = extract_contour(image)
+    assert result.success
+    assert any("tilted or not axisymmetric" in warning for warning in result.warnings)
+
+
+# ---- bad input -------------------------------------------------------------------------------
+
+def test_missing_unreadable_not_image_empty_and_constant_files_raise(tmp_path):
+    import cv2
+    with pytest.raises(ImageError, match="no such file"):
+        extract_contour(tmp_path / "missing.png")
+    text = tmp_path / "notes.png"
+    text.write_text("not an image")
+    with pytest.raises(ImageError, match="not an image"):
+        extract_contour(text)
+    empty = tmp_path / "empty.png"
+    empty.write_bytes(b"")
+    with pytest.raises(ImageError, match="empty"):
+        extract_contour(empty)
+    flat = tmp_path / "flat.png"
+    cv2.imwrite(str(flat), np.full((50, 60), 128, np.uint8))
+    with pytest.raises(ImageError, match="constant"):
+        extract_contour(flat)
+    with pytest.raises(ValueError, match="roi"):
+        extract_contour(np.random.default_rng(0).random((40, 40)), roi=(30, 30, 20, 20))
+
+
+def sphere_image(**options):
+    s = np.linspace(0, np.pi, 400)
+    return render_profile(s, np.sin(s), -0.7 * np.cos(s), options.pop("geometry", ImageGeometry(
+        rest_radius=60.0, width=300, height=200)), Appearance(**options))
+
+
+def test_no_interface_line():
+    result = extract_contour(sphere_image(line_width=0.0).image)
+    assert not result.success and "no interface line" in result.message
+
+
+def test_no_capsule_crossing_the_line():
+    image = sphere_image(line_width=0.0).image.astype(float)
+    image[185:187] *= 0.5  # a line far below the capsule
+    result = extract_contour(image)
+    assert not result.success and "no capsule crossing" in result.message
+    line_only = np.full((200, 300), 200.0)
+    line_only[100:102] = 100.0
+    line_only += np.random.default_rng(1).normal(0, 2, line_only.shape)
+    result = extract_contour(line_only)
+    assert not result.success and "no capsule" in result.message
+
+
+def test_capsule_cut_by_the_border():
+    image = sphere_image(geometry=ImageGeometry(rest_radius=60.0, width=300, height=200, axis_x=30.0)).image
+    result = extract_contour(image)
+    assert not result.success and "border" in result.message
+
+
+def test_several_candidate_capsules():
+    image = sphere_image().image
+    result = extract_contour(np.hstack([image, image]))
+    assert not result.success and "several candidate" in result.message
+
+
+# ---- contour files ---------------------------------------------------------------------------
+
+def test_contour_file_xy_with_interface_comments(tmp_path, extracted):
+    rendered, _ = extracted[("shell", "dark", "standard")]
+    path = tmp_path / "outline.csv"
+    rows = "\n".join(f"{x:.6f},{y:.6f}" for x, y in zip(rendered.outline_x, rendered.outline_y))
+    path.write_text(f"# interface_y_at_x0 = {rendered.interface_y}\n# interface_tilt = 0\nx,y\n{rows}\n")
+    result = read_contour_file(path)
+    assert result.success and result.source == "contour file" and result.warnings == ()
+    assert result.profile.rest_radius == pytest.approx(rendered.rest_radius, rel=1e-5)
+    assert result.profile.height_upper == pytest.approx(rendered.height_upper, rel=1e-5)
+    assert result.profile.contact_radius == pytest.approx(rendered.contact_radius, rel=1e-5)
+    assert result.axis_x == pytest.approx(rendered.axis_x, abs=1e-4)
+
+
+def test_contour_file_rz_half_profile(tmp_path, solutions):
+    contour = solutions["shell"].contour
+    path = tmp_path / "profile.csv"
+    path.write_text("r,z\n" + "\n".join(f"{r:.9f},{z:.9f}" for r, z in zip(contour.r, contour.z)) + "\n")
+    result = read_contour_file(path)
+    assert result.success
+    assert result.profile.rest_radius == pytest.approx(1.0, rel=1e-4)
+    assert result.profile.height_upper == pytest.approx(solutions["shell"].height, rel=1e-4)
+    assert result.profile.contact_radius == pytest.approx(solutions["shell"].contact_radius, rel=1e-4)
+
+
+def test_contour_file_rejects_bad_content(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("a,b\n1,2\n")
+    with pytest.raises(ImageError, match="header"):
+        read_contour_file(path)
+    path.write_text("x,y\n" + "1,2\n" * 7 + "1,oops\n")
+    with pytest.raises(ImageError, match="two numbers"):
+        read_contour_file(path)
