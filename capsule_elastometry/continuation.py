@@ -29,8 +29,9 @@ class ShootingSolution:
     problem: SymmetricShooting
     outcome: NewtonOutcome
     continuation_steps: int
-    #: (params, unknowns) of the solution this one was continued from, for a secant predictor
-    predecessor: tuple | None = None
+    #: (params, unknowns) of up to two solutions this one was continued from, oldest
+    #: first, for the extrapolating predictor of the next warm start
+    predecessors: tuple = ()
 
     @property
     def success(self) -> bool:
@@ -88,7 +89,7 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
     From the sphere the path runs first in sigma (at the starting gamma), then
     in gamma to the target value.
     """
-    jacobian, predecessor = None, None
+    inverse_jacobian, predecessors = None, ()
     if start is None:
         easy = start_parameters(target)
         problem = SymmetricShooting(easy, settings, n_segments)
@@ -101,36 +102,39 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
         waypoints = [start.params, target]
         history = _warm_history(start, target, x)
         if start.problem.n_segments == n_segments:
-            jacobian = start.outcome.jacobian
-            predecessor = (start.params, start.outcome.x)
+            inverse_jacobian = start.outcome.inverse_jacobian
+            predecessors = (start.predecessors + ((start.params, start.outcome.x),))[-2:]
     total_steps = 0
     outcome = None
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         if a == b and outcome is not None:
             continue  # nothing to walk (the sphere is not solved for itself)
-        outcome, steps = _continue_leg(a, b, history, settings, n_segments, jacobian)
+        outcome, steps = _continue_leg(a, b, history, settings, n_segments, inverse_jacobian)
         total_steps += steps
         if not outcome.success:
             break
-        history, jacobian = [(0.0, outcome.x)], outcome.jacobian
+        history, inverse_jacobian = [(0.0, outcome.x)], outcome.inverse_jacobian
     final_problem = SymmetricShooting(target, settings, n_segments)
-    return ShootingSolution(target, final_problem, outcome, total_steps, predecessor)
+    return ShootingSolution(target, final_problem, outcome, total_steps, predecessors)
 
 
 def _warm_history(start: ShootingSolution, target: DimensionlessParameters, x: np.ndarray) -> list:
-    """Points (t, x) behind a warm start on the path start -> target, for the secant.
+    """Points (t, x) behind a warm start on the path start -> target, for the predictor.
 
-    The solution before ``start`` is used when the three points differ in sigma only.
+    Earlier solutions are used when they lie on the same path, i.e. differ from
+    start and target in sigma only.
     """
     history = [(0.0, x)]
-    if start.predecessor is None or start.params.sigma == target.sigma:
+    span = target.sigma - start.params.sigma
+    if span == 0.0 or target.replace(sigma=start.params.sigma) != start.params:
         return history
-    params, unknowns = start.predecessor
-    same_path = all(p.replace(sigma=start.params.sigma) == start.params for p in (params, target))
-    if not same_path or unknowns.shape != x.shape or params.sigma == start.params.sigma:
-        return history
-    t_previous = (params.sigma - start.params.sigma) / (target.sigma - start.params.sigma)
-    return [(t_previous, unknowns), (0.0, x)]
+    for params, unknowns in reversed(start.predecessors):
+        on_path = params.replace(sigma=start.params.sigma) == start.params
+        if not on_path or unknowns.shape != x.shape or any(params.sigma == start.params.sigma + t * span
+                                                             for t, _ in history):
+            break
+        history.insert(0, ((params.sigma - start.params.sigma) / span, unknowns))
+    return history
 
 
 def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray:
@@ -142,26 +146,29 @@ def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray
     return problem.unknowns_from_profile(s0, states, start.outcome.x[: old.n_apex])
 
 
-def _continue_leg(a, b, history, settings, n_segments, jacobian=None):
+def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None):
     """Walk t from 0 to 1 on the path a -> b with an adaptive step.
 
     ``history`` holds converged points (t, x), the last one at t = 0 (it is only
-    solved for when a == b); ``jacobian`` approximates the shooting Jacobian there.
+    solved for when a == b); ``inverse_jacobian`` approximates the inverse shooting
+    Jacobian there.
     Returns the outcome at t = 1 (or the first failure) and the number of steps.
     """
     if a == b:
-        return newton(SymmetricShooting(b, settings, n_segments), history[-1][1], jacobian=jacobian), 1
+        problem = SymmetricShooting(b, settings, n_segments)
+        return newton(problem, history[-1][1], inverse_jacobian=inverse_jacobian), 1
     t, dt, steps = 0.0, 1.0, 0
     while True:
         t_new = min(1.0, t + dt)
         problem = SymmetricShooting(interpolate(a, b, t_new), settings, n_segments)
-        trial = newton(problem, _predict(history, t_new), max_iterations=12, jacobian=jacobian)
+        trial = newton(problem, _predict(history, t_new), max_iterations=12,
+                       inverse_jacobian=inverse_jacobian)
         steps += 1
         if trial.success:
             if t_new == 1.0:
                 return trial, steps
-            t, jacobian = t_new, trial.jacobian
-            history = (history + [(t, trial.x)])[-2:]
+            t, inverse_jacobian = t_new, trial.inverse_jacobian
+            history = (history + [(t, trial.x)])[-3:]
             dt = min(2.0 * dt, 1.0) if trial.iterations <= 8 else dt
             continue
         dt *= 0.25
@@ -173,8 +180,13 @@ def _continue_leg(a, b, history, settings, n_segments, jacobian=None):
 
 
 def _predict(history, t_new):
-    """Secant extrapolation of the unknowns to t_new from the last two points."""
-    if len(history) < 2:
-        return history[-1][1]
-    (t0, x0), (t1, x1) = history
-    return x1 + (x1 - x0) * ((t_new - t1) / (t1 - t0))
+    """Polynomial extrapolation (Lagrange, degree <= 2) of the unknowns to t_new."""
+    points = history[-3:]
+    prediction = np.zeros_like(points[-1][1])
+    for i, (t_i, x_i) in enumerate(points):
+        weight = 1.0
+        for j, (t_j, _) in enumerate(points):
+            if j != i:
+                weight *= (t_new - t_j) / (t_i - t_j)
+        prediction += weight * x_i
+    return prediction

@@ -339,18 +339,21 @@ class NewtonOutcome:
     message: str
     iterations: int
     residual_norm: float
-    jacobian: np.ndarray | None = None
+    #: inverse shooting Jacobian at x (Broyden-updated), for a warm start
+    inverse_jacobian: np.ndarray | None = None
 
 
 def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | None = None,
-           jacobian: np.ndarray | None = None) -> NewtonOutcome:
+           inverse_jacobian: np.ndarray | None = None) -> NewtonOutcome:
     """Damped quasi-Newton iteration on a frozen (periodically rebuilt) integration mesh.
 
     The Jacobian is computed by finite differences when none is given or when
-    the last step did not reduce the residual well, and is otherwise updated
-    with Broyden's rank-one formula (each update saves a full Jacobian). Far
-    from the solution the integration runs at a looser tolerance, tied to the
-    residual; convergence is only accepted on a mesh built at the settings' rtol.
+    the last step did not reduce the residual well; otherwise its inverse is
+    updated with Broyden's rank-one formula (Sherman-Morrison form), so each
+    iteration costs one integration and a matrix-vector product. Far from the
+    solution the integration runs at a looser tolerance, tied to the residual;
+    convergence is only accepted on a mesh built at the settings' rtol.
+    ``inverse_jacobian`` seeds the iteration (a warm start's).
     """
     st = problem.settings
     max_iterations = st.max_iterations if max_iterations is None else max_iterations
@@ -359,42 +362,56 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
     residual, ends, meshes = problem.evaluate(x)
     if residual is None:
         return NewtonOutcome(x, None, False, "the starting shape leaves the physical domain", 0, math.inf)
-    jac = None if jacobian is None or jacobian.shape != (x.size, x.size) else jacobian.copy()
+    usable = inverse_jacobian is not None and inverse_jacobian.shape == (x.size, x.size)
+    inverse = inverse_jacobian.copy() if usable else None
     fresh = False
     for iteration in range(max_iterations + 1):
         norm = float(np.max(np.abs(residual)))
         if norm < st.tolerance and mesh_rtol == st.rtol:
-            return NewtonOutcome(x, meshes, True, "converged", iteration, norm, jac)
+            return NewtonOutcome(x, meshes, True, "converged", iteration, norm, inverse)
         if iteration == max_iterations:
             break
-        if jac is None:
-            jac, fresh = problem.jacobian(x, ends, meshes), True
-        try:
-            step = np.linalg.solve(jac, -residual)
-        except np.linalg.LinAlgError:
-            step = None
+        if inverse is None:
+            inverse, fresh = _inverse(problem.jacobian(x, ends, meshes)), True
+        step = None if inverse is None else -(inverse @ residual)
         rtol = _working_rtol(norm, st.rtol)
         accepted = None if step is None else _line_search(problem, x, step, residual, meshes, rtol,
                                                           remesh=mesh_rtol > rtol, full_only=not fresh)
         if accepted is None:
-            if fresh:
+            if fresh or step is None:
                 message = "singular shooting Jacobian" if step is None else \
                     "line search failed: no decrease of the residual"
                 return NewtonOutcome(x, meshes, False, message, iteration, norm)
-            jac = None  # the updated Jacobian was poor: rebuild it and retry
+            inverse = None  # the updated Jacobian was poor: rebuild it and retry
             continue
         x_new, new_residual, ends, new_meshes = accepted
         if new_meshes is not meshes:
             meshes, mesh_rtol = new_meshes, rtol
         if np.linalg.norm(new_residual) > 0.5 * np.linalg.norm(residual):
-            jac = None
+            inverse = None
         else:
-            dx, df = x_new - x, new_residual - residual
-            jac = jac + np.outer(df - jac @ dx, dx) / (dx @ dx)
+            inverse = _broyden_inverse_update(inverse, x_new - x, new_residual - residual)
             fresh = False
         x, residual = x_new, new_residual
     return NewtonOutcome(x, meshes, False, f"no convergence in {max_iterations} Newton iterations "
                          f"(residual {norm:.2e})", max_iterations, norm)
+
+
+def _inverse(jacobian: np.ndarray) -> np.ndarray | None:
+    """Inverse of a shooting Jacobian, None if it is singular."""
+    try:
+        return np.linalg.inv(jacobian)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _broyden_inverse_update(inverse, dx, df):
+    """Good Broyden update of an inverse Jacobian: the new one maps df to dx."""
+    h_df = inverse @ df
+    denominator = dx @ h_df
+    if denominator == 0.0:
+        return inverse
+    return inverse + np.outer(dx - h_df, dx @ inverse) / denominator
 
 
 def _working_rtol(residual_norm: float, rtol: float) -> float:

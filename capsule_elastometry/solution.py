@@ -175,42 +175,49 @@ def package_solution(parameters: ShapeParameters, s0: np.ndarray, states: np.nda
     model = MODEL_CODES[parameters.model]
     par = np.array([pressure, dimless.gamma, dimless.bending, dimless.poisson])
     closure = profile_closure(model, s0, states, par)
-    half = _half_contour(s0, states, closure)
-    contour = _scale_contour(_mirror(half), parameters)
+    contour = _whole_contour(s0, states, closure, parameters)
     scalars = _scalars(parameters, states, closure, pressure)
     return ShapeSolution(parameters=parameters, success=True, message="converged",
                          warnings=_warnings(parameters, contour), contour=contour, **scalars, **counters)
 
 
-def _half_contour(s0, states, closure) -> dict:
-    """Lower half with the apex point itself prepended (the series start is at s0 = eps)."""
-    half = {
-        "s0": s0, "r": states[:, R], "z": states[:, Z], "psi": states[:, PSI], "tau_s": states[:, TAU],
-        "tau_phi": closure[:, TAU_PHI], "m_s": states[:, MOMENT], "q": states[:, SHEAR],
-        "lambda_s": closure[:, LAMBDA_S], "lambda_phi": closure[:, LAMBDA_PHI],
-        "kappa_s": closure[:, KAPPA_S],
-    }
-    apex = {name: values[0] for name, values in half.items()}
-    apex.update(s0=0.0, r=0.0, z=0.0, psi=0.0, q=0.0)  # the apex is isotropic and on the axis
-    half = {name: np.concatenate([[apex[name]], values]) for name, values in half.items()}
-    half["z"] = half["z"] - states[-1, Z]  # contact line at z = 0
-    return half
+#: contour fields in order, with the column they come from: ("state", index) or ("closure", index)
+_CONTOUR_SOURCES = (
+    ("s0", None, None), ("r", "state", R), ("z", "state", Z), ("psi", "state", PSI),
+    ("tau_s", "state", TAU), ("tau_phi", "closure", TAU_PHI), ("m_s", "state", MOMENT),
+    ("q", "state", SHEAR), ("lambda_s", "closure", LAMBDA_S), ("lambda_phi", "closure", LAMBDA_PHI),
+    ("kappa_s", "closure", KAPPA_S),
+)
+_FIELD = {name: column for column, (name, _, _) in enumerate(_CONTOUR_SOURCES)}
 
 
-def _mirror(half: dict) -> dict:
-    """Whole contour from the lower half by the mirror z -> -z (traversal reversed)."""
-    upper = {name: values[::-1] for name, values in half.items()}
-    upper["s0"] = math.pi - upper["s0"]
-    upper["z"] = -upper["z"]
-    upper["psi"] = math.pi - upper["psi"]
-    upper["q"] = -upper["q"]
-    return {name: np.concatenate([half[name], upper[name]]) for name in half}
+def _whole_contour(s0, states, closure, parameters: ShapeParameters) -> Contour:
+    """Closed contour in physical units from the dimensionless lower half.
 
-
-def _scale_contour(contour: dict, parameters: ShapeParameters) -> Contour:
+    The apex point itself is prepended (the series start is at s0 = eps; the apex
+    is isotropic and on the axis), z is shifted to put the contact line at 0, and
+    the upper half is the mirror image z -> -z with the traversal reversed
+    (s0 -> pi - s0, psi -> pi - psi, q -> -q).
+    """
+    n = s0.size + 1
+    half = np.empty((n, len(_CONTOUR_SOURCES)))
+    for column, (name, source, index) in enumerate(_CONTOUR_SOURCES):
+        values = s0 if source is None else (states if source == "state" else closure)[:, index]
+        half[1:, column] = values
+        half[0, column] = values[0]
+    for name in ("s0", "r", "z", "psi", "q"):
+        half[0, _FIELD[name]] = 0.0
+    half[:, _FIELD["z"]] -= states[-1, Z]
+    upper = half[::-1].copy()
+    upper[:, _FIELD["s0"]] = math.pi - upper[:, _FIELD["s0"]]
+    upper[:, _FIELD["psi"]] = math.pi - upper[:, _FIELD["psi"]]
+    upper[:, _FIELD["z"]] *= -1.0
+    upper[:, _FIELD["q"]] *= -1.0
     length, tension = parameters.radius, parameters.tension_scale
-    return Contour(**{name: values * length**CONTOUR_DIMENSIONS[name][0] * tension**CONTOUR_DIMENSIONS[name][1]
-                      for name, values in contour.items()})
+    units = np.array([length**CONTOUR_DIMENSIONS[name][0] * tension**CONTOUR_DIMENSIONS[name][1]
+                      for name, _, _ in _CONTOUR_SOURCES])
+    whole = np.asfortranarray(np.concatenate([half, upper]) * units)  # contiguous columns
+    return Contour(**{name: whole[:, column] for column, (name, _, _) in enumerate(_CONTOUR_SOURCES)})
 
 
 def _scalars(parameters: ShapeParameters, states, closure, pressure) -> dict:
@@ -251,7 +258,7 @@ def _warnings(parameters: ShapeParameters, contour: Contour) -> tuple:
     if parameters.model == "liquid":
         return ()
     messages = []
-    strain = max(np.max(np.abs(contour.lambda_s - 1.0)), np.max(np.abs(contour.lambda_phi - 1.0)))
+    strain = max(abs(contour.lambda_s - 1.0).max(), abs(contour.lambda_phi - 1.0).max())
     if strain > STRAIN_WARNING:
         messages.append(f"large strain: max |lambda - 1| = {strain:.3g} > {STRAIN_WARNING}, "
                         "beyond the small-strain regime of the Hookean law")

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 import os
 
+import sys
+
 import click
 
 from cli.solve import OneLineErrors, OutputPath
@@ -83,7 +85,7 @@ def main(image, stage, pixel_size, roi, json_path, plot_path, quiet):
     if not result.success:
         raise NoContour(f"{image}: {result.message}")
     record = result.record(pixel_size)
-    report = click.get_text_stream("stderr") if json_path == "-" else click.get_text_stream("stdout")
+    report = sys.stderr if json_path == "-" else sys.stdout
     if not quiet:
         click.echo(_summary(record), file=report)
     _write_outputs(result, record, image, json_path, plot_path, report, quiet)

@@ -15,6 +15,7 @@ import math
 import os
 import re
 import shlex
+import sys
 
 import click
 
@@ -181,7 +182,7 @@ def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, h
     from capsule_elastometry.solver import SolverSettings, solve_shape, solve_sweep
 
     settings = SolverSettings()
-    report = click.get_text_stream("stderr") if json_path == "-" else click.get_text_stream("stdout")
+    report = sys.stderr if json_path == "-" else sys.stdout
     if sweep:
         solutions = _sweep(points[0], sigmas, settings, solve_sweep, quiet)
     else:
@@ -207,7 +208,7 @@ def _sweep(parameters, sigmas, settings, solve_sweep, quiet):
     if quiet:
         return solve_sweep(parameters, sigmas, settings)
     with click.progressbar(length=len(sigmas), label=f"Solving {len(sigmas)} values of sigma",
-                           file=click.get_text_stream("stderr"),
+                           file=sys.stderr,
                            item_show_func=lambda s: None if s is None else f"sigma = {s.parameters.sigma:.4g}") as bar:
         return solve_sweep(parameters, sigmas, settings, progress=lambda solution: bar.update(1, solution))
 
