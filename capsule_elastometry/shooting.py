@@ -104,14 +104,21 @@ def default_segments(params: DimensionlessParameters) -> int:
 class SymmetricShooting:
     """Residuals of the symmetric shooting problem as a function of the unknowns.
 
+    The same object integrates one branch (apex to contact line) of an
+    asymmetric capsule: then ``end_arc`` is the branch's rest arc length and
+    only `integrate`, `mismatches` and `perturbed_ends` are used.
+
     Parameters
     ----------
     params : DimensionlessParameters
     settings : SolverSettings
     n_segments : int
+    end_arc : float
+        Rest arc length of the contact line from this branch's apex (pi/2 by symmetry).
     """
 
-    def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int):
+    def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
+                 end_arc: float = HALF_ARC):
         self.params = params
         self.settings = settings
         self.model = MODEL_CODES[params.model]
@@ -121,7 +128,7 @@ class SymmetricShooting:
         self.n_apex = 3 if self.model == SHELL else 2
         self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
         eps = settings.apex_offset
-        self.nodes = np.linspace(eps, HALF_ARC, self.n_segments + 1)
+        self.nodes = np.linspace(eps, end_arc, self.n_segments + 1)
         self.node_bounds = np.column_stack([self.nodes[:-1], self.nodes[1:]])
         # tension-like residuals are measured relative to the largest tension in play
         self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
@@ -170,6 +177,13 @@ class SymmetricShooting:
         ends : ndarray of shape (n_segments, N_STATE), end state of every segment
         meshes : (ndarray, ndarray of int)
         """
+        ends, meshes = self.integrate(x, meshes, rtol)
+        if ends is None:
+            return None, None, None
+        return self.residual(x, ends), ends, meshes
+
+    def integrate(self, x, meshes=None, rtol=None):
+        """End state of every segment and the meshes (both None outside the physical domain)."""
         par = self.par(x)
         starts, bounds = self.starts(x, par), self.bounds(x)
         st = self.settings
@@ -182,9 +196,7 @@ class SymmetricShooting:
             meshes = (flat, offsets)
         else:
             ends, ok = kernels.integrate_segments_on_mesh(self.model, par, starts, bounds, *meshes)
-        if not ok:
-            return None, None, None
-        return self.residual(x, ends), ends, meshes
+        return (ends, meshes) if ok else (None, None)
 
     def _evaluate_scipy(self, par, starts, bounds):
         st = self.settings
@@ -211,10 +223,18 @@ class SymmetricShooting:
         """
         return self.residuals(x[None], ends[None])[0]
 
-    def residuals(self, xs, ends) -> np.ndarray:
-        """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
+    def mismatches(self, xs, ends) -> np.ndarray:
+        """Scaled continuity mismatches at the inner nodes, shape (B, n_c (n_segments - 1)).
+
+        xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE).
+        """
         batch, n_c = xs.shape[0], len(self.coupled)
         mismatch = ends[:, :-1][:, :, self.coupled] - xs[:, self.n_apex:].reshape(batch, self.n_segments - 1, n_c)
+        n_mismatch = n_c * (self.n_segments - 1)
+        return mismatch.reshape(batch, -1) / self.residual_scale[:n_mismatch]
+
+    def residuals(self, xs, ends) -> np.ndarray:
+        """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
         last = ends[:, -1]
         volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME
         p = self.params
@@ -224,8 +244,9 @@ class SymmetricShooting:
             conditions = [2.0 * last[:, TAU] * np.cos(last[:, PSI]) - p.sigma, volume]
         else:
             conditions = [2.0 * p.gamma * np.cos(last[:, PSI]) - p.sigma, volume]
-        stacked = np.concatenate([mismatch.reshape(batch, -1), np.column_stack(conditions)], axis=1)
-        return stacked / self.residual_scale
+        n_mismatch = len(self.coupled) * (self.n_segments - 1)
+        return np.concatenate([self.mismatches(xs, ends),
+                               np.column_stack(conditions) / self.residual_scale[n_mismatch:]], axis=1)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward-difference Jacobian, replaying the frozen meshes.
@@ -234,10 +255,19 @@ class SymmetricShooting:
         other apex unknowns move the first segment. On the compiled path all
         perturbed trajectories of one segment are replayed in one call.
         """
-        n = self.n_unknowns
-        steps = 1e-7 * np.maximum(np.abs(x), self.typical)
+        steps = self.steps(x)
         perturbed = x + np.diag(steps)  # row j: x with unknown j moved
-        all_ends = np.repeat(ends[None], n, axis=0)
+        all_ends = self.perturbed_ends(x, ends, meshes, steps)
+        return ((self.residuals(perturbed, all_ends) - self.residual(x, ends)) / steps[:, None]).T
+
+    def steps(self, x) -> np.ndarray:
+        """Finite-difference step of every unknown (1e-7 of its typical magnitude)."""
+        return 1e-7 * np.maximum(np.abs(x), self.typical)
+
+    def perturbed_ends(self, x, ends, meshes, steps) -> np.ndarray:
+        """Segment end states with each unknown j moved by steps[j], shape (n_unknowns, n_segments, N_STATE)."""
+        perturbed = x + np.diag(steps)
+        all_ends = np.repeat(ends[None], self.n_unknowns, axis=0)
         bounds = self.bounds(x)
         base_starts = self.starts(x, self.par(x))
         pressure = self.pressure_index()
@@ -257,7 +287,7 @@ class SymmetricShooting:
                     starts[row, self.coupled[(j - self.n_apex) % len(self.coupled)]] += steps[j]
             all_ends[columns, k] = integ.integrate_batch_on_mesh(self.model, pars, starts,
                                                                  self.segment_mesh(meshes, k, bounds))
-        return ((self.residuals(perturbed, all_ends) - self.residual(x, ends)) / steps[:, None]).T
+        return all_ends
 
     def _end_of(self, x, j, step, k, meshes):
         """End state of segment k with unknown j moved by step (one trajectory)."""
