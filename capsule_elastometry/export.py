@@ -64,6 +64,7 @@ SOLVER_COUNTERS = (
 #: dimension of each input parameter (length power, tension power)
 PARAMETER_DIMENSIONS = {
     "sigma": (0, 1), "gamma": (0, 1), "young": (0, 1), "bending": (2, 1), "poisson": (0, 0), "radius": (1, 0),
+    "gamma_b": (0, 1),
 }
 
 #: dimensionless groups: record key -> (printed label, field of `DimensionlessParameters`)

@@ -29,7 +29,8 @@ class ShapeParameters:
         Positive stretches the capsule into a lens; negative (contractile)
         gives dumbbells.
     gamma : float
-        Capsule-liquid surface tension, N/m (the same on both sides here).
+        Capsule-liquid surface tension, N/m: with the lower liquid A, and with
+        both liquids unless ``gamma_b`` is given.
     young : float
         2D Young's modulus Y_2D, N/m (0 for a liquid).
     bending : float
@@ -38,6 +39,9 @@ class ShapeParameters:
         2D Poisson ratio nu, in (-1, 1).
     radius : float
         Rest radius R0 of the spherical rest shape, m.
+    gamma_b : float or None
+        Capsule-liquid surface tension with the upper liquid B, N/m; None means
+        the symmetric case gamma_B = gamma_A = ``gamma``.
     """
 
     model: str
@@ -47,6 +51,22 @@ class ShapeParameters:
     bending: float = 0.0
     poisson: float = 0.5
     radius: float = 1.0
+    gamma_b: float | None = None
+
+    @property
+    def gamma_a(self) -> float:
+        """Capsule tension with the lower liquid A."""
+        return self.gamma
+
+    @property
+    def upper_gamma(self) -> float:
+        """Capsule tension with the upper liquid B (gamma when symmetric)."""
+        return self.gamma if self.gamma_b is None else self.gamma_b
+
+    @property
+    def symmetric(self) -> bool:
+        """True when both liquids wet the capsule alike (gamma_A = gamma_B)."""
+        return self.upper_gamma == self.gamma
 
     def __post_init__(self):
         _validate(self)
@@ -65,11 +85,12 @@ class ShapeParameters:
             gamma=self.gamma / scale,
             bending=self.bending / (scale * self.radius**2),
             poisson=self.poisson,
+            gamma_b=None if self.gamma_b is None else self.gamma_b / scale,
         )
 
     def as_dict(self) -> dict:
-        """Plain dictionary of the parameters (for JSON and HDF5 metadata)."""
-        return asdict(self)
+        """Plain dictionary of the parameters (for JSON and HDF5 metadata); gamma_b resolved."""
+        return dict(asdict(self), gamma_b=self.upper_gamma)
 
 
 @dataclass(frozen=True)
@@ -82,7 +103,7 @@ class DimensionlessParameters:
     sigma : float
         sigma / T.
     gamma : float
-        gamma / T (exactly 1 for a liquid).
+        gamma_A / T (exactly 1 for a liquid).
     bending : float
         E_B / (T R0^2) (the inverse Foppl-von Karman number for elastic models).
     poisson : float
@@ -93,6 +114,12 @@ class DimensionlessParameters:
     gamma: float
     bending: float
     poisson: float
+    gamma_b: float | None = None
+
+    @property
+    def upper_gamma(self) -> float:
+        """gamma_B / T (gamma when symmetric)."""
+        return self.gamma if self.gamma_b is None else self.gamma_b
 
     def replace(self, **changes) -> "DimensionlessParameters":
         """Copy with some fields changed."""
@@ -111,9 +138,12 @@ def _validate(p: ShapeParameters) -> None:
         raise ValueError(f"`model` must be one of {', '.join(MODELS)}, got {p.model!r}")
     for name in ("sigma", "gamma", "young", "bending", "poisson", "radius"):
         _require_finite(name, getattr(p, name))
-    for name in ("gamma", "young", "bending"):
-        if getattr(p, name) < 0:
-            raise ValueError(f"`{name}` must be non-negative, got {getattr(p, name)!r}")
+    if p.gamma_b is not None:
+        _require_finite("gamma_b", p.gamma_b)
+    for name in ("gamma", "young", "bending", "gamma_b"):
+        value = getattr(p, name)
+        if value is not None and value < 0:
+            raise ValueError(f"`{name}` must be non-negative, got {value!r}")
     if p.radius <= 0:
         raise ValueError(f"`radius` must be positive, got {p.radius!r}")
     if not -1.0 < p.poisson < 1.0:
@@ -125,7 +155,7 @@ def _validate_model_moduli(p: ShapeParameters) -> None:
     if p.model == "liquid":
         if p.young != 0 or p.bending != 0:
             raise ValueError("model 'liquid' has no elastic moduli: leave `young` and `bending` at 0")
-        if p.gamma <= 0:
+        if p.gamma <= 0 or p.upper_gamma <= 0:
             raise ValueError("model 'liquid' needs a positive `gamma` (it is the only tension)")
         return
     if p.young <= 0:

@@ -21,12 +21,16 @@ Paper references are the ``\\label`` names of ``paper/capsules-at-liquid-interfa
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.optimize import brentq
 
 __all__ = [
     "PAPER_CURVATURE_PREFACTOR",
     "MEASURED_CURVATURE_PREFACTOR",
+    "AsymmetricLens",
+    "asymmetric_liquid_lens",
     "cap_radius",
     "cap_contact_angle",
     "cap_base_radius",
@@ -303,6 +307,70 @@ def liquid_lens_contact_radius(sigma_over_gamma):
         R_B / R0 of the lens (0 at s = -2, growing without bound as s -> 2).
     """
     return cap_base_radius(liquid_lens_height(sigma_over_gamma))
+
+
+@dataclass(frozen=True)
+class AsymmetricLens:
+    """Exact liquid lens between two liquids (lengths in R0, pressure in gamma_A / R0).
+
+    Attributes
+    ----------
+    angle_lower, angle_upper : float
+        Angles of the lower (liquid A) and upper (liquid B) caps with the interface, radians.
+    radius_lower, radius_upper : float
+        Sphere radii of the two caps (R_B / R_A = gamma_B / gamma_A by Laplace).
+    height_lower, height_upper : float
+        Depth of the lower apex below and height of the upper apex above the interface.
+    contact_radius : float
+    pressure : float
+        p0 = 2 gamma_A / R_A.
+    """
+
+    angle_lower: float
+    angle_upper: float
+    radius_lower: float
+    radius_upper: float
+    height_lower: float
+    height_upper: float
+    contact_radius: float
+    pressure: float
+
+
+def asymmetric_liquid_lens(sigma, gamma_a, gamma_b) -> AsymmetricLens:
+    """Liquid lens of volume 4 pi / 3 at an interface with capsule tensions gamma_A below, gamma_B above.
+
+    Two spherical caps whose angles close the Neumann triangle of the three
+    tensions (gamma_A cos theta_A + gamma_B cos theta_B = sigma, gamma_A sin
+    theta_A = gamma_B sin theta_B), with radii in the ratio gamma_B / gamma_A
+    (equal Laplace pressure), scaled to the volume.
+
+    Parameters
+    ----------
+    sigma, gamma_a, gamma_b : float
+        Tensions in any common unit; the triangle needs |gamma_A - gamma_B| < sigma
+        < gamma_A + gamma_B (below: no adsorption, above: complete wetting).
+    """
+    sigma, gamma_a, gamma_b = (_scalar(_positive(v, n), n) for v, n in
+                               ((sigma, "sigma"), (gamma_a, "gamma_a"), (gamma_b, "gamma_b")))
+    if not abs(gamma_a - gamma_b) < sigma < gamma_a + gamma_b:
+        raise ValueError("`sigma` must lie strictly between |gamma_a - gamma_b| and gamma_a + gamma_b "
+                         f"for a lens, got sigma = {sigma}, gamma_a = {gamma_a}, gamma_b = {gamma_b}")
+    cos_lower = (sigma**2 + gamma_a**2 - gamma_b**2) / (2.0 * sigma * gamma_a)
+    cos_upper = (sigma**2 + gamma_b**2 - gamma_a**2) / (2.0 * sigma * gamma_b)
+    ratio = gamma_b / gamma_a
+
+    def cap_volume(radius, cosine):
+        return np.pi * radius**3 * (1.0 - cosine) ** 2 * (2.0 + cosine) / 3.0
+
+    radius_lower = float(np.cbrt((4.0 * np.pi / 3.0) / (cap_volume(1.0, cos_lower) + cap_volume(ratio, cos_upper))))
+    radius_upper = ratio * radius_lower
+    return AsymmetricLens(
+        angle_lower=float(np.arccos(cos_lower)), angle_upper=float(np.arccos(cos_upper)),
+        radius_lower=radius_lower, radius_upper=radius_upper,
+        height_lower=radius_lower * (1.0 - cos_lower), height_upper=radius_upper * (1.0 - cos_upper),
+        contact_radius=radius_lower * float(np.sqrt(1.0 - cos_lower**2)),
+        pressure=2.0 / radius_lower,
+    )
 
 
 # ---------------------------------------------------------------------- cap theory

@@ -1,0 +1,146 @@
+"""Shooting for the asymmetric capsule (gamma_A below != gamma_B above).
+
+Both branches start at their apices and meet at the contact line, rest arc
+length l from the lower apex (Appendix A/B of the paper). The upper branch is
+integrated in its mirror image (z -> -z, rest arc u = pi - s0 from the upper
+apex), so it obeys the same equations as a lower branch with gamma_B; in
+physical orientation psi+ = pi - psi_B and q+ = -q_B.
+
+Unknowns: the apex values of both branches, the common pressure p0 and the
+node states of both branches' shooting segments. Conditions at the contact
+line (z = 0 on both branches is built in):
+
+- continuity of r (equivalent to the axial Neumann balance, which is left out),
+- radial Neumann balance (q+ sin psi+ - tau+ cos psi+) - (q- sin psi- - tau- cos psi-) = sigma,
+- shells: continuity of psi and of m_s,
+- the total volume 4 pi / 3.
+
+For the liquid the branch arc lengths are the unknowns instead of the apex
+stretches (it has no rest shape), so l is part of the solution; for elastic
+capsules l is fixed per solve and chosen where the total free energy G is
+minimal (`contact_line.py`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .parameters import DimensionlessParameters
+from .shape_equations import AREA, BENDING, LIQUID, MOMENT, PSI, R, SHEAR, SHELL, STRETCHING, TAU, VOLUME
+from .shooting import SolverSettings, SymmetricShooting
+
+TOTAL_VOLUME = 4.0 * math.pi / 3.0
+
+
+class AsymmetricShooting:
+    """Residuals of the two-branch shooting problem with the contact line at rest arc l.
+
+    Parameters
+    ----------
+    params : DimensionlessParameters
+        With ``gamma`` = gamma_A / T and ``gamma_b`` = gamma_B / T.
+    settings : SolverSettings
+    n_segments : int
+        Shooting segments per branch.
+    contact_arc : float
+        Rest arc length l of the contact line from the lower apex (elastic models).
+    """
+
+    def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
+                 contact_arc: float = 0.5 * math.pi):
+        self.params = params
+        self.settings = settings
+        self.contact_arc = contact_arc
+        self.lower = SymmetricShooting(params.replace(gamma_b=None), settings, n_segments, contact_arc)
+        self.upper = SymmetricShooting(params.replace(gamma=params.upper_gamma, gamma_b=None), settings,
+                                       n_segments, math.pi - contact_arc)
+        self.model = self.lower.model
+        self.branches = (self.lower, self.upper)
+        self.n_branch_apex = self.lower.n_apex - 1  # apex unknowns of a branch besides p0
+        self.pressure = 2 * self.n_branch_apex
+        self.maps = self._maps()
+        self.n_unknowns = 1 + sum(branch.n_unknowns - 1 for branch in self.branches)
+        self.tension_ref = max(self.lower.tension_ref, self.upper.tension_ref)
+
+    def _maps(self) -> tuple:
+        """For each branch, the global index of each of its local unknowns."""
+        maps, nodes_start = [], 2 * self.n_branch_apex + 1
+        for b, branch in enumerate(self.branches):
+            apex = list(range(b * self.n_branch_apex, (b + 1) * self.n_branch_apex))
+            apex.insert(branch.pressure_index(), self.pressure)
+            n_nodes = branch.n_unknowns - branch.n_apex
+            maps.append(np.array(apex + list(range(nodes_start, nodes_start + n_nodes))))
+            nodes_start += n_nodes
+        return tuple(maps)
+
+    def local(self, x: np.ndarray, b: int) -> np.ndarray:
+        """Unknowns of branch b in its own (symmetric-problem) layout; x may be a batch."""
+        return x[..., self.maps[b]]
+
+    def global_unknowns(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """Global unknowns from both branches' local ones (p0 taken from the lower)."""
+        x = np.empty(self.n_unknowns)
+        x[self.maps[1]] = upper
+        x[self.maps[0]] = lower
+        return x
+
+    # ---- residuals ---------------------------------------------------------
+    def evaluate(self, x, meshes=None, rtol=None):
+        """Residuals at x (see `SymmetricShooting.evaluate`); ends and meshes are per-branch pairs."""
+        results = [branch.integrate(self.local(x, b), None if meshes is None else meshes[b], rtol)
+                   for b, branch in enumerate(self.branches)]
+        if any(ends is None for ends, _ in results):
+            return None, None, None
+        ends = tuple(ends for ends, _ in results)
+        return self.residual(x, ends), ends, tuple(mesh for _, mesh in results)
+
+    def residual(self, x, ends) -> np.ndarray:
+        """Node mismatches of both branches, then the contact-line conditions."""
+        return self.residuals(x[None], (ends[0][None], ends[1][None]))[0]
+
+    def residuals(self, xs, ends) -> np.ndarray:
+        """Batch version: xs of shape (B, n), ends a pair of (B, n_segments, N_STATE) arrays."""
+        mismatches = [branch.mismatches(self.local(xs, b), ends[b]) for b, branch in enumerate(self.branches)]
+        lower, upper = ends[0][:, -1], ends[1][:, -1]
+        volume = ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1) - TOTAL_VOLUME
+        radial = (-upper[:, SHEAR] * np.sin(upper[:, PSI]) + upper[:, TAU] * np.cos(upper[:, PSI])
+                  - lower[:, SHEAR] * np.sin(lower[:, PSI]) + lower[:, TAU] * np.cos(lower[:, PSI])
+                  - self.params.sigma) / self.tension_ref
+        conditions = [lower[:, R] - upper[:, R], radial]
+        if self.model == SHELL:
+            conditions += [lower[:, PSI] + upper[:, PSI] - math.pi, lower[:, MOMENT] - upper[:, MOMENT]]
+        conditions.append(volume)
+        return np.concatenate(mismatches + [np.column_stack(conditions)], axis=1)
+
+    def jacobian(self, x, ends, meshes) -> np.ndarray:
+        """Forward differences; each branch replays its own perturbed trajectories."""
+        steps = np.empty(self.n_unknowns)
+        for b, branch in enumerate(self.branches):
+            steps[self.maps[b]] = branch.steps(self.local(x, b))
+        perturbed = x + np.diag(steps)
+        batches = []
+        for b, branch in enumerate(self.branches):
+            local_ends = branch.perturbed_ends(self.local(x, b), ends[b], meshes[b], steps[self.maps[b]])
+            batch = np.repeat(ends[b][None], self.n_unknowns, axis=0)
+            batch[self.maps[b]] = local_ends
+            batches.append(batch)
+        return ((self.residuals(perturbed, tuple(batches)) - self.residual(x, ends)) / steps[:, None]).T
+
+    # ---- results -------------------------------------------------------------
+    def profiles(self, x, meshes) -> tuple:
+        """(s0, states) of the lower branch and of the mirrored upper branch."""
+        return tuple(branch.profile(self.local(x, b), meshes[b]) for b, branch in enumerate(self.branches))
+
+    def free_energy(self, ends) -> float:
+        """Total free energy G = elastic + gamma_A A_A + gamma_B A_B - sigma pi r(l)^2 (units T R0^2)."""
+        total = 0.0
+        for branch, branch_ends in zip(self.branches, ends):
+            final = branch_ends.sum(axis=0)  # running integrals restart at 0 in every segment
+            total += final[STRETCHING] + final[BENDING] + branch.params.gamma * final[AREA]
+        return total - self.params.sigma * math.pi * ends[0][-1, R] ** 2
+
+    def transversality_residual(self, ends) -> float:
+        """(tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line: 0 where dG/dl = 0."""
+        return (ends[1][-1, TAU] - self.upper.params.gamma) - (ends[0][-1, TAU] - self.lower.params.gamma)
