@@ -36,7 +36,9 @@ ANGLE = "rad"
 #: solution's `energy`
 SCALARS = (
     ("height", (1, 0), "height h of the upper apex above the interface"),
+    ("height_lower", (1, 0), "depth of the lower apex below the interface"),
     ("contact_radius", (1, 0), "contact radius r(l)"),
+    ("contact_arclength", (1, 0), "rest arc length l of the contact line from the lower apex"),
     ("contact_angle", ANGLE, "contact angle theta = psi^-(l) (kinked models)"),
     ("effective_contact_angle", ANGLE, "effective contact angle theta_eff from h"),
     ("edge_curvature", (-1, 0), "edge curvature kappa_s(l) (shell)"),
@@ -45,12 +47,15 @@ SCALARS = (
     ("energy/stretching", (2, 1), "stretching energy"),
     ("energy/bending", (2, 1), "bending energy"),
     ("energy/surface", (2, 1), "surface energy gamma (A - A0)"),
-    ("adsorption_energy", (2, 1), "adsorption energy dE_soft"),
-    ("hard_adsorption_energy", (2, 1), "hard-sphere adsorption energy dE_hard = -sigma pi R0^2"),
+    ("adsorption_energy", (2, 1), "adsorption energy dE_soft (from the preferred liquid)"),
+    ("adsorption_energy_from_lower", (2, 1), "G - 4 pi R0^2 gamma_A (from liquid A, below)"),
+    ("adsorption_energy_from_upper", (2, 1), "G - 4 pi R0^2 gamma_B (from liquid B, above)"),
+    ("hard_adsorption_energy", (2, 1), "hard-sphere adsorption energy (-sigma pi R0^2 when symmetric)"),
     ("adsorption_ratio", (0, 0), "dE_soft / dE_hard"),
     ("lambda_s_range", (0, 0), "meridional stretch lambda_s (min, max)"),
     ("lambda_phi_range", (0, 0), "hoop stretch lambda_phi (min, max)"),
     ("min_tension", (0, 1), "smallest tension min(tau_s, tau_phi)"),
+    ("transversality_residual", (0, 1), "(tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line"),
 )
 
 #: solver counters: (name, description); all dimensionless

@@ -107,6 +107,18 @@ class ShapeSolution:
         dE_hard = -sigma pi R0^2.
     adsorption_ratio : float
         dE_soft / dE_hard (NaN at sigma = 0).
+    adsorption_energy_from_lower, adsorption_energy_from_upper : float
+        G minus the free energy 4 pi R0^2 gamma of an undeformed capsule in the
+        lower liquid A or the upper liquid B. ``adsorption_energy`` is the one
+        against the liquid the free capsule prefers (the smaller gamma), so it is
+        the energy gained by adsorbing from its best bulk state.
+    height_lower : float
+        Depth of the lower apex below the interface.
+    contact_arclength : float
+        Rest arc length l of the contact line from the lower apex (pi R0 / 2 when symmetric).
+    transversality_residual : float
+        (tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line; zero at the
+        energy-minimising l (eq. transversality2), an independent check there.
     lambda_s_range, lambda_phi_range : tuple of float
         (min, max) stretches along the contour.
     min_tension : float
@@ -129,6 +141,11 @@ class ShapeSolution:
     adsorption_energy: float = math.nan
     hard_adsorption_energy: float = math.nan
     adsorption_ratio: float = math.nan
+    adsorption_energy_from_lower: float = math.nan
+    adsorption_energy_from_upper: float = math.nan
+    height_lower: float = math.nan
+    contact_arclength: float = math.nan
+    transversality_residual: float = math.nan
     lambda_s_range: tuple = (math.nan, math.nan)
     lambda_phi_range: tuple = (math.nan, math.nan)
     min_tension: float = math.nan
@@ -154,29 +171,34 @@ def failed_solution(parameters: ShapeParameters, message: str, **counters) -> Sh
     return ShapeSolution(parameters=parameters, success=False, message=message, **counters)
 
 
-def package_solution(parameters: ShapeParameters, s0: np.ndarray, states: np.ndarray,
-                     pressure: float, **counters) -> ShapeSolution:
-    """Build the result from the converged dimensionless lower-half profile.
+def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pressure: float,
+                     contact_arc: float = 0.5 * math.pi, **counters) -> ShapeSolution:
+    """Build the result from the converged dimensionless branch profiles.
 
     Parameters
     ----------
     parameters : ShapeParameters
         The physical problem.
-    s0 : ndarray of shape (N,)
-        Rest arc length of the lower half, from eps to pi/2 (units of R0).
-    states : ndarray of shape (N, N_STATE)
-        Integrated states on s0 (dimensionless).
+    lower, upper : (ndarray of shape (N,), ndarray of shape (N, N_STATE))
+        Rest arc length from the branch's apex and the integrated states of the
+        lower branch and of the mirrored upper branch (the same profile twice
+        in the symmetric case).
     pressure : float
         Dimensionless p0.
+    contact_arc : float
+        Rest arc length l of the contact line from the lower apex (units of R0;
+        the liquid has no rest contour and reports NaN).
     counters
         residual_norm, iterations, continuation_steps, n_segments.
     """
     dimless = parameters.dimensionless()
     model = MODEL_CODES[parameters.model]
-    par = np.array([pressure, dimless.gamma, dimless.bending, dimless.poisson])
-    closure = profile_closure(model, s0, states, par)
-    contour = _whole_contour(s0, states, closure, parameters)
-    scalars = _scalars(parameters, states, closure, pressure)
+    branches = []
+    for (s0, states), gamma in ((lower, dimless.gamma), (upper, dimless.upper_gamma)):
+        par = np.array([pressure, gamma, dimless.bending, dimless.poisson])
+        branches.append((s0, states, profile_closure(model, s0, states, par)))
+    contour = _whole_contour(branches, parameters)
+    scalars = _scalars(parameters, branches, pressure, contact_arc)
     return ShapeSolution(parameters=parameters, success=True, message="converged",
                          warnings=_warnings(parameters, contour), contour=contour, **scalars, **counters)
 
@@ -191,24 +213,27 @@ _CONTOUR_SOURCES = (
 _FIELD = {name: column for column, (name, _, _) in enumerate(_CONTOUR_SOURCES)}
 
 
-def _whole_contour(s0, states, closure, parameters: ShapeParameters) -> Contour:
-    """Closed contour in physical units from the dimensionless lower half.
-
-    The apex point itself is prepended (the series start is at s0 = eps; the apex
-    is isotropic and on the axis), z is shifted to put the contact line at 0, and
-    the upper half is the mirror image z -> -z with the traversal reversed
-    (s0 -> pi - s0, psi -> pi - psi, q -> -q).
-    """
-    n = s0.size + 1
-    half = np.empty((n, len(_CONTOUR_SOURCES)))
+def _half_array(s0, states, closure) -> np.ndarray:
+    """One branch as an (N + 1, n_fields) array, apex point prepended, contact line at z = 0."""
+    half = np.empty((s0.size + 1, len(_CONTOUR_SOURCES)))
     for column, (name, source, index) in enumerate(_CONTOUR_SOURCES):
         values = s0 if source is None else (states if source == "state" else closure)[:, index]
         half[1:, column] = values
         half[0, column] = values[0]
     for name in ("s0", "r", "z", "psi", "q"):
-        half[0, _FIELD[name]] = 0.0
+        half[0, _FIELD[name]] = 0.0  # the apex is isotropic and on the axis
     half[:, _FIELD["z"]] -= states[-1, Z]
-    upper = half[::-1].copy()
+    return half
+
+
+def _whole_contour(branches, parameters: ShapeParameters) -> Contour:
+    """Closed contour in physical units from the lower and the mirrored upper branch.
+
+    The upper branch is mirrored back (z -> -z) with its traversal reversed:
+    s0 -> pi - s0, psi -> pi - psi, q -> -q. The contact line appears twice.
+    """
+    lower, upper = (_half_array(*branch) for branch in branches)
+    upper = upper[::-1].copy()
     upper[:, _FIELD["s0"]] = math.pi - upper[:, _FIELD["s0"]]
     upper[:, _FIELD["psi"]] = math.pi - upper[:, _FIELD["psi"]]
     upper[:, _FIELD["z"]] *= -1.0
@@ -216,40 +241,67 @@ def _whole_contour(s0, states, closure, parameters: ShapeParameters) -> Contour:
     length, tension = parameters.radius, parameters.tension_scale
     units = np.array([length**CONTOUR_DIMENSIONS[name][0] * tension**CONTOUR_DIMENSIONS[name][1]
                       for name, _, _ in _CONTOUR_SOURCES])
-    whole = np.asfortranarray(np.concatenate([half, upper]) * units)  # contiguous columns
+    whole = np.asfortranarray(np.concatenate([lower, upper]) * units)  # contiguous columns
     return Contour(**{name: whole[:, column] for column, (name, _, _) in enumerate(_CONTOUR_SOURCES)})
 
 
-def _scalars(parameters: ShapeParameters, states, closure, pressure) -> dict:
-    """Scalar observables in physical units from the dimensionless half profile."""
+def hard_adsorption_energy(sigma: float, gamma_a: float, gamma_b: float) -> float:
+    """Adsorption energy of a hard sphere (R0 = 1) from its preferred liquid.
+
+    -pi sigma (1 - |cos theta|)^2 with Young's cos theta = (gamma_A - gamma_B) / sigma;
+    -pi sigma in the symmetric case.
+    """
+    cosine = (gamma_a - gamma_b) / sigma if sigma != 0 else 0.0
+    return -math.pi * sigma * (1.0 - abs(cosine)) ** 2
+
+
+def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> dict:
+    """Scalar observables in physical units from the dimensionless branch profiles."""
     dimless = parameters.dimensionless()
     length, tension = parameters.radius, parameters.tension_scale
     energy_unit = tension * length**2
-    end = states[-1]
-    height = end[Z]  # the apex series starts at z = 0
-    contact_radius = end[R]
-    stretching = 2.0 * end[STRETCHING]
-    bending = 2.0 * end[BENDING]
-    surface = dimless.gamma * (2.0 * end[AREA] - 4.0 * math.pi)
-    adsorption = -dimless.sigma * math.pi * contact_radius**2 + stretching + bending + surface
-    hard = -dimless.sigma * math.pi
+    (_, lower, lower_closure), (_, upper, upper_closure) = branches
+    gamma_a, gamma_b = dimless.gamma, dimless.upper_gamma
+    contact_radius = lower[-1, R]
+    stretching = lower[-1, STRETCHING] + upper[-1, STRETCHING]
+    bending = lower[-1, BENDING] + upper[-1, BENDING]
+    surface_energy = gamma_a * lower[-1, AREA] + gamma_b * upper[-1, AREA]
+    if parameters.model == "liquid":  # no rest shape: relative to the sphere in the preferred liquid
+        surface = surface_energy - 4 * math.pi * min(gamma_a, gamma_b)
+    else:
+        rest_lower, rest_upper = 2 * math.pi * (1 - math.cos(contact_arc)), 2 * math.pi * (1 + math.cos(contact_arc))
+        surface = surface_energy - gamma_a * rest_lower - gamma_b * rest_upper
+    free_energy = stretching + bending + surface_energy - dimless.sigma * math.pi * contact_radius**2
+    from_lower, from_upper = free_energy - 4 * math.pi * gamma_a, free_energy - 4 * math.pi * gamma_b
+    adsorption = from_lower if gamma_a <= gamma_b else from_upper
+    hard = hard_adsorption_energy(dimless.sigma, gamma_a, gamma_b)
     kinked = parameters.model != "shell"
-    tensions = np.concatenate([states[:, TAU], closure[:, TAU_PHI]])
+    tensions = np.concatenate([branch[:, TAU] for branch in (lower, upper)]
+                              + [closure[:, TAU_PHI] for closure in (lower_closure, upper_closure)])
+    stretches = {name: np.concatenate([lower_closure[:, column], upper_closure[:, column]])
+                 for name, column in (("lambda_s", LAMBDA_S), ("lambda_phi", LAMBDA_PHI))}
+    height = upper[-1, Z]  # each branch's series starts at its apex with z = 0
+    transversality = (upper[-1, TAU] - gamma_b) - (lower[-1, TAU] - gamma_a)
     return {
         "height": height * length,
+        "height_lower": lower[-1, Z] * length,
         "contact_radius": contact_radius * length,
-        "contact_angle": float(end[PSI]) if kinked else None,
+        "contact_angle": float(lower[-1, PSI]) if kinked else None,
         "effective_contact_angle": effective_contact_angle(height),
-        "edge_curvature": None if kinked else float(closure[-1, KAPPA_S]) / length,
+        "edge_curvature": None if kinked else float(lower_closure[-1, KAPPA_S]) / length,
         "pressure": pressure * tension / length,
-        "volume": 2.0 * end[VOLUME] * length**3,
+        "volume": (lower[-1, VOLUME] + upper[-1, VOLUME]) * length**3,
         "energy": Energies(stretching * energy_unit, bending * energy_unit, surface * energy_unit),
         "adsorption_energy": adsorption * energy_unit,
+        "adsorption_energy_from_lower": from_lower * energy_unit,
+        "adsorption_energy_from_upper": from_upper * energy_unit,
         "hard_adsorption_energy": hard * energy_unit,
         "adsorption_ratio": adsorption / hard if hard != 0 else math.nan,
-        "lambda_s_range": (float(closure[:, LAMBDA_S].min()), float(closure[:, LAMBDA_S].max())),
-        "lambda_phi_range": (float(closure[:, LAMBDA_PHI].min()), float(closure[:, LAMBDA_PHI].max())),
+        "lambda_s_range": (float(stretches["lambda_s"].min()), float(stretches["lambda_s"].max())),
+        "lambda_phi_range": (float(stretches["lambda_phi"].min()), float(stretches["lambda_phi"].max())),
         "min_tension": float(tensions.min()) * tension,
+        "contact_arclength": math.nan if parameters.model == "liquid" else contact_arc * length,
+        "transversality_residual": float(transversality) * tension,
     }
 
 

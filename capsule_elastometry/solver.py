@@ -11,12 +11,13 @@ from dataclasses import replace
 from functools import lru_cache
 from typing import Callable, Iterable
 
+from .contact_line import solve_asymmetric_dimensionless
 from .continuation import ShootingSolution, solve_by_continuation
 from .parameters import ShapeParameters
 from .shooting import SolverSettings, default_segments
 from .solution import ShapeSolution, failed_solution, package_solution
 
-__all__ = ["SolverSettings", "solve_shape", "solve_sweep"]
+__all__ = ["SolverSettings", "solve_asymmetric", "solve_shape", "solve_sweep"]
 
 
 def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = None,
@@ -39,8 +40,38 @@ def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = N
         ``success`` False with a message if the shooting did not converge.
     """
     settings = settings or SolverSettings()
+    if not parameters.symmetric:
+        return solve_asymmetric(parameters, settings)
     shooting = _solve_dimensionless(parameters, settings, None if start is None else start.warm_start)
     return _package(parameters, shooting)
+
+
+def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | None = None) -> ShapeSolution:
+    """Solve with both branches integrated from their apices (gamma_A != gamma_B allowed).
+
+    `solve_shape` takes this path by itself when the capsule tensions differ;
+    called directly with gamma_A = gamma_B it must reproduce the symmetric
+    solution (a test of both paths). The contact line of an elastic capsule is
+    placed at the minimum of the total free energy.
+
+    Returns
+    -------
+    ShapeSolution
+        ``success`` False with the reason if the capsule does not adsorb
+        (sigma <= |gamma_A - gamma_B|) or the solve did not converge.
+    """
+    settings = settings or SolverSettings()
+    target = parameters.dimensionless()
+    n_segments = settings.n_segments or default_segments(target.replace(gamma=max(target.gamma, target.upper_gamma)))
+    with _blas_controller().limit(limits=1, user_api="blas"):
+        result = solve_asymmetric_dimensionless(target, settings, n_segments)
+    counters = dict(continuation_steps=result.continuation_steps, n_segments=n_segments)
+    if not result.success:
+        return failed_solution(parameters, result.message, **counters)
+    problem, outcome = result.problem, result.outcome
+    lower, upper = problem.profiles(outcome.x, outcome.meshes)
+    return package_solution(parameters, lower, upper, outcome.x[problem.pressure], problem.contact_arc,
+                            residual_norm=outcome.residual_norm, iterations=outcome.iterations, **counters)
 
 
 def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: SolverSettings | None = None,
@@ -113,4 +144,4 @@ def _package(parameters: ShapeParameters, shooting: ShootingSolution) -> ShapeSo
         return failed_solution(parameters, outcome.message, **counters)
     s0, states = shooting.problem.profile(outcome.x, outcome.meshes)
     pressure = outcome.x[shooting.problem.pressure_index()]
-    return package_solution(parameters, s0, states, pressure, warm_start=shooting, **counters)
+    return package_solution(parameters, (s0, states), (s0, states), pressure, warm_start=shooting, **counters)

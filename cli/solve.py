@@ -121,7 +121,11 @@ class OutputPath(click.ParamType):
 @click.option("--sigma", required=True, type=SigmaValues(),
               help="Interface tension (load), N/m: a value, a list 0.1,0.2,0.5 or a range start:stop:count "
                    "(inclusive, e.g. 0:1:21) solved by continuation.")
-@click.option("--gamma", type=float, default=0.0, show_default=True, help="Capsule-liquid surface tension, N/m.")
+@click.option("--gamma", type=float, default=None,
+              help="Capsule-liquid surface tension, N/m, the same with both liquids (default 0).")
+@click.option("--gamma-a", type=float, default=None, help="Capsule tension with the lower liquid A, N/m.")
+@click.option("--gamma-b", type=float, default=None,
+              help="Capsule tension with the upper liquid B, N/m (asymmetric interface).")
 @click.option("--young", type=float, default=0.0, help="2D Young's modulus Y_2D, N/m (membrane, shell).")
 @click.option("--bending", type=float, default=0.0, help="Bending modulus E_B, N m (shell).")
 @click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio, in (-1, 1).")
@@ -149,7 +153,7 @@ class OutputPath(click.ParamType):
 @click.option("--render-seed", type=int, default=0, show_default=True, help="Seed of noise and specks.")
 @click.option("--quiet", "-q", is_flag=True, help="No summary or progress bar (failures still reported on stderr).")
 @click.pass_context
-def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, hdf5_path, plot_path, render_path,
+def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, radius, json_path, hdf5_path, plot_path, render_path,
          render_radius, render_size, render_appearance, render_rim_width, render_blur, render_noise, render_tilt,
          render_line_width, render_illumination, render_specks, render_bit_depth, render_seed, quiet):
     """Solve the shape of a capsule adsorbed at a liquid-liquid interface.
@@ -158,15 +162,22 @@ def main(ctx, model, sigma, gamma, young, bending, poisson, radius, json_path, h
     dimensionless. Example:
 
         capsule-solve --model shell --sigma 0.5 --gamma 0.1 --young 1 --bending 1e-3
+
+    Asymmetric interface (the contact line sits at the free-energy minimum):
+
+        capsule-solve --model shell --sigma 1 --gamma-a 0.5 --gamma-b 0.1 --young 1 --bending 1e-3
     """
     from capsule_elastometry import export
     from capsule_elastometry.parameters import ShapeParameters
 
     sweep = isinstance(sigma, tuple)
     sigmas = sigma if sweep else (sigma,)
+    if gamma is not None and (gamma_a is not None or gamma_b is not None):
+        raise InputError("--gamma is the symmetric shorthand: give either --gamma or --gamma-a/--gamma-b")
+    lower = gamma if gamma is not None else (gamma_a if gamma_a is not None else 0.0)
     try:
-        points = [ShapeParameters(model, value, gamma=gamma, young=young, bending=bending,
-                                  poisson=poisson, radius=radius) for value in sigmas]
+        points = [ShapeParameters(model, value, gamma=lower, young=young, bending=bending,
+                                  poisson=poisson, radius=radius, gamma_b=gamma_b) for value in sigmas]
     except ValueError as error:
         raise InputError(_option_names(str(error))) from None
     if not points:
@@ -271,8 +282,8 @@ def _render(solution, settings, path, report, quiet):
 
 
 def _option_names(message: str) -> str:
-    """Name options as typed: `young` -> --young."""
-    return re.sub(r"`(\w+)`", lambda match: f"--{match.group(1)}", message.splitlines()[0])
+    """Name options as typed: `young` -> --young, `gamma_b` -> --gamma-b."""
+    return re.sub(r"`(\w+)`", lambda match: "--" + match.group(1).replace("_", "-"), message.splitlines()[0])
 
 
 if __name__ == "__main__":

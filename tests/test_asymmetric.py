@@ -1,0 +1,135 @@
+"""Asymmetric interfaces (gamma_A != gamma_B): checks against exact results and limits."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from capsule_elastometry import theory
+from capsule_elastometry.asymmetric import AsymmetricShooting
+from capsule_elastometry.contact_line import solve_asymmetric_dimensionless
+from capsule_elastometry.parameters import ShapeParameters
+from capsule_elastometry.shooting import SolverSettings, newton
+from capsule_elastometry.solver import solve_asymmetric, solve_shape
+from cli.solve import main
+
+TIGHT = SolverSettings(rtol=1e-12, atol=1e-14)
+SHELL = dict(model="shell", young=1.0, bending=1e-3)
+MEMBRANE = dict(model="membrane", young=1.0)
+
+
+def observables(sol):
+    values = [sol.height, sol.height_lower, sol.contact_radius, sol.pressure, sol.volume, sol.adsorption_energy]
+    return np.array(values + [sol.edge_curvature if sol.edge_curvature is not None else sol.contact_angle])
+
+
+@pytest.mark.parametrize("kwargs", [dict(SHELL, gamma=0.1), dict(MEMBRANE, gamma=0.1), dict(model="liquid", gamma=1.0)],
+                         ids=["shell", "membrane", "liquid"])
+def test_symmetric_limit_of_the_asymmetric_path(kwargs):
+    # gamma_A = gamma_B through the two-branch code: both branches, the energy
+    # minimisation in l and the contact conditions must reproduce the mirrored
+    # one-branch solution. Both run at rtol 1e-12; l is found to ~1e-11, so 1e-9.
+    parameters = ShapeParameters(sigma=0.5, **kwargs)
+    symmetric, asymmetric = solve_shape(parameters, TIGHT), solve_asymmetric(parameters, TIGHT)
+    assert symmetric.success and asymmetric.success, asymmetric.message
+    assert np.allclose(observables(asymmetric), observables(symmetric), rtol=0, atol=1e-9)
+    if kwargs["model"] != "liquid":
+        assert asymmetric.contact_arclength == pytest.approx(math.pi / 2, abs=1e-9)
+
+
+def test_asymmetric_liquid_lens_matches_the_exact_two_caps():
+    # two spherical caps closing the Neumann triangle (theory.asymmetric_liquid_lens,
+    # derived independently of the shooting); integration error only (rtol 1e-12)
+    sol = solve_shape(ShapeParameters(model="liquid", sigma=1.0, gamma=1.0, gamma_b=0.6), TIGHT)
+    lens = theory.asymmetric_liquid_lens(1.0, 1.0, 0.6)
+    assert sol.success, sol.message
+    assert sol.height == pytest.approx(lens.height_upper, abs=1e-9)
+    assert sol.height_lower == pytest.approx(lens.height_lower, abs=1e-9)
+    assert sol.contact_radius == pytest.approx(lens.contact_radius, abs=1e-9)
+    assert sol.contact_angle == pytest.approx(lens.angle_lower, abs=1e-9)
+    assert sol.pressure == pytest.approx(lens.pressure, abs=1e-9)
+    assert sol.volume == pytest.approx(4 * math.pi / 3, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def shell_optimum():
+    params = ShapeParameters(sigma=1.0, gamma=0.5, gamma_b=0.1, **SHELL).dimensionless()
+    settings = SolverSettings()
+    result = solve_asymmetric_dimensionless(params, settings, 9)
+    assert result.success, result.message
+    return params, settings, result
+
+
+def free_energy_at(params, settings, result, arc):
+    problem = AsymmetricShooting(params, settings, result.problem.lower.n_segments, arc)
+    outcome = newton(problem, result.outcome.x, inverse_jacobian=result.outcome.inverse_jacobian)
+    assert outcome.success, outcome.message
+    ends = problem.evaluate(outcome.x, outcome.meshes)[1]
+    return problem.free_energy(ends), problem.transversality_residual(ends)
+
+
+def test_contact_line_minimises_the_free_energy(shell_optimum):
+    # G(l) is quadratic near its minimum with G'' ~ 1: moving l by 1e-3 raises G
+    # by ~1e-6, far above the ~1e-11 accuracy of G.
+    params, settings, result = shell_optimum
+    arc = result.problem.contact_arc
+    for delta in (-1e-3, 1e-3):
+        moved, _ = free_energy_at(params, settings, result, arc + delta)
+        assert moved - result.free_energy > 1e-8
+
+
+def test_transversality_holds_at_the_optimum_only(shell_optimum):
+    # eq. transversality2 is not used to place l: it vanishes at the G minimum
+    # (observed 2e-9) and grows linearly away from it (~1e-3 per 1e-2 in l).
+    params, settings, result = shell_optimum
+    assert abs(result.transversality_residual) < 1e-7
+    _, away = free_energy_at(params, settings, result, result.problem.contact_arc + 1e-2)
+    assert abs(away) > 100 * abs(result.transversality_residual) and abs(away) > 1e-4
+
+
+def test_swapping_the_liquids_mirrors_the_capsule():
+    # gamma_A <-> gamma_B is the mirror z -> -z: l -> pi - l, same free energy
+    a = solve_shape(ShapeParameters(sigma=1.0, gamma=0.4, gamma_b=0.1, **MEMBRANE))
+    b = solve_shape(ShapeParameters(sigma=1.0, gamma=0.1, gamma_b=0.4, **MEMBRANE))
+    assert a.success and b.success
+    assert a.contact_arclength + b.contact_arclength == pytest.approx(math.pi, abs=1e-8)
+    assert a.height == pytest.approx(b.height_lower, abs=1e-8)
+    assert a.contact_radius == pytest.approx(b.contact_radius, abs=1e-8)
+    assert a.adsorption_energy_from_lower == pytest.approx(b.adsorption_energy_from_upper, abs=1e-8)
+
+
+def test_capsule_prefers_the_liquid_it_wets_better():
+    # gamma_A > gamma_B: less area in liquid A, the contact line moves down (l < pi/2)
+    sol = solve_shape(ShapeParameters(sigma=1.0, gamma=0.5, gamma_b=0.1, **MEMBRANE))
+    assert sol.success and sol.contact_arclength < math.pi / 2 and sol.height > sol.height_lower
+    assert sol.volume == pytest.approx(4 * math.pi / 3, rel=1e-9)
+    assert sol.adsorption_energy == sol.adsorption_energy_from_upper  # the free capsule sits in B
+
+
+@pytest.mark.parametrize("gamma_a, gamma_b, liquid", [(0.6, 0.1, "B (upper)"), (0.1, 0.6, "A (lower)")])
+def test_non_adsorbing_capsule_is_rejected(gamma_a, gamma_b, liquid):
+    sol = solve_shape(ShapeParameters(sigma=0.4, gamma=gamma_a, gamma_b=gamma_b, **MEMBRANE))
+    assert not sol.success
+    assert "does not adsorb" in sol.message and liquid in sol.message
+    assert sol.contour is None and math.isnan(sol.height)
+
+
+def test_cli_asymmetric_json_keys_and_rejection(tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "a.json"
+    result = runner.invoke(main, ["--model", "membrane", "--sigma", "1", "--gamma-a", "0.4", "--gamma-b", "0.1",
+                                  "--young", "1", "--json", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    record = json.loads(out.read_text())
+    assert record["converged"] and record["parameters"]["gamma_b"] == 0.1
+    for key in ("contact_arclength", "transversality_residual", "height", "contact_radius", "adsorption_energy"):
+        assert record[key] is not None
+    assert abs(record["transversality_residual"]) < 1e-7
+    rejected = runner.invoke(main, ["--model", "membrane", "--sigma", "0.2", "--gamma-a", "0.4", "--gamma-b", "0.1",
+                                    "--young", "1"])
+    assert rejected.exit_code == 1 and "does not adsorb" in rejected.output
+    clash = runner.invoke(main, ["--model", "membrane", "--sigma", "1", "--gamma", "0.4", "--gamma-b", "0.1",
+                                 "--young", "1"])
+    assert clash.exit_code == 2 and "Traceback" not in clash.output
