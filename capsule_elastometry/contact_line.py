@@ -24,10 +24,16 @@ from .shooting import NewtonOutcome, SolverSettings, newton
 
 #: half-width of the central difference of G in l (G ~ 1e-12 accurate -> dG/dl ~ 1e-8)
 ENERGY_STEP = 1e-4
-#: the secant on dG/dl stops when l moves less than this
-ARC_TOLERANCE = 1e-9
+#: the secant on dG/dl stops when l moves less than this (the noise floor of dG/dl,
+#: ~1e-8, divided by G'' ~ 1, makes smaller steps meaningless)
+ARC_TOLERANCE = 3e-8
 MAX_SECANT_STEPS = 12
 MIN_GAMMA_STEP = 1e-3
+#: first continuation step in gamma_B, as a fraction of sigma (a larger first
+#: step of a strongly asymmetric case failed and cost more than the walk)
+FIRST_GAMMA_STEP = 0.25
+#: Newton iterations per shooting solve inside the energy minimisation
+SOLVE_ITERATIONS = 15
 
 
 @dataclass
@@ -79,11 +85,10 @@ class _State:
     problem: AsymmetricShooting
     outcome: NewtonOutcome
     free_energy: float
-    solves: int = 1
 
 
 def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State | None:
-    outcome = newton(problem, x0, inverse_jacobian=inverse_jacobian)
+    outcome = newton(problem, x0, max_iterations=SOLVE_ITERATIONS, inverse_jacobian=inverse_jacobian)
     if not outcome.success:
         return None
     ends = problem.evaluate(outcome.x, outcome.meshes)[1]
@@ -91,18 +96,21 @@ def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State 
 
 
 def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricSolution:
-    """Continuation in gamma_B with the contact line re-minimised at every step."""
+    """Continuation in gamma_B; the contact line follows with one Newton step in l
+    per intermediate step and is minimised fully at the target."""
     if state is None:
         return AsymmetricSolution(None, None, False, "the asymmetric start at gamma_B = gamma_A did not converge")
-    t, dt, steps, solves = 0.0, 1.0, 0, 1
-    derivative = 0.0
+    change = abs(target.upper_gamma - start.gamma)
+    t, steps, solves, curvature = 0.0, 0, 1, 1.0
+    dt = 1.0 if change == 0 else min(1.0, FIRST_GAMMA_STEP * abs(target.sigma) / change)
     while True:
         t_new = min(1.0, t + dt)
         params = start.replace(gamma_b=start.gamma + t_new * (target.upper_gamma - start.gamma))
-        trial, derivative, used = _minimise_energy(params, settings, n_segments, state)
+        minimiser = _minimise_energy if t_new == 1.0 else _follow_minimum
+        trial, derivative, used, curvature_new = minimiser(params, settings, n_segments, state, curvature)
         steps, solves = steps + 1, solves + used
         if trial is not None:
-            state, t = trial, t_new
+            state, t, curvature = trial, t_new, curvature_new
             if t == 1.0:
                 return _finish(state, derivative, steps, solves)
             dt = min(2.0 * dt, 1.0 - t)
@@ -115,54 +123,78 @@ def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricS
                                       continuation_steps=steps, solves=solves)
 
 
-def _minimise_energy(params, settings, n_segments, previous: _State):
-    """Contact line at the minimum of G for ``params``, from the previous state.
+class _EnergyProbe:
+    """Shooting solves at trial contact lines for fixed parameters, counting them."""
 
-    Returns (state or None, dG/dl at the answer, number of shooting solves).
-    """
-    if params.model == "liquid":
-        problem = AsymmetricShooting(params, settings, n_segments)
-        state = _solve_at(problem, previous.outcome.x, previous.outcome.inverse_jacobian)
-        return state, 0.0, 1
-    solves = 0
+    def __init__(self, params, settings, n_segments):
+        self.params, self.settings, self.n_segments = params, settings, n_segments
+        self.solves = 0
 
-    def solve(arc, guess: _State):
-        nonlocal solves
-        solves += 1
-        problem = AsymmetricShooting(params, settings, n_segments, arc)
+    def solve(self, arc, guess: _State) -> _State | None:
+        self.solves += 1
+        problem = AsymmetricShooting(self.params, self.settings, self.n_segments, arc)
         return _solve_at(problem, guess.outcome.x, guess.outcome.inverse_jacobian)
 
-    def slope(arc, guess):
-        ahead, behind = solve(arc + ENERGY_STEP, guess), solve(arc - ENERGY_STEP, guess)
+    def slope(self, arc, guess):
+        """Central difference dG/dl at arc, and the state at arc + h (a guess for what follows)."""
+        ahead, behind = self.solve(arc + ENERGY_STEP, guess), self.solve(arc - ENERGY_STEP, guess)
         if ahead is None or behind is None:
             return None, None
         return (ahead.free_energy - behind.free_energy) / (2 * ENERGY_STEP), ahead
 
-    arc = previous.problem.contact_arc
-    g, guess = slope(arc, previous)
+
+def _newton_step(arc, g, curvature):
+    """Step to the minimum of a parabola with slope g and curvature G'' (at most 0.05 in l)."""
+    step = g / curvature if curvature > 0 else math.copysign(0.05, g)
+    return arc - max(-0.05, min(0.05, step))
+
+
+def _follow_minimum(params, settings, n_segments, previous: _State, curvature: float):
+    """One Newton step of l towards the minimum of G with the curvature G'' carried along.
+
+    Returns (state or None, dG/dl before the step, solves, curvature).
+    """
+    if params.model == "liquid":
+        return _minimise_energy(params, settings, n_segments, previous, curvature)
+    probe = _EnergyProbe(params, settings, n_segments)
+    g, guess = probe.slope(previous.problem.contact_arc, previous)
     if g is None:
-        return None, math.nan, solves
-    # first step along -dG/dl with a unit curvature guess, then secant steps
+        return None, math.nan, probe.solves, curvature
+    state = probe.solve(_newton_step(previous.problem.contact_arc, g, curvature), guess)
+    return state, g, probe.solves, curvature
+
+
+def _minimise_energy(params, settings, n_segments, previous: _State, curvature: float):
+    """Contact line at the minimum of G for ``params``: secant iteration on dG/dl.
+
+    Returns (state or None, dG/dl at the answer, number of shooting solves, G'' estimate).
+    """
+    if params.model == "liquid":
+        problem = AsymmetricShooting(params, settings, n_segments)
+        state = _solve_at(problem, previous.outcome.x, previous.outcome.inverse_jacobian)
+        return state, 0.0, 1, curvature
+    probe = _EnergyProbe(params, settings, n_segments)
+    arc = previous.problem.contact_arc
+    g, guess = probe.slope(arc, previous)
+    if g is None:
+        return None, math.nan, probe.solves, curvature
     arc_prev, g_prev = arc, g
-    arc = arc - math.copysign(min(abs(g), 0.05), g)
+    arc = _newton_step(arc, g, curvature)
     for _ in range(MAX_SECANT_STEPS):
-        g, ahead = slope(arc, guess)
+        g, ahead = probe.slope(arc, guess)
         if g is None:
-            return None, math.nan, solves
+            return None, math.nan, probe.solves, curvature
         guess = ahead
         if g == g_prev:
             break
-        arc_next = arc - g * (arc - arc_prev) / (g - g_prev)
-        arc_next = min(max(arc_next, arc - 0.1), arc + 0.1)
-        arc_prev, g_prev, arc = arc, g, arc_next
+        curvature = (g - g_prev) / (arc - arc_prev)
+        arc_prev, g_prev, arc = arc, g, _newton_step(arc, g, curvature)
         if abs(arc - arc_prev) < ARC_TOLERANCE:
             break
     else:
-        return None, g, solves
-    state = solve(arc, guess)
-    if state is not None:
-        state.solves = solves
-    return state, g, solves
+        return None, g, probe.solves, curvature
+    state = probe.solve(arc, guess)
+    return state, g, probe.solves, curvature
 
 
 def _finish(state: _State, derivative: float, steps: int, solves: int) -> AsymmetricSolution:
