@@ -21,15 +21,11 @@ RMS_TARGET = 0.1
 BIAS_TARGET = 0.02
 GEOMETRY_TARGET = 2e-3
 NEAR_LINE = 30.0
+#: a membrane's corner gets a circle fit, whose radius (~1.5-2 px, the blur) must say "not resolved"
+UNRESOLVED_RADIUS = 2.0
 
 #: (model, appearance, image label) -> targets known not to be met yet (xfail with the measured value)
-KNOWN_SHORTFALLS = {
-    ("membrane", "dark", "standard"): {"contact_radius"},
-    ("membrane", "rim", "standard"): {"bias", "near_line_bias"},
-    ("shell", "rim", "standard"): {"contact_radius"},
-    ("shell", "rim", "uneven lighting, 16 bit, specks"): {"bias", "near_line_bias", "contact_radius"},
-    ("membrane", "dark", "tilted, uneven lighting, wide line"): {"contact_radius"},
-}
+KNOWN_SHORTFALLS = {}
 
 IMAGES = {
     "standard": (ImageGeometry(width=560, height=320), {}),
@@ -119,14 +115,33 @@ def test_interface_axis_and_symmetry(extracted, case):
     assert result.appearance == case[1]
 
 
-def test_edge_curvature_of_the_shell_rim_and_unresolved_flag(extracted, solutions):
-    rendered, result = extracted[("shell", "dark", "standard")]
+#: the boundary-layer fit reads kappa_s 2.4% low on the exact outline (the layer is not exactly
+#: exponential) and the 1.5 px blur, against a layer ~7 px long, takes up to ~5% more
+EDGE_CURVATURE_TOLERANCE = 0.10
+
+
+@pytest.mark.parametrize("case", [case for case in CASES if case[0] == "shell"],
+                         ids=[" / ".join(case) for case in CASES if case[0] == "shell"])
+def test_edge_curvature_of_the_shell_rim(extracted, solutions, case):
+    rendered, result = extracted[case]
     true_curvature = solutions["shell"].edge_curvature / rendered.rest_radius
     assert result.profile.edge_resolved
-    # a circle fitted over a window of the rim averages a curvature that peaks at the contact line
-    assert result.profile.edge_curvature == pytest.approx(true_curvature, rel=0.35)
+    assert result.profile.edge_curvature == pytest.approx(true_curvature, rel=EDGE_CURVATURE_TOLERANCE)
+
+
+def test_edge_curvature_on_the_exact_shell_outline(solutions):
+    from capsule_elastometry.contour.profile import half_profile_geometry
+    from capsule_elastometry.rendering import densify_profile
+
+    contour = solutions["shell"].contour
+    r, z = densify_profile(contour.s0, contour.r, contour.z, 0.5 / 150.0)
+    profile = half_profile_geometry(150.0 * r, 150.0 * z)
+    assert profile.edge_curvature == pytest.approx(solutions["shell"].edge_curvature / 150.0, rel=0.03)
+
+
+def test_kinked_rim_is_not_resolved(extracted):
     _, kinked = extracted[("membrane", "rim", "standard")]
-    assert kinked.profile.edge_radius < 6.0
+    assert kinked.profile.edge_radius < UNRESOLVED_RADIUS
 
 
 def test_specks_are_ignored_and_16_bit_is_read(extracted):
@@ -252,3 +267,27 @@ def test_contour_file_rejects_bad_content(tmp_path):
     path.write_text("x,y\n" + "1,2\n" * 7 + "1,oops\n")
     with pytest.raises(ImageError, match="two numbers"):
         read_contour_file(path)
+
+
+def measured_table():
+    """Per-case figures (run this file as a script: ``python tests/test_extraction.py``)."""
+    base = dict(sigma=0.5, gamma=0.1, young=1.0, poisson=0.5, radius=1.0)
+    shapes = {"shell": solve_shape(ShapeParameters(model="shell", bending=1e-3, **base)),
+              "membrane": solve_shape(ShapeParameters(model="membrane", **base))}
+    header = ("case", "rms", "bias", "near", "R0 %", "h_up %", "h_low %", "r_c %", "kappa", "true")
+    print("{:52s} {:>6s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s}".format(*header))
+    for seed, case in enumerate(CASES):
+        model, kind, label = case
+        geometry, options = IMAGES[label]
+        rendered = render_shape(shapes[model], geometry, Appearance(kind=kind, seed=seed + 1, **options))
+        result = extract_contour(rendered.image)
+        e = errors(rendered, result)
+        truth = shapes[model].edge_curvature
+        truth = truth / rendered.rest_radius if truth is not None else math.nan
+        print(f"{' / '.join(case):52s} {e['rms']:6.3f} {e['bias']:+7.3f} {e['near_line_bias']:+7.3f} "
+              f"{100 * e['rest_radius']:+7.3f} {100 * e['height_upper']:+7.3f} {100 * e['height_lower']:+7.3f} "
+              f"{100 * e['contact_radius']:+7.3f} {result.profile.edge_curvature:7.4f} {truth:7.4f}")
+
+
+if __name__ == "__main__":
+    measured_table()

@@ -96,13 +96,16 @@ def _robust_surface(x, y, values, shape, degree):
     design = _design(x, y, shape, degree)
     keep = np.ones(values.size, bool)
     # a plain median start keeps a large dark capsule from tilting the first fit
-    keep &= values > np.median(values) - 0.5 * (np.median(values) - np.min(values))
+    keep &= values >= np.median(values) - 0.5 * (np.median(values) - np.min(values))
     coefficients = None
     for _ in range(6):
         if np.sum(keep) < 3 * terms:
             break
-        coefficients = np.linalg.lstsq(design[keep], values[keep], rcond=None)[0]
+        chosen = design[keep]
+        # normal equations: the design is small (<= 10 columns of centred, scaled monomials) and well conditioned
+        coefficients = np.linalg.solve(chosen.T @ chosen, chosen.T @ values[keep])
         residual = values - design @ coefficients
-        spread = 1.4826 * np.median(np.abs(residual[keep])) + 1e-12
+        # residuals within 0.1% of the level are never outliers (noise-free, quantised images)
+        spread = 1.4826 * np.median(np.abs(residual[keep])) + 1e-3 * abs(float(np.median(values[keep])))
         keep = (residual > -3.0 * spread) & (residual < 4.0 * spread)
     return coefficients

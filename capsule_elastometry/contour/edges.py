@@ -217,12 +217,25 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
     coefficients, origin = spline_window(normalized, x, y, 30.0)
     profiles = sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin)
     both = upper | lower
-    overall = _fit_edge(offsets, np.median(profiles[both], axis=0), None)
+    overall = _fit_edge(offsets, _typical(profiles[both]), None)
     if not (np.sum(upper) > 20 and np.sum(lower) > 20):
         return overall
     (dark_up, interior_up), (dark_low, interior_low) = (
-        _fit_levels(offsets, np.median(profiles[chosen], axis=0), overall) for chosen in (upper, lower))
+        _fit_levels(offsets, _typical(profiles[chosen]), overall) for chosen in (upper, lower))
     return EdgeModel(overall.kind, overall.blur, dark_up, interior_up, overall.rim_width, dark_low, interior_low)
+
+
+def _typical(profiles):
+    """Typical profile: the mean after trimming a tenth at each end per offset.
+
+    Not the median: the rim's dark level is poorly separated from its width and
+    the blur, and the outline's mean position inherits the level's error (about
+    2.7 px per unit level), so the estimate must be as efficient as possible;
+    the trimming still drops specks and stray profiles.
+    """
+    from scipy.stats import trim_mean
+
+    return trim_mean(profiles, 0.1, axis=0)
 
 
 def _fit_edge(offsets, profile, kind):
@@ -424,3 +437,214 @@ def _band(line, origin, shape):
     centre = line.y_at(x + origin[0]) - origin[1]
     y = centre + np.array([-half, -half, half, half])
     return polygon_coverage(x, y, shape)
+
+
+# ---- contact points: a local model of the image ------------------------------------------------
+#
+# At the contact points the outline runs into the dark interface line, where crossings along normals
+# see the line more than the outline (a membrane's corner comes out rounded, a rim's edge pushed out).
+# There the outline is fitted instead: near each contact point the image is modelled as the capsule
+# (each branch, above and below the line, a cubic u(z) meeting the other on the line, where the
+# membrane's kink sits, at z = 0), the line behind it, the fitted levels and blur; the curve's
+# parameters are fitted to the pixels, and the fitted curve replaces the outline within the line's band.
+
+#: half-height (px, across the interface line) of the image region fitted around each contact point
+CONTACT_REACH = 12.0
+#: the fitted curve is drawn this many px beyond the fitted region, so that its closure stays outside
+CONTACT_OVERHANG = 6.0
+
+
+@dataclass(frozen=True)
+class ContactFit:
+    """The outline near one contact point, in the interface frame (u along the line, z up; px).
+
+    ``u = contact_u + A t + B t^2 + C t^3`` with ``t = z / CONTACT_REACH``; ``upper``
+    and ``lower`` hold (A, B, C) of the two branches (px). ``side`` is +1 for the right contact point.
+    """
+
+    side: int
+    contact_u: float
+    upper: tuple
+    lower: tuple
+    rms: float
+    success: bool
+
+    def u_at(self, z):
+        """u of the fitted curve at heights ``z`` (px)."""
+        t = np.asarray(z, float) / CONTACT_REACH
+        a_up, b_up, c_up = self.upper
+        a_low, b_low, c_low = self.lower
+        return self.contact_u + np.where(t >= 0, a_up * t + b_up * t**2 + c_up * t**3,
+                                         a_low * t + b_low * t**2 + c_low * t**3)
+
+    def branch_curvature(self, upper):
+        """Curvature (1/px) of a branch at the contact point, positive when it bends towards the axis."""
+        a, b, _ = self.upper if upper else self.lower
+        slope, second = a / CONTACT_REACH, 2.0 * b / CONTACT_REACH**2
+        return float(-self.side * second / (1.0 + slope**2) ** 1.5)
+
+
+def fit_contacts(normalized, background, line, model, outline_x, outline_y):
+    """Refit the outline next to both contact points from a local model of the image.
+
+    Parameters
+    ----------
+    normalized, background : ndarray of shape (height, width)
+        Image divided by its background, and the background.
+    line : InterfaceLine
+        With ``width`` and ``darkness`` fitted.
+    model : EdgeModel
+    outline_x, outline_y : ndarray of shape (M,)
+        Closed outline (counter-clockwise on screen), px.
+
+    Returns
+    -------
+    outline_x, outline_y : ndarray of shape (M',)
+        The outline with its points within `replaced_band` of the line replaced by the fitted curves.
+    fits : list of ContactFit
+        One per contact point fitted (right first).
+    """
+    from .profile import to_interface_frame
+
+    u, z = to_interface_frame(outline_x, outline_y, line)
+    axis = 0.5 * (np.min(u) + np.max(u))
+    fits = []
+    half = replaced_band(line, model)
+    for side in (1, -1):
+        fit = _fit_contact(normalized, background, line, model, u, z, axis, side)
+        if fit is None or not fit.success:
+            continue
+        fits.append(fit)
+        outline_x, outline_y = _splice(outline_x, outline_y, line, fit, axis, half)
+        u, z = to_interface_frame(outline_x, outline_y, line)
+    return outline_x, outline_y, fits
+
+
+def replaced_band(line, model):
+    """Half-height of the band about the line (px) within which the fitted contact curve replaces the outline."""
+    width = line.width if np.isfinite(line.width) else 0.0
+    return width / 2 + 2.0 * model.total_blur
+
+
+def _fit_contact(normalized, background, line, model, u, z, axis, side):
+    from scipy.optimize import least_squares
+
+    reach = CONTACT_REACH
+    blind = replaced_band(line, model)
+    on_side = side * (u - axis) > 0
+    start = []
+    for upper in (True, False):
+        chosen = on_side & ((z >= blind) if upper else (z <= -blind)) & (np.abs(z) <= reach + blind)
+        if np.sum(chosen) < 8:
+            return None
+        start.append(np.polyfit(z[chosen] / reach, u[chosen], 3)[::-1])
+    contact = 0.5 * (start[0][0] + start[1][0])
+    p0 = np.concatenate([[contact], start[0][1:], start[1][1:]])
+    problem = _ContactProblem(normalized, background, line, model, side, p0)
+    if problem.mask.sum() < 50:
+        return None
+    fit = least_squares(problem.residual, p0, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
+    p = fit.x
+    rms = float(np.sqrt(np.mean(fit.fun**2)))
+    success = bool(fit.success and abs(p[0] - contact) < blind + 2.0)
+    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
+
+
+class _ContactProblem:
+    """Pixels near one contact point and the model image of them as a function of the curve's parameters."""
+
+    STEP = 0.01
+
+    def __init__(self, normalized, background, line, model, side, p0):
+        from .profile import from_interface_frame, to_interface_frame
+
+        self.line, self.model, self.side = line, model, side
+        reach = CONTACT_REACH + CONTACT_OVERHANG
+        self.z_curve = np.linspace(-reach, reach, int(round(2 * reach / 0.25)) + 1)
+        x, y = from_interface_frame(_curve_u(p0, self.z_curve), self.z_curve, line)
+        margin = 4.0 * model.blur + (model.rim_width if model.kind == "rim" else 0.0) + 4.0
+        self.top, bottom, self.left, right = _window(x, y, normalized.shape, margin)
+        self.shape = (bottom - self.top, right - self.left)
+        rows, columns = np.mgrid[self.top:bottom, self.left:right]
+        pixel_u, pixel_z = to_interface_frame(columns, rows, line)
+        reach_inside = 3.0 * model.total_blur + (model.rim_width if model.kind == "rim" else 0.0) + 2.0
+        distance = side * (pixel_u - _curve_u(p0, np.clip(pixel_z, -reach, reach)))
+        self.mask = (np.abs(pixel_z) <= CONTACT_REACH) & (distance < 3.0 * model.total_blur + 2.0) & (
+            distance > -reach_inside)
+        self.observed = normalized[self.top:bottom, self.left:right][self.mask]
+        self.background = background[self.top:bottom, self.left:right]
+        self.below = line.offset(columns, rows) > 0
+        transmission = np.ones(self.shape)
+        if np.isfinite(line.width) and line.darkness > 0:
+            transmission -= line.darkness * _band(line, (self.left, self.top), self.shape)
+        self.transmission = transmission
+        (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
+        self.dark = np.where(self.below, dark_low, dark_up)
+        self.interior = np.where(self.below, interior_low, interior_up)
+        self.kernel = (2 * int(math.ceil(4 * model.blur)) + 1,) * 2
+
+    def image(self, p):
+        import cv2
+        from ..coverage import polygon_coverage
+        from ..rendering import offset_polygon
+        from .profile import from_interface_frame
+
+        u = _curve_u(p, self.z_curve)
+        closing = 6.0 * CONTACT_REACH
+        u_all = np.concatenate([u, [u[-1] - self.side * closing, u[0] - self.side * closing]])
+        z_all = np.concatenate([self.z_curve, [self.z_curve[-1], self.z_curve[0]]])
+        x, y = from_interface_frame(u_all, z_all, self.line)
+        x, y = x - self.left, y - self.top
+        outer = polygon_coverage(x, y, self.shape)
+        if self.model.kind == "dark":
+            scene = self.transmission * (1 - outer) + self.dark * outer
+        else:
+            x, y = orient(x, y)
+            inner = np.minimum(polygon_coverage(*offset_polygon(x, y, -self.model.rim_width), self.shape), outer)
+            scene = self.transmission * (1 - outer) + self.dark * (outer - inner) + self.interior * inner
+        blurred = cv2.GaussianBlur(self.background * scene, self.kernel, self.model.blur,
+                                   borderType=cv2.BORDER_REPLICATE)
+        return (blurred / self.background)[self.mask]
+
+    def residual(self, p):
+        return self.image(p) - self.observed
+
+    def jacobian(self, p):
+        here = self.image(p)
+        columns = []
+        for k in range(p.size):
+            shifted = np.array(p, float)
+            shifted[k] += self.STEP
+            columns.append((self.image(shifted) - here) / self.STEP)
+        return np.column_stack(columns)
+
+
+def _curve_u(p, z):
+    t = np.asarray(z, float) / CONTACT_REACH
+    upper = p[1] * t + p[2] * t**2 + p[3] * t**3
+    lower = p[4] * t + p[5] * t**2 + p[6] * t**3
+    return p[0] + np.where(t >= 0, upper, lower)
+
+
+def _splice(outline_x, outline_y, line, fit, axis, half):
+    """Replace the outline's points on ``fit``'s side within ``half`` px of the line by the fitted curve."""
+    from .profile import from_interface_frame, to_interface_frame
+
+    u, z = to_interface_frame(outline_x, outline_y, line)
+    inside = (np.abs(z) < half) & (fit.side * (u - axis) > 0)
+    if not inside.any():
+        return outline_x, outline_y
+    count = inside.size
+    # roll so that the run of replaced points does not wrap around the end of the arrays
+    shift = int(np.flatnonzero(~inside)[0])
+    order = np.roll(np.arange(count), -shift)
+    run = order[inside[order]]
+    first, last = int(np.flatnonzero(inside[order])[0]), int(np.flatnonzero(inside[order])[-1])
+    z_new = np.linspace(-half, half, max(int(round(2 * half / 0.25)), 2) + 1)[1:-1]
+    if z[run[0]] > z[run[-1]]:
+        z_new = z_new[::-1]
+    x_new, y_new = from_interface_frame(fit.u_at(z_new), z_new, line)
+    kept = order[:first], order[last + 1:]
+    new_x = np.concatenate([outline_x[kept[0]], x_new, outline_x[kept[1]]])
+    new_y = np.concatenate([outline_y[kept[0]], y_new, outline_y[kept[1]]])
+    return new_x, new_y

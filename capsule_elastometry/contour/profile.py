@@ -42,8 +42,9 @@ class Profile:
     contact_radius : float
         r at z = 0 (mean of both halves).
     edge_curvature, edge_radius : float
-        Meridional curvature (1/px) of the rim at the contact line from a circle
-        fit (mean of both halves), and its inverse.
+        Meridional curvature (1/px) of the rim at the contact line from a fit
+        of the shell's boundary layer (mean of both halves; a circle fit, a lower
+        bound, where the contact point is a corner), and its inverse.
     edge_resolved : bool
         False if the edge radius is below `UNRESOLVED_EDGE_RADIUS` px.
     asymmetry : float
@@ -204,6 +205,99 @@ def _contact_radius(r, z):
 
 
 def _edge_curvature(r, z, contact, rest_radius):
+    """Meridional curvature of the half profile at its contact point, 1/px.
+
+    A bending shell's curvature peaks at the contact line and relaxes to the
+    far field over the boundary-layer length sqrt(E_B / tension) (a few px at
+    R0 = 150 px): a circle over any window that holds enough points averages
+    the peak away (~25% low). The profile within `EDGE_REACH` px of arc of the
+    contact point is fitted instead by the boundary layer of linear shell
+    theory, the curvature of each branch relaxing exponentially,
+    ``kappa(s) = kappa_far + (kappa_s - kappa_far) exp(-|s| / length)``, with
+    one tangent and one ``kappa_s`` shared by both branches. A corner (the
+    branches' tangents differing by more than `KINK_ANGLE` in a fit that lets
+    them) has no curvature to measure: a circle fit then gives a lower bound.
+    """
+    reach = min(EDGE_REACH, 0.3 * rest_radius)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(r), np.diff(z)))])
+    nearest = int(np.argmin(np.hypot(r - contact, z)))
+    near = np.abs(arc - arc[nearest]) <= reach
+    if np.sum(near) < 12:
+        return _circle_curvature(r, z, contact, rest_radius)
+    sigma, rr, zz = arc[near] - arc[nearest], r[near], z[near]
+    kinked = _fit_boundary_layer(sigma, rr, zz, contact, reach, shared=False)
+    if kinked is None or abs(kinked[2] - kinked[3]) > KINK_ANGLE:
+        return _circle_curvature(r, z, contact, rest_radius)
+    smooth = _fit_boundary_layer(sigma, rr, zz, contact, reach, shared=True)
+    return float(smooth[3]) if smooth is not None else _circle_curvature(r, z, contact, rest_radius)
+
+
+#: arc length (px) either side of the contact point fitted by the boundary layer
+EDGE_REACH = 25.0
+#: tangent jump (rad) above which the contact point is a corner
+KINK_ANGLE = 0.35
+
+
+def _boundary_layer_curve(p, reach, shared, step=0.1):
+    """(sigma, r, z) of the model curve from -reach to reach (sigma: arc length from the contact point)."""
+    if shared:
+        r0, z0, angle, peak, far_up, far_low, log_length = p
+        angle_up = angle_low = angle
+        peak_up = peak_low = peak
+    else:
+        r0, z0, angle_up, angle_low, peak_up, peak_low, far_up, far_low, log_length = p
+    length = math.exp(log_length)
+    s = np.arange(0.0, reach + step, step)
+    relaxed = length * (1.0 - np.exp(-s / length))
+
+    def branch(angle, peak, far, sign):
+        # tangent angle of the profile traversed upwards (increasing z); the curvature turns it towards the axis
+        theta = angle + sign * (far * s + (peak - far) * relaxed)
+        dr, dz = np.cos(theta), np.sin(theta)
+        cumulative = lambda v: np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * step)])
+        return r0 + sign * cumulative(dr), z0 + sign * cumulative(dz)
+
+    r_up, z_up = branch(angle_up, peak_up, far_up, 1.0)
+    r_low, z_low = branch(angle_low, peak_low, far_low, -1.0)
+    return (np.concatenate([-s[::-1], s[1:]]), np.concatenate([r_low[::-1], r_up[1:]]),
+            np.concatenate([z_low[::-1], z_up[1:]]))
+
+
+def _fit_boundary_layer(sigma, r, z, contact, reach, shared):
+    """Least-squares boundary-layer parameters (see `_edge_curvature`), normal distances; None if it fails."""
+    from scipy.optimize import least_squares
+
+    def residual(p):
+        s, mr, mz = _boundary_layer_curve(p, reach + 2.0, shared)
+        tr, tz = np.gradient(mr), np.gradient(mz)
+        norm = np.hypot(tr, tz)
+        at_r, at_z = np.interp(sigma, s, mr), np.interp(sigma, s, mz)
+        # only the normal part: arc length measured on a noisy outline is slightly stretched
+        return ((r - at_r) * np.interp(sigma, s, tz / norm) - (z - at_z) * np.interp(sigma, s, tr / norm))
+
+    def tangent(chosen):
+        slope = np.polyfit(z[chosen], r[chosen], 1)[0] if np.sum(chosen) >= 3 else 0.0
+        return math.atan2(1.0, slope)
+
+    up, low = (z > 2.0) & (z < 10.0), (z < -2.0) & (z > -10.0)
+    angle_up, angle_low = tangent(up), tangent(low)
+    start_peak, start_far, start_length = 0.05, 0.005, math.log(5.0)
+    if shared:
+        start = [contact, 0.0, 0.5 * (angle_up + angle_low), start_peak, start_far, start_far, start_length]
+        scale = [1.0, 1.0, 0.1, 0.01, 0.01, 0.01, 0.5]
+    else:
+        start = [contact, 0.0, angle_up, angle_low, start_peak, start_peak, start_far, start_far, start_length]
+        scale = [1.0, 1.0, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01, 0.5]
+    lower = [-np.inf] * (len(start) - 1) + [math.log(0.2)]
+    upper = [np.inf] * (len(start) - 1) + [math.log(reach)]
+    try:
+        fit = least_squares(residual, start, x_scale=scale, bounds=(lower, upper))
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    return fit.x if fit.success else None
+
+
+def _circle_curvature(r, z, contact, rest_radius):
     """Curvature of a circle fitted to the half profile around its contact point, 1/px."""
     distance = np.hypot(r - contact, z)
     window = 6.0

@@ -1,0 +1,101 @@
+"""`capsule-study`: regenerate the paper's parameter studies as PNG figures and HDF5 data.
+
+    capsule-study NAME [NAME ...] --out DIR [--jobs N] [--reduced] [--quiet]
+    capsule-study all --out figures --jobs 2
+
+NAME is a study of `capsule_elastometry.studies.STUDIES` or ``all``; each writes
+``DIR/NAME.png`` and ``DIR/NAME.h5`` (atomically). ``--jobs N`` runs the
+independent sweeps of a study on N processes (a ProcessPoolExecutor; 1: serial,
+the same numbers). A separate command rather than a subcommand of
+``capsule-solve``, whose options-only interface (``capsule-solve --model ...``)
+a click group would break.
+
+Exit codes: 0 every point converged, 1 some points did not converge (outputs
+still written, failures listed on stderr and in the HDF5 file), 2 bad input or
+an output that cannot be written.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import sys
+import time
+
+import click
+
+from cli.solve import EXIT_NOT_CONVERGED, InputError
+
+#: study names, kept here so that --help does not import the studies
+STUDY_NAMES = ("shape-evolution", "contact-angle-height", "edge-curvature", "adsorption-energy", "stretch-profiles")
+
+
+@click.command(context_settings={"help_option_names": ["-h", "--help"]})
+@click.argument("names", nargs=-1, required=True, type=click.Choice(("all",) + STUDY_NAMES))
+@click.option("--out", "output_directory", required=True, type=click.Path(file_okay=False),
+              help="Output folder (created if missing) for NAME.png and NAME.h5.")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes for the independent sweeps of a study.")
+@click.option("--reduced", is_flag=True, help="The small test grids instead of the full ones.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar or summary (failures still reported on stderr).")
+@click.pass_context
+def main(ctx, names, output_directory, jobs, reduced, quiet):
+    """Compute the paper's studies and write NAME.png and NAME.h5 into --out.
+
+    Studies: shape-evolution (Fig. num-solA), contact-angle-height (Fig.
+    wetting_exponent A, B), edge-curvature (Fig. wetting_exponent C),
+    adsorption-energy (Fig. adsorption), stretch-profiles (Fig. lambdas), or all.
+    """
+    names = STUDY_NAMES if "all" in names else tuple(dict.fromkeys(names))
+    _prepare(output_directory)
+    command_line = shlex.join(["capsule-study", *sys.argv[1:]]) if sys.argv else "capsule-study"
+
+    from capsule_elastometry import studies
+
+    failed = 0
+    with studies.study_executor(jobs) as executor:
+        for name in names:
+            failed += _run(studies, name, output_directory, reduced, executor, command_line, quiet)
+    if failed:
+        ctx.exit(EXIT_NOT_CONVERGED)
+
+
+def _prepare(directory) -> None:
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"cannot create output folder {directory!r}: {error.strerror or error}") from None
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write into {directory!r}: permission denied")
+
+
+def _run(studies, name, directory, reduced, executor, command_line, quiet) -> int:
+    """Run one study with a progress bar; report; return its number of failed points."""
+    config = studies.default_config(name, reduced)
+    total = studies.load_study(name).total_points(config)
+    start = time.perf_counter()
+    try:
+        if quiet:
+            output = studies.run_study(name, directory, executor=executor, command_line=command_line, config=config)
+        else:
+            with click.progressbar(length=total, label=f"{name} ({total} points)", file=sys.stderr) as bar:
+                output = studies.run_study(name, directory, executor=executor, progress=bar.update,
+                                           command_line=command_line, config=config)
+    except OSError as error:
+        raise InputError(f"cannot write the outputs of {name} into {directory!r}: {error.strerror or error}") from None
+    result = output.result
+    for failure in result.failures:
+        click.echo(f"capsule-study: {name}: {failure.label}, sigma = {failure.parameters.sigma:g}: "
+                   f"did not converge: {failure.message}", err=True)
+    if not quiet:
+        for label, reason in result.skipped:
+            click.echo(f"{name}: skipped {label}: {reason}", err=True)
+        if name == "edge-curvature":
+            click.echo(f"{name}: {studies.load_study(name).prefactor_text(result)}")
+        click.echo(f"{name}: {total} points in {time.perf_counter() - start:.1f} s, "
+                   f"{len(result.failures)} failed; wrote {output.plot_path}, {output.hdf5_path}")
+    return len(result.failures)
+
+
+if __name__ == "__main__":
+    main()
