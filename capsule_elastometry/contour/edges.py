@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .spline_sampling import sample_spline
+
 #: Gaussian smoothing applied to the image (and to the model) before sampling, px
 PRESMOOTH = 1.0
 #: spacing of outline points, px
@@ -142,12 +144,9 @@ def sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin=(0, 
     ``coefficients`` is the cubic spline filter of the image (scipy.ndimage.spline_filter);
     ``origin`` is the (x, y) of its pixel [0, 0].
     """
-    from scipy.ndimage import map_coordinates
-
     px = x[:, None] + offsets[None, :] * normal_x[:, None] - origin[0]
     py = y[:, None] + offsets[None, :] * normal_y[:, None] - origin[1]
-    values = map_coordinates(coefficients, [py.ravel(), px.ravel()], order=3, prefilter=False, mode="nearest")
-    return values.reshape(px.shape)
+    return sample_spline(coefficients, py.ravel(), px.ravel()).reshape(px.shape)
 
 
 def crossings(profiles, offsets, inside, outside, search=None):

@@ -88,7 +88,7 @@ def _noise(normalized, line, excluded):
     far = np.abs(line.offset(columns, rows)) > 10
     if excluded is not None:
         far &= ~excluded
-    residual = normalized[far] - 1.0
+    residual = normalized[far][::4] - 1.0  # every 4th pixel: plenty for a robust noise level
     return 1.4826 * float(np.median(np.abs(residual - np.median(residual)))) if residual.size else 0.0
 
 

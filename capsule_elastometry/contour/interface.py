@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .spline_sampling import sample_spline
+
 #: half-distance of the line detector's side samples, px
 DETECTOR_REACH = 4
 #: slopes tried by the vote (|tilt| up to ~11 degrees)
@@ -85,7 +87,8 @@ def find_interface_line(image, excluded_columns=None):
     response = np.minimum(smooth[:-2 * DETECTOR_REACH], smooth[2 * DETECTOR_REACH:]) - centre
     best = np.argmax(response, axis=0)
     strength = response[best, np.arange(columns)]
-    noise = 1.4826 * np.median(np.abs(response - np.median(response)))
+    sample = response[::2, ::2]  # a quarter of the pixels is plenty for a robust noise level
+    noise = 1.4826 * np.median(np.abs(sample - np.median(sample)))
     usable = strength > max(8.0 * noise, 1e-9 * float(np.ptp(image)))
     if excluded_columns is not None:
         usable &= ~np.asarray(excluded_columns, bool)
@@ -148,7 +151,7 @@ def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     -------
     offsets, profile : ndarray of shape (M,)
     """
-    from scipy.ndimage import map_coordinates
+    from scipy.ndimage import spline_filter
 
     offsets = np.arange(-reach, reach + step / 2, step)
     norm = math.hypot(1.0, line.slope)
@@ -160,8 +163,8 @@ def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     bottom = int(min(np.ceil(y.max()) + 5, normalized.shape[0]))
     if bottom - top < 2:
         return offsets, np.ones_like(offsets)
-    samples = map_coordinates(normalized[top:bottom], [y.ravel() - top, x.ravel()], order=3,
-                              mode="nearest").reshape(x.shape)
+    band = spline_filter(np.asarray(normalized[top:bottom], dtype=np.float64), order=3, mode="nearest")
+    samples = sample_spline(band, y.ravel() - top, x.ravel()).reshape(x.shape)
     return offsets, np.median(samples, axis=0)
 
 
