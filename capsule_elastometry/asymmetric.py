@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .parameters import DimensionlessParameters
-from .shape_equations import AREA, BENDING, LIQUID, MOMENT, PSI, R, SHEAR, SHELL, STRETCHING, TAU, VOLUME
+from .shape_equations import AREA, BENDING, MOMENT, PSI, R, SHEAR, SHELL, STRETCHING, TAU, VOLUME
 from .shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 from .asymmetric import AsymmetricShooting
 from .continuation import solve_by_continuation

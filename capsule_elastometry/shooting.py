@@ -32,12 +32,10 @@ from .shape_equations import (
     MOMENT,
     N_STATE,
     PSI,
-    R,
     SHEAR,
     SHELL,
     TAU,
     VOLUME,
-    apex_state,
 )
 
 HALF_VOLUME = 2.0 * math.pi / 3.0

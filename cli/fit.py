@@ -20,7 +20,7 @@ import sys
 
 import click
 
-from cli.solve import OneLineErrors, OutputPath
+from cli.common import OneLineErrors, OutputPath, write_output
 
 EXIT_NO_CONTOUR = 1
 EXIT_BAD_INPUT = 2
@@ -127,19 +127,10 @@ def _write_outputs(result, record, image, json_path, plot_path, report, quiet):
     if json_path == "-":
         click.echo(export.json_text(record), nl=False)
     elif json_path:
-        _write(json_path, "JSON", lambda: export.write_json(json_path, record), report, quiet)
+        write_output(json_path, "JSON", lambda: export.write_json(json_path, record), report, quiet)
     if plot_path:
         from capsule_elastometry.contour.overlay import plot_overlay
-        _write(plot_path, "plot", lambda: plot_overlay(result, image, plot_path), report, quiet)
-
-
-def _write(path, what, write, report, quiet):
-    try:
-        write()
-    except OSError as error:
-        raise InputError(f"cannot write {what} file {path!r}: {error.strerror or error}") from None
-    if not quiet:
-        click.echo(f"wrote {what}: {path}", file=report)
+        write_output(plot_path, "plot", lambda: plot_overlay(result, image, plot_path), report, quiet)
 
 
 if __name__ == "__main__":

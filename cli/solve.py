@@ -12,40 +12,14 @@ Exit codes: 0 solved, 1 a solve did not converge (outputs still written),
 from __future__ import annotations
 
 import math
-import os
 import re
-import shlex
 import sys
 
 import click
 
-EXIT_NOT_CONVERGED = 1
-EXIT_BAD_INPUT = 2
+from cli.common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
+
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-
-class InputError(click.ClickException):
-    """Bad input found after parsing: printed as one ``Error: ...`` line, exit code 2."""
-
-    exit_code = EXIT_BAD_INPUT
-
-
-class OneLineErrors(click.Command):
-    """A command whose usage errors print one line, without the usage text.
-
-    It also keeps the raw arguments in ``ctx.meta`` for the HDF5 file's
-    ``command_line`` attribute.
-    """
-
-    def make_context(self, info_name, args, parent=None, **extra):
-        raw = list(args)
-        try:
-            context = super().make_context(info_name, args, parent=parent, **extra)
-        except click.UsageError as error:
-            # without ctx, click prints no usage text; some of its messages span lines
-            raise click.UsageError(" ".join(error.format_message().split())) from None
-        context.meta["command_line"] = shlex.join([info_name or "capsule-solve", *raw])
-        return context
 
 
 class SigmaValues(click.ParamType):
@@ -89,30 +63,6 @@ class SigmaValues(click.ParamType):
         if not math.isfinite(number):
             self.fail(f"must be finite, got {text.strip()!r}", param, ctx)
         return number
-
-
-class OutputPath(click.ParamType):
-    """A file that can be created: its directory exists and is writable ('-' allowed if ``allow_dash``)."""
-
-    name = "FILE"
-
-    def __init__(self, allow_dash=False, suffixes=None):
-        self.allow_dash = allow_dash
-        self.suffixes = suffixes
-
-    def convert(self, value, param, ctx):
-        if self.allow_dash and value == "-":
-            return value
-        directory = os.path.dirname(os.path.abspath(value))
-        if os.path.isdir(value):
-            self.fail(f"{value!r} is a directory", param, ctx)
-        if not os.path.isdir(directory):
-            self.fail(f"directory {directory!r} does not exist", param, ctx)
-        if not os.access(directory, os.W_OK | os.X_OK) or (os.path.exists(value) and not os.access(value, os.W_OK)):
-            self.fail(f"cannot write {value!r}: permission denied", param, ctx)
-        if self.suffixes and os.path.splitext(value)[1].lower() not in self.suffixes:
-            self.fail(f"{value!r} must end in one of {', '.join(self.suffixes)}", param, ctx)
-        return value
 
 
 @click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
@@ -232,23 +182,14 @@ def _write_outputs(solutions, sweep, settings, command_line, json_path, hdf5_pat
     if json_path == "-":
         click.echo(export.json_text(data), nl=False)
     elif json_path:
-        _write(json_path, "JSON", lambda: export.write_json(json_path, data), report, quiet)
+        write_output(json_path, "JSON", lambda: export.write_json(json_path, data), report, quiet)
     if hdf5_path:
         from capsule_elastometry.hdf5_io import write_solutions_hdf5
-        _write(hdf5_path, "HDF5", lambda: write_solutions_hdf5(hdf5_path, solutions, command_line, settings),
+        write_output(hdf5_path, "HDF5", lambda: write_solutions_hdf5(hdf5_path, solutions, command_line, settings),
                report, quiet)
     if plot_path:
         from capsule_elastometry.plotting import plot_profiles
-        _write(plot_path, "plot", lambda: plot_profiles(solutions, plot_path), report, quiet)
-
-
-def _write(path, what, write, report, quiet):
-    try:
-        write()
-    except OSError as error:
-        raise InputError(f"cannot write {what} file {path!r}: {error.strerror or error}") from None
-    if not quiet:
-        click.echo(f"wrote {what}: {path}", file=report)
+        write_output(plot_path, "plot", lambda: plot_profiles(solutions, plot_path), report, quiet)
 
 
 def _render_settings(radius, size, appearance, rim_width, blur, noise, tilt, line_width, illumination, specks,
@@ -278,7 +219,7 @@ def _render(solution, settings, path, report, quiet):
 
     geometry, look = settings
     rendered = render_shape(solution, geometry, look)
-    _write(path, "image", lambda: write_image(path, rendered.image), report, quiet)
+    write_output(path, "image", lambda: write_image(path, rendered.image), report, quiet)
 
 
 def _option_names(message: str) -> str:

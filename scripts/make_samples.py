@@ -9,12 +9,10 @@ the same library versions).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import sys
 
-import numpy as np
 
 from capsule_elastometry import export
 from capsule_elastometry.parameters import ShapeParameters

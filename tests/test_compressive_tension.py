@@ -9,7 +9,6 @@ bending rigidity resists the flattening of the lens. The wrinkling warning must
 fire exactly where a tension is negative.
 """
 
-import numpy as np
 import pytest
 
 from capsule_elastometry.parameters import ShapeParameters

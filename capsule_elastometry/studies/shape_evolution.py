@@ -254,7 +254,7 @@ def plot(result: ShapeEvolutionResult, path) -> None:
             _draw_strip(axes[2 + row], asymmetric, [f"{r:g}" for r in config.gamma_ratios], colours, title)
         else:
             _draw_note(axes[2 + row], title.rsplit(",", 1)[0], dict(result.skipped).get(f"{model}, asymmetric", ""))
-    figure.suptitle(f"Shape evolutions (Fig. num-solA), lengths in R0"
+    figure.suptitle("Shape evolutions (Fig. num-solA), lengths in R0"
                     + (f"; {len(result.failures)} point(s) did not converge (crossed boxes)" if result.failures else ""))
     figure.tight_layout()
     save_figure(figure, path)
