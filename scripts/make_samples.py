@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 
 
 from capsule_elastometry import export
@@ -107,4 +106,9 @@ def main(directory):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "sample_contours"))
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Regenerate the sample images, contours and truths.")
+    parser.add_argument("directory", nargs="?", default=os.path.join(os.path.dirname(__file__), "..", "sample_contours"),
+                        help="output folder (default: the repository's sample_contours/)")
+    main(parser.parse_args().directory)
