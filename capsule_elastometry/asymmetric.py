@@ -32,6 +32,8 @@ from .shape_equations import AREA, BENDING, MOMENT, PSI, R, SHEAR, SHELL, STRETC
 from .shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
+#: contact-line moves up to this keep the inner shooting nodes in place
+KEEP_NODES_MOVE = 0.01
 
 
 class AsymmetricShooting:
@@ -46,16 +48,20 @@ class AsymmetricShooting:
         Shooting segments per branch.
     contact_arc : float
         Rest arc length l of the contact line from the lower apex (elastic models).
+    inner_nodes : (sequence, sequence), optional
+        Inner shooting nodes of the lower and of the mirrored upper branch
+        (default: equally spaced).
     """
 
     def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
-                 contact_arc: float = 0.5 * math.pi):
+                 contact_arc: float = 0.5 * math.pi, inner_nodes=(None, None)):
         self.params = params
         self.settings = settings
         self.contact_arc = contact_arc
-        self.lower = SymmetricShooting(params.replace(gamma_b=None), settings, n_segments, contact_arc)
+        self.lower = SymmetricShooting(params.replace(gamma_b=None), settings, n_segments, contact_arc,
+                                       inner_nodes[0])
         self.upper = SymmetricShooting(params.replace(gamma=params.upper_gamma, gamma_b=None), settings,
-                                       n_segments, math.pi - contact_arc)
+                                       n_segments, math.pi - contact_arc, inner_nodes[1])
         self.model = self.lower.model
         self.branches = (self.lower, self.upper)
         self.n_branch_apex = self.lower.n_apex - 1  # apex unknowns of a branch besides p0
@@ -63,6 +69,20 @@ class AsymmetricShooting:
         self.maps = self._maps()
         self.n_unknowns = 1 + sum(branch.n_unknowns - 1 for branch in self.branches)
         self.tension_ref = max(self.lower.tension_ref, self.upper.tension_ref)
+
+    def moved_to(self, contact_arc: float, params: DimensionlessParameters | None = None) -> "AsymmetricShooting":
+        """The same problem (or ``params``) with the contact line at ``contact_arc``.
+
+        For a small move (the probes of dG/dl, the last secant steps) the inner
+        nodes stay where they are, so this problem's unknowns remain a close
+        guess (the rim's boundary layer stays inside the last segment). A larger
+        move spreads the nodes evenly again, which keeps the layer at the end
+        of the last segment, where the shooting is stable.
+        """
+        keep = abs(contact_arc - self.contact_arc) <= KEEP_NODES_MOVE
+        inner = [branch.nodes[1:-1] if keep and branch.n_segments > 1 else None for branch in self.branches]
+        return AsymmetricShooting(params or self.params, self.settings, self.lower.n_segments, contact_arc,
+                                  tuple(inner))
 
     def _maps(self) -> tuple:
         """For each branch, the global index of each of its local unknowns."""

@@ -26,6 +26,8 @@ ENERGY_STEP = 1e-4
 #: the secant on dG/dl stops when l moves less than this (the noise floor of dG/dl,
 #: ~1e-8, divided by G'' ~ 1, makes smaller steps meaningless)
 ARC_TOLERANCE = 3e-8
+#: ... or when dG/dl is this small (its noise, ~1e-11 in G over 2h, is a few 1e-8)
+SLOPE_TOLERANCE = 3e-8
 MAX_SECANT_STEPS = 12
 MIN_GAMMA_STEP = 1e-3
 #: first continuation step in gamma_B, as a fraction of sigma (a larger first
@@ -131,7 +133,7 @@ class _EnergyProbe:
 
     def solve(self, arc, guess: _State) -> _State | None:
         self.solves += 1
-        problem = AsymmetricShooting(self.params, self.settings, self.n_segments, arc)
+        problem = guess.problem.moved_to(arc, self.params)
         return _solve_at(problem, guess.outcome.x, guess.outcome.inverse_jacobian)
 
     def slope(self, arc, guess):
@@ -177,18 +179,19 @@ def _minimise_energy(params, settings, n_segments, previous: _State, curvature: 
     g, guess = probe.slope(arc, previous)
     if g is None:
         return None, math.nan, probe.solves, curvature
-    arc_prev, g_prev = arc, g
-    arc = _newton_step(arc, g, curvature)
     for _ in range(MAX_SECANT_STEPS):
-        g, ahead = probe.slope(arc, guess)
-        if g is None:
-            return None, math.nan, probe.solves, curvature
-        guess = ahead
-        if g == g_prev:
+        if abs(g) < SLOPE_TOLERANCE:
             break
-        curvature = (g - g_prev) / (arc - arc_prev)
-        arc_prev, g_prev, arc = arc, g, _newton_step(arc, g, curvature)
-        if abs(arc - arc_prev) < ARC_TOLERANCE:
+        arc_new = _newton_step(arc, g, curvature)
+        g_new, guess_new = probe.slope(arc_new, guess)
+        if g_new is None:
+            return None, math.nan, probe.solves, curvature
+        secant = (g_new - g) / (arc_new - arc)
+        if secant > 0:  # near the optimum noise can flip the secant: keep the last good curvature
+            curvature = secant
+        moved = abs(arc_new - arc)
+        arc, g, guess = arc_new, g_new, guess_new
+        if moved < ARC_TOLERANCE:
             break
     else:
         return None, g, probe.solves, curvature

@@ -113,10 +113,13 @@ class SymmetricShooting:
     n_segments : int
     end_arc : float
         Rest arc length of the contact line from this branch's apex (pi/2 by symmetry).
+    inner_nodes : sequence of float, optional
+        The n_segments - 1 inner node positions (default: equally spaced). Keeping
+        them while ``end_arc`` moves keeps the node unknowns meaningful.
     """
 
     def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
-                 end_arc: float = HALF_ARC):
+                 end_arc: float = HALF_ARC, inner_nodes=None):
         self.params = params
         self.settings = settings
         self.model = MODEL_CODES[params.model]
@@ -126,7 +129,10 @@ class SymmetricShooting:
         self.n_apex = 3 if self.model == SHELL else 2
         self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
         eps = settings.apex_offset
-        self.nodes = np.linspace(eps, end_arc, self.n_segments + 1)
+        if inner_nodes is None or self.model == LIQUID:
+            self.nodes = np.linspace(eps, end_arc, self.n_segments + 1)
+        else:
+            self.nodes = np.concatenate([[eps], inner_nodes, [end_arc]])
         self.node_bounds = np.column_stack([self.nodes[:-1], self.nodes[1:]])
         # tension-like residuals are measured relative to the largest tension in play
         self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
@@ -395,6 +401,14 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
     fresh = False
     for iteration in range(max_iterations + 1):
         norm = float(np.max(np.abs(residual)))
+        rtol = _working_rtol(norm, st.rtol)
+        if rtol < mesh_rtol:
+            # refine first, so that the line search compares residuals on one mesh
+            residual, ends, meshes = problem.evaluate(x, None, rtol)
+            if residual is None:
+                return NewtonOutcome(x, None, False, "the shape left the physical domain on a finer mesh",
+                                     iteration, math.inf)
+            norm, mesh_rtol = float(np.max(np.abs(residual))), rtol
         if norm < st.tolerance and mesh_rtol == st.rtol:
             return NewtonOutcome(x, meshes, True, "converged", iteration, norm, inverse)
         if iteration == max_iterations:
@@ -402,9 +416,8 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
         if inverse is None:
             inverse, fresh = _inverse(problem.jacobian(x, ends, meshes)), True
         step = None if inverse is None else -(inverse @ residual)
-        rtol = _working_rtol(norm, st.rtol)
         accepted = None if step is None else _line_search(problem, x, step, residual, meshes, rtol,
-                                                          remesh=mesh_rtol > rtol, full_only=not fresh)
+                                                          full_only=not fresh)
         if accepted is None:
             if fresh or step is None:
                 message = "singular shooting Jacobian" if step is None else \
@@ -447,9 +460,8 @@ def _working_rtol(residual_norm: float, rtol: float) -> float:
     return max(rtol, min(1e-8, 1e-5 * residual_norm))
 
 
-def _line_search(problem, x, step, residual, meshes, rtol, remesh=False, full_only=False):
-    """Backtracking on the residual 2-norm; re-mesh adaptively (at ``rtol``) while
-    steps are large or when ``remesh`` asks for a finer mesh.
+def _line_search(problem, x, step, residual, meshes, rtol, full_only=False):
+    """Backtracking on the residual 2-norm; re-mesh adaptively (at ``rtol``) while steps are large.
 
     With ``full_only`` only the full step is tried (a quasi-Newton step that
     fails is better answered by a fresh Jacobian than by backtracking).
@@ -459,7 +471,7 @@ def _line_search(problem, x, step, residual, meshes, rtol, remesh=False, full_on
     t = 1.0
     while t > (0.75 if full_only else 1e-3):
         trial = x + t * step
-        rebuild = remesh or float(np.max(np.abs(t * step))) > 1e-5
+        rebuild = float(np.max(np.abs(t * step))) > 1e-5
         new_residual, ends, new_meshes = problem.evaluate(trial, None if rebuild else meshes, rtol)
         if new_residual is not None:
             new_norm = float(np.linalg.norm(new_residual))

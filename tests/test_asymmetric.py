@@ -30,13 +30,15 @@ def observables(sol):
 def test_symmetric_limit_of_the_asymmetric_path(kwargs):
     # gamma_A = gamma_B through the two-branch code: both branches, the energy
     # minimisation in l and the contact conditions must reproduce the mirrored
-    # one-branch solution. Both run at rtol 1e-12; l is found to ~1e-11, so 1e-9.
+    # one-branch solution. Both run at rtol 1e-12; the minimisation stops when
+    # dG/dl reaches its noise floor (3e-8), which places l within ~2e-9 of pi/2
+    # (G'' ~ 20); heights move by dh/dl ~ 1.5 times that: 1e-8 covers it.
     parameters = ShapeParameters(sigma=0.5, **kwargs)
     symmetric, asymmetric = solve_shape(parameters, TIGHT), solve_asymmetric(parameters, TIGHT)
     assert symmetric.success and asymmetric.success, asymmetric.message
-    assert np.allclose(observables(asymmetric), observables(symmetric), rtol=0, atol=1e-9)
+    assert np.allclose(observables(asymmetric), observables(symmetric), rtol=0, atol=1e-8)
     if kwargs["model"] != "liquid":
-        assert asymmetric.contact_arclength == pytest.approx(math.pi / 2, abs=1e-9)
+        assert asymmetric.contact_arclength == pytest.approx(math.pi / 2, abs=1e-8)
 
 
 def test_asymmetric_liquid_lens_matches_the_exact_two_caps():
