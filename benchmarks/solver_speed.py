@@ -4,8 +4,10 @@
 
 Reports, on this machine: the numba compile / cache-load cost of the first solve,
 the median of a shell and a membrane solve from scratch (continuation from the
-sphere), the median of one step of a sigma continuation, and the speed of the
-compiled integrator against the scipy DOP853 reference path on the same shape.
+sphere), the median of one step of a sigma continuation, the speed of the
+compiled integrator against the scipy DOP853 reference path on the same shape,
+and asymmetric solves (gamma_A != gamma_B, contact line at the energy minimum)
+in units of the symmetric solve from scratch.
 """
 
 import time
@@ -36,8 +38,8 @@ def first_solve():
     return time.perf_counter() - start
 
 
-def from_scratch(kwargs):
-    return median_ms(lambda: solve_shape(ShapeParameters(sigma=0.5, **kwargs)))
+def from_scratch(kwargs, sigma=0.5):
+    return median_ms(lambda: solve_shape(ShapeParameters(sigma=sigma, **kwargs)))
 
 
 def continuation_step(kwargs, step=0.01, count=40):
@@ -63,6 +65,14 @@ def integrator_ratio(kwargs):
     return compiled, reference
 
 
+def asymmetric(kwargs, gamma_a, gamma_b, repeats=5):
+    """Median time of an asymmetric solve (from gamma_A = gamma_B and the sphere)."""
+    parameters = ShapeParameters(sigma=1.0, **dict(kwargs, gamma=gamma_a), gamma_b=gamma_b)
+    solution = solve_shape(parameters)
+    assert solution.success, solution.message
+    return median_ms(lambda: solve_shape(parameters), repeats)
+
+
 def main():
     print(f"first solve in this process (numba cache load or compile): {first_solve():.2f} s")
     for name, kwargs in (("shell E_B=1e-3", SHELL), ("membrane", MEMBRANE)):
@@ -73,6 +83,11 @@ def main():
         compiled, reference = integrator_ratio(kwargs)
         print(f"{'':15s} one residual evaluation: compiled {compiled:.3f} ms, scipy DOP853 {reference:.1f} ms "
               f"-> {reference / compiled:.0f}x")
+        symmetric = from_scratch(kwargs, sigma=1.0)  # the same load, gamma_A = gamma_B = 0.1
+        for gamma_a in (0.2, 0.5, 1.0):
+            elapsed = asymmetric(kwargs, gamma_a, 0.1)
+            print(f"{'':15s} asymmetric sigma=1 gamma_A/gamma_B={gamma_a / 0.1:g}: median {elapsed:7.1f} ms "
+                  f"= {elapsed / symmetric:.0f} symmetric solves at sigma=1 ({symmetric:.1f} ms)")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ contact line is part of the shooting solution and needs no minimisation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -104,14 +105,17 @@ def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricS
     change = abs(target.upper_gamma - start.gamma)
     t, steps, solves, curvature = 0.0, 0, 1, 1.0
     dt = 1.0 if change == 0 else min(1.0, FIRST_GAMMA_STEP * abs(target.sigma) / change)
+    history = [(0.0, state)]
     while True:
         t_new = min(1.0, t + dt)
         params = start.replace(gamma_b=start.gamma + t_new * (target.upper_gamma - start.gamma))
         minimiser = _minimise_energy if t_new == 1.0 else _follow_minimum
-        trial, derivative, used, curvature_new = minimiser(params, settings, n_segments, state, curvature)
+        trial, derivative, used, curvature_new = minimiser(params, settings, n_segments,
+                                                           _predicted(history, t_new), curvature)
         steps, solves = steps + 1, solves + used
         if trial is not None:
             state, t, curvature = trial, t_new, curvature_new
+            history = (history + [(t, state)])[-2:]
             if t == 1.0:
                 return _finish(state, derivative, steps, solves)
             dt = min(2.0 * dt, 1.0 - t)
@@ -122,6 +126,22 @@ def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricS
             return AsymmetricSolution(None, None, False, f"continuation in gamma_B stalled after gamma_B/T = "
                                       f"{gamma_b:.6g}: no equilibrium contact line found beyond it",
                                       continuation_steps=steps, solves=solves)
+
+
+def _predicted(history, t_new) -> _State:
+    """Linear extrapolation of the unknowns and the contact line from the last two states.
+
+    Measured on shells (sigma = 1, gamma_B = 0.1): it halves the cost at
+    gamma_A/gamma_B = 10 and raises it at 5; extrapolating l alone was worse.
+    """
+    t1, last = history[-1]
+    if len(history) < 2:
+        return last
+    t0, before = history[0]
+    weight = (t_new - t1) / (t1 - t0)
+    x = last.outcome.x + weight * (last.outcome.x - before.outcome.x)
+    arc = last.problem.contact_arc + weight * (last.problem.contact_arc - before.problem.contact_arc)
+    return _State(last.problem.moved_to(arc), dataclasses.replace(last.outcome, x=x), last.free_energy)
 
 
 class _EnergyProbe:
