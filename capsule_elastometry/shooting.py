@@ -44,6 +44,11 @@ HALF_ARC = 0.5 * math.pi
 MAX_SEGMENTS = 128
 #: shooting segments of a membrane with gamma < 0.1 Y_2D
 MEMBRANE_SEGMENTS = 4
+#: integration tolerance of Newton iterates far from the solution (residual > 1e-3)
+LOOSE_RTOL = 1e-8
+#: a residual below this that a fresh Jacobian cannot reduce is rounding-limited (e.g.
+#: tensions ~1e5 Y_2D carry absolute rounding ~1e-11): accepted as converged, saying so
+NOISE_FLOOR = 1e-9
 
 
 @dataclass(frozen=True)
@@ -419,6 +424,10 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
         accepted = None if step is None else _line_search(problem, x, step, residual, meshes, rtol,
                                                           full_only=not fresh)
         if accepted is None:
+            if fresh and step is not None and norm < NOISE_FLOOR and mesh_rtol == st.rtol:
+                # rounding, not the method, stops the decrease this close to the solution
+                return NewtonOutcome(x, meshes, True, f"converged to the rounding floor (residual {norm:.1e})",
+                                     iteration, norm, inverse)
             if fresh or step is None:
                 message = "singular shooting Jacobian" if step is None else \
                     "line search failed: no decrease of the residual"
@@ -456,8 +465,9 @@ def _broyden_inverse_update(inverse, dx, df):
 
 
 def _working_rtol(residual_norm: float, rtol: float) -> float:
-    """Integration tolerance for the next iterate: 1e-3 of the residual, within [rtol, 1e-6]."""
-    return max(rtol, min(1e-8, 1e-5 * residual_norm))
+    """Integration tolerance for the next iterate: LOOSE_RTOL while the residual is
+    above 1e-3, then the settings' rtol (two levels, so at most one refinement)."""
+    return max(rtol, LOOSE_RTOL) if residual_norm > 1e-3 else rtol
 
 
 def _line_search(problem, x, step, residual, meshes, rtol, full_only=False):
