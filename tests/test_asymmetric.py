@@ -32,7 +32,8 @@ def test_symmetric_limit_of_the_asymmetric_path(kwargs):
     # minimisation in l and the contact conditions must reproduce the mirrored
     # one-branch solution. Both run at rtol 1e-12; the minimisation stops when
     # dG/dl reaches its noise floor (3e-8), which places l within ~2e-9 of pi/2
-    # (G'' ~ 20); heights move by dh/dl ~ 1.5 times that: 1e-8 covers it.
+    # (G'' ~ 10-20; observed 1.1e-9); heights move by dh/dl ~ 1.5 times that:
+    # 1e-8 covers it.
     parameters = ShapeParameters(sigma=0.5, **kwargs)
     symmetric, asymmetric = solve_shape(parameters, TIGHT), solve_asymmetric(parameters, TIGHT)
     assert symmetric.success and asymmetric.success, asymmetric.message
@@ -73,8 +74,8 @@ def free_energy_at(params, settings, result, arc):
 
 
 def test_contact_line_minimises_the_free_energy(shell_optimum):
-    # G(l) is quadratic near its minimum with G'' ~ 1: moving l by 1e-3 raises G
-    # by ~1e-6, far above the ~1e-11 accuracy of G.
+    # G(l) is quadratic near its minimum with G'' ~ 10: moving l by 1e-3 raises G
+    # by ~5e-6 (observed), far above the ~1e-11 accuracy of G.
     params, settings, result = shell_optimum
     arc = result.problem.contact_arc
     for delta in (-1e-3, 1e-3):
@@ -84,7 +85,7 @@ def test_contact_line_minimises_the_free_energy(shell_optimum):
 
 def test_transversality_holds_at_the_optimum_only(shell_optimum):
     # eq. transversality2 is not used to place l: it vanishes at the G minimum
-    # (observed 2e-9) and grows linearly away from it (~1e-3 per 1e-2 in l).
+    # (observed 2e-9) and grows linearly away from it (observed 1.4e-2 at l + 1e-2).
     params, settings, result = shell_optimum
     assert abs(result.transversality_residual) < 1e-7
     _, away = free_energy_at(params, settings, result, result.problem.contact_arc + 1e-2)

@@ -72,13 +72,14 @@ def test_liquid_matches_exact_lens(ratio):
 
 def test_membrane_approaches_liquid_lens_at_large_gamma():
     # gamma / Y = 1e3: the elastic part of the tensions is O(Y / gamma) of gamma,
-    # so the membrane lens differs from the liquid lens by ~1e-3 relative.
-    # Observed: |dh| = 4.5e-4, |dtheta| = 1.6e-4 (sigma/gamma = 0.5).
+    # so the membrane lens differs from the liquid lens by O(1e-3) relative at most.
+    # Observed (sigma/gamma = 0.5): |dh| = 2.3e-5, |dtheta| = 2.9e-6, i.e. a
+    # prefactor ~0.02 on Y/gamma; the bound 1e-4 leaves a factor 4.
     gamma = 1e3
     sol = solve(0.5 * gamma, model="membrane", young=1.0, gamma=gamma)
-    assert sol.height == pytest.approx(theory.liquid_lens_height(0.5), abs=1e-3)
-    assert sol.contact_angle == pytest.approx(theory.liquid_lens_contact_angle(0.5), abs=1e-3)
-    # and the deviation shrinks with Y / gamma (the limit, not a coincidence)
+    assert sol.height == pytest.approx(theory.liquid_lens_height(0.5), abs=1e-4)
+    assert sol.contact_angle == pytest.approx(theory.liquid_lens_contact_angle(0.5), abs=1e-4)
+    # and the deviation falls like Y / gamma (observed 2.3e-7 at gamma/Y = 1e5)
     closer = solve(0.5 * 1e5, model="membrane", young=1.0, gamma=1e5)
     assert abs(closer.height - theory.liquid_lens_height(0.5)) < 0.05 * abs(sol.height - theory.liquid_lens_height(0.5))
 
