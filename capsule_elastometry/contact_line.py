@@ -3,8 +3,8 @@
 Starting from the symmetric solution with gamma_B = gamma_A (and l = pi/2), the
 upper tension is walked to its target. At every step of the walk the contact
 line l of an elastic capsule is moved to the minimum of the total free energy
-G(l) (eq. min-energy): a secant iteration on the central difference
-dG/dl ~ (G(l + h) - G(l - h)) / 2h, each G a converged shooting solve. The
+G(l) (eq. min-energy): Newton's method on the central differences
+dG/dl ~ (G(l + h) - G(l - h)) / 2h and d2G/dl2, each G a converged shooting solve. The
 transversality residual (eq. transversality2) is not used to find l, so it
 remains an independent check of the optimum. The liquid has no rest shape: its
 contact line is part of the shooting solution and needs no minimisation.
@@ -24,12 +24,14 @@ from .shooting import NewtonOutcome, SolverSettings, newton
 
 #: half-width of the central difference of G in l (G ~ 1e-12 accurate -> dG/dl ~ 1e-8)
 ENERGY_STEP = 1e-4
-#: the secant on dG/dl stops when l moves less than this (the noise floor of dG/dl,
+#: the Newton iteration on dG/dl stops when l moves less than this (the noise floor of dG/dl,
 #: ~1e-8, divided by G'' ~ 1, makes smaller steps meaningless)
 ARC_TOLERANCE = 3e-8
 #: ... or when dG/dl is this small (its noise, ~1e-11 in G over 2h, is a few 1e-8)
 SLOPE_TOLERANCE = 3e-8
-MAX_SECANT_STEPS = 12
+MAX_NEWTON_STEPS = 12
+#: largest move of the contact line in one Newton step
+MAX_ARC_STEP = 0.15
 MIN_GAMMA_STEP = 1e-3
 #: first continuation step in gamma_B, as a fraction of sigma (a larger first
 #: step of a strongly asymmetric case failed and cost more than the walk)
@@ -156,37 +158,51 @@ class _EnergyProbe:
         problem = guess.problem.moved_to(arc, self.params)
         return _solve_at(problem, guess.outcome.x, guess.outcome.inverse_jacobian)
 
-    def slope(self, arc, guess):
-        """Central difference dG/dl at arc, and the state at arc + h (a guess for what follows)."""
-        ahead, behind = self.solve(arc + ENERGY_STEP, guess), self.solve(arc - ENERGY_STEP, guess)
-        if ahead is None or behind is None:
-            return None, None
-        return (ahead.free_energy - behind.free_energy) / (2 * ENERGY_STEP), ahead
+    def local_quadratic(self, arc, guess: _State):
+        """G solved at arc and at arc +- h: (state at arc, dG/dl, d2G/dl2), or (None, nan, nan).
+
+        The probes start from the centre solution, a distance h away, and
+        converge in a few iterations.
+        """
+        centre = self.solve(arc, guess)
+        ahead = None if centre is None else self.solve(arc + ENERGY_STEP, centre)
+        behind = None if ahead is None else self.solve(arc - ENERGY_STEP, centre)
+        if behind is None:
+            return None, math.nan, math.nan
+        slope = (ahead.free_energy - behind.free_energy) / (2 * ENERGY_STEP)
+        second = (ahead.free_energy - 2 * centre.free_energy + behind.free_energy) / ENERGY_STEP**2
+        return centre, slope, second
 
 
 def _newton_step(arc, g, curvature):
-    """Step to the minimum of a parabola with slope g and curvature G'' (at most 0.05 in l)."""
-    step = g / curvature if curvature > 0 else math.copysign(0.05, g)
-    return arc - max(-0.05, min(0.05, step))
+    """Step to the minimum of a parabola with slope g and curvature G'' (at most MAX_ARC_STEP in l)."""
+    step = g / curvature if curvature > 0 else math.copysign(MAX_ARC_STEP, g)
+    return arc - max(-MAX_ARC_STEP, min(MAX_ARC_STEP, step))
 
 
 def _follow_minimum(params, settings, n_segments, previous: _State, curvature: float):
-    """One Newton step of l towards the minimum of G with the curvature G'' carried along.
+    """One Newton step of l towards the minimum of G for ``params``.
 
     Returns (state or None, dG/dl before the step, solves, curvature).
     """
     if params.model == "liquid":
         return _minimise_energy(params, settings, n_segments, previous, curvature)
     probe = _EnergyProbe(params, settings, n_segments)
-    g, guess = probe.slope(previous.problem.contact_arc, previous)
-    if g is None:
+    arc = previous.problem.contact_arc
+    centre, g, second = probe.local_quadratic(arc, previous)
+    if centre is None:
         return None, math.nan, probe.solves, curvature
-    state = probe.solve(_newton_step(previous.problem.contact_arc, g, curvature), guess)
+    curvature = second if second > 0 else curvature
+    state = probe.solve(_newton_step(arc, g, curvature), centre)
     return state, g, probe.solves, curvature
 
 
 def _minimise_energy(params, settings, n_segments, previous: _State, curvature: float):
-    """Contact line at the minimum of G for ``params``: secant iteration on dG/dl.
+    """Contact line at the minimum of G for ``params``: Newton's method on dG/dl.
+
+    dG/dl and G'' come from central differences of converged shooting solves
+    (the transversality condition is not used). Stops when dG/dl reaches its
+    noise floor or l moves less than ARC_TOLERANCE.
 
     Returns (state or None, dG/dl at the answer, number of shooting solves, G'' estimate).
     """
@@ -195,28 +211,17 @@ def _minimise_energy(params, settings, n_segments, previous: _State, curvature: 
         state = _solve_at(problem, previous.outcome.x, previous.outcome.inverse_jacobian)
         return state, 0.0, 1, curvature
     probe = _EnergyProbe(params, settings, n_segments)
-    arc = previous.problem.contact_arc
-    g, guess = probe.slope(arc, previous)
-    if g is None:
-        return None, math.nan, probe.solves, curvature
-    for _ in range(MAX_SECANT_STEPS):
-        if abs(g) < SLOPE_TOLERANCE:
-            break
-        arc_new = _newton_step(arc, g, curvature)
-        g_new, guess_new = probe.slope(arc_new, guess)
-        if g_new is None:
+    arc, guess = previous.problem.contact_arc, previous
+    for _ in range(MAX_NEWTON_STEPS):
+        centre, g, second = probe.local_quadratic(arc, guess)
+        if centre is None:
             return None, math.nan, probe.solves, curvature
-        secant = (g_new - g) / (arc_new - arc)
-        if secant > 0:  # near the optimum noise can flip the secant: keep the last good curvature
-            curvature = secant
-        moved = abs(arc_new - arc)
-        arc, g, guess = arc_new, g_new, guess_new
-        if moved < ARC_TOLERANCE:
-            break
-    else:
-        return None, g, probe.solves, curvature
-    state = probe.solve(arc, guess)
-    return state, g, probe.solves, curvature
+        curvature = second if second > 0 else curvature
+        arc_new = _newton_step(arc, g, curvature)
+        if abs(g) < SLOPE_TOLERANCE or abs(arc_new - arc) < ARC_TOLERANCE:
+            return centre, g, probe.solves, curvature
+        arc, guess = arc_new, centre
+    return None, g, probe.solves, curvature
 
 
 def _finish(state: _State, derivative: float, steps: int, solves: int) -> AsymmetricSolution:
