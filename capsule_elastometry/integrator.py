@@ -30,14 +30,9 @@ E5 = np.ascontiguousarray(_tableau.E5)  # weights of the 5th-order error estimat
 E3 = np.ascontiguousarray(_tableau.E3)  # weights of the 3rd-order error estimate
 ERROR_EXPONENT = -1.0 / 8.0
 
-#: integration status codes
+#: integration status codes: reached the end; step budget exhausted; step size underflow
+#: (the state left the physical domain: r <= 0, lambda_s <= 0 or a non-positive membrane tension)
 OK, TOO_MANY_STEPS, STEP_UNDERFLOW = 0, 1, 2
-STATUS_MESSAGES = {
-    OK: "integration reached the end of the interval",
-    TOO_MANY_STEPS: "integration needed more steps than allowed",
-    STEP_UNDERFLOW: "integration step size underflow: the shape left the physical domain "
-                    "(r <= 0, lambda_s <= 0 or a non-positive membrane tension)",
-}
 
 
 @njit(cache=True, error_model="numpy")

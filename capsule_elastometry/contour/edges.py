@@ -476,12 +476,6 @@ class ContactFit:
         return self.contact_u + np.where(t >= 0, a_up * t + b_up * t**2 + c_up * t**3,
                                          a_low * t + b_low * t**2 + c_low * t**3)
 
-    def branch_curvature(self, upper):
-        """Curvature (1/px) of a branch at the contact point, positive when it bends towards the axis."""
-        a, b, _ = self.upper if upper else self.lower
-        slope, second = a / CONTACT_REACH, 2.0 * b / CONTACT_REACH**2
-        return float(-self.side * second / (1.0 + slope**2) ** 1.5)
-
 
 def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     """Refit the outline next to both contact points from a local model of the image.

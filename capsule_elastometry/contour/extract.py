@@ -72,7 +72,7 @@ def _extract(image):
     normalized = image / background
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
                                                              _divide_line(normalized, line))
-    outline_x, outline_y, contacts = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
+    outline_x, outline_y, _ = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     return _package(outline_x, outline_y, line, model, missing, seg, correction)
 
 
