@@ -6,8 +6,9 @@ e = lambda - 1, and the tensions are Cauchy tensions (per deformed length), whic
 makes the law nonlinear in the stretches. The capsule-liquid tension gamma adds
 isotropically to both tensions.
 
-All functions are scalar and compiled with numba so the shape equations can call
-them; they also run as plain Python (``func.py_func``) for the reference path.
+All functions are compiled with numba so the shape equations can call them; as
+plain Python (``func.py_func``) they serve the scipy reference path and, since
+they are elementwise arithmetic, numpy arrays (cap theory in `theory`).
 """
 
 from numba import njit
@@ -20,6 +21,12 @@ def meridional_stretch(tau_s, lambda_phi, gamma, poisson):
     Inverts tau_s = (e_s + nu e_phi) / ((1 - nu^2) lambda_phi) + gamma.
     """
     return 1.0 - poisson * (lambda_phi - 1.0) + (1.0 - poisson * poisson) * lambda_phi * (tau_s - gamma)
+
+
+@njit(cache=True, error_model="numpy")
+def meridional_tension(lambda_s, lambda_phi, gamma, poisson):
+    """tau_s = (e_s + nu e_phi) / ((1 - nu^2) lambda_phi) + gamma (the inverse of `meridional_stretch`)."""
+    return (lambda_s - 1.0 + poisson * (lambda_phi - 1.0)) / ((1.0 - poisson * poisson) * lambda_phi) + gamma
 
 
 @njit(cache=True, error_model="numpy")

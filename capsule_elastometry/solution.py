@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .parameters import ShapeParameters
+from .theory import cap_contact_angle
 from .shape_equations import (
     AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI,
     VOLUME, Z, MODEL_CODES, profile_closure,
@@ -161,9 +162,12 @@ class ShapeSolution:
 
 
 def effective_contact_angle(reduced_height: float) -> float:
-    """theta_eff from cos(theta_eff) = 2 (1 - h^3) / (2 + h^3) (NaN outside its range)."""
-    cosine = 2.0 * (1.0 - reduced_height**3) / (2.0 + reduced_height**3)
-    return math.acos(cosine) if -1.0 <= cosine <= 1.0 else math.nan
+    """theta_eff from cos(theta_eff) = 2 (1 - h^3) / (2 + h^3) (`theory.cap_contact_angle`);
+    NaN where no cap of that height exists (h > 4^(1/3))."""
+    try:
+        return float(cap_contact_angle(reduced_height))
+    except ValueError:
+        return math.nan
 
 
 def failed_solution(parameters: ShapeParameters, message: str, **counters) -> ShapeSolution:

@@ -382,13 +382,13 @@ def _stretches(h):
 
 
 def _tensions(h, gamma, poisson):
-    # Hookean law eqn:constitutive-laws with e = lambda - 1, tensions per Y_2D.
+    # The solver's Hookean law (eqn:constitutive-laws), tensions per Y_2D; the plain
+    # Python versions of the compiled functions broadcast over numpy arrays.
+    from .constitutive import hoop_tension, meridional_tension
+
     lambda_s, lambda_phi = _stretches(h)
-    strain_s, strain_phi = lambda_s - 1.0, lambda_phi - 1.0
-    compliance = 1.0 - poisson**2
-    tau_s = (strain_s + poisson * strain_phi) / (compliance * lambda_phi) + gamma
-    tau_phi = (strain_phi + poisson * strain_s) / (compliance * lambda_s) + gamma
-    return tau_s, tau_phi
+    return (meridional_tension.py_func(lambda_s, lambda_phi, gamma, poisson),
+            hoop_tension.py_func(lambda_s, lambda_phi, gamma, poisson))
 
 
 def _load(h, gamma, poisson):
