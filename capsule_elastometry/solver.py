@@ -95,9 +95,12 @@ def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: 
     solutions = []
     for sigma in sigmas:
         point = replace(parameters, sigma=float(sigma))
-        shooting = _solve_dimensionless(point, settings, previous)
-        solution = _package(point, shooting)
-        previous = shooting if shooting.success else None
+        if point.symmetric:
+            shooting = _solve_dimensionless(point, settings, previous)
+            solution = _package(point, shooting)
+            previous = shooting if shooting.success else None
+        else:  # each asymmetric point walks from its own symmetric solution
+            solution = solve_asymmetric(point, settings)
         solutions.append(solution)
         if progress is not None:
             progress(solution)

@@ -12,7 +12,7 @@ from capsule_elastometry.asymmetric import AsymmetricShooting
 from capsule_elastometry.contact_line import solve_asymmetric_dimensionless
 from capsule_elastometry.parameters import ShapeParameters
 from capsule_elastometry.shooting import SolverSettings, newton
-from capsule_elastometry.solver import solve_asymmetric, solve_shape
+from capsule_elastometry.solver import solve_asymmetric, solve_shape, solve_sweep
 from cli.solve import main
 
 TIGHT = SolverSettings(rtol=1e-12, atol=1e-14)
@@ -136,3 +136,12 @@ def test_cli_asymmetric_json_keys_and_rejection(tmp_path):
     clash = runner.invoke(main, ["--model", "membrane", "--sigma", "1", "--gamma", "0.4", "--gamma-b", "0.1",
                                  "--young", "1"])
     assert clash.exit_code == 2 and "Traceback" not in clash.output
+
+
+def test_sweep_of_an_asymmetric_capsule_solves_each_point_asymmetrically():
+    base = ShapeParameters(sigma=0.0, gamma=0.4, gamma_b=0.1, **MEMBRANE)
+    sweep = solve_sweep(base, [0.8, 1.0])
+    single = solve_shape(ShapeParameters(sigma=1.0, gamma=0.4, gamma_b=0.1, **MEMBRANE))
+    assert all(s.success for s in sweep)
+    assert sweep[-1].contact_arclength == pytest.approx(single.contact_arclength, abs=1e-9)
+    assert sweep[-1].contact_arclength < math.pi / 2
