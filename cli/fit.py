@@ -1,9 +1,9 @@
 """`capsule-fit`: elastic moduli from a side-view image of a capsule at a liquid interface.
 
-Only the first stage exists yet: ``--stage contour`` extracts the subpixel
-outline, the interface line, the symmetry axis and the geometry (issue 4);
-the fits (closed forms, full least squares) come with issue 5 and are refused
-with a clear message until then.
+``--stage contour`` extracts the subpixel outline, the interface line, the
+symmetry axis and the geometry (issue 4); ``--stage estimate`` adds the
+closed-form and solver-table estimates of the moduli (issue 5, stage 1); the
+full least-squares fit (``--stage full``) is refused until it exists.
 
 Exit codes: 0 success, 1 no usable contour in the image (no line, no capsule,
 several candidates, capsule cut by the border), 2 bad input (missing or
@@ -25,7 +25,7 @@ from cli.common import OneLineErrors, OutputPath, write_output
 EXIT_NO_CONTOUR = 1
 EXIT_BAD_INPUT = 2
 EXIT_NOT_IMPLEMENTED = 3
-STAGES = ("contour", "closed-form", "full")
+STAGES = ("contour", "estimate", "full")
 CONTOUR_SUFFIXES = (".csv", ".txt")
 
 
@@ -65,20 +65,27 @@ class Region(click.ParamType):
 @click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("image", type=click.Path(dir_okay=True))
 @click.option("--stage", type=click.Choice(STAGES), default="full", show_default=True,
-              help="Stop after this stage; only 'contour' exists yet (the fits come with issue 5).")
+              help="Stop after this stage: 'contour' (geometry), 'estimate' (closed-form moduli); 'full' is not "
+                   "implemented yet.")
+@click.option("--sigma", type=float, help="Interface tension, N/m (needed by --stage estimate).")
+@click.option("--gamma", type=float, help="Capsule-liquid surface tension, N/m, if known.")
+@click.option("--thickness", type=float, help="Shell thickness H (m with --pixel-size, else px).")
+@click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio.")
 @click.option("--pixel-size", type=float, help="Pixel size in m: report lengths in m instead of px.")
 @click.option("--roi", type=Region(), help="Region of interest x,y,width,height in px.")
 @click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the geometry as JSON ('-': stdout).")
 @click.option("--plot", "plot_path", type=OutputPath(suffixes=(".png",)),
               help="Overlay of outline, interface line and axis on the image (PNG).")
 @click.option("--quiet", "-q", is_flag=True, help="No summary.")
-def main(image, stage, pixel_size, roi, json_path, plot_path, quiet):
+def main(image, stage, sigma, gamma, thickness, poisson, pixel_size, roi, json_path, plot_path, quiet):
     """Extract a capsule's contour and geometry from IMAGE (PNG/TIFF/JPEG, or a CSV contour x,y or r,z).
 
     Example: capsule-fit capsule.png --stage contour --pixel-size 1e-7 --json out.json
     """
-    if stage != "contour":
-        raise NotImplementedStage(f"--stage {stage}: not implemented yet (issue 5); use --stage contour")
+    if stage == "full":
+        raise NotImplementedStage(f"--stage {stage}: not implemented yet (issue 5); use --stage contour or estimate")
+    if stage == "estimate" and sigma is None:
+        raise InputError("--stage estimate needs --sigma (the interface tension, N/m)")
     if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
     result = _extract(image, roi)
@@ -86,7 +93,11 @@ def main(image, stage, pixel_size, roi, json_path, plot_path, quiet):
         raise NoContour(f"{image}: {result.message}")
     record = result.record(pixel_size)
     report = sys.stderr if json_path == "-" else sys.stdout
-    if not quiet:
+    if stage == "estimate":
+        record = _estimate(result, sigma, gamma, thickness, poisson, pixel_size)
+        if not quiet:
+            click.echo(_estimate_summary(record), file=report)
+    elif not quiet:
         click.echo(_summary(record), file=report)
     _write_outputs(result, record, image, json_path, plot_path, report, quiet)
 
@@ -104,6 +115,44 @@ def _extract(image, roi):
         raise InputError(str(error)) from None
     except ValueError as error:
         raise InputError(str(error).replace("`roi`", "--roi")) from None
+
+
+def _estimate(result, sigma, gamma, thickness, poisson, pixel_size) -> dict:
+    from capsule_elastometry.fitting.estimates import estimate_moduli
+
+    try:
+        estimate = estimate_moduli(result, sigma, gamma=gamma, thickness=thickness, poisson=poisson,
+                                   pixel_size=pixel_size)
+    except ValueError as error:
+        message = str(error)
+        for name in ("sigma", "gamma", "thickness", "poisson", "pixel_size"):
+            message = message.replace(f"`{name}`", "--" + name.replace("_", "-"))
+        raise InputError(message) from None
+    if not estimate.success:
+        raise NoContour(f"{result.source}: {estimate.message}")
+    return estimate.record()
+
+
+def _estimate_summary(record) -> str:
+    units = record["units"]
+    lines = [f"closed-form estimates (stage 1), lengths in {units}"]
+    rows = [("Y_2D", "young_modulus"), ("Y_2D (cap theory)", "young_modulus_cap_theory"),
+            ("E_B", "bending_modulus"), ("E_B (paper prefactor)", "bending_modulus_paper"),
+            ("gamma", "surface_tension"), ("rim tension", "rim_tension"), ("thickness H", "thickness")]
+    for label, key in rows:
+        quantity = record[key]
+        if quantity is None or quantity["value"] is None:
+            lines.append(f"  {label:<22s} n/a")
+            continue
+        bound = " (upper bound)" if quantity.get("bound") == "upper" else ""
+        lines.append(f"  {label:<22s} {quantity['value']:.6g} {quantity['unit']}{bound}   [{quantity['method']}]")
+    for label, key, unit in (("rest radius R0", "rest_radius", units), ("height h", "height", units),
+                             ("h/R0", "reduced_height", ""), ("contact radius", "contact_radius", units),
+                             ("edge curvature", "edge_curvature", f"1/{units}")):
+        value = record[key]
+        lines.append(f"  {label:<22s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
+    lines += [f"  warning: {warning}" for warning in record["warnings"]]
+    return "\n".join(lines)
 
 
 def _summary(record) -> str:

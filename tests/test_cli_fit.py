@@ -109,7 +109,12 @@ def test_bad_inputs_get_one_line_errors(tmp_path):
 def test_bad_options_and_unimplemented_stages(capsule_png, tmp_path):
     path, _ = capsule_png
     one_line_error(run(path), 3, "not implemented yet (issue 5)")
-    one_line_error(run(path, "--stage", "closed-form"), 3, "not implemented yet (issue 5)")
+    one_line_error(run(path, "--stage", "full", "--sigma", "0.5"), 3, "not implemented yet (issue 5)")
+    one_line_error(run(path, "--stage", "estimate"), 2, "--sigma")
+    for bad in ("0", "-1", "nan", "inf"):
+        one_line_error(run(path, "--stage", "estimate", "--sigma", bad), 2, "--sigma")
+    one_line_error(run(path, "--stage", "estimate", "--sigma", "0.5", "--gamma", "-1"), 2, "--gamma")
+    one_line_error(run(path, "--stage", "estimate", "--sigma", "0.5", "--thickness", "0"), 2, "--thickness")
     one_line_error(run(path, "--stage", "contour", "--pixel-size", "-1"), 2, "--pixel-size")
     one_line_error(run(path, "--stage", "contour", "--roi", "1,2,3"), 2, "--roi")
     one_line_error(run(path, "--stage", "contour", "--roi", "0,0,5000,10"), 2, "--roi")
@@ -121,3 +126,27 @@ def test_bad_options_and_unimplemented_stages(capsule_png, tmp_path):
 def test_help_answers():
     result = run("--help")
     assert result.exit_code == 0 and "--stage" in result.output
+
+
+ESTIMATE_KEYS = {"young_modulus", "bending_modulus", "surface_tension", "rest_radius", "height", "contact_radius",
+                 "edge_curvature", "stage", "warnings"}
+
+
+def test_estimate_stage_json_and_table(capsule_png, tmp_path):
+    path, _ = capsule_png
+    out = tmp_path / "estimate.json"
+    result = run(path, "--stage", "estimate", "--sigma", "0.5", "--gamma", "0.1", "--json", out)
+    assert result.exit_code == 0, result.output
+    assert "Y_2D" in result.output and "cap theory" in result.output
+    record = json.loads(out.read_text())
+    assert ESTIMATE_KEYS <= set(record) and record["stage"] == "estimate"
+    for key in ("young_modulus", "bending_modulus", "surface_tension"):
+        assert {"value", "stderr", "unit", "fitted", "method"} <= set(record[key])
+        assert record[key]["stderr"] is None and record[key]["fitted"] is False
+    assert record["young_modulus"]["value"] == pytest.approx(1.0, rel=0.05)
+    assert record["bending_modulus"]["unit"] == "E_B/(Y_2D R0^2)"
+    metric = tmp_path / "m.json"
+    assert run(path, "--stage", "estimate", "--sigma", "0.5", "--gamma", "0.1", "--pixel-size", "1e-7",
+               "--thickness", "1e-6", "--json", metric, "-q").exit_code == 0
+    record = json.loads(metric.read_text())
+    assert record["bending_modulus"]["unit"] == "N m" and "EBkappa" in record["young_modulus"]["method"]

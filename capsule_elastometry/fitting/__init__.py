@@ -1,0 +1,1 @@
+"""Fits of elastic moduli to extracted capsule geometry (issue 5): closed-form estimates first."""
