@@ -1,0 +1,121 @@
+"""Stage 2 of `capsule-fit`: the full shape fit on rendered images, gamma given (issue 5)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.contour.result import ContourResult
+from capsule_elastometry.fitting import shape_fit
+from capsule_elastometry.fitting.shape_fit import fit_shape
+from capsule_elastometry.parameters import ShapeParameters
+from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.solver import solve_shape
+
+SIGMA, GAMMA, BENDING = 0.5, 0.1, 1e-3
+GEOMETRY = ImageGeometry(rest_radius=150.0, width=560, height=340)
+
+
+def _extract(model, bending, seed):
+    solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, gamma=GAMMA, young=1.0, bending=bending))
+    rendered = render_shape(solution, GEOMETRY, Appearance(blur=1.5, noise=0.02, seed=seed))
+    result = extract_contour(rendered.image)
+    assert result.success, result.message
+    return result
+
+
+@pytest.fixture(scope="module")
+def shell():
+    return _extract("shell", BENDING, 3)
+
+
+@pytest.fixture(scope="module")
+def membrane():
+    return _extract("membrane", 0.0, 4)
+
+
+@pytest.fixture(scope="module")
+def shell_fit(shell):
+    return fit_shape(shell, SIGMA, GAMMA, model="shell")
+
+
+def test_shell_recovers_young_and_bending(shell_fit):
+    fit = shell_fit
+    assert fit.success, fit.message
+    young_error = fit.young_modulus - 1.0
+    bending_error = fit.bending_modulus / BENDING - 1.0
+    print(f"shell: Y error {young_error:+.2e} (stderr {fit.error('young_modulus'):.2e}), E_B error "
+          f"{bending_error:+.2e} (relative stderr {fit.error('bending_modulus') / BENDING:.2e}), "
+          f"rms {fit.residual_rms_px:.3f} px, {fit.iterations} evaluations, condition {fit.condition_number:.1f}")
+    assert abs(young_error) < 0.01
+    assert abs(bending_error) < 0.10
+    assert fit.residual_rms_px < 0.1
+
+
+def test_shell_reports_errors_and_geometry(shell_fit):
+    fit = shell_fit
+    assert fit.names == ("young_modulus", "bending_modulus", "axis_x", "interface_y", "rest_radius")
+    assert np.all(np.isfinite(fit.stderr)) and np.all(fit.stderr > 0)
+    assert fit.rank == 5 and math.isfinite(fit.condition_number)
+    # the truth within a few reported standard errors (observed: ~0.2 for Y_2D, ~0.5 for E_B)
+    assert abs(fit.young_modulus - 1.0) < 4 * fit.error("young_modulus")
+    assert abs(fit.bending_modulus - BENDING) < 4 * fit.error("bending_modulus")
+    assert np.allclose(np.diag(fit.correlation), 1.0) and np.all(np.abs(fit.correlation) <= 1 + 1e-12)
+    axis_x, interface_y = GEOMETRY.centre
+    assert fit.value("axis_x") == pytest.approx(axis_x, abs=0.05)
+    assert fit.value("interface_y") == pytest.approx(interface_y, abs=0.05)
+    assert fit.value("rest_radius") == pytest.approx(150.0, abs=0.05)
+    assert fit.residuals.shape == (len(shell_fit.residuals),) and fit.solution.success
+
+
+def test_membrane_recovers_young(membrane):
+    fit = fit_shape(membrane, SIGMA, GAMMA, model="membrane")
+    assert fit.success, fit.message
+    error = fit.young_modulus - 1.0
+    print(f"membrane: Y error {error:+.2e} (stderr {fit.error('young_modulus'):.2e}), "
+          f"rms {fit.residual_rms_px:.3f} px")
+    assert fit.names == ("young_modulus", "axis_x", "interface_y", "rest_radius")
+    assert abs(error) < 0.01 and fit.residual_rms_px < 0.1
+    assert math.isnan(fit.bending_modulus)
+
+
+def test_far_start_converges(shell):
+    fit = fit_shape(shell, SIGMA, GAMMA, model="shell", start=(2.0, 3e-3))
+    assert fit.success, fit.message
+    print(f"far start: Y error {fit.young_modulus - 1:+.2e}, {fit.iterations} evaluations")
+    assert abs(fit.young_modulus - 1.0) < 0.01
+    assert abs(fit.bending_modulus / BENDING - 1.0) < 0.10
+
+
+def test_non_convergence_is_reported(shell, monkeypatch):
+    monkeypatch.setattr(shape_fit, "MAX_EVALUATIONS", 2)
+    fit = fit_shape(shell, SIGMA, GAMMA, model="shell", start=(2.0, 3e-3))
+    assert not fit.success and not fit
+    assert "did not converge" in fit.message
+    assert np.all(np.isnan(fit.values)) and np.all(np.isnan(fit.stderr))
+
+
+def test_deterministic(shell, shell_fit):
+    again = fit_shape(shell, SIGMA, GAMMA, model="shell")
+    assert np.array_equal(again.values, shell_fit.values)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"sigma": math.nan}, "sigma"),
+    ({"sigma": -1.0}, "sigma"),
+    ({"gamma": -0.1}, "gamma"),
+    ({"gamma": "x"}, "gamma"),
+    ({"model": "liquid"}, "model"),
+    ({"poisson": 1.0}, "poisson"),
+    ({"start": (-1.0, 1e-3)}, "start"),
+])
+def test_bad_inputs_raise(shell, kwargs, name):
+    arguments = {"contour_result": shell, "sigma": SIGMA, "gamma": GAMMA, "model": "shell"} | kwargs
+    with pytest.raises(ValueError, match=name):
+        fit_shape(**arguments)
+
+
+def test_failed_contour_raises():
+    with pytest.raises(ValueError, match="contour_result"):
+        fit_shape(ContourResult(success=False, message="no capsule"), SIGMA, GAMMA)
