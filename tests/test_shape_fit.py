@@ -119,3 +119,28 @@ def test_bad_inputs_raise(shell, kwargs, name):
 def test_failed_contour_raises():
     with pytest.raises(ValueError, match="contour_result"):
         fit_shape(ContourResult(success=False, message="no capsule"), SIGMA, GAMMA)
+
+
+def test_reported_errors_match_the_scatter_over_noise_seeds():
+    # Statistical check with fixed seeds (10 noise realisations): the errors in
+    # units of the reported standard error should scatter with sd ~1 and no bias.
+    # With 10 samples the sd itself is known to ~25%, hence the band 0.6-1.4.
+    # Observed: sd 0.89 (Y), 0.99 (E_B); without the correlation-time correction
+    # of the residual variance it was 2.0 and 2.2.
+    scores = []
+    for seed in range(10, 20):
+        fit = fit_shape(_extract("shell", BENDING, seed), SIGMA, GAMMA, model="shell")
+        assert fit.success, fit.message
+        scores.append([(fit.values[0] - 1.0) / fit.stderr[0], (fit.values[1] - BENDING) / fit.stderr[1]])
+    scores = np.array(scores)
+    assert np.all((scores.std(axis=0) > 0.6) & (scores.std(axis=0) < 1.4)), scores.std(axis=0)
+    assert np.all(np.abs(scores.mean(axis=0)) < 1.0), scores.mean(axis=0)  # bias below one standard error
+
+
+def test_correlation_time_of_white_and_smoothed_noise():
+    rng = np.random.default_rng(0)
+    white = rng.normal(size=20000)
+    assert shape_fit.correlation_time(white) == pytest.approx(1.0, abs=0.1)
+    # a 5-point moving average of white noise has tau = 5 (sum of its autocorrelation)
+    smoothed = np.convolve(white, np.ones(5) / 5, mode="valid")
+    assert shape_fit.correlation_time(smoothed) == pytest.approx(5.0, rel=0.1)
