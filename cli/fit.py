@@ -20,19 +20,12 @@ import sys
 
 import click
 
-from cli.common import OneLineErrors, OutputPath, write_output
+from cli.common import InputError, OneLineErrors, OutputPath, write_output
 
 EXIT_NO_CONTOUR = 1
-EXIT_BAD_INPUT = 2
 EXIT_NOT_IMPLEMENTED = 3
 STAGES = ("contour", "estimate", "full")
 CONTOUR_SUFFIXES = (".csv", ".txt")
-
-
-class InputError(click.ClickException):
-    """Bad input: one ``Error: ...`` line, exit code 2."""
-
-    exit_code = EXIT_BAD_INPUT
 
 
 class NoContour(click.ClickException):
