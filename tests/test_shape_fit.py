@@ -53,7 +53,7 @@ def test_shell_recovers_young_and_bending(shell_fit):
     assert fit.residual_rms_px < 0.1
 
 
-def test_shell_reports_errors_and_geometry(shell_fit):
+def test_shell_reports_errors_and_geometry(shell, shell_fit):
     fit = shell_fit
     assert fit.names == ("young_modulus", "bending_modulus", "axis_x", "interface_y", "rest_radius")
     assert np.all(np.isfinite(fit.stderr)) and np.all(fit.stderr > 0)
@@ -66,7 +66,7 @@ def test_shell_reports_errors_and_geometry(shell_fit):
     assert fit.value("axis_x") == pytest.approx(axis_x, abs=0.05)
     assert fit.value("interface_y") == pytest.approx(interface_y, abs=0.05)
     assert fit.value("rest_radius") == pytest.approx(150.0, abs=0.05)
-    assert fit.residuals.shape == (len(shell_fit.residuals),) and fit.solution.success
+    assert fit.residuals[0].shape == shell.outline_x.shape and fit.solution.success
 
 
 def test_membrane_recovers_young(membrane):

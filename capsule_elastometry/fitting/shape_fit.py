@@ -1,33 +1,32 @@
-"""Stage 2 of `capsule-fit`: least-squares fit of the solver's outline to an extracted contour.
+"""Stage 2 of `capsule-fit`: least-squares fit of the solver's outline to extracted contours.
 
-The free parameters are the moduli not given by the user and the geometric
-nuisance parameters of the image:
+One image (`fit_shape`) or several images of the same capsule at different
+interface tensions with shared moduli (`fit_joint`). The fit coordinates are
 
-* ``log(sigma / Y_2D)`` (the solver's dimensionless load);
-* for shells ``log(E_B / (Y_2D R0^2))``;
-* the axis position ``axis_x`` (px), the interface offset ``interface_y`` (px,
-  the image point where the axis meets the interface line) and the rest radius
-  R0 in px (the image scale).
+* ``q = log(sigma_1 / Y_2D)`` (the solver's dimensionless load of the first image;
+  image i has load ``(sigma_i / sigma_1) e^q``);
+* for shells with a free bending modulus ``log(E_B / (Y_2D R0^2))`` (shared: the
+  same capsule keeps its rest radius);
+* with gamma free ``c = gamma / Y_2D`` (linear, bounded below by 0: gamma = 0 is
+  a physical value, not an asymptote);
+* per image the axis position ``axis_x`` (px), the interface offset
+  ``interface_y`` (px, where the axis meets the interface line) and the rest
+  radius R0 in px (the image scale). The interface tilt stays at the extracted value.
 
-gamma is given (gamma / Y_2D follows from Y_2D), nu is fixed, and the interface
-tilt stays at the extracted value. The residuals are the signed orthogonal
-distances (px, positive outside the model) from every extracted outline point to
-the model outline: the solver's half profile r(z), in units of R0, mapped to the
-image with x right, y down,
-
-    x = axis_x + R0px (u cos t + z sin t),   y = interface_y + R0px (u sin t - z cos t),
-
-u = +-r for the two halves and t the tilt, densely resampled (a fixed number of
-points per piece along the rest arc length, so that the polyline moves smoothly
-with the parameters). The Jacobian columns of the moduli are forward differences,
-each one warm-started solve; the geometric columns are analytic (-n . dm/dp with n
-the model normal at the nearest point).
+The residuals are the signed orthogonal distances in px of every extracted
+point to its image's model outline (`outline_model.ImageModel`). Jacobian
+columns of the moduli are forward differences, each one warm-started solve per
+image; the geometric columns are analytic.
 
 Standard errors: the extracted points are 0.5 px apart and share noise through
 the blur, so treating them as independent made the reported errors ~2.2x too
 small (scatter over 10 noise seeds of a rendered shell). The residual variance is
 therefore multiplied by the residuals' integrated autocorrelation time (~5 for
 blur 1.5 px), measured on the fit's own residuals (`correlation_time`).
+
+Identifiability is reported, not hidden: a free modulus whose relative standard
+error exceeds `UNDETERMINED` or a near-singular Jacobian (column-scaled condition
+number above `NEAR_SINGULAR`) adds a warning that says what would fix it.
 """
 
 from __future__ import annotations
@@ -37,17 +36,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ShapeFit", "fit_shape"]
+from capsule_elastometry.fitting.outline_model import ImageModel
 
-#: model points per px of rest arc length (R0px pi per half profile)
-POINTS_PER_PX = 4.0
-#: relative forward-difference step of the log moduli
+__all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time"]
+
+#: relative forward-difference step of the log moduli (absolute step of gamma / Y_2D)
 MODULUS_STEP = 1e-5
 #: residual (px) returned for every point when the solver fails at a trial point
 FAILED_RESIDUAL = 1e3
 MAX_EVALUATIONS = 60
 #: the log moduli stay within this of their starting values (a factor e^2.5 ~ 12)
 MODULUS_REACH = 2.5
+#: a free modulus with relative standard error above this is "not determined"
+UNDETERMINED = 0.5
+#: column-scaled condition number of the Jacobian above which it counts as near-singular
+NEAR_SINGULAR = 1e6
+#: gamma / sigma tried as starting points when gamma is free (the best residual wins)
+GAMMA_STARTS = (0.0, 0.2, 1.0)
 
 _MESSAGES = {
     -1: "improper input to least_squares",
@@ -61,12 +66,14 @@ _MESSAGES = {
 
 @dataclass(frozen=True)
 class ShapeFit:
-    """Result of the full shape fit (stage 2).
+    """Result of the full shape fit (stage 2) of one image or of several jointly.
 
     Parameters are named in ``names`` with units in ``units``: 'young_modulus'
-    (Y_2D, in the unit of ``sigma``), 'bending_modulus' (shells only, E_B / (Y_2D R0^2),
-    dimensionless), 'axis_x', 'interface_y' and 'rest_radius' (px). On failure
-    ``success`` is False, ``message`` says why, and values and errors are NaN.
+    (Y_2D, in the unit of sigma), 'bending_modulus' (free shells only,
+    E_B / (Y_2D R0^2)), 'surface_tension' (gamma free only, unit of sigma), then
+    per image 'axis_x', 'interface_y', 'rest_radius' (px; suffixed '[i]' in a
+    joint fit). On failure ``success`` is False, ``message`` says why, and values
+    and errors are NaN.
 
     Attributes
     ----------
@@ -75,23 +82,26 @@ class ShapeFit:
     model : str
     names, units : tuple of str
     values, stderr : ndarray of shape (P,)
-        Fitted values and their standard errors (from the Jacobian, scaled by the
-        residual RMS).
     covariance, correlation : ndarray of shape (P, P)
     rank : int
         Numerical rank of the Jacobian.
     condition_number : float
-        Ratio of the largest to the smallest singular value of the Jacobian in the
-        fit's own coordinates (log moduli, px).
+        Condition number of the Jacobian with unit-norm columns (independent of
+        the parameters' units).
     residual_rms_px : float
-    iterations : int
-        Function evaluations of least_squares (each a solve).
-    jacobian_evaluations : int
-    solution : ShapeSolution or None
-        The solved shape at the fitted moduli (dimensionless: radius 1, Y_2D 1).
-    residuals : ndarray of shape (N,) or None
-        Signed distances, px, of the extracted outline points.
-    gamma, sigma : float
+        Over all images.
+    iterations, jacobian_evaluations : int
+    gamma : float
+        The given gamma, or the fitted one.
+    bending : float
+        E_B / (Y_2D R0^2): fitted, given, or 0 for membranes.
+    sigmas : tuple of float
+    solutions : tuple
+        Per image the solved shape at the fitted moduli (dimensionless: R0 = Y_2D = 1).
+    residuals : tuple of ndarray
+        Per image the signed distances (px) of its extracted points.
+    model_outlines : tuple of (ndarray, ndarray)
+        Per image the fitted outline (x, y) in px.
     warnings : tuple of str
     """
 
@@ -109,10 +119,12 @@ class ShapeFit:
     residual_rms_px: float = math.nan
     iterations: int = 0
     jacobian_evaluations: int = 0
-    solution: object = None
-    residuals: np.ndarray | None = None
     gamma: float = math.nan
-    sigma: float = math.nan
+    bending: float = math.nan
+    sigmas: tuple = ()
+    solutions: tuple = ()
+    residuals: tuple = ()
+    model_outlines: tuple = ()
     warnings: tuple = ()
 
     def __bool__(self) -> bool:
@@ -123,8 +135,12 @@ class ShapeFit:
         return float(self.values[self.names.index(name)]) if name in self.names else math.nan
 
     def error(self, name: str) -> float:
-        """Standard error of parameter ``name``."""
+        """Standard error of parameter ``name`` (NaN if absent)."""
         return float(self.stderr[self.names.index(name)]) if name in self.names else math.nan
+
+    def fitted(self, name: str) -> bool:
+        """Whether ``name`` was a free parameter."""
+        return name in self.names
 
     @property
     def young_modulus(self) -> float:
@@ -133,6 +149,15 @@ class ShapeFit:
     @property
     def bending_modulus(self) -> float:
         return self.value("bending_modulus")
+
+    @property
+    def surface_tension(self) -> float:
+        return self.value("surface_tension")
+
+    @property
+    def solution(self):
+        """The first image's solved shape (None on failure)."""
+        return self.solutions[0] if self.solutions else None
 
 
 # -------------------------------------------------------------------------- validation
@@ -148,214 +173,167 @@ def _positive(value, name):
     return value
 
 
-def _validate(contour_result, sigma, gamma, model, poisson):
-    if model not in ("shell", "membrane"):
-        raise ValueError(f"`model` must be 'shell' or 'membrane', got {model!r}")
-    sigma = _positive(sigma, "sigma")
+def _non_negative(value, name):
     try:
-        gamma = float(gamma)
+        value = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"`gamma` must be a finite number >= 0, got {gamma!r}") from None
-    if not (math.isfinite(gamma) and gamma >= 0):
-        raise ValueError(f"`gamma` must be a finite number >= 0, got {gamma!r}")
-    poisson = float(poisson)
-    if not (math.isfinite(poisson) and -1 < poisson < 1):
-        raise ValueError(f"`poisson` must be in (-1, 1), got {poisson!r}")
+        raise ValueError(f"`{name}` must be a finite number >= 0, got {value!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"`{name}` must be a finite number >= 0, got {value!r}")
+    return value
+
+
+def _validate_contour(contour_result, name):
     if not getattr(contour_result, "success", False):
-        raise ValueError("`contour_result` must be a successful ContourResult, got "
+        raise ValueError(f"`{name}` must be a successful ContourResult, got "
                          f"{getattr(contour_result, 'message', contour_result)!r}")
     x, y = contour_result.outline_x, contour_result.outline_y
     if x is None or y is None or len(x) < 10 or len(x) != len(y) or not np.all(np.isfinite(x) & np.isfinite(y)):
-        raise ValueError("`contour_result` must carry a finite outline of >= 10 points")
+        raise ValueError(f"`{name}` must carry a finite outline of >= 10 points")
     geometry = (contour_result.axis_x, contour_result.interface_y, contour_result.interface_tilt,
                 getattr(contour_result.profile, "rest_radius", math.nan))
     if not all(math.isfinite(float(g)) for g in geometry):
-        raise ValueError("`contour_result` must carry a finite axis, interface line and rest radius")
-    return sigma, gamma, poisson
+        raise ValueError(f"`{name}` must carry a finite axis, interface line and rest radius")
 
 
-def _starting_moduli(contour_result, sigma, gamma, model, start, poisson):
-    """(Y_2D in the unit of sigma, E_B / (Y R0^2)) to start from."""
-    if start is not None:
-        young, bending = (tuple(start) + (None,))[:2]
-        young = _positive(young, "start[0] (Y_2D)")
-        bending = _positive(bending, "start[1] (E_B / (Y R0^2))") if model == "shell" else 0.0
-        return young, bending
-    from capsule_elastometry.fitting.estimates import estimate_moduli
-
-    estimate = estimate_moduli(contour_result, sigma, gamma=gamma, poisson=poisson)
-    young = getattr(estimate.young_modulus, "value", math.nan) if estimate.young_modulus else math.nan
-    if not (math.isfinite(young) and young > 0):
-        young = sigma  # a neutral guess: sigma / Y = 1
-    bending = getattr(estimate.bending_modulus, "value", math.nan) if estimate.bending_modulus else math.nan
-    if model == "shell" and not (math.isfinite(bending) and bending > 0):
-        bending = 1e-3
-    return young, (min(bending, 0.1) if model == "shell" else 0.0)
-
-
-# -------------------------------------------------------------------------- model outline
-
-
-def _resample(solution, counts):
-    """Half profile (r, z) in units of R0, ``counts[i]`` points on piece i (pieces split at kinks)."""
-    from scipy.interpolate import CubicSpline
-
-    contour = solution.contour
-    radius = float(solution.parameters.radius)
-    s, r, z = contour.s0 / radius, contour.r / radius, contour.z / radius
-    breaks = np.flatnonzero(np.diff(s) <= 0) + 1
-    pieces = [index for index in np.split(np.arange(s.size), breaks) if index.size >= 2]
-    if counts is None:
-        counts = [max(math.ceil(POINTS_PER_PX * 150.0 * (s[i[-1]] - s[i[0]])), 8) for i in pieces]
-    if len(pieces) != len(counts):
-        return None, None, counts
-    rs, zs = [], []
-    for index, count in zip(pieces, counts):
-        fine = np.linspace(s[index[0]], s[index[-1]], count)
-        rs.append(CubicSpline(s[index], r[index])(fine))
-        zs.append(CubicSpline(s[index], z[index])(fine))
-    return np.maximum(np.concatenate(rs), 0.0), np.concatenate(zs), counts
+def _validate(contours, sigmas, gamma, model, poisson, bending):
+    if model not in ("shell", "membrane"):
+        raise ValueError(f"`model` must be 'shell' or 'membrane', got {model!r}")
+    if len(contours) == 0 or len(contours) != len(sigmas):
+        raise ValueError(f"`sigmas` must give one sigma per contour ({len(contours)} contours, "
+                         f"{len(sigmas)} sigmas)")
+    sigmas = tuple(_positive(s, "sigma") for s in sigmas)
+    gamma = None if gamma is None else _non_negative(gamma, "gamma")
+    poisson = float(poisson)
+    if not (math.isfinite(poisson) and -1 < poisson < 1):
+        raise ValueError(f"`poisson` must be in (-1, 1), got {poisson!r}")
+    if bending is not None:
+        if model != "shell":
+            raise ValueError("`bending` applies to shells, not to membranes")
+        bending = _positive(bending, "bending")
+    name = "contour_result" if len(contours) == 1 else "contours"
+    for contour in contours:
+        _validate_contour(contour, name)
+    return sigmas, gamma, poisson, bending
 
 
-def _outline(r, z, centre, scale, tilt):
-    """Closed outline (x, y) in px, counter-clockwise on screen, and the unit-R0 offsets (du, dv)."""
-    u = np.concatenate([r, -r[::-1]])
-    v = np.concatenate([z, z[::-1]])
-    cos_t, sin_t = math.cos(tilt), math.sin(tilt)
-    du, dv = u * cos_t + v * sin_t, u * sin_t - v * cos_t
-    keep = np.concatenate([[True], np.hypot(np.diff(du), np.diff(dv)) > 1e-12])
-    du, dv = du[keep], dv[keep]
-    return centre[0] + scale * du, centre[1] + scale * dv
+# -------------------------------------------------------------------------- coordinates
 
 
-def _distances(points_x, points_y, model_x, model_y):
-    """Signed distances (px) of points to a closed polyline, the unit normals and the foot points.
+@dataclass(frozen=True)
+class _Layout:
+    """Which moduli are free and where they sit in the fit vector."""
 
-    The nearest vertex is found with a k-d tree; the point is then projected on the
-    two segments that meet there and the nearer projection kept. The sign is
-    positive on the outer side of a counter-clockwise (on screen) outline.
-    """
-    from scipy.spatial import cKDTree
+    shell: bool
+    free_bending: bool
+    free_gamma: bool
+    images: int
 
-    count = model_x.size
-    _, nearest = cKDTree(np.column_stack([model_x, model_y])).query(np.column_stack([points_x, points_y]))
-    best = None
-    for first in (nearest - 1, nearest):
-        a, b = first % count, (first + 1) % count
-        ax, ay = model_x[a], model_y[a]
-        tx, ty = model_x[b] - ax, model_y[b] - ay
-        length2 = np.maximum(tx * tx + ty * ty, 1e-300)
-        t = np.clip(((points_x - ax) * tx + (points_y - ay) * ty) / length2, 0.0, 1.0)
-        foot_x, foot_y = ax + t * tx, ay + t * ty
-        length = np.sqrt(length2)
-        # counter-clockwise on screen with y down: the outward normal is (ty, -tx) / |t|
-        nx, ny = ty / length, -tx / length
-        signed = (points_x - foot_x) * nx + (points_y - foot_y) * ny
-        gap = np.hypot(points_x - foot_x, points_y - foot_y)
-        candidate = (gap, signed, nx, ny, foot_x, foot_y)
-        if best is None:
-            best = candidate
+    @property
+    def moduli(self) -> int:
+        return 1 + self.free_bending + self.free_gamma
+
+    @property
+    def size(self) -> int:
+        return self.moduli + 3 * self.images
+
+    def names(self):
+        names = ["young_modulus"] + ["bending_modulus"] * self.free_bending + ["surface_tension"] * self.free_gamma
+        suffixes = [""] if self.images == 1 else [f"[{i}]" for i in range(self.images)]
+        for suffix in suffixes:
+            names += [f"axis_x{suffix}", f"interface_y{suffix}", f"rest_radius{suffix}"]
+        return tuple(names)
+
+    def units(self):
+        units = ["unit of sigma"] + ["E_B/(Y_2D R0^2)"] * self.free_bending + ["unit of sigma"] * self.free_gamma
+        return tuple(units + ["px"] * (3 * self.images))
+
+
+class _JointProblem:
+    """Residuals and Jacobian of the fit of one or more images with shared moduli."""
+
+    def __init__(self, contours, sigmas, gamma, bending, layout, model, poisson, settings):
+        self.layout = layout
+        self.ratios = np.array(sigmas) / sigmas[0]
+        self.sigma_ref = sigmas[0]
+        self.gamma, self.bending = gamma, bending
+        self.images = [ImageModel(contour, model, poisson, settings) for contour in contours]
+        self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
+
+    def origin(self, young, bending, gamma):
+        """Fit coordinates of the starting point (the fit works in offsets to it)."""
+        moduli = [math.log(self.sigma_ref / young)]
+        if self.layout.free_bending:
+            moduli.append(math.log(bending))
+        if self.layout.free_gamma:
+            moduli.append(gamma / young)
+        return np.concatenate([moduli, self.geometry.ravel()])
+
+    def moduli(self, x):
+        """(q, E_B/(Y R0^2), gamma/Y) from the fit vector."""
+        layout, q = self.layout, float(x[0])
+        bending = math.exp(float(x[1])) if layout.free_bending else (self.bending or 0.0)
+        if layout.free_gamma:
+            gamma_ratio = float(x[layout.moduli - 1])
         else:
-            better = gap < best[0]
-            best = tuple(np.where(better, c, o) for c, o in zip(candidate, best))
-    return best[1], best[2], best[3], best[4], best[5]
+            gamma_ratio = self.gamma * math.exp(q) / self.sigma_ref
+        return q, bending, gamma_ratio
 
+    def placement(self, x, image):
+        axis_x, interface_y, scale = (float(v) for v in x[self.layout.moduli + 3 * image:][:3])
+        return (axis_x, interface_y), scale
 
-# -------------------------------------------------------------------------- the fit
+    def solve(self, image, q, bending, gamma_ratio, cold=False):
+        load = self.ratios[image] * math.exp(q)
+        return self.images[image].solve(load, gamma_ratio, bending, cold=cold)
 
-
-class _Problem:
-    """Residuals and Jacobian of the shape fit; caches the last solves (warm starts)."""
-
-    def __init__(self, contour_result, sigma, gamma, model, poisson, settings, young, bending):
-        self.points_x = np.asarray(contour_result.outline_x, dtype=float)
-        self.points_y = np.asarray(contour_result.outline_y, dtype=float)
-        self.tilt = float(contour_result.interface_tilt)
-        self.ratio = gamma / sigma
-        self.model, self.poisson, self.settings = model, poisson, settings
-        self.shell = model == "shell"
-        self.counts = None
-        self.solution = None  # last converged solve: the warm start for the next
-        self.cache = {}
-        first = self._solve(math.log(sigma / young), math.log(bending) if self.shell else None, start=None)
-        if first is not None:
-            _, _, self.counts = _resample(first, None)
-            rest_px = float(contour_result.profile.rest_radius)
-            self.counts = [max(math.ceil(c * rest_px / 150.0), 8) for c in self.counts]
-        self.first = first
-        # the fit works in offsets to the start, so that least_squares' first trust
-        # region is one x_scale wide rather than as wide as the start vector
-        self.origin = np.array([math.log(sigma / young)] + ([math.log(bending)] if self.shell else [])
-                               + [float(contour_result.axis_x), float(contour_result.interface_y),
-                                  float(contour_result.profile.rest_radius)])
-
-    def _solve(self, log_load, log_bending, start="last"):
-        from capsule_elastometry.parameters import ShapeParameters
-        from capsule_elastometry.solver import solve_shape
-
-        key = (log_load, log_bending)
-        if key in self.cache:
-            return self.cache[key]
-        load = math.exp(log_load)
-        parameters = ShapeParameters(model=self.model, sigma=load, gamma=self.ratio * load, young=1.0,
-                                     bending=math.exp(log_bending) if self.shell else 0.0,
-                                     poisson=self.poisson, radius=1.0)
-        solution = solve_shape(parameters, self.settings, start=self.solution if start == "last" else None)
-        if not solution.success or solution.contour is None:
-            solution = None
-        else:
-            self.solution = solution
-        if len(self.cache) > 32:
-            self.cache.clear()
-        self.cache[key] = solution
-        return solution
-
-    def _split(self, p):
-        """(log load, log bending or None, centre px, R0 px) from the offsets ``p`` to the start."""
-        p = np.asarray(p, dtype=float) + self.origin
-        moduli = 2 if self.shell else 1
-        log_load = float(p[0])
-        log_bending = float(p[1]) if self.shell else None
-        axis_x, interface_y, scale = (float(v) for v in p[moduli:])
-        return log_load, log_bending, (axis_x, interface_y), scale
-
-    def _evaluate(self, solution, centre, scale):
-        r, z, _ = _resample(solution, self.counts)
-        if r is None:
-            return None
-        model_x, model_y = _outline(r, z, centre, scale, self.tilt)
-        return _distances(self.points_x, self.points_y, model_x, model_y)
-
-    def residuals(self, p):
-        log_load, log_bending, centre, scale = self._split(p)
-        solution = self._solve(log_load, log_bending)
-        result = None if solution is None or scale <= 0 else self._evaluate(solution, centre, scale)
-        if result is None:
-            return np.full(self.points_x.size, FAILED_RESIDUAL)
-        return result[0]
-
-    def jacobian(self, p):
-        log_load, log_bending, centre, scale = self._split(p)
-        solution = self._solve(log_load, log_bending)
+    def image_distances(self, x, image, moduli=None):
+        q, bending, gamma_ratio = self.moduli(x) if moduli is None else moduli
+        solution = self.solve(image, q, bending, gamma_ratio)
         if solution is None:
-            return np.zeros((self.points_x.size, len(p)))
-        signed, nx, ny, foot_x, foot_y = self._evaluate(solution, centre, scale)
-        columns = []
-        logs = [log_load] + ([log_bending] if self.shell else [])
-        for i in range(len(logs)):
-            stepped = list(logs)
-            stepped[i] += MODULUS_STEP
-            other = self._solve(stepped[0], stepped[1] if self.shell else None)
-            if other is None:
-                other = self._solve(stepped[0], stepped[1] if self.shell else None, start=None)
-            if other is None:
-                return np.zeros((self.points_x.size, len(p)))
-            columns.append((self._evaluate(other, centre, scale)[0] - signed) / MODULUS_STEP)
-        # the model moves by dm: the signed distance changes by -n . dm
-        columns.append(-nx)
-        columns.append(-ny)
-        columns.append(-(nx * (foot_x - centre[0]) + ny * (foot_y - centre[1])) / scale)
-        return np.column_stack(columns)
+            return None
+        centre, scale = self.placement(x, image)
+        return self.images[image].distances(solution, centre, scale)
+
+    def residuals(self, x):
+        parts = []
+        for image, model in enumerate(self.images):
+            distances = self.image_distances(x, image)
+            parts.append(np.full(model.size, FAILED_RESIDUAL) if distances is None else distances[0])
+        return np.concatenate(parts)
+
+    def _stepped_moduli(self, x, column):
+        stepped = np.array(x, dtype=float)
+        stepped[column] += MODULUS_STEP
+        return self.moduli(stepped)
+
+    def jacobian(self, x):
+        layout = self.layout
+        rows = sum(model.size for model in self.images)
+        jacobian = np.zeros((rows, layout.size))
+        row = 0
+        for image, model in enumerate(self.images):
+            base = self.image_distances(x, image)
+            if base is None:
+                return np.zeros((rows, layout.size))
+            centre, scale = self.placement(x, image)
+            block = slice(row, row + model.size)
+            for column in range(layout.moduli):
+                stepped = self.image_distances(x, image, self._stepped_moduli(x, column))
+                if stepped is None:
+                    stepped_moduli = self._stepped_moduli(x, column)
+                    self.solve(image, *stepped_moduli, cold=True)
+                    stepped = self.image_distances(x, image, stepped_moduli)
+                if stepped is None:
+                    return np.zeros((rows, layout.size))
+                jacobian[block, column] = (stepped[0] - base[0]) / MODULUS_STEP
+            first = layout.moduli + 3 * image
+            jacobian[block, first:first + 3] = np.column_stack(model.geometric_columns(base, centre, scale))
+            row += model.size
+        return jacobian
+
+
+# -------------------------------------------------------------------------- statistics
 
 
 def correlation_time(residuals, max_lag=100):
@@ -364,6 +342,15 @@ def correlation_time(residuals, max_lag=100):
     tau = 1 + 2 sum_k rho_k, summed until the autocorrelation first drops to 0:
     neighbouring edge points share noise through the blur, so the residuals hold
     about n / tau independent samples.
+
+    Parameters
+    ----------
+    residuals : ndarray of shape (N,)
+    max_lag : int
+
+    Returns
+    -------
+    float
     """
     centred = residuals - residuals.mean()
     variance = float(centred @ centred)
@@ -376,26 +363,71 @@ def correlation_time(residuals, max_lag=100):
     return tau
 
 
-def _uncertainty(jacobian, residuals, parameters):
-    """Covariance in fit coordinates, rank and condition number from the SVD of J.
+def _uncertainty(jacobian, residual_parts, parameters):
+    """Covariance in fit coordinates, rank and column-scaled condition number from the SVD of J.
 
-    The residual variance is inflated by the residuals' correlation time, since
-    correlated edge points carry less information than their number suggests.
+    The residual variance is inflated by the residuals' correlation time (per
+    image, weighted by its number of points), since correlated edge points carry
+    less information than their number suggests.
     """
-    _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
+    norms = np.linalg.norm(jacobian, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    scaled = jacobian / norms
+    _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
     tolerance = singular[0] * max(jacobian.shape) * np.finfo(float).eps
     rank = int(np.sum(singular > tolerance))
     condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else math.inf
+    residuals = np.concatenate(residual_parts)
     dof = max(residuals.size - parameters, 1)
-    variance = float(residuals @ residuals) / dof * correlation_time(residuals)
-    inverse = np.where(singular > tolerance, 1.0 / np.maximum(singular, 1e-300) ** 2, np.inf)
-    with np.errstate(invalid="ignore"):
-        covariance = (vt.T * inverse) @ vt * variance if rank == parameters else np.full((parameters,) * 2, np.nan)
+    tau = sum(part.size * correlation_time(part) for part in residual_parts) / residuals.size
+    variance = float(residuals @ residuals) / dof * tau
+    if rank < parameters:
+        return np.full((parameters,) * 2, np.nan), rank, condition
+    inverse = 1.0 / singular**2
+    covariance = (vt.T * inverse) @ vt * variance / np.outer(norms, norms)
     return covariance, rank, condition
 
 
-def fit_shape(contour_result, sigma, gamma, model="shell", start=None, poisson=0.5, settings=None) -> ShapeFit:
-    """Fit the solver's outline to an extracted contour, gamma given (stage 2).
+# -------------------------------------------------------------------------- starting values
+
+
+def _stage_one(contour, sigma, gamma, poisson):
+    """(Y_2D, E_B/(Y R0^2)) from the solver-table estimates, NaN where none."""
+    from capsule_elastometry.fitting.estimates import estimate_moduli
+
+    estimate = estimate_moduli(contour, sigma, gamma=gamma, poisson=poisson)
+    young = estimate.young_modulus.value if estimate.success and estimate.young_modulus else math.nan
+    bending = estimate.bending_modulus.value if estimate.success and estimate.bending_modulus else math.nan
+    return young, bending
+
+
+def _starting_moduli(contours, sigmas, gamma, model, start, poisson):
+    """(Y_2D in the unit of sigma, E_B / (Y R0^2), gamma) to start from."""
+    if start is not None:
+        young, bending, start_gamma = (tuple(start) + (None, None))[:3]
+        young = _positive(young, "start[0] (Y_2D)")
+        bending = _positive(bending, "start[1] (E_B / (Y R0^2))") if model == "shell" else 0.0
+        if start_gamma is not None:
+            start_gamma = _non_negative(start_gamma, "start[2] (gamma)")
+        elif gamma is None:
+            start_gamma = GAMMA_STARTS[1] * sigmas[0]
+        else:
+            start_gamma = gamma
+        return young, bending, start_gamma
+    estimates = np.array([_stage_one(c, s, gamma, poisson) for c, s in zip(contours, sigmas)])
+    youngs = estimates[:, 0][np.isfinite(estimates[:, 0]) & (estimates[:, 0] > 0)]
+    young = float(np.median(youngs)) if youngs.size else sigmas[0]  # neutral guess: sigma / Y = 1
+    bendings = estimates[:, 1][np.isfinite(estimates[:, 1]) & (estimates[:, 1] > 0)]
+    bending = min(float(np.median(bendings)), 0.1) if bendings.size else 1e-3
+    return young, (bending if model == "shell" else 0.0), gamma
+
+
+# -------------------------------------------------------------------------- the fit
+
+
+def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
+              bending=None) -> ShapeFit:
+    """Fit the solver's outline to one extracted contour (stage 2).
 
     Parameters
     ----------
@@ -403,16 +435,19 @@ def fit_shape(contour_result, sigma, gamma, model="shell", start=None, poisson=0
         A successful extraction: its outline (px, x right, y down), axis, interface
         line and rest radius give the data and the geometric starting values.
     sigma : float
-        Interface tension, > 0; Y_2D comes out in the same unit.
-    gamma : float
-        Capsule-liquid surface tension, >= 0, same unit as ``sigma``.
+        Interface tension, > 0; Y_2D and gamma come out in the same unit.
+    gamma : float, optional
+        Capsule-liquid surface tension, >= 0, same unit as ``sigma``; None: fitted.
     model : {'shell', 'membrane'}
-    start : tuple (young_modulus, bending_modulus), optional
-        Starting Y_2D (unit of sigma) and E_B / (Y_2D R0^2) (ignored for membranes);
-        by default the stage-1 estimates (`estimate_moduli`).
+    start : tuple (young_modulus, bending_modulus[, gamma]), optional
+        Starting Y_2D (unit of sigma), E_B / (Y_2D R0^2) (ignored for membranes) and
+        gamma; by default the stage-1 estimates (`estimate_moduli`).
     poisson : float
         2D Poisson ratio, fixed.
     settings : SolverSettings, optional
+    bending : float, optional
+        Fixed E_B / (Y_2D R0^2) of a shell (for example from a known thickness);
+        None: fitted.
 
     Returns
     -------
@@ -425,24 +460,93 @@ def fit_shape(contour_result, sigma, gamma, model="shell", start=None, poisson=0
     ValueError
         On a bad argument, naming it.
     """
+    return fit_joint([contour_result], [sigma], gamma=gamma, model=model, start=start, poisson=poisson,
+                     settings=settings, bending=bending)
+
+
+def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
+              bending=None) -> ShapeFit:
+    """Fit several images of one capsule at different interface tensions with shared moduli.
+
+    Y_2D, E_B / (Y_2D R0^2) and gamma are shared; each image keeps its own axis,
+    interface offset and R0 in px. Different sigmas separate Y_2D from gamma,
+    which one image determines only weakly together.
+
+    Parameters
+    ----------
+    contours : sequence of ContourResult
+    sigmas : sequence of float
+        The interface tension of each image, > 0, one unit for all.
+    gamma, model, start, poisson, settings, bending
+        As in `fit_shape`.
+
+    Returns
+    -------
+    ShapeFit
+
+    Raises
+    ------
+    ValueError
+        On a bad argument, naming it.
+    """
+    contours = list(contours)
+    sigmas, gamma, poisson, bending = _validate(contours, list(sigmas), gamma, model, poisson, bending)
+    layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
+                     free_gamma=gamma is None, images=len(contours))
+    common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas}
+    problem = _JointProblem(contours, sigmas, gamma, bending, layout, model, poisson, settings)
+    origin = _best_start(problem, contours, sigmas, gamma, model, start, poisson)
+    if origin is None:
+        return _failure("the solver did not converge at the starting moduli", **common,
+                        gamma=math.nan if gamma is None else gamma)
+    return _package(_least_squares(problem, origin), problem, layout, common)
+
+
+def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
+    """Fit coordinates of the starting point with the smallest residual, or None if none solves.
+
+    With gamma given (or an explicit ``start``) there is one candidate, the
+    stage-1 estimate. With gamma free, stage 1 is inverted at each gamma / sigma
+    in `GAMMA_STARTS` and the candidate whose outline fits best is kept (one solve each).
+    """
+    if start is not None or gamma is not None:
+        trials = [_starting_moduli(contours, sigmas, gamma, model, start, poisson)]
+    else:
+        trials = []
+        for ratio in GAMMA_STARTS:
+            young, bending, _ = _starting_moduli(contours, sigmas, ratio * sigmas[0], model, None, poisson)
+            trials.append((young, bending, ratio * sigmas[0]))
+    best, best_cost = None, math.inf
+    for young, bending, start_gamma in trials:
+        origin = problem.origin(young, bending, start_gamma if gamma is None else 0.0)
+        residuals = problem.residuals(origin)
+        cost = math.inf if np.any(residuals == FAILED_RESIDUAL) else float(residuals @ residuals)
+        if cost < best_cost:
+            best, best_cost = origin, cost
+    return best
+
+
+def _least_squares(problem, origin):
+    """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute."""
     from scipy.optimize import least_squares
 
-    sigma, gamma, poisson = _validate(contour_result, sigma, gamma, model, poisson)
-    young, bending = _starting_moduli(contour_result, sigma, gamma, model, start, poisson)
-    problem = _Problem(contour_result, sigma, gamma, model, poisson, settings, young, bending)
-    names = ("young_modulus",) + (("bending_modulus",) if model == "shell" else ()) + \
-        ("axis_x", "interface_y", "rest_radius")
-    units = ("unit of sigma",) + (("E_B/(Y_2D R0^2)",) if model == "shell" else ()) + ("px", "px", "px")
-    failed = {"model": model, "names": names, "units": units, "gamma": gamma, "sigma": sigma}
-    if problem.first is None:
-        return _failure("the solver did not converge at the starting moduli", **failed)
-    moduli = 2 if model == "shell" else 1
-    scale = [0.05] * moduli + [0.1, 0.1, 0.1]
-    reach = [MODULUS_REACH] * moduli + [np.inf] * 3
-    fit = least_squares(problem.residuals, np.zeros(moduli + 3), jac=problem.jacobian, x_scale=scale,
-                        bounds=(-np.array(reach), np.array(reach)), method="trf", max_nfev=MAX_EVALUATIONS,
+    layout = problem.layout
+    scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
+    lower = origin.copy() - np.inf
+    upper = origin.copy() + np.inf
+    logs = slice(0, 1 + layout.free_bending)
+    lower[logs] = origin[logs] - MODULUS_REACH
+    upper[logs] = origin[logs] + MODULUS_REACH
+    if layout.free_gamma:
+        lower[layout.moduli - 1] = 0.0
+    # the fit works in offsets to the start, so that least_squares' first trust
+    # region is one x_scale wide rather than as wide as the start vector
+    fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
+                        jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
+                        bounds=(lower - origin, upper - origin), method="trf", max_nfev=MAX_EVALUATIONS,
                         ftol=1e-10, xtol=1e-10, gtol=1e-10)
-    return _package(fit, problem, sigma, failed)
+    fit.x = fit.x + origin
+    return fit
 
 
 def _failure(message, iterations=0, jacobian_evaluations=0, **common):
@@ -453,26 +557,68 @@ def _failure(message, iterations=0, jacobian_evaluations=0, **common):
                     iterations=iterations, jacobian_evaluations=jacobian_evaluations, **common)
 
 
-def _package(fit, problem, sigma, common):
+def _transform(x, problem):
+    """Reported values and d value / d fit coordinate (Y = sigma_1 e^-q, b = e^p, gamma = c Y)."""
+    layout = problem.layout
+    q, bending, gamma_ratio = problem.moduli(x)
+    young = problem.sigma_ref * math.exp(-q)
+    derivative = np.eye(layout.size)
+    values = np.array(x, dtype=float)
+    values[0] = young
+    derivative[0, 0] = -young
+    if layout.free_bending:
+        values[1] = bending
+        derivative[1, 1] = bending
+    if layout.free_gamma:
+        g = layout.moduli - 1
+        values[g] = gamma_ratio * young
+        derivative[g, 0] = -gamma_ratio * young
+        derivative[g, g] = young
+    return values, derivative, bending, gamma_ratio * young
+
+
+def _package(fit, problem, layout, common):
     message = _MESSAGES.get(fit.status, fit.message)
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
-    log_load, log_bending, centre, scale = problem._split(fit.x)
-    solution = problem._solve(log_load, log_bending)
-    if fit.status <= 0 or solution is None or np.all(fit.fun == FAILED_RESIDUAL):
+    values, derivative, bending, gamma = _transform(fit.x, problem)
+    q, _, gamma_ratio = problem.moduli(fit.x)
+    solutions = [problem.solve(i, q, bending, gamma_ratio) for i in range(layout.images)]
+    parts = [problem.image_distances(fit.x, i) for i in range(layout.images)]
+    if fit.status <= 0 or any(s is None for s in solutions) or any(p is None for p in parts):
         reason = message if fit.status <= 0 else "the solver failed at the fitted moduli"
-        return _failure(f"the shape fit did not converge: {reason}", **counters, **common)
-    covariance_fit, rank, condition = _uncertainty(fit.jac, fit.fun, fit.x.size)
-    young = sigma * math.exp(-log_load)
-    values = [young] + ([math.exp(log_bending)] if problem.shell else []) + [centre[0], centre[1], scale]
-    # d value / d fit coordinate: Y = sigma exp(-q0), b = exp(q1), geometry as is
-    derivative = np.array([-young] + ([values[1]] if problem.shell else []) + [1.0, 1.0, 1.0])
-    covariance = covariance_fit * np.outer(derivative, derivative)
+        return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
+    residuals = tuple(part[0] for part in parts)
+    covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size)
+    covariance = derivative @ covariance_fit @ derivative.T
     stderr = np.sqrt(np.diag(covariance))
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = covariance / np.outer(stderr, stderr)
-    warnings = () if rank == fit.x.size else ((f"the Jacobian is rank deficient ({rank} of {fit.x.size}): "
-                                               "some parameters are not determined"),)
-    return ShapeFit(success=True, message=message, values=np.array(values), stderr=stderr,
-                    covariance=covariance, correlation=correlation, rank=rank, condition_number=condition,
-                    residual_rms_px=float(np.sqrt(np.mean(fit.fun**2))), solution=solution,
-                    residuals=np.array(fit.fun), warnings=warnings, **counters, **common)
+    outlines = tuple(problem.images[i].outline(solutions[i], *problem.placement(fit.x, i))
+                     for i in range(layout.images))
+    everything = np.concatenate(residuals)
+    return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
+                    correlation=correlation, rank=rank, condition_number=condition,
+                    residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, bending=bending,
+                    solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
+                    warnings=_identifiability(values, stderr, rank, condition, layout), **counters, **common)
+
+
+def _identifiability(values, stderr, rank, condition, layout):
+    """Plain warnings for parameters the data do not determine, with what would fix it."""
+    remedy = ("give gamma if it is known (--gamma), or fit several images of the same capsule at different "
+              "sigma jointly (one --sigma per image)") if layout.free_gamma else \
+        "more images of the same capsule, fitted jointly, or a sharper image of the rim"
+    notes = []
+    if rank < layout.size:
+        notes.append(f"the Jacobian is rank deficient ({rank} of {layout.size}): some parameters are not "
+                     f"determined; {remedy}")
+    elif condition > NEAR_SINGULAR:
+        notes.append(f"the Jacobian is near-singular (condition number {condition:.2g}): the parameters are "
+                     f"strongly correlated; {remedy}")
+    labels = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
+    for index, name in enumerate(layout.names()[:layout.moduli]):
+        relative = stderr[index] / abs(values[index]) if values[index] != 0 else math.inf
+        if not relative <= UNDETERMINED:
+            notes.append(f"{labels[name]} is not determined by the data (relative standard error "
+                         f"{relative:.0%} > {UNDETERMINED:.0%}); {remedy}")
+    return tuple(notes)

@@ -1,0 +1,170 @@
+"""The solver's outline placed in an image, and its orthogonal distances to extracted points.
+
+`ImageModel` holds one image's extracted outline and maps a solved shape (half
+profile r(z) in units of R0) into the image, with x right, y down,
+
+    x = axis_x + R0px (u cos t + z sin t),   y = interface_y + R0px (u sin t - z cos t),
+
+u = +-r for the two halves and t the interface tilt, densely resampled (a fixed
+number of points per piece along the rest arc length, so that the polyline moves
+smoothly with the parameters). Residuals are the signed orthogonal distances (px,
+positive outside the model) from every extracted point to that polyline. The
+derivatives with respect to the geometric parameters are analytic
+(-n . dm/dp with n the model normal at the nearest point).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["ImageModel", "signed_distances"]
+
+#: model points per px of rest arc length (R0px pi per half profile)
+POINTS_PER_PX = 4.0
+#: solves kept per image (keyed by the dimensionless moduli) before the cache is emptied
+CACHE_SIZE = 32
+
+
+def _resample(solution, counts):
+    """Half profile (r, z) in units of R0, ``counts[i]`` points on piece i (pieces split at kinks)."""
+    from scipy.interpolate import CubicSpline
+
+    contour = solution.contour
+    radius = float(solution.parameters.radius)
+    s, r, z = contour.s0 / radius, contour.r / radius, contour.z / radius
+    breaks = np.flatnonzero(np.diff(s) <= 0) + 1
+    pieces = [index for index in np.split(np.arange(s.size), breaks) if index.size >= 2]
+    if len(pieces) != len(counts):
+        return None, None
+    rs, zs = [], []
+    for index, count in zip(pieces, counts):
+        fine = np.linspace(s[index[0]], s[index[-1]], count)
+        rs.append(CubicSpline(s[index], r[index])(fine))
+        zs.append(CubicSpline(s[index], z[index])(fine))
+    return np.maximum(np.concatenate(rs), 0.0), np.concatenate(zs)
+
+
+def _piece_counts(solution, rest_radius_px):
+    """Points per kink-free piece of the half profile: POINTS_PER_PX per px of rest arc length."""
+    s0 = solution.contour.s0 / float(solution.parameters.radius)
+    breaks = np.flatnonzero(np.diff(s0) <= 0) + 1
+    pieces = [piece for piece in np.split(s0, breaks) if piece.size >= 2]
+    return [max(math.ceil(POINTS_PER_PX * rest_radius_px * (piece[-1] - piece[0])), 8) for piece in pieces]
+
+
+def _outline(r, z, centre, scale, tilt):
+    """Closed outline (x, y) in px, counter-clockwise on screen."""
+    u = np.concatenate([r, -r[::-1]])
+    v = np.concatenate([z, z[::-1]])
+    cos_t, sin_t = math.cos(tilt), math.sin(tilt)
+    du, dv = u * cos_t + v * sin_t, u * sin_t - v * cos_t
+    keep = np.concatenate([[True], np.hypot(np.diff(du), np.diff(dv)) > 1e-12])
+    return centre[0] + scale * du[keep], centre[1] + scale * dv[keep]
+
+
+def signed_distances(points_x, points_y, model_x, model_y):
+    """Signed distances (px) of points to a closed polyline, the unit normals and the foot points.
+
+    The nearest vertex is found with a k-d tree; the point is then projected on the
+    two segments that meet there and the nearer projection kept. The sign is
+    positive on the outer side of a counter-clockwise (on screen) outline.
+
+    Returns
+    -------
+    signed, normal_x, normal_y, foot_x, foot_y : ndarray of shape (N,)
+    """
+    from scipy.spatial import cKDTree
+
+    count = model_x.size
+    _, nearest = cKDTree(np.column_stack([model_x, model_y])).query(np.column_stack([points_x, points_y]))
+    best = None
+    for first in (nearest - 1, nearest):
+        a, b = first % count, (first + 1) % count
+        ax, ay = model_x[a], model_y[a]
+        tx, ty = model_x[b] - ax, model_y[b] - ay
+        length2 = np.maximum(tx * tx + ty * ty, 1e-300)
+        t = np.clip(((points_x - ax) * tx + (points_y - ay) * ty) / length2, 0.0, 1.0)
+        foot_x, foot_y = ax + t * tx, ay + t * ty
+        length = np.sqrt(length2)
+        # counter-clockwise on screen with y down: the outward normal is (ty, -tx) / |t|
+        nx, ny = ty / length, -tx / length
+        signed = (points_x - foot_x) * nx + (points_y - foot_y) * ny
+        gap = np.hypot(points_x - foot_x, points_y - foot_y)
+        candidate = (gap, signed, nx, ny, foot_x, foot_y)
+        if best is None:
+            best = candidate
+        else:
+            better = gap < best[0]
+            best = tuple(np.where(better, c, o) for c, o in zip(candidate, best))
+    return best[1:]
+
+
+class ImageModel:
+    """One image's extracted outline and the solves of its model shape (warm-started, cached).
+
+    Parameters
+    ----------
+    contour_result : ContourResult
+        The extraction: outline points (px) and interface tilt.
+    model : {'shell', 'membrane'}
+    poisson : float
+    settings : SolverSettings or None
+    """
+
+    def __init__(self, contour_result, model, poisson, settings):
+        self.points_x = np.asarray(contour_result.outline_x, dtype=float)
+        self.points_y = np.asarray(contour_result.outline_y, dtype=float)
+        self.tilt = float(contour_result.interface_tilt)
+        self.rest_radius_px = float(contour_result.profile.rest_radius)
+        self.model, self.poisson, self.settings = model, poisson, settings
+        self.counts = None
+        self.last = None  # last converged solve: the warm start for the next
+        self.cache = {}
+
+    @property
+    def size(self) -> int:
+        return self.points_x.size
+
+    def solve(self, load, gamma, bending, cold=False):
+        """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None."""
+        from capsule_elastometry.parameters import ShapeParameters
+        from capsule_elastometry.solver import solve_shape
+
+        key = (load, gamma, bending)
+        if key in self.cache and not cold:
+            return self.cache[key]
+        parameters = ShapeParameters(model=self.model, sigma=load, gamma=gamma, young=1.0,
+                                     bending=bending if self.model == "shell" else 0.0,
+                                     poisson=self.poisson, radius=1.0)
+        solution = solve_shape(parameters, self.settings, start=None if cold else self.last)
+        if not solution.success or solution.contour is None:
+            solution = None
+        else:
+            self.last = solution
+            if self.counts is None:
+                self.counts = _piece_counts(solution, self.rest_radius_px)
+        if len(self.cache) >= CACHE_SIZE:
+            self.cache.clear()
+        self.cache[key] = solution
+        return solution
+
+    def outline(self, solution, centre, scale):
+        """Model outline (x, y) in px for a solution placed at ``centre`` with R0 = ``scale`` px, or None."""
+        r, z = _resample(solution, self.counts)
+        if r is None:
+            return None
+        return _outline(r, z, centre, scale, self.tilt)
+
+    def distances(self, solution, centre, scale):
+        """`signed_distances` of the extracted points to the placed model, or None (kinks changed)."""
+        placed = self.outline(solution, centre, scale)
+        if placed is None or scale <= 0:
+            return None
+        return signed_distances(self.points_x, self.points_y, *placed)
+
+    def geometric_columns(self, distances, centre, scale):
+        """Derivatives of the signed distances by axis_x, interface_y and R0px (the model moves by dm: -n . dm)."""
+        _, nx, ny, foot_x, foot_y = distances
+        return [-nx, -ny, -(nx * (foot_x - centre[0]) + ny * (foot_y - centre[1])) / scale]
