@@ -1,0 +1,147 @@
+"""Many images through the pipeline: in parallel on any `concurrent.futures` executor, stored as they finish.
+
+`run_batch` submits every `FitTask` to the executor it is given (a
+ProcessPoolExecutor on a workstation; a dask ``Client.get_executor()`` on a
+cluster), appends each result to the HDF5 store the moment it arrives (so an
+interrupted batch keeps what it finished), reports progress through a callback,
+and returns the results in input order. Each image is fitted on its own, from
+its own stage-1 start, so the results do not depend on the number of workers or
+the order of completion. `run_joint` then fits the successful images together
+with shared moduli.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import as_completed
+
+from capsule_elastometry.fitting.pipeline import FitTask, TaskResult, extract, run_task, task_key, TaskError
+
+__all__ = ["run_batch", "run_joint", "store_entry"]
+
+
+def store_entry(result: TaskResult) -> dict:
+    """The `FitStore` entry of a task result."""
+    return {"name": result.path, "key": result.key, "status": result.status, "record": result.record,
+            "arrays": result.arrays}
+
+
+def _resumed(task, key, stored):
+    entry = stored[key]
+    return TaskResult(task.path, entry["status"], entry["record"].get("message", ""), entry["record"],
+                      key=key)
+
+
+def run_batch(tasks, executor=None, store=None, resume=False, on_result=None) -> list[TaskResult]:
+    """Run every task; store and report each result as it arrives.
+
+    Parameters
+    ----------
+    tasks : sequence of FitTask
+    executor : concurrent.futures.Executor, optional
+        Runs `run_task` (which must be importable in its workers); None: one by
+        one in this process.
+    store : FitStore, optional
+        Each result is appended (atomically) as soon as it arrives.
+    resume : bool
+        With a store, tasks whose key the store has completed are not run again;
+        their stored records are returned instead.
+    on_result : callable, optional
+        Called with each TaskResult as it arrives (progress, logging).
+
+    Returns
+    -------
+    list of TaskResult
+        In the order of ``tasks``.
+    """
+    tasks = list(tasks)
+    results = [None] * len(tasks)
+    pending = list(range(len(tasks)))
+    if resume and store is not None:
+        pending = _skip_completed(tasks, store, results, on_result)
+
+    def arrived(index, result):
+        results[index] = result
+        if store is not None:
+            store.append(store_entry(result))
+        if on_result is not None:
+            on_result(result)
+
+    if executor is None:
+        for index in pending:
+            arrived(index, run_task(tasks[index]))
+    else:
+        futures = {executor.submit(run_task, tasks[index]): index for index in pending}
+        for future in as_completed(futures):
+            arrived(futures[future], future.result())
+    return results
+
+
+def _skip_completed(tasks, store, results, on_result):
+    from capsule_elastometry.fitting.fit_store import read_fit_store
+
+    done = store.completed()
+    if not done:
+        return list(range(len(tasks)))
+    stored = {entry["key"]: entry for entry in read_fit_store(store.path)["entries"]}
+    pending = []
+    for index, task in enumerate(tasks):
+        key = task_key(task)
+        if key in done:
+            results[index] = _resumed(task, key, stored)
+            if on_result is not None:
+                on_result(results[index])
+        else:
+            pending.append(index)
+    return pending
+
+
+def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson=0.5, pixel_size=None):
+    """Fit the successfully extracted images of one capsule jointly with shared moduli.
+
+    Parameters
+    ----------
+    tasks : sequence of FitTask
+        Their ``sigma`` differ from image to image.
+    results : sequence of TaskResult
+        The per-image results (their contours are reused; resumed ones are extracted again).
+    gamma, model, thickness, poisson, pixel_size
+        As for the single fits; model 'auto' is a shell unless any image's rim is
+        not resolved.
+
+    Returns
+    -------
+    TaskResult
+        Path 'joint', record from `report.joint_record`.
+    """
+    from capsule_elastometry.fitting.pipeline import choose_model
+    from capsule_elastometry.fitting.report import FitContext, joint_record
+    from capsule_elastometry.fitting.shape_fit import fit_joint
+
+    used = [(task, result) for task, result in zip(tasks, results) if result.status == "ok"]
+    if len(used) < 2:
+        return _joint_failure(f"a joint fit needs at least two fitted images, got {len(used)}")
+    contours = []
+    for task, result in used:
+        contours.append(result.contour if result.contour is not None else extract(task))
+    notes = []
+    if model == "auto":
+        chosen = [choose_model(task, contour) for (task, _), contour in zip(used, contours)]
+        model = "membrane" if any(m == "membrane" for m, _ in chosen) else "shell"
+        notes = sorted({note for _, n in chosen for note in n})
+    bending = None
+    if thickness is not None:
+        radius_px = contours[0].profile.rest_radius
+        bending = (thickness / (pixel_size or 1.0) / radius_px) ** 2 / (12.0 * (1.0 - poisson**2))
+    fit = fit_joint(contours, [task.sigma for task, _ in used], gamma=gamma, model=model, poisson=poisson,
+                    bending=bending)
+    resolved = all(bool(c.profile.edge_resolved) for c in contours)
+    record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
+                                          notes=tuple(notes)), [task.path for task, _ in used])
+    status = "ok" if fit.success else "not_converged"
+    return TaskResult("joint", status, fit.message, record, key="joint:" + ":".join(r.key for _, r in used))
+
+
+def _joint_failure(message):
+    record = {"kind": "joint", "stage": "joint", "converged": False, "status": "failed", "message": message,
+              "warnings": []}
+    return TaskResult("joint", "failed", message, record, key="joint:none")

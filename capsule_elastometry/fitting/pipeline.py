@@ -1,0 +1,273 @@
+"""One image through the whole elastometry pipeline: load, extract, estimate, fit, record.
+
+`FitTask` says what to do with one image; `run_task` does it and returns a
+`TaskResult` of plain data (a record for JSON, arrays for HDF5, the status), so
+that it can run in another process and travel back by pickling. Bad input and
+images without a usable contour become a 'failed' result with the reason, a
+fit that does not converge a 'not_converged' one; `run_task` raises only on
+programming errors.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+__all__ = ["FitTask", "TaskResult", "run_task", "task_key", "CONTOUR_SUFFIXES"]
+
+CONTOUR_SUFFIXES = (".csv", ".txt")
+MODELS = ("shell", "membrane", "auto")
+STAGES = ("contour", "estimate", "full")
+
+
+@dataclass(frozen=True)
+class FitTask:
+    """One image and the options of its fit.
+
+    Attributes
+    ----------
+    path : str
+        Image (PNG/TIFF/JPEG) or contour file (CSV).
+    sigma : float
+        Interface tension, N/m.
+    gamma : float or None
+        Capsule-liquid tension, N/m; None: fitted.
+    model : {'shell', 'membrane', 'auto'}
+        'auto': shell, or membrane when the rim is not resolved.
+    stage : {'contour', 'estimate', 'full'}
+    thickness : float or None
+        Shell thickness (m with a pixel size, else px): fixes E_B / (Y_2D R0^2).
+    poisson : float
+    pixel_size : float or None
+        m per px.
+    roi : tuple (x, y, width, height) or None
+    plot : str or None
+        PNG to write the fit overlay to.
+    """
+
+    path: str
+    sigma: float
+    gamma: float | None = None
+    model: str = "auto"
+    stage: str = "full"
+    thickness: float | None = None
+    poisson: float = 0.5
+    pixel_size: float | None = None
+    roi: tuple | None = None
+    plot: str | None = None
+
+    def settings(self) -> dict:
+        """The options that change the result (the resume key hashes these with the file)."""
+        options = asdict(self)
+        options.pop("path")
+        options.pop("plot")
+        return options
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    """What `run_task` returns: status 'ok', 'not_converged' or 'failed', record and arrays."""
+
+    path: str
+    status: str
+    message: str
+    record: dict
+    arrays: dict = field(default_factory=dict)
+    key: str = ""
+    contour: object = None  # the ContourResult, for a joint fit afterwards
+
+
+class TaskError(ValueError):
+    """Bad input of one task: the image fails with this message."""
+
+
+def task_key(task: FitTask) -> str:
+    """Resume key: SHA-256 of the input file's bytes and of the options that change the result."""
+    from capsule_elastometry.fitting.fit_store import file_hash
+
+    try:
+        content = file_hash(task.path)
+    except OSError:
+        content = "unreadable"
+    options = json.dumps(task.settings(), sort_keys=True)
+    return hashlib.sha256(f"{content}\n{options}".encode()).hexdigest()
+
+
+def run_task(task: FitTask) -> TaskResult:
+    """Run one image through extraction, stage-1 estimates and (``stage='full'``) the shape fit.
+
+    Parameters
+    ----------
+    task : FitTask
+
+    Returns
+    -------
+    TaskResult
+        Never raises for bad input or a bad image: those are 'failed' results.
+    """
+    key = task_key(task)
+    try:
+        return _run(task, key)
+    except TaskError as error:
+        return _failed(task, key, str(error))
+
+
+def _failed(task, key, message, contour=None):
+    record = {"kind": "image", "source": task.path, "stage": task.stage, "converged": False, "status": "failed",
+              "message": message, "warnings": []}
+    return TaskResult(task.path, "failed", message, record, key=key, contour=contour)
+
+
+def _validate(task):
+    if not (isinstance(task.sigma, (int, float)) and math.isfinite(task.sigma) and task.sigma > 0) \
+            and task.stage != "contour":
+        raise TaskError(f"sigma must be a positive finite number of N/m, got {task.sigma!r}")
+    if task.gamma is not None and not (math.isfinite(task.gamma) and task.gamma >= 0):
+        raise TaskError(f"gamma must be a finite number >= 0 of N/m, got {task.gamma!r}")
+    if task.model not in MODELS or task.stage not in STAGES:
+        raise TaskError(f"model must be one of {MODELS} and stage one of {STAGES}")
+    if task.thickness is not None:
+        if not (math.isfinite(task.thickness) and task.thickness > 0):
+            raise TaskError(f"thickness must be a positive number, got {task.thickness!r}")
+        if task.model == "membrane":
+            raise TaskError("a thickness applies to shells, not to the membrane model")
+    if task.pixel_size is not None and not (math.isfinite(task.pixel_size) and task.pixel_size > 0):
+        raise TaskError(f"pixel size must be a positive number of m, got {task.pixel_size!r}")
+
+
+def extract(task: FitTask):
+    """The ContourResult of the task's image or contour file (TaskError on bad input)."""
+    from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
+
+    if not os.path.isfile(task.path):
+        raise TaskError(f"{task.path}: no such file")
+    try:
+        if os.path.splitext(task.path)[1].lower() in CONTOUR_SUFFIXES:
+            if task.roi is not None:
+                raise TaskError("a region of interest applies to images, not to contour files")
+            return read_contour_file(task.path)
+        return extract_contour(task.path, roi=task.roi)
+    except ImageError as error:
+        raise TaskError(str(error)) from None
+    except ValueError as error:
+        raise TaskError(str(error).replace("`roi`", "region of interest")) from None
+
+
+def _estimate(task, contour):
+    from capsule_elastometry.fitting.estimates import estimate_moduli
+
+    try:
+        return estimate_moduli(contour, task.sigma, gamma=task.gamma, thickness=task.thickness,
+                               poisson=task.poisson, pixel_size=task.pixel_size)
+    except ValueError as error:
+        raise TaskError(str(error).replace("`", "")) from None
+
+
+def _run(task, key):
+    _validate(task)
+    contour = extract(task)
+    if not contour.success:
+        return _failed(task, key, f"no usable contour: {contour.message}", contour)
+    arrays = {"contour/x": contour.outline_x, "contour/y": contour.outline_y}
+    if task.stage == "contour":
+        record = dict(contour.record(task.pixel_size), kind="image", stage="contour", source=task.path)
+        return TaskResult(task.path, "ok", contour.message, record, arrays, key, contour)
+    estimate = _estimate(task, contour)
+    if not estimate.success:
+        return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)
+    if task.stage == "estimate":
+        record = dict(estimate.record(), kind="image", source=task.path)
+        return TaskResult(task.path, "ok", estimate.message, record, arrays, key, contour)
+    return _full(task, key, contour, estimate, arrays)
+
+
+def choose_model(task, contour):
+    """(model, notes): 'auto' is a shell unless the rim is not resolved, then a membrane, saying so."""
+    resolved = bool(getattr(contour.profile, "edge_resolved", False))
+    if task.model != "auto":
+        notes = [] if resolved or task.model == "membrane" else [
+            "the rim is not resolved (edge radius below ~2 px): E_B is only bounded from above"]
+        return task.model, notes
+    if resolved:
+        return "shell", []
+    return "membrane", ["model auto: the rim is not resolved (edge radius below ~2 px), so the capsule is "
+                        "fitted as a membrane; E_B is reported as an upper bound from the rim curvature"]
+
+
+def _fixed_bending(task, contour):
+    """E_B / (Y_2D R0^2) from a given thickness, eq. eb: (H / R0)^2 / (12 (1 - nu^2)); else None."""
+    if task.thickness is None:
+        return None
+    thickness_px = task.thickness / (task.pixel_size or 1.0)
+    return (thickness_px / contour.profile.rest_radius) ** 2 / (12.0 * (1.0 - task.poisson**2))
+
+
+def _full(task, key, contour, estimate, arrays):
+    from capsule_elastometry.fitting.report import FitContext, fit_record
+    from capsule_elastometry.fitting.shape_fit import fit_shape
+
+    model, notes = choose_model(task, contour)
+    if task.thickness is not None and model == "membrane":
+        raise TaskError("a thickness needs a resolved rim (a shell), but the rim is not resolved")
+    start = _start(estimate, task, model)
+    fit = fit_shape(contour, task.sigma, task.gamma, model=model, start=start, poisson=task.poisson,
+                    bending=_fixed_bending(task, contour))
+    bound = estimate.bending_modulus
+    context = FitContext(pixel_size=task.pixel_size, poisson=task.poisson,
+                         rim_resolved=bool(contour.profile.edge_resolved),
+                         bending_bound=bound.value if bound is not None and bound.bound == "upper" else None,
+                         notes=tuple(contour.warnings) + tuple(notes))
+    record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
+    if not fit.success:
+        return TaskResult(task.path, "not_converged", fit.message, record, arrays, key, contour)
+    arrays.update(_fit_arrays(fit))
+    if task.plot:
+        _plot(task, contour, fit, record)
+    return TaskResult(task.path, "ok", fit.message, record, arrays, key, contour)
+
+
+def _start(estimate, task, model):
+    """Starting moduli from stage 1 when gamma is given; None lets the fit scan gamma itself."""
+    if task.gamma is None:
+        return None
+    young = estimate.young_modulus.value if estimate.young_modulus else math.nan
+    if not (math.isfinite(young) and young > 0):
+        return None
+    bending = math.nan
+    if estimate.bending_modulus is not None and estimate.bending_modulus.value:
+        bending = estimate.bending_modulus.value
+        if task.pixel_size is not None:  # N m -> E_B / (Y R0^2)
+            bending /= young * (estimate.rest_radius**2)
+    if not (math.isfinite(bending) and bending > 0):
+        bending = 1e-3
+    return (young, min(bending, 0.1)) if model == "shell" else (young, 1e-3)
+
+
+def _fit_arrays(fit):
+    """The fitted outline, residuals, covariance and the dimensionless fitted shape, for HDF5."""
+    model_x, model_y = fit.model_outlines[0]
+    contour = fit.solutions[0].contour
+    return {"model/x": model_x, "model/y": model_y, "residuals": fit.residuals[0],
+            "covariance": fit.covariance, "values": fit.values, "stderr": fit.stderr,
+            "shape/s0": contour.s0, "shape/r": contour.r, "shape/z": contour.z, "shape/psi": contour.psi}
+
+
+def _plot(task, contour, fit, record):
+    from capsule_elastometry.fitting.fit_plot import plot_fit
+
+    model_x, model_y = fit.model_outlines[0]
+    axis_x, interface_y = fit.value("axis_x"), fit.value("interface_y")
+    scale = fit.value("rest_radius")
+    reach = fit.solutions[0].contact_radius * scale
+    tilt = contour.interface_tilt
+    rims = [(axis_x + side * reach * math.cos(tilt), interface_y + side * reach * math.sin(tilt)) for side in (-1, 1)]
+    image = None if contour.source != "image" else task.path
+    title = (f"{os.path.basename(task.path)}: Y_2D = {record['young_modulus']['value']:.4g} N/m, "
+             f"residual RMS {record['residual_rms_px']:.3f} px")
+    plot_fit(task.plot, contour.outline_x, contour.outline_y, model_x, model_y, fit.residuals[0], image=image,
+             rim_points=rims, interface=(axis_x, interface_y, tilt), title=title, rest_radius_px=scale)

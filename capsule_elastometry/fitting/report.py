@@ -1,0 +1,271 @@
+"""Plain records (the JSON keys of `capsule-fit --stage full`) and the terminal table of a shape fit.
+
+Units: tensions in N/m (the unit of the given sigma). Lengths in px, or in m
+with a pixel size; E_B then in N m, and without one as the dimensionless
+E_B / (Y_2D R0^2). Standard errors of derived values (E_B in N m, thickness H,
+Y_3D = Y_2D / H, the Foppl-von Karman number Y_2D R0^2 / E_B) are propagated
+through the fit's full covariance, so the correlation of Y_2D, E_B and R0 counts.
+A fit that did not converge has null values: its numbers are never reported.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["FitContext", "fit_record", "joint_record", "format_fit"]
+
+TENSION_UNIT = "N/m"
+_GEOMETRY = ("axis_x", "interface_y", "rest_radius")
+
+
+@dataclass(frozen=True)
+class FitContext:
+    """What the record needs besides the fit: units, fixed values and how the model was chosen.
+
+    Attributes
+    ----------
+    pixel_size : float or None
+        m per px.
+    poisson : float
+    rim_resolved : bool
+        Whether the extracted rim curvature is resolved (edge radius >= ~2 px).
+    bending_bound : float or None
+        Stage-1 upper bound of E_B (in the reported unit) when the rim is not resolved.
+    notes : tuple of str
+        Warnings from the pipeline (model choice, extraction) put before the fit's own.
+    """
+
+    pixel_size: float | None = None
+    poisson: float = 0.5
+    rim_resolved: bool = True
+    bending_bound: float | None = None
+    notes: tuple = ()
+
+    @property
+    def length_unit(self) -> str:
+        return "px" if self.pixel_size is None else "m"
+
+    @property
+    def scale(self) -> float:
+        return 1.0 if self.pixel_size is None else float(self.pixel_size)
+
+
+def _finite(value):
+    return float(value) if value is not None and math.isfinite(float(value)) else None
+
+
+def _quantity(value, stderr, unit, fitted, **extra):
+    return {"value": _finite(value), "stderr": _finite(stderr), "unit": unit, "fitted": bool(fitted), **extra}
+
+
+def _propagate(function, values, covariance):
+    """(f(values), its standard error) by central differences of f through the covariance."""
+    centre = function(values)
+    gradient = np.zeros(values.size)
+    for index in range(values.size):
+        step = 1e-6 * max(abs(values[index]), 1e-12)
+        up, down = values.copy(), values.copy()
+        up[index] += step
+        down[index] -= step
+        gradient[index] = (function(up) - function(down)) / (2 * step)
+    variance = float(gradient @ covariance @ gradient)
+    return centre, math.sqrt(variance) if variance >= 0 else math.nan
+
+
+class _Parameters:
+    """Named view of a fit's values and covariance, extended by the fixed moduli."""
+
+    def __init__(self, fit, image):
+        suffix = "" if len(fit.sigmas) == 1 else f"[{image}]"
+        names = list(fit.names)
+        self.values = np.array(fit.values, dtype=float)
+        self.covariance = np.array(fit.covariance, dtype=float)
+        self.index = {name: names.index(name) for name in names if not name.endswith("]")}
+        for name in _GEOMETRY:
+            self.index[name] = names.index(name + suffix)
+        for name, fixed in (("bending_modulus", fit.bending), ("surface_tension", fit.gamma)):
+            if name not in self.index:
+                self._append_fixed(name, fixed)
+
+    def _append_fixed(self, name, value):
+        self.index[name] = self.values.size
+        self.values = np.append(self.values, value)
+        grown = np.zeros((self.values.size,) * 2)
+        grown[:-1, :-1] = self.covariance
+        self.covariance = grown
+
+    def derived(self, function):
+        """(value, stderr) of ``function(get)`` where get(name) reads a parameter."""
+        return _propagate(lambda v: function(lambda name: v[self.index[name]]), self.values, self.covariance)
+
+
+def _moduli(fit, parameters, context):
+    """young_modulus, bending_modulus, surface_tension and the derived values as records."""
+    scale, metric = context.scale, context.pixel_size is not None
+    radius = (lambda get: get("rest_radius") * scale)
+    record = {"young_modulus": _quantity(fit.young_modulus, fit.error("young_modulus"), TENSION_UNIT, True),
+              "surface_tension": (_quantity(fit.gamma, fit.error("surface_tension"), TENSION_UNIT, True)
+                                  if fit.fitted("surface_tension") else
+                                  _quantity(fit.gamma, None, TENSION_UNIT, False, method="given"))}
+    derived = {"thickness": None, "young_modulus_3d": None, "foppl_von_karman_number": None}
+    if fit.model == "membrane":
+        bound = context.bending_bound
+        record["bending_modulus"] = _quantity(bound, None, "N m" if metric else "E_B/(Y_2D R0^2)", False,
+                                              bound="upper" if bound is not None else None,
+                                              method="membrane model (E_B = 0)" if bound is None else
+                                              "rim curvature not resolved: upper bound from stage 1")
+        return record, derived
+    if metric:
+        bending = parameters.derived(lambda get: get("bending_modulus") * get("young_modulus") * radius(get) ** 2)
+        unit = "N m"
+    else:
+        bending = (fit.bending, fit.error("bending_modulus") if fit.fitted("bending_modulus") else None)
+        unit = "E_B/(Y_2D R0^2)"
+    extra = {"method": "given thickness"} if not fit.fitted("bending_modulus") else {}
+    if not context.rim_resolved:
+        extra = {"bound": "upper", "upper_bound": _finite(bending[0] + 2 * (bending[1] or 0))}
+    record["bending_modulus"] = _quantity(*bending, unit, fit.fitted("bending_modulus"), **extra)
+    factor = 12.0 * (1.0 - context.poisson**2)
+    thickness = parameters.derived(lambda get: radius(get) * math.sqrt(factor * get("bending_modulus")))
+    derived["thickness"] = _quantity(*thickness, context.length_unit, False, method="eq. eb")
+    if metric:
+        young_3d = parameters.derived(lambda get: get("young_modulus") /
+                                      (radius(get) * math.sqrt(factor * get("bending_modulus"))))
+        derived["young_modulus_3d"] = _quantity(*young_3d, "Pa", False, method="Y_2D / H")
+    fvk = parameters.derived(lambda get: 1.0 / get("bending_modulus"))
+    derived["foppl_von_karman_number"] = _quantity(*fvk, "", False, method="Y_2D R0^2 / E_B")
+    return record, derived
+
+
+def _shape(fit, parameters, image, context):
+    """Fitted geometry of image ``image`` (model values) in the length unit."""
+    scale = context.scale
+    solution = fit.solutions[image]
+    radius_px = parameters.values[parameters.index["rest_radius"]]
+    kappa = solution.edge_curvature
+    residuals = fit.residuals[image]
+    return {"rest_radius": _quantity(radius_px * scale, fit.stderr[parameters.index["rest_radius"]] * scale,
+                                     context.length_unit, True),
+            "height": _finite(solution.height * radius_px * scale),
+            "contact_radius": _finite(solution.contact_radius * radius_px * scale),
+            "edge_curvature": None if kappa is None else _finite(kappa / (radius_px * scale)),
+            "axis_x": _finite(parameters.values[parameters.index["axis_x"]] * scale),
+            "interface_y": _finite(parameters.values[parameters.index["interface_y"]] * scale),
+            "residual_rms_px": _finite(np.sqrt(np.mean(residuals**2)))}
+
+
+def _empty(model, stage, message, warnings, units):
+    nothing = {"value": None, "stderr": None, "unit": None, "fitted": False}
+    return {"kind": "image", "stage": stage, "model": model, "converged": False, "message": message,
+            "warnings": list(warnings), "units": units,
+            "young_modulus": dict(nothing, unit=TENSION_UNIT), "bending_modulus": dict(nothing),
+            "surface_tension": dict(nothing, unit=TENSION_UNIT), "rest_radius": None, "height": None,
+            "contact_radius": None, "edge_curvature": None, "residual_rms_px": None}
+
+
+def _fit_details(fit):
+    moduli = [name for name in fit.names if name in ("young_modulus", "bending_modulus", "surface_tension")]
+    count = len(moduli)
+    return {"parameters": list(fit.names), "parameter_units": list(fit.units),
+            "correlation": [[_finite(c) for c in row] for row in fit.correlation[:count, :count]],
+            "correlation_names": moduli, "rank": fit.rank, "condition_number": _finite(fit.condition_number),
+            "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations}
+
+
+def fit_record(fit, context: FitContext, image: int = 0) -> dict:
+    """The JSON record of one image from a shape fit.
+
+    Parameters
+    ----------
+    fit : ShapeFit
+    context : FitContext
+    image : int
+        Which image of a joint fit (0 for a single one).
+
+    Returns
+    -------
+    dict
+        Keys young_modulus, bending_modulus, surface_tension (each value, stderr,
+        unit, fitted), rest_radius, height, contact_radius, edge_curvature,
+        residual_rms_px, converged, message, warnings, model, stage, derived,
+        fit (parameters, correlation of the moduli, rank, condition number,
+        iterations) and units.
+    """
+    warnings = list(context.notes) + list(fit.warnings)
+    if not fit.success:
+        return _empty(fit.model, "full", fit.message, warnings, context.length_unit)
+    parameters = _Parameters(fit, image)
+    moduli, derived = _moduli(fit, parameters, context)
+    record = {"kind": "image", "stage": "full", "model": fit.model, "converged": True, "message": fit.message,
+              "warnings": warnings, "units": context.length_unit, "sigma": fit.sigmas[image], **moduli,
+              **_shape(fit, parameters, image, context), "derived": derived, "fit": _fit_details(fit)}
+    if len(fit.sigmas) == 1:
+        record["residual_rms_px"] = _finite(fit.residual_rms_px)
+    return record
+
+
+def joint_record(fit, context: FitContext, sources) -> dict:
+    """The JSON record of a joint fit: shared moduli, and per image its sigma, R0 and residual RMS."""
+    record = fit_record(fit, context, 0)
+    record["kind"] = "joint"
+    record["stage"] = "joint"
+    record["sources"] = list(sources)
+    if not fit.success:
+        return record
+    record["residual_rms_px"] = _finite(fit.residual_rms_px)
+    record["images"] = []
+    for image, source in enumerate(sources):
+        shape = _shape(fit, _Parameters(fit, image), image, context)
+        record["images"].append({"source": source, "sigma": fit.sigmas[image], **shape})
+    for key in ("rest_radius", "height", "contact_radius", "edge_curvature", "axis_x", "interface_y"):
+        record.pop(key, None)
+    record["rest_radius"] = record["images"][0]["rest_radius"]
+    record["height"] = record["contact_radius"] = record["edge_curvature"] = None
+    return record
+
+
+def _number(quantity):
+    if quantity is None or quantity.get("value") is None:
+        return "n/a"
+    text = f"{quantity['value']:.5g}"
+    if quantity.get("stderr") is not None:
+        text += f" +- {quantity['stderr']:.2g}"
+    if quantity.get("unit"):
+        text += f" {quantity['unit']}"
+    if quantity.get("bound") == "upper":
+        text += " (upper bound)"
+    if quantity.get("method") == "given":
+        text += " (given)"
+    return text
+
+
+def format_fit(record) -> str:
+    """Readable terminal table of a full-fit (or joint) record: values +- errors with units, and warnings."""
+    title = record.get("source") or ", ".join(record.get("sources", []))
+    head = f"{'joint fit' if record['kind'] == 'joint' else 'shape fit'} ({record['model']}): {title}"
+    if not record["converged"]:
+        return "\n".join([head, f"  did not converge: {record['message']}"] +
+                         [f"  warning: {w}" for w in record["warnings"]])
+    lines = [head]
+    for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
+        lines.append(f"  {label:<24s} {_number(record[key])}")
+    for label, key in (("thickness H", "thickness"), ("Y_3D", "young_modulus_3d"),
+                       ("FvK number", "foppl_von_karman_number")):
+        if record["derived"].get(key) is not None:
+            lines.append(f"  {label:<24s} {_number(record['derived'][key])}")
+    lines.append(f"  {'rest radius R0':<24s} {_number(record['rest_radius'])}")
+    units = record["units"]
+    for label, key, unit in (("height", "height", units), ("contact radius", "contact_radius", units),
+                             ("edge curvature", "edge_curvature", f"1/{units}")):
+        if record.get(key) is not None:
+            lines.append(f"  {label:<24s} {record[key]:.5g} {unit}")
+    for image in record.get("images", []):
+        lines.append(f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
+                     f"residual RMS {image['residual_rms_px']:.3f} px")
+    lines.append(f"  {'residual RMS':<24s} {record['residual_rms_px']:.3f} px "
+                 f"({record['fit']['iterations']} evaluations, condition number {record['fit']['condition_number']:.3g})")
+    lines += [f"  warning: {warning}" for warning in record["warnings"]]
+    return "\n".join(lines)
