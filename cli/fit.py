@@ -1,41 +1,37 @@
-"""`capsule-fit`: elastic moduli from a side-view image of a capsule at a liquid interface.
+"""`capsule-fit`: elastic moduli from side-view images of capsules at a liquid interface.
 
-``--stage contour`` extracts the subpixel outline, the interface line, the
-symmetry axis and the geometry (issue 4); ``--stage estimate`` adds the
-closed-form and solver-table estimates of the moduli (issue 5, stage 1); the
-full least-squares fit (``--stage full``) is refused until it exists.
+Stages: ``contour`` (outline and geometry), ``estimate`` (closed-form and
+solver-table moduli) and ``full`` (least-squares shape fit, the default). Many
+images at once (files, folders, glob patterns, or a CSV manifest of image and
+sigma) run as a batch over ``--jobs`` processes; with one ``--sigma`` per image
+(or ``--joint``) the images are also fitted jointly with shared moduli.
 
-Exit codes: 0 success, 1 no usable contour in the image (no line, no capsule,
-several candidates, capsule cut by the border), 2 bad input (missing or
-unreadable file, not an image, empty or constant image, bad options, an
-output that cannot be written), 3 a stage that is not implemented yet.
+Exit codes: 0 success; 1 an image without a usable contour or a fit that did
+not converge (in a batch: any image that failed); 2 bad input (missing or
+unreadable file, not an image, bad options, an output that cannot be written).
 """
 
 from __future__ import annotations
 
+import csv
+import glob
 import math
 import os
-
 import sys
 
 import click
 
-from cli.common import InputError, OneLineErrors, OutputPath, write_output
+from cli.common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
 
-EXIT_NO_CONTOUR = 1
-EXIT_NOT_IMPLEMENTED = 3
 STAGES = ("contour", "estimate", "full")
-CONTOUR_SUFFIXES = (".csv", ".txt")
+MODELS = ("auto", "shell", "membrane")
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp", ".csv", ".txt")
 
 
-class NoContour(click.ClickException):
-    """The image holds no usable capsule contour: one line, exit code 1."""
+class Failed(click.ClickException):
+    """An image without a usable contour, a fit that did not converge, or a batch with failures: exit 1."""
 
-    exit_code = EXIT_NO_CONTOUR
-
-
-class NotImplementedStage(click.ClickException):
-    exit_code = EXIT_NOT_IMPLEMENTED
+    exit_code = EXIT_NOT_CONVERGED
 
 
 class Region(click.ParamType):
@@ -56,74 +52,256 @@ class Region(click.ParamType):
 
 
 @click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
-@click.argument("image", type=click.Path(dir_okay=True))
-@click.option("--stage", type=click.Choice(STAGES), default="full", show_default=True,
-              help="Stop after this stage: 'contour' (geometry), 'estimate' (closed-form moduli); 'full' is not "
-                   "implemented yet.")
-@click.option("--sigma", type=float, help="Interface tension, N/m (needed by --stage estimate).")
-@click.option("--gamma", type=float, help="Capsule-liquid surface tension, N/m, if known.")
-@click.option("--thickness", type=float, help="Shell thickness H (m with --pixel-size, else px).")
+@click.argument("inputs", nargs=-1, type=click.Path())
+@click.option("--sigma", multiple=True, type=float,
+              help="Interface tension, N/m: once for all images, or once per image (then also a joint fit).")
+@click.option("--manifest", type=click.Path(dir_okay=False), help="CSV of image,sigma rows (paths relative to it).")
+@click.option("--gamma", type=float, help="Capsule-liquid surface tension, N/m, if known (else fitted).")
+@click.option("--thickness", type=float, help="Shell thickness H (m with --pixel-size, else px): fixes E_B.")
 @click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio.")
-@click.option("--pixel-size", type=float, help="Pixel size in m: report lengths in m instead of px.")
+@click.option("--model", type=click.Choice(MODELS), default="auto", show_default=True,
+              help="auto: shell, or membrane when the rim is not resolved.")
+@click.option("--stage", type=click.Choice(STAGES), default="full", show_default=True,
+              help="Stop after 'contour' (geometry) or 'estimate' (closed-form moduli); 'full' fits the shape.")
+@click.option("--pixel-size", type=float, help="Pixel size in m: lengths in m and E_B in N m instead of px.")
 @click.option("--roi", type=Region(), help="Region of interest x,y,width,height in px.")
-@click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the geometry as JSON ('-': stdout).")
+@click.option("--joint", is_flag=True, help="Also fit all images jointly with shared moduli (same capsule).")
+@click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the results as JSON ('-': stdout).")
+@click.option("--hdf5", "hdf5_path", type=OutputPath(suffixes=(".h5", ".hdf5")),
+              help="Append the results to this HDF5 store as they finish.")
+@click.option("--resume", is_flag=True, help="Skip images the --hdf5 store already holds (same file and options).")
 @click.option("--plot", "plot_path", type=OutputPath(suffixes=(".png",)),
-              help="Overlay of outline, interface line and axis on the image (PNG).")
-@click.option("--quiet", "-q", is_flag=True, help="No summary.")
-def main(image, stage, sigma, gamma, thickness, poisson, pixel_size, roi, json_path, plot_path, quiet):
-    """Extract a capsule's contour and geometry from IMAGE (PNG/TIFF/JPEG, or a CSV contour x,y or r,z).
+              help="PNG of the fit (several images: one file each, named after the image).")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Worker processes.")
+@click.option("--quiet", "-q", is_flag=True, help="No summary and no progress bar.")
+@click.pass_context
+def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, pixel_size, roi, joint, json_path,
+         hdf5_path, resume, plot_path, jobs, quiet):
+    """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
-    Example: capsule-fit capsule.png --stage contour --pixel-size 1e-7 --json out.json
+    Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
+    capsule-fit a.png b.png --sigma 0.05 --sigma 0.03 (joint fit); capsule-fit 'frames/*.png' --sigma 0.05 --jobs 2
     """
-    if stage == "full":
-        raise NotImplementedStage(f"--stage {stage}: not implemented yet (issue 5); use --stage contour or estimate")
-    if stage == "estimate" and sigma is None:
-        raise InputError("--stage estimate needs --sigma (the interface tension, N/m)")
+    _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model)
+    paths, sigmas = _inputs(inputs, manifest, sigma, stage)
+    if resume and not hdf5_path:
+        raise InputError("--resume needs --hdf5 (the store to resume)")
+    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path)
+    report = sys.stderr if json_path == "-" else sys.stdout
+    results = _run(tasks, jobs, hdf5_path, resume, ctx.meta.get("command_line", ""), quiet)
+    joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
+    joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
+                          ctx.meta.get("command_line", "")) if joint_wanted else None
+    if not quiet:
+        click.echo(_summary(results, joint_result, stage), file=report)
+        if hdf5_path:
+            click.echo(f"wrote HDF5: {hdf5_path}", file=report)
+    _write_json(json_path, results, joint_result, report, quiet)
+    _finish(results, joint_result)
+
+
+# ------------------------------------------------------------------------------ input
+
+
+def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model):
+    if stage != "contour" and not sigma:
+        raise InputError(f"--stage {stage} needs --sigma (the interface tension, N/m)")
+    for value in sigma:
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"--sigma must be a positive finite number of N/m, got {value!r}")
+    if gamma is not None and not (math.isfinite(gamma) and gamma >= 0):
+        raise InputError(f"--gamma must be a finite number >= 0 of N/m, got {gamma!r}")
+    if thickness is not None and not (math.isfinite(thickness) and thickness > 0):
+        raise InputError(f"--thickness must be a positive number, got {thickness!r}")
+    if thickness is not None and model == "membrane":
+        raise InputError("--thickness applies to shells, not to --model membrane")
+    if not (math.isfinite(poisson) and -1 < poisson < 1):
+        raise InputError(f"--poisson must lie in (-1, 1), got {poisson!r}")
     if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
-    result = _extract(image, roi)
-    if not result.success:
-        raise NoContour(f"{image}: {result.message}")
-    record = result.record(pixel_size)
-    report = sys.stderr if json_path == "-" else sys.stdout
-    if stage == "estimate":
-        record = _estimate(result, sigma, gamma, thickness, poisson, pixel_size)
-        if not quiet:
-            click.echo(_estimate_summary(record), file=report)
-    elif not quiet:
-        click.echo(_summary(record), file=report)
-    _write_outputs(result, record, image, json_path, plot_path, report, quiet)
 
 
-def _extract(image, roi):
-    from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
+def _expand(item):
+    """Files of one INPUT: itself, the images in a folder (sorted), or the matches of a glob pattern (sorted)."""
+    if os.path.isdir(item):
+        found = sorted(os.path.join(item, name) for name in os.listdir(item)
+                       if os.path.splitext(name)[1].lower() in IMAGE_SUFFIXES)
+        if not found:
+            raise InputError(f"{item}: the folder holds no images or contour files")
+        return found
+    if not os.path.exists(item) and glob.has_magic(item):
+        found = sorted(glob.glob(item))
+        if not found:
+            raise InputError(f"{item}: no file matches the pattern")
+        return found
+    return [item]
 
+
+def _read_manifest(manifest):
+    """(paths, sigmas) from a CSV of image,sigma rows; a header row is allowed; paths relative to the CSV."""
+    base = os.path.dirname(os.path.abspath(manifest))
+    paths, sigmas = [], []
     try:
-        if os.path.splitext(image)[1].lower() in CONTOUR_SUFFIXES:
-            if roi is not None:
-                raise InputError("--roi applies to images, not to contour files")
-            return read_contour_file(image)
-        return extract_contour(image, roi=roi)
-    except ImageError as error:
+        with open(manifest, newline="", encoding="utf-8") as file:
+            rows = [row for row in csv.reader(file) if row and not row[0].lstrip().startswith("#")]
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"--manifest {manifest}: cannot read it ({getattr(error, 'strerror', None) or error})") from None
+    for number, row in enumerate(rows, start=1):
+        if number == 1 and row[0].strip().lower() in ("image", "path", "file"):
+            continue
+        if len(row) < 2:
+            raise InputError(f"--manifest {manifest}, row {number}: expected image,sigma, got {','.join(row)!r}")
+        try:
+            value = float(row[1])
+        except ValueError:
+            raise InputError(f"--manifest {manifest}, row {number}: sigma {row[1]!r} is not a number") from None
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(f"--manifest {manifest}, row {number}: sigma must be positive, got {row[1]!r}")
+        path = row[0].strip()
+        paths.append(path if os.path.isabs(path) else os.path.join(base, path))
+        sigmas.append(value)
+    if not paths:
+        raise InputError(f"--manifest {manifest}: no image,sigma rows")
+    return paths, sigmas
+
+
+def _inputs(inputs, manifest, sigma, stage):
+    """The image paths and their sigmas (NaN at --stage contour without --sigma)."""
+    if manifest:
+        if inputs or sigma:
+            raise InputError("give either --manifest or INPUTS with --sigma, not both")
+        return _read_manifest(manifest)
+    if not inputs:
+        raise InputError("no input: give one or more images, contour files, folders or glob patterns")
+    if len(sigma) > 1:
+        if len(sigma) != len(inputs):
+            raise InputError(f"give --sigma once, or once per input ({len(inputs)} inputs, {len(sigma)} --sigma)")
+        pairs = [(path, value) for item, value in zip(inputs, sigma) for path in _expand(item)]
+        return [p for p, _ in pairs], [s for _, s in pairs]
+    paths = [path for item in inputs for path in _expand(item)]
+    return paths, [sigma[0] if sigma else math.nan] * len(paths)
+
+
+def _plot_name(plot_path, path, several):
+    if not plot_path or not several:
+        return plot_path
+    stem, suffix = os.path.splitext(plot_path)
+    return f"{stem}_{os.path.splitext(os.path.basename(path))[0]}{suffix}"
+
+
+def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path):
+    from capsule_elastometry.fitting.pipeline import FitTask
+
+    several = len(paths) > 1
+    return [FitTask(path=path, sigma=value, gamma=gamma, model=model, stage=stage, thickness=thickness,
+                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=_plot_name(plot_path, path, several))
+            for path, value in zip(paths, sigmas)]
+
+
+# ------------------------------------------------------------------------------ running
+
+
+def _store(hdf5_path, command_line, tasks):
+    from capsule_elastometry.fitting.fit_store import FitStore
+
+    if not hdf5_path:
+        return None
+    try:
+        return FitStore(hdf5_path, command_line=command_line, settings=tasks[0].settings() if tasks else None)
+    except ValueError as error:
         raise InputError(str(error)) from None
-    except ValueError as error:
-        raise InputError(str(error).replace("`roi`", "--roi")) from None
 
 
-def _estimate(result, sigma, gamma, thickness, poisson, pixel_size) -> dict:
-    from capsule_elastometry.fitting.estimates import estimate_moduli
+def _run(tasks, jobs, hdf5_path, resume, command_line, quiet):
+    from capsule_elastometry.fitting.batch import run_batch, worker_initializer
 
-    try:
-        estimate = estimate_moduli(result, sigma, gamma=gamma, thickness=thickness, poisson=poisson,
-                                   pixel_size=pixel_size)
-    except ValueError as error:
-        message = str(error)
-        for name in ("sigma", "gamma", "thickness", "poisson", "pixel_size"):
-            message = message.replace(f"`{name}`", "--" + name.replace("_", "-"))
-        raise InputError(message) from None
-    if not estimate.success:
-        raise NoContour(f"{result.source}: {estimate.message}")
-    return estimate.record()
+    store = _store(hdf5_path, command_line, tasks)
+    show = not quiet and len(tasks) > 1
+    with click.progressbar(length=len(tasks), label="fitting", file=sys.stderr, show_pos=True) if show \
+            else _NoProgress() as bar:
+        try:
+            if jobs > 1 and len(tasks) > 1:
+                from concurrent.futures import ProcessPoolExecutor
+
+                with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), initializer=worker_initializer) as pool:
+                    return run_batch(tasks, pool, store, resume, on_result=lambda _: bar.update(1))
+            return run_batch(tasks, None, store, resume, on_result=lambda _: bar.update(1))
+        except OSError as error:
+            raise InputError(f"cannot write HDF5 file {hdf5_path!r}: {error.strerror or error}") from None
+
+
+class _NoProgress:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, steps):
+        pass
+
+
+def _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path, command_line):
+    from capsule_elastometry.fitting.batch import run_joint, store_entry
+
+    result = run_joint(tasks, results, gamma=gamma, model=model, thickness=thickness, poisson=poisson,
+                       pixel_size=pixel_size)
+    store = _store(hdf5_path, command_line, tasks)
+    if store is not None:
+        store.append(store_entry(result))
+    return result
+
+
+# ------------------------------------------------------------------------------ output
+
+
+def _summary(results, joint_result, stage) -> str:
+    from capsule_elastometry.fitting.report import format_fit
+
+    if len(results) == 1 and joint_result is None:
+        return _one_summary(results[0], stage, format_fit)
+    lines = [_batch_row(result) for result in results]
+    if joint_result is not None:
+        lines.append(format_fit(joint_result.record) if joint_result.record.get("model")
+                     else f"joint fit: {joint_result.message}")
+    failed = sum(result.status != "ok" for result in results)
+    lines.append(f"{len(results) - failed} of {len(results)} images done" + (f", {failed} failed" if failed else ""))
+    return "\n".join(lines)
+
+
+def _one_summary(result, stage, format_fit):
+    record = result.record
+    if result.status == "failed":
+        return ""
+    if stage == "full":
+        text = format_fit(record)
+    elif stage == "estimate":
+        text = _estimate_summary(record)
+    else:
+        text = _contour_summary(record)
+    if record.get("plot"):
+        text += f"\nwrote plot: {record['plot']}"
+    return text
+
+
+def _batch_row(result):
+    name = result.path
+    if result.status == "failed":
+        return f"{name}: failed: {result.message}"
+    record = result.record
+    if result.status == "not_converged":
+        return f"{name}: did not converge: {result.message}"
+    if record.get("stage") == "contour":
+        return f"{name}: R0 {record['rest_radius']:.6g} {record['units']}"
+    parts = []
+    for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
+        quantity = record.get(key) or {}
+        if quantity.get("value") is not None:
+            error = f" +- {quantity['stderr']:.2g}" if quantity.get("stderr") is not None else ""
+            relation = " <= " if quantity.get("bound") == "upper" else " "
+            parts.append(f"{label}{relation}{quantity['value']:.5g}{error}")
+    rms = record.get("residual_rms_px")
+    return f"{name}: " + ", ".join(parts) + (f", RMS {rms:.3f} px" if rms is not None else "")
 
 
 def _estimate_summary(record) -> str:
@@ -148,7 +326,7 @@ def _estimate_summary(record) -> str:
     return "\n".join(lines)
 
 
-def _summary(record) -> str:
+def _contour_summary(record) -> str:
     units = record["units"]
     lines = [f"capsule contour ({record['source']}, {record.get('appearance') or 'contour'}), lengths in {units}"]
     rows = [("rest radius R0", "rest_radius", units), ("height above interface", "height_upper", units),
@@ -163,16 +341,38 @@ def _summary(record) -> str:
     return "\n".join(lines)
 
 
-def _write_outputs(result, record, image, json_path, plot_path, report, quiet):
+def _write_json(json_path, results, joint_result, report, quiet):
     from capsule_elastometry import export
 
+    if not json_path:
+        return
+    records = [result.record for result in results]
+    if joint_result is not None:
+        records.append(joint_result.record)
+    data = records[0] if len(records) == 1 else records
     if json_path == "-":
-        click.echo(export.json_text(record), nl=False)
-    elif json_path:
-        write_output(json_path, "JSON", lambda: export.write_json(json_path, record), report, quiet)
-    if plot_path:
-        from capsule_elastometry.contour.overlay import plot_overlay
-        write_output(plot_path, "plot", lambda: plot_overlay(result, image, plot_path), report, quiet)
+        click.echo(export.json_text(data), nl=False)
+    else:
+        write_output(json_path, "JSON", lambda: export.write_json(json_path, data), report, quiet)
+
+
+def _finish(results, joint_result):
+    """Exit 0, or raise the one-line error of a single failed image / a batch with failures."""
+    if len(results) == 1 and joint_result is None:
+        result = results[0]
+        if result.status == "failed":
+            error = InputError if result.failure == "input" else Failed
+            raise error(result.message if result.message.startswith(result.path) else
+                        f"{result.path}: {result.message}")
+        if result.status == "not_converged":
+            raise Failed(f"{result.path}: the fit did not converge ({result.message})")
+        return
+    failed = [result for result in results if result.status != "ok"]
+    if joint_result is not None and joint_result.status != "ok":
+        failed.append(joint_result)
+    if failed:
+        raise Failed(f"{len(failed)} of {len(results) + (joint_result is not None)} fits failed or did not "
+                     f"converge (first: {failed[0].path}: {failed[0].message})")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""`capsule-fit --stage contour`: JSON keys, units, plot, and one-line errors with exit codes."""
+"""`capsule-fit --stage contour|estimate`: JSON keys, units, plot, and one-line errors with exit codes."""
 
 import json
 
@@ -106,10 +106,9 @@ def test_bad_inputs_get_one_line_errors(tmp_path):
     one_line_error(run(image_file(tmp_path, "two.png", two), "--stage", "contour"), 1, "several candidate")
 
 
-def test_bad_options_and_unimplemented_stages(capsule_png, tmp_path):
+def test_bad_options(capsule_png, tmp_path):
     path, _ = capsule_png
-    one_line_error(run(path), 3, "not implemented yet (issue 5)")
-    one_line_error(run(path, "--stage", "full", "--sigma", "0.5"), 3, "not implemented yet (issue 5)")
+    one_line_error(run(path), 2, "--sigma")
     one_line_error(run(path, "--stage", "estimate"), 2, "--sigma")
     for bad in ("0", "-1", "nan", "inf"):
         one_line_error(run(path, "--stage", "estimate", "--sigma", bad), 2, "--sigma")

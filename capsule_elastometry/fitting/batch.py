@@ -14,9 +14,9 @@ from __future__ import annotations
 
 from concurrent.futures import as_completed
 
-from capsule_elastometry.fitting.pipeline import FitTask, TaskResult, extract, run_task, task_key, TaskError
+from capsule_elastometry.fitting.pipeline import TaskResult, extract, run_task, task_key
 
-__all__ = ["run_batch", "run_joint", "store_entry"]
+__all__ = ["run_batch", "run_joint", "store_entry", "worker_initializer"]
 
 
 def store_entry(result: TaskResult) -> dict:
@@ -145,3 +145,10 @@ def _joint_failure(message):
     record = {"kind": "joint", "stage": "joint", "converged": False, "status": "failed", "message": message,
               "warnings": []}
     return TaskResult("joint", "failed", message, record, key="joint:none")
+
+
+def worker_initializer():
+    """Run in each worker process: one OpenCV thread, since the workers already fill the cores."""
+    import cv2
+
+    cv2.setNumThreads(1)

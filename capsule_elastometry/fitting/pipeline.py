@@ -80,6 +80,7 @@ class TaskResult:
     arrays: dict = field(default_factory=dict)
     key: str = ""
     contour: object = None  # the ContourResult, for a joint fit afterwards
+    failure: str = ""  # for status 'failed': 'input' (bad file or option) or 'image' (no usable contour)
 
 
 class TaskError(ValueError):
@@ -114,13 +115,13 @@ def run_task(task: FitTask) -> TaskResult:
     try:
         return _run(task, key)
     except TaskError as error:
-        return _failed(task, key, str(error))
+        return _failed(task, key, str(error), failure="input")
 
 
-def _failed(task, key, message, contour=None):
+def _failed(task, key, message, contour=None, failure="image"):
     record = {"kind": "image", "source": task.path, "stage": task.stage, "converged": False, "status": "failed",
               "message": message, "warnings": []}
-    return TaskResult(task.path, "failed", message, record, key=key, contour=contour)
+    return TaskResult(task.path, "failed", message, record, key=key, contour=contour, failure=failure)
 
 
 def _validate(task):
@@ -149,13 +150,13 @@ def extract(task: FitTask):
     try:
         if os.path.splitext(task.path)[1].lower() in CONTOUR_SUFFIXES:
             if task.roi is not None:
-                raise TaskError("a region of interest applies to images, not to contour files")
+                raise TaskError("a region of interest (--roi) applies to images, not to contour files")
             return read_contour_file(task.path)
         return extract_contour(task.path, roi=task.roi)
     except ImageError as error:
         raise TaskError(str(error)) from None
     except ValueError as error:
-        raise TaskError(str(error).replace("`roi`", "region of interest")) from None
+        raise TaskError(str(error).replace("`roi`", "the region of interest (--roi)")) from None
 
 
 def _estimate(task, contour):
@@ -176,12 +177,14 @@ def _run(task, key):
     arrays = {"contour/x": contour.outline_x, "contour/y": contour.outline_y}
     if task.stage == "contour":
         record = dict(contour.record(task.pixel_size), kind="image", stage="contour", source=task.path)
+        _overlay(task, contour, record)
         return TaskResult(task.path, "ok", contour.message, record, arrays, key, contour)
     estimate = _estimate(task, contour)
     if not estimate.success:
         return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)
     if task.stage == "estimate":
         record = dict(estimate.record(), kind="image", source=task.path)
+        _overlay(task, contour, record)
         return TaskResult(task.path, "ok", estimate.message, record, arrays, key, contour)
     return _full(task, key, contour, estimate, arrays)
 
@@ -227,7 +230,7 @@ def _full(task, key, contour, estimate, arrays):
         return TaskResult(task.path, "not_converged", fit.message, record, arrays, key, contour)
     arrays.update(_fit_arrays(fit))
     if task.plot:
-        _plot(task, contour, fit, record)
+        _write_plot(record, task.plot, lambda: _plot(task, contour, fit, record))
     return TaskResult(task.path, "ok", fit.message, record, arrays, key, contour)
 
 
@@ -271,3 +274,20 @@ def _plot(task, contour, fit, record):
              f"residual RMS {record['residual_rms_px']:.3f} px")
     plot_fit(task.plot, contour.outline_x, contour.outline_y, model_x, model_y, fit.residuals[0], image=image,
              rim_points=rims, interface=(axis_x, interface_y, tilt), title=title, rest_radius_px=scale)
+
+
+def _overlay(task, contour, record):
+    from capsule_elastometry.contour.overlay import plot_overlay
+
+    if task.plot:
+        _write_plot(record, task.plot, lambda: plot_overlay(contour, task.path, task.plot))
+
+
+def _write_plot(record, path, draw):
+    """Draw the plot; a plot that cannot be written is a warning, not a lost fit."""
+    try:
+        draw()
+    except OSError as error:
+        record["warnings"].append(f"cannot write the plot: {error.strerror or error}")
+    else:
+        record["plot"] = path
