@@ -1,0 +1,134 @@
+"""One image through the fit pipeline: model choice, fixed thickness, units and propagated errors, failures."""
+
+import json
+import math
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from capsule_elastometry.fitting import shape_fit
+from capsule_elastometry.fitting.pipeline import FitTask, run_task
+
+SAMPLES = Path(__file__).resolve().parent.parent / "sample_contours"
+
+
+def _truth(name):
+    return json.loads((SAMPLES / f"{name}.json").read_text())["physical"]
+
+
+def _task(name, **options):
+    truth = _truth(name)
+    arguments = {"sigma": truth["sigma_N_per_m"], "gamma": truth["gamma_N_per_m"]} | options
+    return FitTask(str(SAMPLES / f"{name}.png"), **arguments)
+
+
+@pytest.fixture(scope="module")
+def shell_metric():
+    return run_task(_task("shell_clean", pixel_size=_truth("shell_clean")["pixel_size_m"]))
+
+
+def test_auto_model_is_a_shell_with_a_resolved_rim(shell_metric):
+    truth = _truth("shell_clean")
+    record = shell_metric.record
+    assert shell_metric.status == "ok" and record["model"] == "shell"
+    # gamma given: the issue asks for Y_2D within 1% and E_B within 10%
+    assert record["young_modulus"]["value"] == pytest.approx(truth["young_2d_N_per_m"], rel=0.01)
+    assert record["bending_modulus"]["value"] == pytest.approx(truth["bending_modulus_N_m"], rel=0.10)
+    assert record["bending_modulus"]["unit"] == "N m" and record["units"] == "m"
+    assert record["rest_radius"]["value"] == pytest.approx(truth["rest_radius_m"], rel=0.005)
+
+
+def test_propagated_bending_error_matches_the_linear_formula(shell_metric):
+    # E_B = b Y R0^2 with R0 = R0px * pixel: d ln E_B = d ln b + d ln Y + 2 d ln R0px,
+    # written out here from the covariance; the record's value comes by numerical
+    # differences through the same covariance, so they agree to rounding (1e-4)
+    record = shell_metric.record
+    names = record["fit"]["parameters"]
+    values, covariance = shell_metric.arrays["values"], shell_metric.arrays["covariance"]
+    y, b, r = (names.index(n) for n in ("young_modulus", "bending_modulus", "rest_radius"))
+    gradient = np.zeros(len(names))
+    gradient[[y, b, r]] = 1 / values[y], 1 / values[b], 2 / values[r]
+    relative = math.sqrt(gradient @ covariance @ gradient)
+    bending = record["bending_modulus"]
+    pixel = _truth("shell_clean")["pixel_size_m"]
+    assert bending["value"] == pytest.approx(values[b] * values[y] * (values[r] * pixel) ** 2, rel=1e-12)
+    assert bending["stderr"] / bending["value"] == pytest.approx(relative, rel=1e-4)
+
+
+def test_derived_values_follow_eq_eb(shell_metric):
+    record = shell_metric.record
+    young, bending = record["young_modulus"]["value"], record["bending_modulus"]["value"]
+    radius = record["rest_radius"]["value"]
+    derived = record["derived"]
+    thickness = math.sqrt(12 * (1 - 0.5**2) * bending / young)
+    assert derived["thickness"]["value"] == pytest.approx(thickness, rel=1e-9)
+    assert derived["young_modulus_3d"]["value"] == pytest.approx(young / thickness, rel=1e-9)
+    assert derived["foppl_von_karman_number"]["value"] == pytest.approx(young * radius**2 / bending, rel=1e-6)
+
+
+def test_auto_model_falls_back_to_a_membrane_without_a_resolved_rim():
+    truth = _truth("membrane_clean")
+    result = run_task(_task("membrane_clean"))
+    record = result.record
+    assert result.status == "ok" and record["model"] == "membrane"
+    assert any("not resolved" in warning and "membrane" in warning for warning in record["warnings"])
+    assert record["bending_modulus"]["bound"] == "upper" and record["bending_modulus"]["fitted"] is False
+    assert record["young_modulus"]["value"] == pytest.approx(truth["young_2d_N_per_m"], rel=0.01)
+
+
+def test_known_thickness_fixes_the_bending_modulus():
+    truth = _truth("shell_clean")
+    pixel = truth["pixel_size_m"]
+    thickness = math.sqrt(12 * (1 - 0.5**2) * truth["bending_modulus_N_m"] / truth["young_2d_N_per_m"])
+    result = run_task(_task("shell_clean", pixel_size=pixel, thickness=thickness))
+    record = result.record
+    assert result.status == "ok"
+    assert record["bending_modulus"]["fitted"] is False
+    assert "bending_modulus" not in record["fit"]["parameters"]
+    assert record["young_modulus"]["value"] == pytest.approx(truth["young_2d_N_per_m"], rel=0.01)
+    # E_B follows from the fitted Y_2D and the given H by eq. eb: its error is Y_2D's
+    # (~1e-4 here) plus twice the relative difference between the extracted R0 (which
+    # fixes E_B/(Y R0^2)) and the fitted one (< 0.1%); 2% is the margin for that
+    assert record["bending_modulus"]["value"] == pytest.approx(truth["bending_modulus_N_m"], rel=0.02)
+    assert record["derived"]["thickness"]["value"] == pytest.approx(thickness, rel=0.005)
+
+
+def test_thickness_with_an_unresolved_rim_fails_as_bad_input():
+    result = run_task(_task("membrane_clean", thickness=2.0))
+    assert result.status == "failed" and result.failure == "input" and "rim" in result.message
+
+
+def test_a_fit_that_does_not_converge_reports_no_numbers(monkeypatch):
+    monkeypatch.setattr(shape_fit, "MAX_EVALUATIONS", 1)
+    result = run_task(_task("shell_clean", gamma=None))
+    record = result.record
+    assert result.status == "not_converged" and record["converged"] is False
+    assert "did not converge" in record["message"]
+    for key in ("young_modulus", "bending_modulus", "surface_tension"):
+        assert record[key]["value"] is None and record[key]["stderr"] is None
+    assert record["rest_radius"] is None and record["residual_rms_px"] is None
+
+
+@pytest.mark.parametrize("options, text", [
+    ({"sigma": math.nan}, "sigma"),
+    ({"sigma": 0.0}, "sigma"),
+    ({"gamma": -1.0}, "gamma"),
+    ({"model": "membrane", "thickness": 1e-6}, "membrane"),
+    ({"pixel_size": -1.0}, "pixel size"),
+])
+def test_bad_options_fail_the_task(options, text):
+    result = run_task(_task("shell_clean", **options))
+    assert result.status == "failed" and result.failure == "input" and text in result.message
+
+
+def test_missing_file_fails_the_task(tmp_path):
+    result = run_task(FitTask(str(tmp_path / "missing.png"), 0.05))
+    assert result.status == "failed" and "no such file" in result.message
+
+
+def test_results_survive_pickling_for_process_pools(shell_metric):
+    again = pickle.loads(pickle.dumps(shell_metric))
+    assert again.record == shell_metric.record and again.key == shell_metric.key
+    assert np.array_equal(again.arrays["residuals"], shell_metric.arrays["residuals"])
