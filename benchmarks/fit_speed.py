@@ -8,8 +8,8 @@ Usage: python benchmarks/fit_speed.py [repeats]
 * one image after warm-up: `run_task` on a rendered 640 x 400 px shell frame
   (load the PNG, extract, stage-1 estimates, fit Y_2D and E_B with gamma given),
   and the same with gamma free (three moduli);
-* a batch of 20 frames (different noise seeds) through `run_batch`, serially and
-  on a fresh 2-process pool (its start-up counted).
+* a batch of 20 frames (different noise seeds), serially (`run_batch`) and on a
+  fresh 2-process pool (`run_parallel`, what `--jobs 2` runs; its start-up counted).
 """
 
 import statistics
@@ -17,10 +17,9 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from capsule_elastometry.fitting.batch import run_batch, worker_initializer
+from capsule_elastometry.fitting.batch import run_batch, run_parallel
 from capsule_elastometry.fitting.pipeline import FitTask, run_task
 from capsule_elastometry.parameters import ShapeParameters
 from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape, write_image
@@ -72,8 +71,7 @@ def main(repeats=5):
         serial = run_batch(tasks)
         serial_time = time.perf_counter() - start
         start = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=2, initializer=worker_initializer) as pool:
-            parallel = run_batch(tasks, pool)
+        parallel = run_parallel(tasks, 2)
         parallel_time = time.perf_counter() - start
         assert all(r.status == "ok" for r in serial + parallel)
         same = all(a.record == b.record for a, b in zip(serial, parallel))

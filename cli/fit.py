@@ -213,19 +213,14 @@ def _store(hdf5_path, command_line, tasks):
 
 
 def _run(tasks, jobs, hdf5_path, resume, command_line, quiet):
-    from capsule_elastometry.fitting.batch import run_batch, worker_initializer
+    from capsule_elastometry.fitting.batch import run_parallel
 
     store = _store(hdf5_path, command_line, tasks)
     show = not quiet and len(tasks) > 1
     with click.progressbar(length=len(tasks), label="fitting", file=sys.stderr, show_pos=True) if show \
             else _NoProgress() as bar:
         try:
-            if jobs > 1 and len(tasks) > 1:
-                from concurrent.futures import ProcessPoolExecutor
-
-                with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), initializer=worker_initializer) as pool:
-                    return run_batch(tasks, pool, store, resume, on_result=lambda _: bar.update(1))
-            return run_batch(tasks, None, store, resume, on_result=lambda _: bar.update(1))
+            return run_parallel(tasks, jobs, store, resume, on_result=lambda _: bar.update(1))
         except OSError as error:
             raise InputError(f"cannot write HDF5 file {hdf5_path!r}: {error.strerror or error}") from None
 

@@ -16,7 +16,7 @@ from concurrent.futures import as_completed
 
 from capsule_elastometry.fitting.pipeline import TaskResult, extract, run_task, task_key
 
-__all__ = ["run_batch", "run_joint", "store_entry", "worker_initializer"]
+__all__ = ["run_batch", "run_parallel", "run_joint", "store_entry", "worker_initializer"]
 
 
 def store_entry(result: TaskResult) -> dict:
@@ -148,7 +148,45 @@ def _joint_failure(message):
 
 
 def worker_initializer():
-    """Run in each worker process: one OpenCV thread, since the workers already fill the cores."""
+    """One OpenCV thread in this process: the workers already fill the cores, and a fork is safe only
+    while no OpenCV thread pool is alive (call it in the parent before `run_parallel` forks)."""
     import cv2
 
     cv2.setNumThreads(1)
+
+
+def run_parallel(tasks, jobs, store=None, resume=False, on_result=None) -> list[TaskResult]:
+    """`run_batch` on a local pool of ``jobs`` processes that start warm.
+
+    The first task runs in this process, which loads the compiled kernels and
+    the solver table; the pool is then forked (on Linux) so that every worker
+    inherits them instead of paying ~1.5 s each to load them again. OpenCV's
+    threads are limited to one first, since forking a live thread pool can
+    deadlock the children. Elsewhere the pool spawns fresh workers.
+
+    Parameters
+    ----------
+    tasks : sequence of FitTask
+    jobs : int
+        Worker processes, >= 1.
+    store, resume, on_result
+        As in `run_batch`.
+
+    Returns
+    -------
+    list of TaskResult
+        In the order of ``tasks``.
+    """
+    import multiprocessing
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+
+    tasks = list(tasks)
+    if jobs <= 1 or len(tasks) <= 1:
+        return run_batch(tasks, None, store, resume, on_result)
+    worker_initializer()
+    head = run_batch(tasks[:1], None, store, resume, on_result)
+    method = "fork" if sys.platform.startswith("linux") else "spawn"
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks) - 1), initializer=worker_initializer,
+                             mp_context=multiprocessing.get_context(method)) as pool:
+        return head + run_batch(tasks[1:], pool, store, resume, on_result)
