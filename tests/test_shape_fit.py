@@ -144,3 +144,17 @@ def test_correlation_time_of_white_and_smoothed_noise():
     # a 5-point moving average of white noise has tau = 5 (sum of its autocorrelation)
     smoothed = np.convolve(white, np.ones(5) / 5, mode="valid")
     assert shape_fit.correlation_time(smoothed) == pytest.approx(5.0, rel=0.1)
+
+
+def test_a_wrong_model_is_flagged_by_systematic_residuals(shell):
+    # a membrane cannot bend smoothly at the rim: fitted to a shell's outline its residuals
+    # are correlated over ~40 points, while the shell's own fit shows edge noise (~5)
+    wrong = fit_shape(shell, SIGMA, GAMMA, model="membrane")
+    assert wrong.success
+    assert any("systematic" in warning for warning in wrong.warnings), wrong.warnings
+    assert shape_fit.correlation_time(wrong.residuals[0]) > shape_fit.SYSTEMATIC_RESIDUALS
+
+
+def test_the_right_model_has_no_misfit_warning(shell_fit):
+    assert not any("systematic" in warning for warning in shell_fit.warnings)
+    assert shape_fit.correlation_time(shell_fit.residuals[0]) < 10

@@ -51,6 +51,9 @@ MODULUS_REACH = 2.5
 UNDETERMINED = 0.5
 #: column-scaled condition number of the Jacobian above which it counts as near-singular
 NEAR_SINGULAR = 1e6
+#: residual correlation time (points) above which the residuals count as systematic: edge
+#: noise correlated by the blur gives ~5 (0.5 px spacing, blur 1.2-1.5 px), a wrong model 40-75
+SYSTEMATIC_RESIDUALS = 20.0
 #: gamma / sigma tried as starting points when gamma is free (the best residual wins)
 GAMMA_STARTS = (0.0, 0.2, 1.0)
 
@@ -600,7 +603,21 @@ def _package(fit, problem, layout, common):
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
-                    warnings=_identifiability(values, stderr, rank, condition, layout), **counters, **common)
+                    warnings=_identifiability(values, stderr, rank, condition, layout) + _misfit(residuals),
+                    **counters, **common)
+
+
+def _misfit(residuals):
+    """A warning when the residuals are systematic rather than edge noise (the model does not fit)."""
+    notes = []
+    for image, part in enumerate(residuals):
+        tau = correlation_time(part)
+        if tau > SYSTEMATIC_RESIDUALS:
+            where = "" if len(residuals) == 1 else f"image {image}: "
+            notes.append(f"{where}the residuals are systematic (correlated over {tau:.0f} points, edge noise gives "
+                         f"~5): the model does not describe this outline within the noise; check the model "
+                         f"(shell or membrane), the interface line and the image")
+    return tuple(notes)
 
 
 def _identifiability(values, stderr, rank, condition, layout):
