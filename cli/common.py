@@ -31,7 +31,7 @@ class OneLineErrors(click.Command):
         except click.UsageError as error:
             # without ctx, click prints no usage text; some of its messages span lines
             raise click.UsageError(" ".join(error.format_message().split())) from None
-        context.meta["command_line"] = shlex.join([info_name or "capsule-solve", *raw])
+        context.meta["command_line"] = shlex.join([info_name or self.name or "capsule", *raw])
         return context
 
 

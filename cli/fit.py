@@ -82,7 +82,7 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
     capsule-fit a.png b.png --sigma 0.05 --sigma 0.03 (joint fit); capsule-fit 'frames/*.png' --sigma 0.05 --jobs 2
     """
-    _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model)
+    _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, manifest)
     paths, sigmas = _inputs(inputs, manifest, sigma, stage)
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
@@ -92,10 +92,11 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, 
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
                           ctx.meta.get("command_line", "")) if joint_wanted else None
-    if not quiet:
-        click.echo(_summary(results, joint_result, stage), file=report)
-        if hdf5_path:
-            click.echo(f"wrote HDF5: {hdf5_path}", file=report)
+    summary = "" if quiet else _summary(results, joint_result, stage)
+    if summary:
+        click.echo(summary, file=report)
+    if hdf5_path and not quiet:
+        click.echo(f"wrote HDF5: {hdf5_path}", file=report)
     _write_json(json_path, results, joint_result, report, quiet)
     _finish(results, joint_result)
 
@@ -103,8 +104,8 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, 
 # ------------------------------------------------------------------------------ input
 
 
-def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model):
-    if stage != "contour" and not sigma:
+def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, manifest):
+    if stage != "contour" and not sigma and not manifest:
         raise InputError(f"--stage {stage} needs --sigma (the interface tension, N/m)")
     for value in sigma:
         if not (math.isfinite(value) and value > 0):

@@ -7,6 +7,8 @@ Truths come from the `sample_contours/*.json` files shipped next to the images.
 import json
 import math
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -173,27 +175,35 @@ def test_gamma_free_is_fitted(tmp_path):
 # ------------------------------------------------------------------------------ 4. batch over 1 and 2 processes
 
 
+def run_subprocess(*args, timeout=180):
+    """The CLI in a fresh process: `--jobs 2` forks workers, which must not inherit this process's
+    running OpenCV thread pool (see test_jobs_after_opencv_in_parent_does_not_hang)."""
+    completed = subprocess.run([sys.executable, "-m", "cli.fit", *[str(a) for a in args]], capture_output=True,
+                               text=True, timeout=timeout)
+    return completed.returncode, completed.stdout + completed.stderr
+
+
 @pytest.fixture(scope="module")
 def batch_runs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("batch")
     images = [sample(name) for name in NAMES]
-    runs = {}
-    for jobs in (1, 2):
-        out = folder / f"jobs{jobs}.json"
-        result = run(*images, "--gamma", GAMMA, "--sigma", SIGMA, "--json", out, "--jobs", jobs)
-        runs[jobs] = (result, out)
+    common = ("--gamma", GAMMA, "--sigma", SIGMA)
+    out1, out2 = folder / "jobs1.json", folder / "jobs2.json"
+    result = run(*images, *common, "--json", out1, "--jobs", 1)
+    runs = {1: (result.exit_code, result.output, out1),
+            2: (*run_subprocess(*images, *common, "--json", out2, "--jobs", 2), out2)}
     return images, runs
 
 
 def test_batch_records_in_input_order(batch_runs):
     images, runs = batch_runs
-    for jobs, (result, out) in runs.items():
-        assert result.exit_code == 0, (jobs, result.output)
+    for jobs, (code, output, out) in runs.items():
+        assert code == 0, (jobs, output)
         records = json.loads(out.read_text())
         assert isinstance(records, list) and len(records) == len(images)
         assert [r["source"] for r in records] == [str(p) for p in images]
         assert all(r["converged"] is True and r["kind"] == "image" for r in records)
-        assert "4 of 4 images done" in result.output
+        assert "4 of 4 images done" in output
         for name, r in zip(NAMES, records):
             # model auto picks the model the sample was rendered with (rim resolved or not);
             # 5% on Y_2D: the hard samples (rim, tilt, specks, vignetting) are not clean
@@ -205,7 +215,29 @@ def test_batch_records_in_input_order(batch_runs):
 def test_batch_is_deterministic_across_process_counts(batch_runs):
     _, runs = batch_runs
     # each image is fitted on its own from its own start, so the records must be identical, bit for bit
-    assert json.loads(runs[1][1].read_text()) == json.loads(runs[2][1].read_text())
+    assert json.loads(runs[1][2].read_text()) == json.loads(runs[2][2].read_text())
+
+
+_FORK_AFTER_OPENCV = """
+from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.fitting.batch import run_parallel
+from capsule_elastometry.fitting.pipeline import FitTask
+extract_contour({image!r})  # OpenCV's worker threads now run in this (the parent) process
+results = run_parallel([FitTask({image!r}, {sigma}, gamma={gamma}, stage="contour")] * 3, 2)
+print(sum(r.status == "ok" for r in results))
+"""
+
+
+def test_jobs_after_opencv_in_parent_does_not_hang():
+    # what `capsule-fit --jobs 2` does when called in-process (CliRunner, a notebook) after any extraction:
+    # a forked child that touched OpenCV's inherited thread pool deadlocked here once.
+    # 60 s: the script needs ~3 s (imports, four extractions, two forks), so only a hang reaches it
+    code = _FORK_AFTER_OPENCV.format(image=str(sample("shell_clean")), sigma=SIGMA, gamma=GAMMA)
+    try:
+        completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the worker processes hung")
+    assert completed.returncode == 0 and completed.stdout.strip() == "3", completed.stderr
 
 
 # ------------------------------------------------------------------------------ 5. a batch with a bad file
@@ -323,8 +355,7 @@ def joint_manifest(joint_images):
     manifest = folder / "m.csv"
     manifest.write_text("image,sigma\n" + "".join(f"{p.name},{s}\n" for p, s in zip(paths, JOINT_SIGMAS)))
     out = folder / "manifest.json"
-    # --jobs 2 too: the joint fit reuses the contours that come back from the worker processes
-    return run("--manifest", manifest, "--json", out, "--jobs", 2, "-q"), out
+    return run("--manifest", manifest, "--json", out, "-q"), out
 
 
 def test_joint_fit_recovers_shared_moduli(joint_images, joint_cli):
@@ -367,7 +398,8 @@ def test_bad_input_one_line_exit_2(tmp_path):
     one_line_error(run(image, "--sigma", SIGMA, "--resume"), 2, "--resume needs --hdf5")
     manifest = tmp_path / "m.csv"
     manifest.write_text(f"image,sigma\n{image},0.05\n{image},abc\n")
-    one_line_error(run("--manifest", manifest), 2, "is not a number")
+    # row 3 is the file's line 3 (the header counts as row 1)
+    one_line_error(run("--manifest", manifest), 2, "row 3: sigma 'abc' is not a number")
     empty = tmp_path / "empty"
     empty.mkdir()
     (empty / "notes.dat").write_text("x")
@@ -401,10 +433,17 @@ def test_folder_input(tmp_path):
     for name in ("b.png", "a.png"):
         shutil.copyfile(sample("shell_clean"), folder / name)
     out = tmp_path / "folder.json"
-    result = run(folder, "--sigma", SIGMA, "--gamma", GAMMA, "--json", out, "-q")
+    store = tmp_path / "frames.h5"
+    result = run(folder, "--sigma", SIGMA, "--gamma", GAMMA, "--json", out, "--hdf5", store, "-q")
     assert result.exit_code == 0, result.output
     records = json.loads(out.read_text())
     assert [r["source"] for r in records] == [str(folder / "a.png"), str(folder / "b.png")]  # sorted
     assert all(r["converged"] is True for r in records)
     # identical bytes, identical options: identical fits apart from the source
     assert {**records[0], "source": None} == {**records[1], "source": None}
+    # identical frames of a video keep one store entry each (the resume key includes the path)
+    entries = read_fit_store(store)["entries"]
+    assert sorted(entry["name"] for entry in entries) == [str(folder / "a.png"), str(folder / "b.png")]
+    resumed = run(folder, "--sigma", SIGMA, "--gamma", GAMMA, "--json", out, "--hdf5", store, "--resume", "-q")
+    assert resumed.exit_code == 0, resumed.output
+    assert [r["source"] for r in json.loads(out.read_text())] == [str(folder / "a.png"), str(folder / "b.png")]

@@ -138,7 +138,10 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
     record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
                                           notes=tuple(notes)), [task.path for task, _ in used])
     status = "ok" if fit.success else "not_converged"
-    return TaskResult("joint", status, fit.message, record, key="joint:" + ":".join(r.key for _, r in used))
+    arrays = {"values": fit.values, "stderr": fit.stderr, "covariance": fit.covariance,
+              "correlation": fit.correlation} if fit.success else {}
+    return TaskResult("joint", status, fit.message, record, arrays,
+                      key="joint:" + ":".join(r.key for _, r in used))
 
 
 def _joint_failure(message):
@@ -148,8 +151,11 @@ def _joint_failure(message):
 
 
 def worker_initializer():
-    """One OpenCV thread in this process: the workers already fill the cores, and a fork is safe only
-    while no OpenCV thread pool is alive (call it in the parent before `run_parallel` forks)."""
+    """One OpenCV thread in this process, since the worker processes already fill the cores.
+
+    For a pool of spawned workers (or a cluster's). Never call it in a forked
+    child of a process that used OpenCV: it waits for threads the fork did not copy.
+    """
     import cv2
 
     cv2.setNumThreads(1)
@@ -161,8 +167,10 @@ def run_parallel(tasks, jobs, store=None, resume=False, on_result=None) -> list[
     The first task runs in this process, which loads the compiled kernels and
     the solver table; the pool is then forked (on Linux) so that every worker
     inherits them instead of paying ~1.5 s each to load them again. OpenCV's
-    threads are limited to one first, since forking a live thread pool can
-    deadlock the children. Elsewhere the pool spawns fresh workers.
+    threads are limited to one in the parent first, and the forked children
+    leave OpenCV's thread settings alone: a child that touches the thread pool it
+    inherited deadlocks. Elsewhere the pool spawns fresh workers, which set one
+    OpenCV thread each.
 
     Parameters
     ----------
@@ -186,7 +194,7 @@ def run_parallel(tasks, jobs, store=None, resume=False, on_result=None) -> list[
         return run_batch(tasks, None, store, resume, on_result)
     worker_initializer()
     head = run_batch(tasks[:1], None, store, resume, on_result)
-    method = "fork" if sys.platform.startswith("linux") else "spawn"
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks) - 1), initializer=worker_initializer,
-                             mp_context=multiprocessing.get_context(method)) as pool:
+    fork = sys.platform.startswith("linux")
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks) - 1), initializer=None if fork else worker_initializer,
+                             mp_context=multiprocessing.get_context("fork" if fork else "spawn")) as pool:
         return head + run_batch(tasks[1:], pool, store, resume, on_result)

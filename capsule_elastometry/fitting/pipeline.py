@@ -87,16 +87,22 @@ class TaskError(ValueError):
     """Bad input of one task: the image fails with this message."""
 
 
-def task_key(task: FitTask) -> str:
-    """Resume key: SHA-256 of the input file's bytes and of the options that change the result."""
+def _file_digest(path) -> str:
     from capsule_elastometry.fitting.fit_store import file_hash
 
     try:
-        content = file_hash(task.path)
+        return file_hash(path)
     except OSError:
-        content = "unreadable"
+        return "unreadable"
+
+
+def task_key(task: FitTask) -> str:
+    """Resume key: SHA-256 of the path as given, the file's bytes and the options that change the result.
+
+    The path counts so that identical frames of a video keep one entry each.
+    """
     options = json.dumps(task.settings(), sort_keys=True)
-    return hashlib.sha256(f"{content}\n{options}".encode()).hexdigest()
+    return hashlib.sha256(f"{task.path}\n{_file_digest(task.path)}\n{options}".encode()).hexdigest()
 
 
 def run_task(task: FitTask) -> TaskResult:
@@ -113,9 +119,11 @@ def run_task(task: FitTask) -> TaskResult:
     """
     key = task_key(task)
     try:
-        return _run(task, key)
+        result = _run(task, key)
     except TaskError as error:
-        return _failed(task, key, str(error), failure="input")
+        result = _failed(task, key, str(error), failure="input")
+    result.record.update(input_sha256=_file_digest(task.path), settings=task.settings())
+    return result
 
 
 def _failed(task, key, message, contour=None, failure="image"):
@@ -256,7 +264,7 @@ def _fit_arrays(fit):
     model_x, model_y = fit.model_outlines[0]
     contour = fit.solutions[0].contour
     return {"model/x": model_x, "model/y": model_y, "residuals": fit.residuals[0],
-            "covariance": fit.covariance, "values": fit.values, "stderr": fit.stderr,
+            "covariance": fit.covariance, "correlation": fit.correlation, "values": fit.values, "stderr": fit.stderr,
             "shape/s0": contour.s0, "shape/r": contour.r, "shape/z": contour.z, "shape/psi": contour.psi}
 
 
