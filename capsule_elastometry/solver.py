@@ -11,13 +11,15 @@ from dataclasses import replace
 from functools import lru_cache
 from typing import Callable, Iterable
 
+import numpy as np
+
 from .contact_line import solve_asymmetric_dimensionless
 from .continuation import ShootingSolution, solve_by_continuation
 from .parameters import ShapeParameters
 from .shooting import SolverSettings, default_segments
 from .solution import ShapeSolution, failed_solution, package_solution
 
-__all__ = ["SolverSettings", "solve_asymmetric", "solve_shape", "solve_sweep"]
+__all__ = ["SolverSettings", "solve_asymmetric", "solve_shape", "solve_sweep", "output_mesh", "resolve_on_mesh"]
 
 
 def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = None,
@@ -138,13 +140,55 @@ def _blas_controller():
     return ThreadpoolController()
 
 
-def _package(parameters: ShapeParameters, shooting: ShootingSolution) -> ShapeSolution:
+def output_mesh(solution: ShapeSolution, subdivisions: int = 4):
+    """The integration mesh of a converged symmetric solution, each step cut into ``subdivisions``.
+
+    Pass it to `resolve_on_mesh` for other solutions of nearby parameters: on one
+    fixed mesh the contour is a smooth function of the parameters (an adaptive mesh
+    moves its nodes from solve to solve, and the outline jumps with them by up to
+    ~1e-5 R0), and the finer steps make its spline interpolation error negligible.
+
+    Parameters
+    ----------
+    solution : ShapeSolution
+        Converged, from `solve_shape` (symmetric).
+    subdivisions : int
+
+    Returns
+    -------
+    (ndarray, ndarray of int)
+        The flat mesh and the segment offsets into it.
+    """
+    flat, offsets = solution.warm_start.outcome.meshes
+    parts = []
+    for k in range(offsets.size - 1):
+        part = flat[offsets[k]:offsets[k + 1]]
+        nodes = np.arange(part.size)
+        parts.append(np.interp(np.linspace(0, part.size - 1, (part.size - 1) * subdivisions + 1), nodes, part))
+    return np.concatenate(parts), np.concatenate([[0], np.cumsum([p.size for p in parts])]).astype(offsets.dtype)
+
+
+def resolve_on_mesh(solution: ShapeSolution, mesh) -> ShapeSolution | None:
+    """The converged ``solution`` with its contour integrated again on ``mesh`` (from `output_mesh`).
+
+    Each segment's part of the mesh is stretched onto the segment, so a mesh taken
+    from a solution with other parameters fits. Returns None when the segment
+    counts differ or the replay leaves the physical domain.
+    """
+    shooting = solution.warm_start
+    if shooting is None or mesh[1].size - 1 != shooting.problem.n_segments:
+        return None
+    solution = _package(solution.parameters, shooting, mesh)
+    return solution if solution.success and np.all(np.isfinite(solution.contour.r)) else None
+
+
+def _package(parameters: ShapeParameters, shooting: ShootingSolution, meshes=None) -> ShapeSolution:
     outcome = shooting.outcome
     counters = dict(residual_norm=outcome.residual_norm, iterations=outcome.iterations,
                     continuation_steps=shooting.continuation_steps,
                     n_segments=shooting.problem.n_segments)
     if not outcome.success:
         return failed_solution(parameters, outcome.message, **counters)
-    s0, states = shooting.problem.profile(outcome.x, outcome.meshes)
+    s0, states = shooting.problem.profile(outcome.x, outcome.meshes if meshes is None else meshes)
     pressure = outcome.x[shooting.problem.pressure_index()]
     return package_solution(parameters, (s0, states), (s0, states), pressure, warm_start=shooting, **counters)

@@ -158,3 +158,44 @@ def test_a_wrong_model_is_flagged_by_systematic_residuals(shell):
 def test_the_right_model_has_no_misfit_warning(shell_fit):
     assert not any("systematic" in warning for warning in shell_fit.warnings)
     assert shape_fit.correlation_time(shell_fit.residuals[0]) < 10
+
+
+def _membrane_image(sigma, gamma, rest_radius, noise, seed=1):
+    solution = solve_shape(ShapeParameters(model="membrane", sigma=sigma, gamma=gamma, young=1.0))
+    geometry = ImageGeometry(rest_radius=rest_radius, width=int(3.8 * rest_radius), height=int(2.4 * rest_radius))
+    result = extract_contour(render_shape(solution, geometry, Appearance(blur=1.5, noise=noise, seed=seed)).image)
+    assert result.success, result.message
+    return result
+
+
+def test_gamma_dominated_membrane_with_gamma_given():
+    # gamma/Y = 10: the elastic part of the tension is a tenth of the whole, so the
+    # outline moves little with Y_2D and the finite-difference Jacobian needs outlines
+    # that move smoothly with the moduli. On the solver's adaptive mesh they jumped by
+    # ~1e-3 px between solves and the fit stopped at Y = 1.285 (16 standard errors off);
+    # on a fixed mesh it recovers Y within its standard error (~1.5%), hence 3 SE / 5%
+    contour = _membrane_image(5.0, 10.0, 150.0, 0.02)
+    fit = fit_shape(contour, 5.0, 10.0, model="membrane")
+    assert fit.success, fit.message
+    assert abs(fit.young_modulus - 1.0) < min(3 * fit.error("young_modulus"), 0.05)
+
+
+def test_gamma_free_far_from_every_start():
+    # truth gamma = 2 sigma; the best of the gamma starts begins at Y = 1.33 and the fit
+    # must travel along the strongly correlated Y-gamma valley (correlation -0.99)
+    contour = _membrane_image(5.0, 10.0, 150.0, 0.02)
+    fit = fit_shape(contour, 5.0, None, model="membrane")
+    assert fit.success, fit.message
+    assert abs(fit.young_modulus - 1.0) < 3 * fit.error("young_modulus")
+    assert abs(fit.surface_tension - 10.0) < 3 * fit.error("surface_tension")
+
+
+def test_an_undetermined_young_modulus_is_said_plainly():
+    # sigma = gamma = 10 Y_2D, a small noisy image: the shape is nearly the liquid lens,
+    # and Y_2D (with gamma free) is not determined; the fit must say so and name the remedy
+    contour = _membrane_image(10.0, 10.0, 60.0, 0.05)
+    fit = fit_shape(contour, 10.0, None, model="membrane")
+    assert fit.success, fit.message
+    assert fit.error("young_modulus") > 0.5 * fit.young_modulus
+    notes = " ".join(fit.warnings)
+    assert "Y_2D is not determined" in notes and "--gamma" in notes and "--sigma" in notes

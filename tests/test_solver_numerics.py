@@ -119,3 +119,32 @@ def test_non_convergence_is_reported_not_raised():
     assert not sol.success
     assert "continuation stalled" in sol.message
     assert math.isnan(sol.height) and sol.contour is None
+
+
+def test_replay_on_a_fixed_mesh_is_accurate_and_smooth_in_the_parameters():
+    # The fitter replays every solve on one fixed (subdivided) mesh. The replayed contour
+    # must match the adaptive one to the integration tolerance (rtol 1e-10: 1e-8 with
+    # margin), and, unlike the adaptive contour, move smoothly with the parameters:
+    # forward differences with steps 1e-5 and 1e-3 agree to 1e-3 relative (the
+    # truncation error of the larger step), where the adaptive mesh's node jumps
+    # made them differ by O(1) for this membrane (gamma/Y = 10).
+    import math
+
+    from capsule_elastometry.solver import output_mesh, resolve_on_mesh
+
+    base = solve_shape(ShapeParameters(model="membrane", sigma=5.0, gamma=10.0, young=1.0))
+    mesh = output_mesh(base)
+    replayed = resolve_on_mesh(base, mesh)
+    s_fine = replayed.contour.s0
+    assert np.allclose(np.interp(base.contour.s0, s_fine, replayed.contour.r), base.contour.r, atol=1e-6)
+    assert abs(replayed.height - base.height) < 1e-8
+    assert abs(replayed.contact_radius - base.contact_radius) < 1e-8
+
+    def height_change(step):
+        moved = solve_shape(ShapeParameters(model="membrane", sigma=5.0 * math.exp(step),
+                                            gamma=10.0 * math.exp(step), young=1.0), start=base)
+        on_mesh = resolve_on_mesh(moved, mesh)
+        return (on_mesh.contour.z - replayed.contour.z) / step
+
+    small, large = height_change(1e-5), height_change(1e-3)
+    assert np.max(np.abs(small - large)) < 1e-3 * np.max(np.abs(large))

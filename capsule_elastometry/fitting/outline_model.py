@@ -120,6 +120,7 @@ class ImageModel:
         self.rest_radius_px = float(contour_result.profile.rest_radius)
         self.model, self.poisson, self.settings = model, poisson, settings
         self.counts = None
+        self.mesh = None  # the integration mesh every solve of this image is replayed on
         self.last = None  # last converged solve: the warm start for the next
         self.cache = {}
 
@@ -143,12 +144,28 @@ class ImageModel:
             solution = None
         else:
             self.last = solution
+            solution = self._on_fixed_mesh(solution)
             if self.counts is None:
                 self.counts = _piece_counts(solution, self.rest_radius_px)
         if len(self.cache) >= CACHE_SIZE:
             self.cache.clear()
         self.cache[key] = solution
         return solution
+
+    def _on_fixed_mesh(self, solution):
+        """The solution's contour on this image's fixed mesh, so that it moves smoothly with the moduli.
+
+        The mesh is the first solve's (subdivided); a solve with another segment
+        count starts a new mesh, and the cache is emptied so no two meshes mix.
+        """
+        from capsule_elastometry.solver import output_mesh, resolve_on_mesh
+
+        replayed = None if self.mesh is None else resolve_on_mesh(solution, self.mesh)
+        if replayed is None:
+            self.mesh = output_mesh(solution)
+            self.cache.clear()
+            replayed = resolve_on_mesh(solution, self.mesh)
+        return replayed if replayed is not None else solution
 
     def outline(self, solution, centre, scale):
         """Model outline (x, y) in px for a solution placed at ``centre`` with R0 = ``scale`` px, or None."""

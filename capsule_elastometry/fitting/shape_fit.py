@@ -7,8 +7,11 @@ interface tensions with shared moduli (`fit_joint`). The fit coordinates are
   image i has load ``(sigma_i / sigma_1) e^q``);
 * for shells with a free bending modulus ``log(E_B / (Y_2D R0^2))`` (shared: the
   same capsule keeps its rest radius);
-* with gamma free ``c = gamma / Y_2D`` (linear, bounded below by 0: gamma = 0 is
-  a physical value, not an asymptote);
+* with gamma free ``g = gamma / sigma_1`` (linear, bounded below by 0: gamma = 0 is
+  a physical value, not an asymptote). Not gamma / Y_2D: where one image does not
+  separate them, the valley of the cost runs at nearly constant gamma towards
+  Y_2D -> 0, a straight line in (q, g) but a curve the trust region crawls along in
+  (q, gamma / Y_2D);
 * per image the axis position ``axis_x`` (px), the interface offset
   ``interface_y`` (px, where the axis meets the interface line) and the rest
   radius R0 in px (the image scale). The interface tilt stays at the extracted value.
@@ -55,7 +58,9 @@ NEAR_SINGULAR = 1e6
 #: noise correlated by the blur gives ~5 (0.5 px spacing, blur 1.2-1.5 px), a wrong model 40-75
 SYSTEMATIC_RESIDUALS = 20.0
 #: gamma / sigma tried as starting points when gamma is free (the best residual wins)
-GAMMA_STARTS = (0.0, 0.2, 1.0)
+GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0, 5.0)
+#: fits that end on a log-modulus bound are restarted there, at most this often
+RESTARTS = 3
 
 _MESSAGES = {
     -1: "improper input to least_squares",
@@ -269,18 +274,15 @@ class _JointProblem:
         if self.layout.free_bending:
             moduli.append(math.log(bending))
         if self.layout.free_gamma:
-            moduli.append(gamma / young)
+            moduli.append(gamma / self.sigma_ref)
         return np.concatenate([moduli, self.geometry.ravel()])
 
     def moduli(self, x):
         """(q, E_B/(Y R0^2), gamma/Y) from the fit vector."""
         layout, q = self.layout, float(x[0])
         bending = math.exp(float(x[1])) if layout.free_bending else (self.bending or 0.0)
-        if layout.free_gamma:
-            gamma_ratio = float(x[layout.moduli - 1])
-        else:
-            gamma_ratio = self.gamma * math.exp(q) / self.sigma_ref
-        return q, bending, gamma_ratio
+        gamma = float(x[layout.moduli - 1]) * self.sigma_ref if layout.free_gamma else self.gamma
+        return q, bending, gamma * math.exp(q) / self.sigma_ref
 
     def placement(self, x, image):
         axis_x, interface_y, scale = (float(v) for v in x[self.layout.moduli + 3 * image:][:3])
@@ -502,7 +504,21 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     if origin is None:
         return _failure("the solver did not converge at the starting moduli", **common,
                         gamma=math.nan if gamma is None else gamma)
-    return _package(_least_squares(problem, origin), problem, layout, common)
+    fit = _least_squares(problem, origin)
+    for _ in range(RESTARTS):
+        if not _on_bound(fit, origin, layout) or fit.status <= 0:
+            break
+        # the reach around the start is a guard against wild solver inputs, not a prior:
+        # a fit that ends on it moves its window and goes on
+        origin = fit.x.copy()
+        fit = _least_squares(problem, origin)
+    return _package(fit, problem, layout, common)
+
+
+def _on_bound(fit, origin, layout):
+    """Whether a log modulus ended on the edge of its reach around ``origin``."""
+    logs = slice(0, 1 + layout.free_bending)
+    return bool(np.any(np.abs(np.abs(fit.x[logs] - origin[logs]) - MODULUS_REACH) < 1e-6))
 
 
 def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
@@ -561,7 +577,7 @@ def _failure(message, iterations=0, jacobian_evaluations=0, **common):
 
 
 def _transform(x, problem):
-    """Reported values and d value / d fit coordinate (Y = sigma_1 e^-q, b = e^p, gamma = c Y)."""
+    """Reported values and d value / d fit coordinate (Y = sigma_1 e^-q, b = e^p, gamma = g sigma_1)."""
     layout = problem.layout
     q, bending, gamma_ratio = problem.moduli(x)
     young = problem.sigma_ref * math.exp(-q)
@@ -575,8 +591,7 @@ def _transform(x, problem):
     if layout.free_gamma:
         g = layout.moduli - 1
         values[g] = gamma_ratio * young
-        derivative[g, 0] = -gamma_ratio * young
-        derivative[g, g] = young
+        derivative[g, g] = problem.sigma_ref
     return values, derivative, bending, gamma_ratio * young
 
 
