@@ -60,7 +60,7 @@ from scipy.optimize import brentq
 
 from capsule_elastometry import theory
 
-__all__ = ["Quantity", "Estimate", "estimate_moduli"]
+__all__ = ["Quantity", "Estimate", "estimate_moduli", "young_from_height"]
 
 _HEIGHT_MISMATCH = 0.02
 _MAX_ITERATIONS = 30
@@ -260,6 +260,37 @@ def _table_moduli(table, geometry, sigma, gamma):
 
 
 # ---------------------------------------------------------------------------- estimate
+
+
+def young_from_height(geometry, sigma, gamma, bending=0.0, poisson=0.5, table=None) -> float:
+    """Y_2D from the cap height alone at a given E_B / (Y_2D R0^2), by the solver table (NaN outside it).
+
+    The quick inversion behind the shape fit's scan of starting gammas; `estimate_moduli`
+    gives the full stage-1 record.
+
+    Parameters
+    ----------
+    geometry : ContourResult, Profile or mapping
+    sigma, gamma : float
+        Tensions, one unit; Y_2D comes out in it.
+    bending : float
+        E_B / (Y_2D R0^2), clipped to the table's range.
+    poisson : float
+    table : SolverTable, optional
+
+    Returns
+    -------
+    float
+    """
+    if table is None:
+        from capsule_elastometry.fitting.solver_table import solver_table
+        table = solver_table(poisson)
+    shape = _geometry(geometry)
+    reduced = shape.height / shape.rest_radius
+    if not 0 < reduced < 1:
+        return math.nan
+    load = _invert_height(table, reduced, gamma / sigma, min(max(bending, 0.0), float(table.bendings[-1])))
+    return math.nan if load is None else sigma / load
 
 
 def estimate_moduli(geometry, sigma, gamma=None, thickness=None, poisson=0.5, pixel_size=None, table=None):

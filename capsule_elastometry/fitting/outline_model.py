@@ -128,18 +128,21 @@ class ImageModel:
     def size(self) -> int:
         return self.points_x.size
 
-    def solve(self, load, gamma, bending, cold=False):
+    def solve(self, load, gamma, bending):
         """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None."""
         from capsule_elastometry.parameters import ShapeParameters
         from capsule_elastometry.solver import solve_shape
 
         key = (load, gamma, bending)
-        if key in self.cache and not cold:
+        if key in self.cache:
             return self.cache[key]
         parameters = ShapeParameters(model=self.model, sigma=load, gamma=gamma, young=1.0,
                                      bending=bending if self.model == "shell" else 0.0,
                                      poisson=self.poisson, radius=1.0)
-        solution = solve_shape(parameters, self.settings, start=None if cold else self.last)
+        solution = solve_shape(parameters, self.settings, start=self.last)
+        if not solution.success and self.last is not None:
+            # a warm start far from the target (another candidate start) can fail where the sphere does not
+            solution = solve_shape(parameters, self.settings)
         if not solution.success or solution.contour is None:
             solution = None
         else:

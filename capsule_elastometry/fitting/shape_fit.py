@@ -58,7 +58,7 @@ NEAR_SINGULAR = 1e6
 #: noise correlated by the blur gives ~5 (0.5 px spacing, blur 1.2-1.5 px), a wrong model 40-75
 SYSTEMATIC_RESIDUALS = 20.0
 #: gamma / sigma tried as starting points when gamma is free (the best residual wins)
-GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0, 5.0)
+GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
 #: fits that end on a log-modulus bound are restarted there, at most this often
 RESTARTS = 3
 
@@ -288,9 +288,9 @@ class _JointProblem:
         axis_x, interface_y, scale = (float(v) for v in x[self.layout.moduli + 3 * image:][:3])
         return (axis_x, interface_y), scale
 
-    def solve(self, image, q, bending, gamma_ratio, cold=False):
+    def solve(self, image, q, bending, gamma_ratio):
         load = self.ratios[image] * math.exp(q)
-        return self.images[image].solve(load, gamma_ratio, bending, cold=cold)
+        return self.images[image].solve(load, gamma_ratio, bending)
 
     def image_distances(self, x, image, moduli=None):
         q, bending, gamma_ratio = self.moduli(x) if moduli is None else moduli
@@ -325,10 +325,6 @@ class _JointProblem:
             block = slice(row, row + model.size)
             for column in range(layout.moduli):
                 stepped = self.image_distances(x, image, self._stepped_moduli(x, column))
-                if stepped is None:
-                    stepped_moduli = self._stepped_moduli(x, column)
-                    self.solve(image, *stepped_moduli, cold=True)
-                    stepped = self.image_distances(x, image, stepped_moduli)
                 if stepped is None:
                     return np.zeros((rows, layout.size))
                 jacobian[block, column] = (stepped[0] - base[0]) / MODULUS_STEP
@@ -531,10 +527,16 @@ def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     if start is not None or gamma is not None:
         trials = [_starting_moduli(contours, sigmas, gamma, model, start, poisson)]
     else:
+        from capsule_elastometry.fitting.estimates import young_from_height
+
+        # E_B from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
+        _, bending, _ = _starting_moduli(contours, sigmas, GAMMA_STARTS[1] * sigmas[0], model, None, poisson)
         trials = []
         for ratio in GAMMA_STARTS:
-            young, bending, _ = _starting_moduli(contours, sigmas, ratio * sigmas[0], model, None, poisson)
-            trials.append((young, bending, ratio * sigmas[0]))
+            youngs = [young_from_height(c, s, ratio * sigmas[0], bending, poisson) for c, s in zip(contours, sigmas)]
+            youngs = [y for y in youngs if math.isfinite(y) and y > 0]
+            if youngs:
+                trials.append((float(np.median(youngs)), bending, ratio * sigmas[0]))
     best, best_cost = None, math.inf
     for young, bending, start_gamma in trials:
         origin = problem.origin(young, bending, start_gamma if gamma is None else 0.0)
