@@ -197,11 +197,17 @@ def fit_record(fit, context: FitContext, image: int = 0) -> dict:
     warnings = list(context.notes) + list(fit.warnings)
     if not fit.success:
         return _empty(fit.model, "full", fit.message, warnings, context.length_unit)
+    # the fitted shape's own validity warnings (large strains, compressive tensions)
+    warnings += [f"fitted shape: {w}" for w in dict.fromkeys(w for s in fit.solutions for w in s.warnings)]
     parameters = _Parameters(fit, image)
     moduli, derived = _moduli(fit, parameters, context)
+    young = fit.young_modulus
+    groups = {"sigma_over_young": fit.sigmas[image] / young, "gamma_over_young": fit.gamma / young,
+              "bending_over_young_radius2": fit.bending}
     record = {"kind": "image", "stage": "full", "model": fit.model, "converged": True, "message": fit.message,
               "warnings": warnings, "units": context.length_unit, "sigma": fit.sigmas[image], **moduli,
-              **_shape(fit, parameters, image, context), "derived": derived, "fit": _fit_details(fit)}
+              **_shape(fit, parameters, image, context), "derived": derived, "dimensionless": groups,
+              "fit": _fit_details(fit)}
     if len(fit.sigmas) == 1:
         record["residual_rms_px"] = _finite(fit.residual_rms_px)
     return record
@@ -256,6 +262,9 @@ def format_fit(record) -> str:
                        ("FvK number", "foppl_von_karman_number")):
         if record["derived"].get(key) is not None:
             lines.append(f"  {label:<24s} {_number(record['derived'][key])}")
+    groups = record["dimensionless"]
+    lines.append(f"  {'sigma/Y_2D, gamma/Y_2D':<24s} {groups['sigma_over_young']:.4g}, {groups['gamma_over_young']:.4g}"
+                 + (f"; E_B/(Y_2D R0^2) {groups['bending_over_young_radius2']:.4g}" if record["model"] == "shell" else ""))
     lines.append(f"  {'rest radius R0':<24s} {_number(record['rest_radius'])}")
     units = record["units"]
     for label, key, unit in (("height", "height", units), ("contact radius", "contact_radius", units),
