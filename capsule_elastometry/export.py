@@ -21,6 +21,7 @@ import json
 import math
 import os
 import tempfile
+from dataclasses import asdict, is_dataclass
 from typing import Callable, Iterable
 
 import numpy as np
@@ -150,12 +151,12 @@ def solution_record(solution: ShapeSolution) -> dict:
         "units": {"parameters": parameter_units(), **_nest({name: unit for name, (_, unit) in quantities.items()})},
     }
     record["dimensionless"] = {"tension_scale": tension_scale_name(parameters.model), **record["dimensionless"]}
-    return _plain(record)
+    return json_ready(record)
 
 
 def json_text(data) -> str:
     """Strict JSON of records from `solution_record` (NaN written as null), ending in a newline."""
-    return json.dumps(_plain(data), indent=2, allow_nan=False) + "\n"
+    return json.dumps(json_ready(data), indent=2, allow_nan=False) + "\n"
 
 
 def write_json(path, data) -> None:
@@ -276,12 +277,20 @@ def _nest(flat: dict) -> dict:
     return nested
 
 
-def _plain(value):
-    """Recursively convert to JSON types: numpy scalars to Python, tuples to lists, non-finite to None."""
+def json_ready(value):
+    """Recursively convert to JSON types: dataclasses to dicts, numpy to Python, tuples to lists, non-finite to None.
+
+    Raises
+    ------
+    TypeError
+        For a value with no JSON form.
+    """
+    if is_dataclass(value) and not isinstance(value, type):
+        return json_ready(asdict(value))
     if isinstance(value, dict):
-        return {str(key): _plain(item) for key, item in value.items()}
+        return {str(key): json_ready(item) for key, item in value.items()}
     if isinstance(value, (list, tuple, np.ndarray)):
-        return [_plain(item) for item in value]
+        return [json_ready(item) for item in value]
     if value is None or isinstance(value, str):
         return value
     if isinstance(value, (bool, np.bool_)):

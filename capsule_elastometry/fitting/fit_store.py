@@ -35,7 +35,7 @@ from datetime import datetime, timezone
 import numpy as np
 
 from .. import __version__
-from ..export import write_atomically
+from ..export import json_ready, write_atomically
 
 FORMAT = "capsule-elastometry fit store"
 FORMAT_VERSION = 1
@@ -359,18 +359,11 @@ def _validated_arrays(arrays: dict) -> dict:
 
 
 def _json_ready(value):
-    """Recursively convert to JSON types: numpy to Python, tuples to lists, NaN and infinities to None."""
-    if isinstance(value, dict):
-        return {str(key): _json_ready(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_json_ready(item) for item in value]
-    if isinstance(value, np.generic):
-        return _json_ready(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if value is None or isinstance(value, (str, bool, int, float)):
-        return value
-    raise ValueError(f"cannot store {type(value).__name__} in a fit store record (not JSON-serialisable)")
+    """`export.json_ready`, with a ValueError naming the fit store for a value that has no JSON form."""
+    try:
+        return json_ready(value)
+    except TypeError as error:
+        raise ValueError(f"cannot store it in a fit store record: {error}") from None
 
 
 def _utc_now() -> str:

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, is_dataclass
+from dataclasses import dataclass
 from datetime import datetime, timezone
 
 import numpy as np
 
 from .. import __version__
-from ..export import write_atomically
+from ..export import json_ready, write_atomically
 
 #: unit names of the dimensionless studies
 LENGTH = "R0"
@@ -72,7 +72,7 @@ def write_study_hdf5(path, study: str, description: str, config, datasets: dict,
     """
     import h5py
 
-    config_text = json.dumps(_plain(config), sort_keys=True)
+    config_text = json.dumps(json_ready(config), sort_keys=True)
     created = datetime.now(timezone.utc).isoformat(timespec="seconds")
     all_datasets = {**datasets, **_failure_datasets(failures)}
 
@@ -161,18 +161,6 @@ def _write_dataset(file, name: str, dataset: Dataset) -> None:
     created.attrs["units"] = dataset.units
     if dataset.description:
         created.attrs["description"] = dataset.description
-
-
-def _plain(value):
-    if is_dataclass(value):
-        return _plain(asdict(value))
-    if isinstance(value, dict):
-        return {str(key): _plain(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_plain(item) for item in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 def _text(value) -> str:
