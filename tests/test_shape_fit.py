@@ -199,3 +199,34 @@ def test_an_undetermined_young_modulus_is_said_plainly():
     assert fit.error("young_modulus") > 0.5 * fit.young_modulus
     notes = " ".join(fit.warnings)
     assert "Y_2D is not determined" in notes and "--gamma" in notes and "--sigma" in notes
+
+
+def test_reported_edge_bias_shift_matches_refits_of_biased_outlines(shell):
+    # The fit reports the largest linearised change of each value under smooth edge-bias
+    # patterns (1, cos k phi, sin k phi, k <= 12) of 0.01 px. Check it by brute force:
+    # move the extracted points 0.01 px along the model's outward normal with each
+    # pattern, refit from the converged values, and take the largest change of Y_2D.
+    # A 0.01 px change is deep in the linear regime, so the two agree to ~1% (the
+    # refits' own convergence); 10% allows for that.
+    from dataclasses import replace
+
+    from capsule_elastometry.fitting.outline_model import signed_distances
+
+    fit = fit_shape(shell, SIGMA, None, model="shell")
+    assert fit.success, fit.message
+    _, nx, ny, _, _ = signed_distances(shell.outline_x, shell.outline_y, *fit.model_outlines[0])
+    phi = np.arctan2(fit.value("interface_y") - shell.outline_y, shell.outline_x - fit.value("axis_x"))
+    patterns = [np.ones_like(phi)] + [f(k * phi) for k in range(1, shape_fit.BIAS_HARMONICS + 1)
+                                      for f in (np.cos, np.sin)]
+    start = (fit.young_modulus, fit.bending_modulus, fit.surface_tension)
+    changes = []
+    for pattern in patterns:
+        moved = replace(shell, outline_x=shell.outline_x + 0.01 * pattern * nx,
+                        outline_y=shell.outline_y + 0.01 * pattern * ny)
+        refit = fit_shape(moved, SIGMA, None, model="shell", start=start)
+        assert refit.success, refit.message
+        changes.append(refit.young_modulus - fit.young_modulus)
+    worst = changes[int(np.argmax(np.abs(changes)))]
+    reported = fit.edge_bias_shift[fit.names.index("young_modulus")]
+    print(f"edge bias: refit {worst:+.3e}, reported {reported:+.3e}")
+    assert reported == pytest.approx(worst, rel=0.10)

@@ -167,9 +167,13 @@ def _empty(model, stage, message, warnings, units):
 
 
 def _fit_details(fit):
+    from capsule_elastometry.fitting.shape_fit import EDGE_BIAS
+
     moduli = [name for name in fit.names if name in ("young_modulus", "bending_modulus", "surface_tension")]
     count = len(moduli)
+    shifts = {name: _finite(fit.edge_bias_shift[i] / fit.values[i]) for i, name in enumerate(moduli)}
     return {"parameters": list(fit.names), "parameter_units": list(fit.units),
+            "edge_bias_px": EDGE_BIAS, "edge_bias_relative_shift": shifts,
             "correlation": [[_finite(c) for c in row] for row in fit.correlation[:count, :count]],
             "correlation_names": moduli, "rank": fit.rank, "condition_number": _finite(fit.condition_number),
             "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations}
@@ -274,6 +278,11 @@ def format_fit(record) -> str:
     for image in record.get("images", []):
         lines.append(f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
                      f"residual RMS {image['residual_rms_px']:.3f} px")
+    shifts = record["fit"]["edge_bias_relative_shift"]
+    labels = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
+    lines.append(f"  {'edge bias ' + str(record['fit']['edge_bias_px']) + ' px moves':<24s} "
+                 + ", ".join(f"{labels[k]} {abs(v):.2%}" for k, v in shifts.items() if v is not None)
+                 + " (systematic, not in the +- errors)")
     lines.append(f"  {'residual RMS':<24s} {record['residual_rms_px']:.3f} px "
                  f"({record['fit']['iterations']} evaluations, condition number {record['fit']['condition_number']:.3g})")
     lines += [f"  warning: {warning}" for warning in record["warnings"]]

@@ -57,6 +57,12 @@ NEAR_SINGULAR = 1e6
 #: residual correlation time (points) above which the residuals count as systematic: edge
 #: noise correlated by the blur gives ~5 (0.5 px spacing, blur 1.2-1.5 px), a wrong model 40-75
 SYSTEMATIC_RESIDUALS = 20.0
+#: systematic edge bias (px, outward) whose effect on the parameters is reported: the
+#: extractor's measured bias is below ~0.02 px (issue 4), and DESIGN.md section 6 warns
+#: that with gamma free such a bias can move Y_2D by several percent
+EDGE_BIAS = 0.01
+#: highest harmonic of the edge-bias patterns (`bias_patterns`)
+BIAS_HARMONICS = 12
 #: gamma / sigma tried as starting points when gamma is free (the best residual wins)
 GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
 #: fits that end on a log-modulus bound are restarted there, at most this often
@@ -110,6 +116,10 @@ class ShapeFit:
         Per image the signed distances (px) of its extracted points.
     model_outlines : tuple of (ndarray, ndarray)
         Per image the fitted outline (x, y) in px.
+    edge_bias_shift : ndarray of shape (P,)
+        Largest change of every value (linearised) under the smooth edge-bias
+        patterns of `bias_patterns` at `EDGE_BIAS` px: the systematic error the
+        standard errors do not contain.
     warnings : tuple of str
     """
 
@@ -133,6 +143,7 @@ class ShapeFit:
     solutions: tuple = ()
     residuals: tuple = ()
     model_outlines: tuple = ()
+    edge_bias_shift: np.ndarray = field(default_factory=lambda: np.zeros(0))
     warnings: tuple = ()
 
     def __bool__(self) -> bool:
@@ -616,12 +627,57 @@ def _package(fit, problem, layout, common):
     outlines = tuple(problem.images[i].outline(solutions[i], *problem.placement(fit.x, i))
                      for i in range(layout.images))
     everything = np.concatenate(residuals)
+    bias = _edge_bias_shift(fit, problem, derivative)
+    warnings = (_identifiability(values, stderr, rank, condition, layout) + _misfit(residuals)
+                + _bias_warnings(values, stderr, bias, layout))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
-                    warnings=_identifiability(values, stderr, rank, condition, layout) + _misfit(residuals),
-                    **counters, **common)
+                    edge_bias_shift=bias, warnings=warnings, **counters, **common)
+
+
+def bias_patterns(problem, x):
+    """Smooth edge-bias patterns, one column each of amplitude 1 px: 1, cos k phi, sin k phi, k <= `BIAS_HARMONICS`.
+
+    phi is the polar angle of a point around the image point where the axis
+    meets the interface line. An extractor's bias is smooth along the outline
+    (on rendered images it wiggles by ~0.002 px with a period of ~30 degrees), and
+    where Y_2D and gamma are hard to separate such a wiggle alone can move
+    Y_2D by several percent (DESIGN.md section 6).
+    """
+    columns = []
+    for image, model in enumerate(problem.images):
+        (axis_x, interface_y), _ = problem.placement(x, image)
+        phi = np.arctan2(interface_y - model.points_y, model.points_x - axis_x)
+        harmonics = [np.ones_like(phi)]
+        for k in range(1, BIAS_HARMONICS + 1):
+            harmonics += [np.cos(k * phi), np.sin(k * phi)]
+        columns.append(np.column_stack(harmonics))
+    return np.vstack(columns)
+
+
+def _edge_bias_shift(fit, problem, derivative):
+    """Per value, the largest linearised change over `bias_patterns` of amplitude `EDGE_BIAS` px (signed).
+
+    The points moving out by b change the residuals by +b, which the fit absorbs
+    by dp = -J^+ b.
+    """
+    shifts = derivative @ np.linalg.lstsq(fit.jac, -EDGE_BIAS * bias_patterns(problem, fit.x), rcond=None)[0]
+    worst = np.argmax(np.abs(shifts), axis=1)
+    return shifts[np.arange(shifts.shape[0]), worst]
+
+
+def _bias_warnings(values, stderr, bias, layout):
+    """One warning naming the moduli that a smooth edge bias of EDGE_BIAS px moves by more than their errors."""
+    labels = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
+    moved = [f"{labels[name]} by {bias[i] / values[i]:+.2%} (standard error {stderr[i] / abs(values[i]):.2%})"
+             for i, name in enumerate(layout.names()[:layout.moduli])
+             if abs(bias[i]) > stderr[i] and values[i] != 0]
+    if not moved:
+        return ()
+    return (f"a smooth systematic edge bias of {EDGE_BIAS} px can move " + ", ".join(moved)
+            + ": more than the error bars, which do not cover the extractor's bias",)
 
 
 def _misfit(residuals):
