@@ -19,10 +19,18 @@ from capsule_elastometry.fitting.pipeline import TaskResult, extract, run_task, 
 __all__ = ["run_batch", "run_parallel", "run_joint", "store_entry", "worker_initializer"]
 
 
+#: units of the arrays a task result carries (the fitted shape is dimensionless, in R0)
+ARRAY_UNITS = {"contour/x": "px", "contour/y": "px", "model/x": "px", "model/y": "px", "residuals": "px",
+               "shape/s0": "R0", "shape/r": "R0", "shape/z": "R0", "shape/psi": "rad",
+               "values": "see record fit.parameter_units", "stderr": "see record fit.parameter_units",
+               "covariance": "products of fit.parameter_units", "correlation": "1"}
+
+
 def store_entry(result: TaskResult) -> dict:
-    """The `FitStore` entry of a task result."""
+    """The `FitStore` entry of a task result, with the units of its arrays."""
+    units = {name: ARRAY_UNITS[name] for name in result.arrays if name in ARRAY_UNITS}
     return {"name": result.path, "key": result.key, "status": result.status, "record": result.record,
-            "arrays": result.arrays}
+            "arrays": result.arrays, "units": units}
 
 
 def _resumed(task, key, stored):
