@@ -132,3 +132,25 @@ def test_results_survive_pickling_for_process_pools(shell_metric):
     again = pickle.loads(pickle.dumps(shell_metric))
     assert again.record == shell_metric.record and again.key == shell_metric.key
     assert np.array_equal(again.arrays["residuals"], shell_metric.arrays["residuals"])
+
+
+@pytest.mark.parametrize("name", ["shell_clean_profile", "shell_clean_outline"])
+def test_contour_files_are_fitted_like_images(name):
+    # the shipped exact outline and half profile (r, z) of shell_clean: no extraction
+    # noise, so the moduli come out to the solver's precision (1e-3 is generous)
+    truth = _truth("shell_clean")
+    result = run_task(FitTask(str(SAMPLES / f"{name}.csv"), truth["sigma_N_per_m"], gamma=truth["gamma_N_per_m"],
+                              pixel_size=truth["pixel_size_m"]))
+    assert result.status == "ok", result.message
+    assert result.record["young_modulus"]["value"] == pytest.approx(truth["young_2d_N_per_m"], rel=1e-3)
+    assert result.record["bending_modulus"]["value"] == pytest.approx(truth["bending_modulus_N_m"], rel=1e-3)
+
+
+def test_an_internal_error_fails_the_image_not_the_batch(monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(shape_fit, "fit_joint", broken)
+    result = run_task(_task("shell_clean"))
+    assert result.status == "failed" and result.failure == "internal"
+    assert "internal error" in result.message and "boom" in result.message

@@ -8,7 +8,8 @@ Two layouts, told apart by the header line:
   ``# interface_tilt = <rad>``; without them it is taken through the two
   widest points of the outline, with a warning.
 - ``r,z``: a profile with z = 0 at the interface and z up (any length unit,
-  reported as px). Negative r is the left half; r >= 0 only is one half.
+  reported as px). Negative r is the left half; r >= 0 only is one half, mirrored.
+  The result's outline is the profile in image axes (x = r, y = -z).
 
 Lines starting with ``#`` are comments.
 """
@@ -112,6 +113,8 @@ def _from_outline(x, y, comments):
 
 
 def _from_profile(r, z):
+    from .edges import orient
+
     if not (np.min(z) < 0 < np.max(z)):
         return ContourResult(False, "the profile does not cross z = 0", source="contour file")
     if np.any(r < 0) and np.any(r > 0):
@@ -122,8 +125,13 @@ def _from_profile(r, z):
         folded = profile_module.fold_outline(u, zz)
     else:
         folded = profile_module.half_profile_geometry(np.abs(r), z)
-    return ContourResult(True, "contour read", tuple(_geometry_warnings(folded)), "contour file", profile=folded,
-                         axis_x=float(folded.axis_u), interface_y=0.0, interface_tilt=0.0)
+        # the mirrored half closes the outline (its apex points appear twice, which the fit tolerates)
+        u, zz = np.concatenate([np.abs(r), -np.abs(r[::-1])]), np.concatenate([z, z[::-1]])
+    # the outline in image axes (x = u, y down = -z), so that a profile file can be fitted like an image
+    x, y = orient(u, -zz)
+    return ContourResult(True, "contour read", tuple(_geometry_warnings(folded)), "contour file", x, y,
+                         profile=folded, axis_x=float(folded.axis_u), interface_y=0.0, interface_tilt=0.0,
+                         interface=InterfaceLine(0.0, 0.0, 0, math.nan))
 
 
 def _geometry_warnings(folded):

@@ -80,7 +80,7 @@ class TaskResult:
     arrays: dict = field(default_factory=dict)
     key: str = ""
     contour: object = None  # the ContourResult, for a joint fit afterwards
-    failure: str = ""  # for status 'failed': 'input' (bad file or option) or 'image' (no usable contour)
+    failure: str = ""  # for status 'failed': 'input' (bad file or option), 'image' (no usable contour), 'internal'
 
 
 class TaskError(ValueError):
@@ -115,13 +115,17 @@ def run_task(task: FitTask) -> TaskResult:
     Returns
     -------
     TaskResult
-        Never raises for bad input or a bad image: those are 'failed' results.
+        Never raises: bad input, a bad image and even an internal error are 'failed'
+        results with the reason.
     """
     key = task_key(task)
     try:
         result = _run(task, key)
     except TaskError as error:
         result = _failed(task, key, str(error), failure="input")
+    except Exception as error:  # a bug must fail this image, not a batch of a thousand frames
+        result = _failed(task, key, f"internal error, please report it: {type(error).__name__}: {error}",
+                         failure="internal")
     result.record.update(input_sha256=_file_digest(task.path), settings=task.settings())
     return result
 
