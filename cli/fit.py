@@ -183,20 +183,24 @@ def _inputs(inputs, manifest, sigma, stage):
     return paths, [sigma[0] if sigma else math.nan] * len(paths)
 
 
-def _plot_name(plot_path, path, several):
-    if not plot_path or not several:
-        return plot_path
+def _plot_names(plot_path, paths):
+    """One PNG per image: the given name, or for several images FILE_<image stem>.png (plus the index
+    where two images share a stem)."""
+    if not plot_path or len(paths) == 1:
+        return [plot_path] * len(paths)
     stem, suffix = os.path.splitext(plot_path)
-    return f"{stem}_{os.path.splitext(os.path.basename(path))[0]}{suffix}"
+    stems = [os.path.splitext(os.path.basename(path))[0] for path in paths]
+    unique = len(set(stems)) == len(stems)
+    return [f"{stem}_{name}{suffix}" if unique else f"{stem}_{index:04d}_{name}{suffix}"
+            for index, name in enumerate(stems)]
 
 
 def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path):
     from capsule_elastometry.fitting.pipeline import FitTask
 
-    several = len(paths) > 1
     return [FitTask(path=path, sigma=value, gamma=gamma, model=model, stage=stage, thickness=thickness,
-                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=_plot_name(plot_path, path, several))
-            for path, value in zip(paths, sigmas)]
+                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot)
+            for path, value, plot in zip(paths, sigmas, _plot_names(plot_path, paths))]
 
 
 # ------------------------------------------------------------------------------ running

@@ -447,3 +447,16 @@ def test_folder_input(tmp_path):
     resumed = run(folder, "--sigma", SIGMA, "--gamma", GAMMA, "--json", out, "--hdf5", store, "--resume", "-q")
     assert resumed.exit_code == 0, resumed.output
     assert [r["source"] for r in json.loads(out.read_text())] == [str(folder / "a.png"), str(folder / "b.png")]
+
+
+def test_one_plot_per_image_even_when_stems_repeat(tmp_path):
+    # two frames called f.png in different folders must not overwrite each other's plot
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        shutil.copyfile(sample("shell_clean"), tmp_path / folder / "f.png")
+    result = run(tmp_path / "a" / "f.png", tmp_path / "b" / "f.png", "--stage", "contour",
+                 "--plot", tmp_path / "fit.png", "-q")
+    assert result.exit_code == 0, result.output
+    written = sorted(p.name for p in tmp_path.glob("fit_*.png"))
+    assert written == ["fit_0000_f.png", "fit_0001_f.png"]
+    assert all((tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in written)
