@@ -154,3 +154,13 @@ def test_an_internal_error_fails_the_image_not_the_batch(monkeypatch):
     result = run_task(_task("shell_clean"))
     assert result.status == "failed" and result.failure == "internal"
     assert "internal error" in result.message and "boom" in result.message
+
+
+def test_the_wrong_model_is_flagged_twice():
+    # shell_clean fitted as a membrane: Y_2D comes out ~10% low (0.090 against 0.1),
+    # the residuals are systematic, and stage 1 (solver table from the height and the
+    # resolved rim, within ~2% of the truth) disagrees with the fit
+    result = run_task(_task("shell_clean", model="membrane"))
+    warnings = " ".join(result.record["warnings"])
+    assert result.status == "ok"
+    assert "systematic" in warnings and "stage-1 estimate" in warnings

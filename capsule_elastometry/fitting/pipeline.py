@@ -240,10 +240,28 @@ def _full(task, key, contour, estimate, arrays):
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
     if not fit.success:
         return TaskResult(task.path, "not_converged", fit.message, record, arrays, key, contour)
+    record["warnings"] += _sanity(estimate, fit, task)
     arrays.update(_fit_arrays(fit))
     if task.plot:
         _write_plot(record, task.plot, lambda: _plot(task, contour, fit, record))
     return TaskResult(task.path, "ok", fit.message, record, arrays, key, contour)
+
+
+#: stage 1 (solver table, gamma given) and the shape fit agree to ~2% on rendered images;
+#: a larger gap means the outline is not what the model describes
+STAGE_ONE_DISAGREEMENT = 0.1
+
+
+def _sanity(estimate, fit, task):
+    """A warning when the stage-1 Y_2D and the fitted one disagree (gamma given, solver table)."""
+    young = estimate.young_modulus
+    if task.gamma is None or young is None or "solver table" not in young.method:
+        return []
+    gap = fit.young_modulus / young.value - 1
+    if abs(gap) <= STAGE_ONE_DISAGREEMENT:
+        return []
+    return [f"the fitted Y_2D differs from the stage-1 estimate from the height ({young.value:.4g} N/m) by "
+            f"{gap:+.0%}: check the model, the interface line and the outline in the plot"]
 
 
 def _start(estimate, task, model):
