@@ -1,1 +1,1 @@
-"""Fits of elastic moduli to extracted capsule geometry (issue 5): closed-form estimates first."""
+"""Elastic moduli from extracted capsule outlines: stage-1 estimates, the shape fit, batches and their storage."""
