@@ -20,7 +20,7 @@ Layout::
                        the record lacks them; e.g. ``f["summary/young_modulus"][:]``
 
 The copy makes a batch of N images write O(N^2) bytes in all: with entries of
-~100 kB that is seconds for hundreds of frames, and the price of a file that
+~150 kB that is seconds for hundreds of frames, and the price of a file that
 a crash cannot corrupt.
 
 Deleting the replaced entry's group does not shrink the file: HDF5 keeps the
