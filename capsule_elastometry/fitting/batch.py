@@ -13,6 +13,7 @@ with shared moduli.
 from __future__ import annotations
 
 from concurrent.futures import as_completed
+from dataclasses import replace
 
 from capsule_elastometry.fitting.pipeline import TaskResult, extract, run_task, task_key
 
@@ -121,7 +122,7 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
     TaskResult
         Path 'joint', record from `report.joint_record`.
     """
-    from capsule_elastometry.fitting.pipeline import choose_model
+    from capsule_elastometry.fitting.pipeline import choose_model, fixed_bending
     from capsule_elastometry.fitting.report import FitContext, joint_record
     from capsule_elastometry.fitting.shape_fit import fit_joint
 
@@ -136,12 +137,9 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
         chosen = [choose_model(task, contour) for (task, _), contour in zip(used, contours)]
         model = "membrane" if any(m == "membrane" for m, _ in chosen) else "shell"
         notes = sorted({note for _, n in chosen for note in n})
-    bending = None
-    if thickness is not None:
-        radius_px = contours[0].profile.rest_radius
-        bending = (thickness / (pixel_size or 1.0) / radius_px) ** 2 / (12.0 * (1.0 - poisson**2))
+    first = replace(used[0][0], thickness=thickness, pixel_size=pixel_size, poisson=poisson)
     fit = fit_joint(contours, [task.sigma for task, _ in used], gamma=gamma, model=model, poisson=poisson,
-                    bending=bending)
+                    bending=fixed_bending(first, contours[0]))
     resolved = all(bool(c.profile.edge_resolved) for c in contours)
     record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
                                           notes=tuple(notes)), [task.path for task, _ in used])

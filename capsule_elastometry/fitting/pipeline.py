@@ -96,13 +96,15 @@ def _file_digest(path) -> str:
         return "unreadable"
 
 
-def task_key(task: FitTask) -> str:
+def task_key(task: FitTask, digest: str | None = None) -> str:
     """Resume key: SHA-256 of the path as given, the file's bytes and the options that change the result.
 
     The path counts so that identical frames of a video keep one entry each.
+    ``digest`` is the file's SHA-256 if already known (the file is not read again).
     """
     options = json.dumps(task.settings(), sort_keys=True)
-    return hashlib.sha256(f"{task.path}\n{_file_digest(task.path)}\n{options}".encode()).hexdigest()
+    digest = _file_digest(task.path) if digest is None else digest
+    return hashlib.sha256(f"{task.path}\n{digest}\n{options}".encode()).hexdigest()
 
 
 def run_task(task: FitTask) -> TaskResult:
@@ -118,7 +120,8 @@ def run_task(task: FitTask) -> TaskResult:
         Never raises: bad input, a bad image and even an internal error are 'failed'
         results with the reason.
     """
-    key = task_key(task)
+    digest = _file_digest(task.path)
+    key = task_key(task, digest)
     try:
         result = _run(task, key)
     except TaskError as error:
@@ -126,7 +129,7 @@ def run_task(task: FitTask) -> TaskResult:
     except Exception as error:  # a bug must fail this image, not a batch of a thousand frames
         result = _failed(task, key, f"internal error, please report it: {type(error).__name__}: {error}",
                          failure="internal")
-    result.record.update(input_sha256=_file_digest(task.path), settings=task.settings())
+    result.record.update(input_sha256=digest, settings=task.settings())
     return result
 
 
@@ -214,8 +217,8 @@ def choose_model(task, contour):
                         "fitted as a membrane; E_B is reported as an upper bound from the rim curvature"]
 
 
-def _fixed_bending(task, contour):
-    """E_B / (Y_2D R0^2) from a given thickness, eq. eb: (H / R0)^2 / (12 (1 - nu^2)); else None."""
+def fixed_bending(task, contour):
+    """E_B / (Y_2D R0^2) from the task's thickness, eq. eb: (H / R0)^2 / (12 (1 - nu^2)); else None."""
     if task.thickness is None:
         return None
     thickness_px = task.thickness / (task.pixel_size or 1.0)
@@ -231,7 +234,7 @@ def _full(task, key, contour, estimate, arrays):
         raise TaskError("a thickness needs a resolved rim (a shell), but the rim is not resolved")
     start = _start(estimate, task, model)
     fit = fit_shape(contour, task.sigma, task.gamma, model=model, start=start, poisson=task.poisson,
-                    bending=_fixed_bending(task, contour))
+                    bending=fixed_bending(task, contour))
     bound = estimate.bending_modulus
     context = FitContext(pixel_size=task.pixel_size, poisson=task.poisson,
                          rim_resolved=bool(contour.profile.edge_resolved),

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from capsule_elastometry.fitting.shape_fit import EDGE_BIAS, LABELS
+
 __all__ = ["FitContext", "fit_record", "joint_record", "format_fit"]
 
 TENSION_UNIT = "N/m"
@@ -167,8 +169,6 @@ def _empty(model, stage, message, warnings, units):
 
 
 def _fit_details(fit):
-    from capsule_elastometry.fitting.shape_fit import EDGE_BIAS
-
     moduli = [name for name in fit.names if name in ("young_modulus", "bending_modulus", "surface_tension")]
     count = len(moduli)
     shifts = {name: _finite(fit.edge_bias_shift[i] / fit.values[i]) for i, name in enumerate(moduli)}
@@ -279,9 +279,8 @@ def format_fit(record) -> str:
         lines.append(f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
                      f"residual RMS {image['residual_rms_px']:.3f} px")
     shifts = record["fit"]["edge_bias_relative_shift"]
-    labels = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
     lines.append(f"  {'edge bias ' + str(record['fit']['edge_bias_px']) + ' px moves':<24s} "
-                 + ", ".join(f"{labels[k]} {abs(v):.2%}" for k, v in shifts.items() if v is not None)
+                 + ", ".join(f"{LABELS[k]} {abs(v):.2%}" for k, v in shifts.items() if v is not None)
                  + " (systematic, not in the +- errors)")
     lines.append(f"  {'residual RMS':<24s} {record['residual_rms_px']:.3f} px "
                  f"({record['fit']['iterations']} evaluations, condition number {record['fit']['condition_number']:.3g})")

@@ -68,6 +68,9 @@ GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
 #: fits that end on a log-modulus bound are restarted there, at most this often
 RESTARTS = 3
 
+#: how the moduli are named in messages
+LABELS = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
+
 _MESSAGES = {
     -1: "improper input to least_squares",
     0: "the maximum number of function evaluations was exceeded",
@@ -670,8 +673,7 @@ def _edge_bias_shift(fit, problem, derivative):
 
 def _bias_warnings(values, stderr, bias, layout):
     """One warning naming the moduli that a smooth edge bias of EDGE_BIAS px moves by more than their errors."""
-    labels = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
-    moved = [f"{labels[name]} by {bias[i] / values[i]:+.2%} (standard error {stderr[i] / abs(values[i]):.2%})"
+    moved = [f"{LABELS[name]} by {bias[i] / values[i]:+.2%} (standard error {stderr[i] / abs(values[i]):.2%})"
              for i, name in enumerate(layout.names()[:layout.moduli])
              if abs(bias[i]) > stderr[i] and values[i] != 0]
     if not moved:
@@ -705,10 +707,9 @@ def _identifiability(values, stderr, rank, condition, layout):
     elif condition > NEAR_SINGULAR:
         notes.append(f"the Jacobian is near-singular (condition number {condition:.2g}): the parameters are "
                      f"strongly correlated; {remedy}")
-    labels = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
     for index, name in enumerate(layout.names()[:layout.moduli]):
         relative = stderr[index] / abs(values[index]) if values[index] != 0 else math.inf
         if not relative <= UNDETERMINED:
-            notes.append(f"{labels[name]} is not determined by the data (relative standard error "
+            notes.append(f"{LABELS[name]} is not determined by the data (relative standard error "
                          f"{relative:.0%} > {UNDETERMINED:.0%}); {remedy}")
     return tuple(notes)
