@@ -1,6 +1,6 @@
 """Print cap theory's Y_2D error against the solver across regimes (membrane and shell E_B = 1e-3)."""
 
-from capsule_elastometry.fitting.cap_theory_accuracy import cap_theory_errors
+from capsule_elastometry.studies.cap_theory_accuracy import cap_theory_errors
 
 for model, bending in (("membrane", 0.0), ("shell", 1e-3)):
     print(f"{model} (E_B/(Y R0^2) = {bending:g}), nu = 1/2")

@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from capsule_elastometry import theory
-from capsule_elastometry.calibration import measure_curvature_prefactor
+from capsule_elastometry.shape import theory
+from capsule_elastometry.studies.calibration import measure_curvature_prefactor
 
 
 def main():

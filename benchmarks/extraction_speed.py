@@ -10,9 +10,9 @@ import sys
 import time
 
 from capsule_elastometry.contour import extract_contour
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.shape.solver import solve_shape
 
 
 def main(repeats=5):

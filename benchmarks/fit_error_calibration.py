@@ -14,9 +14,9 @@ import numpy as np
 
 from capsule_elastometry.contour import extract_contour
 from capsule_elastometry.fitting.shape_fit import fit_shape
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.shape.solver import solve_shape
 
 TRUTH = {"young_modulus": 1.0, "surface_tension": 0.1, "bending_modulus": 1e-3}
 

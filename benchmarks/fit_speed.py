@@ -21,9 +21,9 @@ from pathlib import Path
 
 from capsule_elastometry.fitting.batch import run_batch, run_parallel
 from capsule_elastometry.fitting.pipeline import FitTask, run_task
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape, write_image
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape, write_image
+from capsule_elastometry.shape.solver import solve_shape
 
 SIGMA, GAMMA = 0.05, 0.01  # N/m; Y_2D = 0.1 N/m, so sigma/Y = 0.5 and gamma/Y = 0.1
 

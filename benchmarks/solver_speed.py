@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.solver import SolverSettings, solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import SolverSettings, solve_shape
 
 SHELL = dict(model="shell", gamma=0.1, young=1.0, bending=1e-3)
 MEMBRANE = dict(model="membrane", gamma=0.1, young=1.0)

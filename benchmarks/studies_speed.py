@@ -13,8 +13,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from capsule_elastometry import studies
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_shape
 
 
 def warm_up() -> float:

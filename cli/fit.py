@@ -21,7 +21,7 @@ import sys
 
 import click
 
-from cli.common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
+from .common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
 
 STAGES = ("contour", "estimate", "full")
 MODELS = ("auto", "shell", "membrane")
@@ -342,7 +342,7 @@ def _contour_summary(record) -> str:
 
 
 def _write_json(json_path, results, joint_result, report, quiet):
-    from capsule_elastometry import export
+    from capsule_elastometry.io import json_format
 
     if not json_path:
         return
@@ -351,9 +351,9 @@ def _write_json(json_path, results, joint_result, report, quiet):
         records.append(joint_result.record)
     data = records[0] if len(records) == 1 else records
     if json_path == "-":
-        click.echo(export.json_text(data), nl=False)
+        click.echo(json_format.json_text(data), nl=False)
     else:
-        write_output(json_path, "JSON", lambda: export.write_json(json_path, data), report, quiet)
+        write_output(json_path, "JSON", lambda: json_format.write_json(json_path, data), report, quiet)
 
 
 def _finish(results, joint_result):

@@ -17,7 +17,7 @@ import sys
 
 import click
 
-from cli.common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
+from .common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -117,8 +117,8 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, ra
 
         capsule-solve --model shell --sigma 1 --gamma-a 0.5 --gamma-b 0.1 --young 1 --bending 1e-3
     """
-    from capsule_elastometry import export
-    from capsule_elastometry.parameters import ShapeParameters
+    from capsule_elastometry.shape_output import records as export
+    from capsule_elastometry.shape.parameters import ShapeParameters
 
     sweep = isinstance(sigma, tuple)
     sigmas = sigma if sweep else (sigma,)
@@ -140,7 +140,7 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, ra
                                            render_blur, render_noise, render_tilt, render_line_width,
                                            render_illumination, render_specks, render_bit_depth, render_seed)
 
-    from capsule_elastometry.solver import SolverSettings, solve_shape, solve_sweep
+    from capsule_elastometry.shape.solver import SolverSettings, solve_shape, solve_sweep
 
     settings = SolverSettings()
     report = sys.stderr if json_path == "-" else sys.stdout
@@ -175,27 +175,28 @@ def _sweep(parameters, sigmas, settings, solve_sweep, quiet):
 
 
 def _write_outputs(solutions, sweep, settings, command_line, json_path, hdf5_path, plot_path, report, quiet):
-    from capsule_elastometry import export
+    from capsule_elastometry.io import json_format
+    from capsule_elastometry.shape_output import records as export
 
     records = [export.solution_record(solution) for solution in solutions]
     data = records if sweep else records[0]
     if json_path == "-":
-        click.echo(export.json_text(data), nl=False)
+        click.echo(json_format.json_text(data), nl=False)
     elif json_path:
-        write_output(json_path, "JSON", lambda: export.write_json(json_path, data), report, quiet)
+        write_output(json_path, "JSON", lambda: json_format.write_json(json_path, data), report, quiet)
     if hdf5_path:
-        from capsule_elastometry.hdf5_io import write_solutions_hdf5
+        from capsule_elastometry.shape_output.hdf5 import write_solutions_hdf5
         write_output(hdf5_path, "HDF5", lambda: write_solutions_hdf5(hdf5_path, solutions, command_line, settings),
                report, quiet)
     if plot_path:
-        from capsule_elastometry.plotting import plot_profiles
+        from capsule_elastometry.shape_output.figures import plot_profiles
         write_output(plot_path, "plot", lambda: plot_profiles(solutions, plot_path), report, quiet)
 
 
 def _render_settings(radius, size, appearance, rim_width, blur, noise, tilt, line_width, illumination, specks,
                      bit_depth, seed):
     """(ImageGeometry, Appearance) from the --render-* options; bad values are one-line errors."""
-    from capsule_elastometry.rendering import Appearance, ImageGeometry
+    from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry
 
     match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", size)
     if not match:
@@ -215,7 +216,7 @@ def _render_settings(radius, size, appearance, rim_width, blur, noise, tilt, lin
 
 
 def _render(solution, settings, path, report, quiet):
-    from capsule_elastometry.rendering import render_shape, write_image
+    from capsule_elastometry.imaging.rendering import render_shape, write_image
 
     geometry, look = settings
     rendered = render_shape(solution, geometry, look)

@@ -24,7 +24,7 @@ import time
 
 import click
 
-from cli.common import EXIT_NOT_CONVERGED, InputError
+from .common import EXIT_NOT_CONVERGED, InputError
 
 #: study names, kept here so that --help does not import the studies
 STUDY_NAMES = ("shape-evolution", "contact-angle-height", "edge-curvature", "adsorption-energy", "stretch-profiles")

@@ -13,10 +13,11 @@ import math
 import os
 
 
-from capsule_elastometry import export
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape, write_image
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.io.atomic import write_text_atomically
+from capsule_elastometry.io.json_format import write_json
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape, write_image
+from capsule_elastometry.shape.solver import solve_shape
 
 #: the physical set all samples share: tensions in units of Y_2D, lengths of R0
 YOUNG_2D = 0.1          # N/m
@@ -80,7 +81,7 @@ def make(name, model, appearance_options, geometry_options, directory, seed):
         "solver": {"height": solution.height, "contact_radius": solution.contact_radius,
                    "edge_curvature": solution.edge_curvature, "volume": solution.volume},
     }
-    export.write_json(os.path.join(directory, f"{name}.json"), truth)
+    write_json(os.path.join(directory, f"{name}.json"), truth)
 
 
 def _write_outline(path, rendered):
@@ -88,14 +89,14 @@ def _write_outline(path, rendered):
     rows = "\n".join(f"{x:.5f},{y:.5f}" for x, y in zip(rendered.outline_x, rendered.outline_y))
     text = (f"# true outline of the capsule in image px (x right, y down, pixel centres at integers)\n"
             f"# interface_y_at_x0 = {intercept:.6f}\n# interface_tilt = {rendered.tilt:.6f}\nx,y\n{rows}\n")
-    export.write_atomically(path, lambda temporary: open(temporary, "w").write(text))
+    write_text_atomically(path, text)
 
 
 def _write_profile(path, solution):
     contour = solution.contour
     rows = "\n".join(f"{r * REST_RADIUS_PX:.6f},{z * REST_RADIUS_PX:.6f}" for r, z in zip(contour.r, contour.z))
     text = f"# true half profile in px (r >= 0, z up, z = 0 at the interface), R0 = {REST_RADIUS_PX} px\nr,z\n{rows}\n"
-    export.write_atomically(path, lambda temporary: open(temporary, "w").write(text))
+    write_text_atomically(path, text)
 
 
 def main(directory):

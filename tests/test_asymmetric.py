@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from capsule_elastometry import theory
-from capsule_elastometry.asymmetric import AsymmetricShooting
-from capsule_elastometry.contact_line import solve_asymmetric_dimensionless
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.shooting import SolverSettings, newton
-from capsule_elastometry.solver import solve_asymmetric, solve_shape, solve_sweep
-from cli.solve import main
+from capsule_elastometry.shape import theory
+from capsule_elastometry.shape._asymmetric import AsymmetricShooting
+from capsule_elastometry.shape._contact_line import solve_asymmetric_dimensionless
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape._shooting import SolverSettings, newton
+from capsule_elastometry.shape.solver import solve_asymmetric, solve_shape, solve_sweep
+from capsule_elastometry.cli.solve import main
 
 TIGHT = SolverSettings(rtol=1e-12, atol=1e-14)
 SHELL = dict(model="shell", young=1.0, bending=1e-3)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from capsule_elastometry import theory
-from capsule_elastometry.calibration import measure_curvature_prefactor
-from tests.independent.discrete_energy import minimise_symmetric_shell
+from capsule_elastometry.shape import theory
+from capsule_elastometry.studies.calibration import measure_curvature_prefactor
+from independent.discrete_energy import minimise_symmetric_shell
 
 
 @pytest.fixture(scope="module")

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_profile, render_shape, write_image
-from capsule_elastometry.solver import solve_shape
-from cli.fit import main
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_profile, render_shape, write_image
+from capsule_elastometry.shape.solver import solve_shape
+from capsule_elastometry.cli.fit import main
 
 KEYS = {"rest_radius", "height_upper", "height_lower", "contact_radius", "edge_curvature", "interface_tilt",
         "axis_x", "interface_y", "asymmetry", "units", "warnings"}

@@ -17,12 +17,14 @@ from click.testing import CliRunner
 
 from capsule_elastometry.fitting import batch, shape_fit
 from capsule_elastometry.fitting.fit_store import read_fit_store
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape, write_image
-from capsule_elastometry.solver import solve_shape
-from cli.fit import main
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape, write_image
+from capsule_elastometry.shape.solver import solve_shape
+from capsule_elastometry.cli.fit import main
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_contours"
+#: working directory of subprocesses: not the repository root, whose source tree would shadow the installed package
+TESTS = Path(__file__).resolve().parent
 NAMES = ("shell_clean", "shell_hard", "membrane_clean", "membrane_hard")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 QUANTITY_KEYS = {"value", "stderr", "unit", "fitted"}
@@ -178,8 +180,8 @@ def test_gamma_free_is_fitted(tmp_path):
 def run_subprocess(*args, timeout=180):
     """The CLI in a fresh process: `--jobs 2` forks workers, which must not inherit this process's
     running OpenCV thread pool (see test_jobs_after_opencv_in_parent_does_not_hang)."""
-    completed = subprocess.run([sys.executable, "-m", "cli.fit", *[str(a) for a in args]], capture_output=True,
-                               text=True, timeout=timeout)
+    completed = subprocess.run([sys.executable, "-m", "capsule_elastometry.cli.fit", *[str(a) for a in args]], capture_output=True,
+                               text=True, timeout=timeout, cwd=TESTS)
     return completed.returncode, completed.stdout + completed.stderr
 
 
@@ -234,7 +236,8 @@ def test_jobs_after_opencv_in_parent_does_not_hang():
     # 60 s: the script needs ~3 s (imports, four extractions, two forks), so only a hang reaches it
     code = _FORK_AFTER_OPENCV.format(image=str(sample("shell_clean")), sigma=SIGMA, gamma=GAMMA)
     try:
-        completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+        completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                                   cwd=TESTS)
     except subprocess.TimeoutExpired:
         pytest.fail("the worker processes hung")
     assert completed.returncode == 0 and completed.stdout.strip() == "3", completed.stderr

@@ -16,11 +16,11 @@ import pytest
 from click.testing import CliRunner
 
 import capsule_elastometry
-from capsule_elastometry import export
-from capsule_elastometry.hdf5_io import read_solutions_hdf5
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.solver import solve_shape, solve_sweep
-from cli.solve import main
+from capsule_elastometry.io import atomic, json_format
+from capsule_elastometry.shape_output.hdf5 import read_solutions_hdf5
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_shape, solve_sweep
+from capsule_elastometry.cli.solve import main
 
 CASES = {
     "liquid": (["--sigma", "0.5", "--gamma", "1"], dict(sigma=0.5, gamma=1.0)),
@@ -215,7 +215,7 @@ def test_failed_write_leaves_the_previous_file_intact(tmp_path, monkeypatch):
         raise OSError(errno.ENOSPC, "No space left on device")
 
     with pytest.raises(OSError):
-        export.write_atomically(path, half_written)
+        atomic.write_atomically(path, half_written)
     assert path.read_text() == "previous"
     assert os.listdir(tmp_path) == ["out.json"]
 
@@ -236,8 +236,8 @@ def test_failed_write_leaves_the_previous_file_intact(tmp_path, monkeypatch):
         group.create_dataset("height", data=1.0)
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(export, "open", half_open, raising=False)
-    monkeypatch.setattr("capsule_elastometry.hdf5_io._write_solution", half_group)
+    monkeypatch.setattr(atomic, "open", half_open, raising=False)
+    monkeypatch.setattr("capsule_elastometry.shape_output.hdf5._write_solution", half_group)
     for option, target in (("--json", path), ("--hdf5", hdf5_path)):
         result = run(*MEMBRANE, "--sigma", "0.2", option, str(target), "-q")
         assert result.exit_code == 2, result.output
@@ -251,17 +251,18 @@ def test_write_atomically_keeps_permissions(tmp_path):
     path = tmp_path / "out.json"
     path.write_text("old")
     path.chmod(0o640)
-    export.write_json(path, {"a": float("nan")})
+    json_format.write_json(path, {"a": float("nan")})
     assert json.loads(path.read_text()) == {"a": None}
     assert path.stat().st_mode & 0o777 == 0o640
 
 
 def test_help_does_not_import_heavy_modules():
-    code = ("import sys; from click.testing import CliRunner; from cli.solve import main; "
+    code = ("import sys; from click.testing import CliRunner; from capsule_elastometry.cli.solve import main; "
             "assert CliRunner().invoke(main, ['--help']).exit_code == 0; "
-            "heavy = ('numba', 'h5py', 'matplotlib', 'capsule_elastometry.solver'); "
+            "heavy = ('numba', 'h5py', 'matplotlib', 'capsule_elastometry.shape.solver'); "
             "print(sorted(m for m in heavy if m in sys.modules))")
-    output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                            cwd=os.path.dirname(__file__)).stdout
     assert output.strip() == "[]"
 
 

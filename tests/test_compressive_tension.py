@@ -11,8 +11,8 @@ fire exactly where a tension is negative.
 
 import pytest
 
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.solver import solve_sweep
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_sweep
 
 SIGMAS = (0.05, 0.2, 0.5, 1.0, 2.0)
 GRID = [(gamma, bending) for gamma in (0.0, 0.01, 0.1, 1.0) for bending in (0.0, 1e-4, 1e-3, 1e-2)]

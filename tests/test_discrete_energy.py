@@ -10,10 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize
 
-try:
-    from tests.independent import discrete_energy as de
-except ImportError:  # pytest's default rootdir-less import mode
-    from independent import discrete_energy as de
+from independent import discrete_energy as de
 
 
 def _lens_height(s):

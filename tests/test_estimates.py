@@ -4,13 +4,13 @@ import math
 
 import pytest
 
-from capsule_elastometry import theory
+from capsule_elastometry.shape import theory
 from capsule_elastometry.contour import extract_contour
 from capsule_elastometry.fitting.estimates import estimate_moduli
 from capsule_elastometry.fitting.solver_table import solver_table
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.shape.solver import solve_shape
 
 SIGMA = 0.5
 CASES = [("membrane", 0.0, 0.1), ("membrane", 0.0, 1.0), ("shell", 1e-3, 0.1), ("shell", 1e-3, 1.0)]

@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_profile, render_shape, signed_distance
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.polygons import signed_distance
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_profile, render_shape
+from capsule_elastometry.shape.solver import solve_shape
 
 RMS_TARGET = 0.1
 BIAS_TARGET = 0.02
@@ -131,7 +132,7 @@ def test_edge_curvature_of_the_shell_rim(extracted, solutions, case):
 
 def test_edge_curvature_on_the_exact_shell_outline(solutions):
     from capsule_elastometry.contour.profile import half_profile_geometry
-    from capsule_elastometry.rendering import densify_profile
+    from capsule_elastometry.imaging.rendering import densify_profile
 
     contour = solutions["shell"].contour
     r, z = densify_profile(contour.s0, contour.r, contour.z, 0.5 / 150.0)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from capsule_elastometry.coverage import polygon_coverage
-from capsule_elastometry.rendering import (Appearance, ImageGeometry, offset_polygon, render_profile,
-                                           signed_distance, write_image)
+from capsule_elastometry.imaging.coverage import polygon_coverage
+from capsule_elastometry.imaging.polygons import offset_polygon, signed_distance
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_profile, write_image
 
 
 def square(x0, y0, x1, y1):

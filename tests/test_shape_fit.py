@@ -9,9 +9,9 @@ from capsule_elastometry.contour import extract_contour
 from capsule_elastometry.contour.result import ContourResult
 from capsule_elastometry.fitting import shape_fit
 from capsule_elastometry.fitting.shape_fit import fit_shape
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.rendering import Appearance, ImageGeometry, render_shape
-from capsule_elastometry.solver import solve_shape
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.shape.solver import solve_shape
 
 SIGMA, GAMMA, BENDING = 0.5, 0.1, 1e-3
 GEOMETRY = ImageGeometry(rest_radius=150.0, width=560, height=340)

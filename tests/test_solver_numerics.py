@@ -6,12 +6,27 @@ import math
 import numpy as np
 import pytest
 
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.solver import SolverSettings, solve_shape
-from tests.independent.discrete_energy import minimise_symmetric_shell
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import SolverSettings, solve_shape
+from independent.discrete_energy import minimise_symmetric_shell
 
 SHELL = dict(model="shell", young=1.0, gamma=0.1, bending=1e-3)
 MEMBRANE = dict(model="membrane", young=1.0, gamma=0.1)
+
+
+def test_vendored_dop853_tableau_is_scipys_to_the_bit():
+    # the compiled integrator's coefficients are written out in _dop853; an error in one digit
+    # would lower the order without failing a tolerance-level test, so compare every double exactly
+    from scipy.integrate._ivp import dop853_coefficients as reference
+
+    from capsule_elastometry.shape import _dop853 as vendored
+
+    stages = reference.N_STAGES
+    assert vendored.N_STAGES == stages
+    assert np.array_equal(vendored.A, reference.A[:stages, :stages])
+    assert np.array_equal(vendored.C, reference.C[:stages])
+    for name in ("B", "E3", "E5"):
+        assert np.array_equal(getattr(vendored, name), getattr(reference, name)), name
 
 
 def solve(sigma, settings=None, **kwargs):
@@ -130,7 +145,7 @@ def test_replay_on_a_fixed_mesh_is_accurate_and_smooth_in_the_parameters():
     # made them differ by O(1) for this membrane (gamma/Y = 10).
     import math
 
-    from capsule_elastometry.solver import output_mesh, resolve_on_mesh
+    from capsule_elastometry.shape.solver import output_mesh, resolve_on_mesh
 
     base = solve_shape(ShapeParameters(model="membrane", sigma=5.0, gamma=10.0, young=1.0))
     mesh = output_mesh(base)

@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from capsule_elastometry import theory
-from capsule_elastometry.parameters import ShapeParameters
-from capsule_elastometry.solver import SolverSettings, solve_shape
+from capsule_elastometry.shape import theory
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import SolverSettings, solve_shape
 
 TIGHT = SolverSettings(rtol=1e-12, atol=1e-14)
 MODELS = {

@@ -14,12 +14,12 @@ import pytest
 from click.testing import CliRunner
 
 from capsule_elastometry import studies
-from capsule_elastometry.calibration import measure_curvature_prefactor
+from capsule_elastometry.studies.calibration import measure_curvature_prefactor
 from capsule_elastometry.studies import contact_angle_height, edge_curvature, shape_evolution
 from capsule_elastometry.studies._storage import read_study_hdf5
 from capsule_elastometry.studies._sweeps import SweepTask, solve_task
-from capsule_elastometry.parameters import ShapeParameters
-from cli.study import main
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.cli.study import main
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -83,7 +83,7 @@ def test_a_failed_point_is_recorded_and_the_sweep_goes_on(tmp_path):
 
 
 def test_an_exception_inside_the_solver_fails_the_rest_of_the_sweep_only(monkeypatch):
-    import capsule_elastometry.solver as solver
+    import capsule_elastometry.shape.solver as solver
 
     def broken(parameters, sigmas, settings=None, progress=None):
         raise FloatingPointError("overflow in the integrator")

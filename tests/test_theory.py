@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from capsule_elastometry import theory
+from capsule_elastometry.shape import theory
 
 TOUCHING = np.cbrt(4.0)
 MONOTONE_POISSON = 4.0 / np.pi - 1.0

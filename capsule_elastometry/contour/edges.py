@@ -13,10 +13,10 @@ removed by a forward model of the image rather than by ad-hoc rules:
 The model image is the current outline rendered with exact pixel coverage,
 the fitted interface line (hidden behind the capsule), the fitted levels, rim
 and blur, on the fitted background. Measuring it exactly as the image was
-measured gives each point's bias; the outline is the measured crossings minus
-the the outline is moved by the mismatch between the crossings measured on the image and on the
-model, smoothed along the outline so that the correction does not amplify
-noise, until they agree (a few rounds).
+measured gives each point's bias. Each round moves the outline by the
+mismatch between the crossings measured on the image and on the model,
+smoothed along the outline so that the correction does not amplify noise,
+until the two agree (a few rounds).
 
 Pixel convention: x right, y down, pixel centres at integers.
 """
@@ -401,9 +401,9 @@ def render_model(outline_x, outline_y, background, line, model, origin):
     ``origin`` is the full-image (x, y) of the window's pixel [0, 0], to place the line.
     Returns the model image divided by ``background`` (shape of ``background``).
     """
-    import cv2
-    from ..coverage import polygon_coverage
-    from ..rendering import offset_polygon
+    from capsule_elastometry.imaging.coverage import polygon_coverage
+    from capsule_elastometry.imaging.polygons import offset_polygon
+    from capsule_elastometry.imaging.scene import capsule_scene, gaussian_blur
 
     shape = background.shape
     transmission = np.ones(shape)
@@ -415,19 +415,16 @@ def render_model(outline_x, outline_y, background, line, model, origin):
     dark = np.where(below, dark_low, dark_up)
     outer = polygon_coverage(outline_x, outline_y, shape)
     if model.kind == "dark":
-        transmission = transmission * (1 - outer) + dark * outer
+        transmission = capsule_scene(transmission, outer, dark)
     else:
         interior = np.where(below, interior_low, interior_up)
-        inner = np.minimum(polygon_coverage(*offset_polygon(outline_x, outline_y, -model.rim_width), shape), outer)
-        transmission = transmission * (1 - outer) + dark * (outer - inner) + interior * inner
-    scene = background * transmission
-    blurred = cv2.GaussianBlur(scene, (2 * int(math.ceil(4 * model.blur)) + 1,) * 2, model.blur,
-                               borderType=cv2.BORDER_REPLICATE)
-    return blurred / background
+        inner = polygon_coverage(*offset_polygon(outline_x, outline_y, -model.rim_width), shape)
+        transmission = capsule_scene(transmission, outer, dark, inner, interior)
+    return gaussian_blur(background * transmission, model.blur) / background
 
 
 def _band(line, origin, shape):
-    from ..coverage import polygon_coverage
+    from capsule_elastometry.imaging.coverage import polygon_coverage
 
     rows, columns = shape
     norm = math.hypot(1.0, line.slope)
@@ -574,12 +571,12 @@ class _ContactProblem:
         (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
         self.dark = np.where(self.below, dark_low, dark_up)
         self.interior = np.where(self.below, interior_low, interior_up)
-        self.kernel = (2 * int(math.ceil(4 * model.blur)) + 1,) * 2
 
     def image(self, p):
-        import cv2
-        from ..coverage import polygon_coverage
-        from ..rendering import offset_polygon
+        from capsule_elastometry.imaging.coverage import polygon_coverage
+        from capsule_elastometry.imaging.polygons import offset_polygon
+        from capsule_elastometry.imaging.scene import capsule_scene, gaussian_blur
+
         from .profile import from_interface_frame
 
         u = _curve_u(p, self.z_curve)
@@ -590,14 +587,12 @@ class _ContactProblem:
         x, y = x - self.left, y - self.top
         outer = polygon_coverage(x, y, self.shape)
         if self.model.kind == "dark":
-            scene = self.transmission * (1 - outer) + self.dark * outer
+            scene = capsule_scene(self.transmission, outer, self.dark)
         else:
             x, y = orient(x, y)
-            inner = np.minimum(polygon_coverage(*offset_polygon(x, y, -self.model.rim_width), self.shape), outer)
-            scene = self.transmission * (1 - outer) + self.dark * (outer - inner) + self.interior * inner
-        blurred = cv2.GaussianBlur(self.background * scene, self.kernel, self.model.blur,
-                                   borderType=cv2.BORDER_REPLICATE)
-        return (blurred / self.background)[self.mask]
+            inner = polygon_coverage(*offset_polygon(x, y, -self.model.rim_width), self.shape)
+            scene = capsule_scene(self.transmission, outer, self.dark, inner, self.interior)
+        return (gaussian_blur(self.background * scene, self.model.blur) / self.background)[self.mask]
 
     def residual(self, p):
         return self.image(p) - self.observed

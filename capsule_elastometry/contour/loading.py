@@ -1,7 +1,7 @@
 """Reading side-view images into gray-level arrays.
 
 PIXEL CONVENTION: x right (column), y down (row), pixel centres at integer
-coordinates (see `capsule_elastometry.coverage`). A region of interest keeps
+coordinates (see `capsule_elastometry.imaging.coverage`). A region of interest keeps
 that convention relative to its own top-left pixel; `load_image` returns the
 offset so callers can report positions in the full image.
 """

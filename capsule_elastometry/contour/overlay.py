@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..export import write_atomically
+from capsule_elastometry.io.atomic import write_atomically
 
 
 def plot_overlay(result, image, path) -> None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from concurrent.futures import as_completed
 from dataclasses import replace
 
-from capsule_elastometry.fitting.pipeline import TaskResult, extract, run_task, task_key
+from .pipeline import TaskResult, extract, run_task, task_key
 
 __all__ = ["run_batch", "run_parallel", "run_joint", "store_entry", "worker_initializer"]
 
@@ -86,7 +86,7 @@ def run_batch(tasks, executor=None, store=None, resume=False, on_result=None) ->
 
 
 def _skip_completed(tasks, store, results, on_result):
-    from capsule_elastometry.fitting.fit_store import read_fit_store
+    from .fit_store import read_fit_store
 
     done = store.completed()
     if not done:
@@ -122,9 +122,9 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
     TaskResult
         Path 'joint', record from `report.joint_record`.
     """
-    from capsule_elastometry.fitting.pipeline import choose_model, fixed_bending
-    from capsule_elastometry.fitting.report import FitContext, joint_record
-    from capsule_elastometry.fitting.shape_fit import fit_joint
+    from .pipeline import choose_model, fixed_bending
+    from .report import FitContext, joint_record
+    from .shape_fit import fit_joint
 
     used = [(task, result) for task, result in zip(tasks, results) if result.status == "ok"]
     if len(used) < 2:

@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from capsule_elastometry import theory
+from capsule_elastometry.shape import theory
 
 __all__ = ["Quantity", "Estimate", "estimate_moduli", "young_from_height"]
 
@@ -207,7 +207,7 @@ def _geometry(geometry) -> _Geometry:
 
 def _invert_height(table, reduced_height, ratio, bending):
     """s = sigma / Y with table h(s, ratio s, b) = reduced_height; None outside the table."""
-    from capsule_elastometry.fitting.solver_table import largest_load
+    from .solver_table import largest_load
 
     # the largest s on the ray g = ratio s inside s <= s_max(g) and g <= g_max
     top = brentq(lambda s: s - float(largest_load(ratio * s)), 1e-9, 1e6) if ratio < 0.8 else np.inf
@@ -283,7 +283,7 @@ def young_from_height(geometry, sigma, gamma, bending=0.0, poisson=0.5, table=No
     float
     """
     if table is None:
-        from capsule_elastometry.fitting.solver_table import solver_table
+        from .solver_table import solver_table
         table = solver_table(poisson)
     shape = _geometry(geometry)
     reduced = shape.height / shape.rest_radius
@@ -330,7 +330,7 @@ def estimate_moduli(geometry, sigma, gamma=None, thickness=None, poisson=0.5, pi
     gamma = None if gamma is None else _number(gamma, "gamma", allow_zero=True)
     thickness = None if thickness is None else _number(thickness, "thickness")
     poisson = float(poisson)
-    if not (math.isfinite(poisson) and theory._MONOTONE_POISSON <= poisson < 1):
+    if not (math.isfinite(poisson) and theory.MONOTONE_POISSON <= poisson < 1):
         raise ValueError(f"`poisson` must lie in [4/pi - 1, 1), got {poisson!r}")
     scale = 1.0 if pixel_size is None else _number(pixel_size, "pixel_size")
     shape = _geometry(geometry)
@@ -346,7 +346,7 @@ def estimate_moduli(geometry, sigma, gamma=None, thickness=None, poisson=0.5, pi
         return Estimate(False, f"reduced height h/R0 = {h:.4g} is not below 1: no lens to invert "
                                "(sigma > 0 flattens the capsule)", shape.warnings, **common)
     if table is None:
-        from capsule_elastometry.fitting.solver_table import solver_table
+        from .solver_table import solver_table
         table = solver_table(poisson)
     elif abs(table.poisson - poisson) > 1e-12:
         raise ValueError(f"`table` was built for poisson = {table.poisson}, not {poisson}")

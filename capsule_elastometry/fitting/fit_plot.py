@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..export import write_atomically
+from capsule_elastometry.io.atomic import write_atomically
 
 #: largest |residual| is drawn as this fraction of the capsule size
 WHISKER_FRACTION = 0.05
@@ -156,7 +156,7 @@ def _zoom_half_size(outline, rest_radius_px):
 def _gray(image):
     if image is None:
         return None
-    from ..contour.loading import load_image
+    from capsule_elastometry.contour.loading import load_image
 
     gray, _ = load_image(image)
     return gray

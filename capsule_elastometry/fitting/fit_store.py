@@ -1,7 +1,7 @@
 """A crash-safe HDF5 store of fit results, one entry per image, appended as a batch runs.
 
 Every `FitStore.append` copies the current file beside itself, adds the entry
-to the copy and renames the copy over the original (`export.write_atomically`),
+to the copy and renames the copy over the original (`io.atomic.write_atomically`),
 so an interrupted batch leaves either the old or the new complete file, never a
 half-written one. A resumed batch skips the keys in `FitStore.completed`.
 
@@ -34,12 +34,13 @@ import json
 import math
 import os
 import shutil
-from datetime import datetime, timezone
 
 import numpy as np
 
-from .. import __version__
-from ..export import json_ready, write_atomically
+from capsule_elastometry import __version__
+from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.json_format import json_ready
+from capsule_elastometry.io.provenance import provenance_attributes, utc_now
 
 FORMAT = "capsule-elastometry fit store"
 FORMAT_VERSION = 1
@@ -169,7 +170,7 @@ class FitStore:
 
     def _update_header(self, file) -> None:
         file.attrs["software_version"] = __version__
-        file.attrs["modified"] = _utc_now()
+        file.attrs["modified"] = utc_now()
         file.attrs["command_line"] = self.command_line
         command_lines = json.loads(file.attrs["command_lines"])
         if self.command_line and self.command_line not in command_lines:
@@ -235,8 +236,7 @@ def _check_store(file, path: str) -> None:
 def _write_new_header(file) -> None:
     file.attrs["format"] = FORMAT
     file.attrs["format_version"] = FORMAT_VERSION
-    file.attrs["software"] = "capsule-elastometry"
-    file.attrs["created"] = _utc_now()
+    file.attrs.update(provenance_attributes(None))
     file.attrs["command_lines"] = "[]"
     file.create_group("entries")
     file.create_group("summary")
@@ -363,12 +363,8 @@ def _validated_arrays(arrays: dict) -> dict:
 
 
 def _json_ready(value):
-    """`export.json_ready`, with a ValueError naming the fit store for a value that has no JSON form."""
+    """`io.json_format.json_ready`, with a ValueError naming the fit store for a value that has no JSON form."""
     try:
         return json_ready(value)
     except TypeError as error:
         raise ValueError(f"cannot store it in a fit store record: {error}") from None
-
-
-def _utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")

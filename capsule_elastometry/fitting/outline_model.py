@@ -130,8 +130,8 @@ class ImageModel:
 
     def solve(self, load, gamma, bending):
         """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None."""
-        from capsule_elastometry.parameters import ShapeParameters
-        from capsule_elastometry.solver import solve_shape
+        from capsule_elastometry.shape.parameters import ShapeParameters
+        from capsule_elastometry.shape.solver import solve_shape
 
         key = (load, gamma, bending)
         if key in self.cache:
@@ -161,7 +161,7 @@ class ImageModel:
         The mesh is the first solve's (subdivided); a solve with another segment
         count starts a new mesh, and the cache is emptied so no two meshes mix.
         """
-        from capsule_elastometry.solver import output_mesh, resolve_on_mesh
+        from capsule_elastometry.shape.solver import output_mesh, resolve_on_mesh
 
         replayed = None if self.mesh is None else resolve_on_mesh(solution, self.mesh)
         if replayed is None:

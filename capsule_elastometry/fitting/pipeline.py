@@ -88,7 +88,7 @@ class TaskError(ValueError):
 
 
 def _file_digest(path) -> str:
-    from capsule_elastometry.fitting.fit_store import file_hash
+    from .fit_store import file_hash
 
     try:
         return file_hash(path)
@@ -175,7 +175,7 @@ def extract(task: FitTask):
 
 
 def _estimate(task, contour):
-    from capsule_elastometry.fitting.estimates import estimate_moduli
+    from .estimates import estimate_moduli
 
     try:
         return estimate_moduli(contour, task.sigma, gamma=task.gamma, thickness=task.thickness,
@@ -226,8 +226,8 @@ def fixed_bending(task, contour):
 
 
 def _full(task, key, contour, estimate, arrays):
-    from capsule_elastometry.fitting.report import FitContext, fit_record
-    from capsule_elastometry.fitting.shape_fit import fit_shape
+    from .report import FitContext, fit_record
+    from .shape_fit import fit_shape
 
     model, notes = choose_model(task, contour)
     if task.thickness is not None and model == "membrane":
@@ -294,7 +294,7 @@ def _fit_arrays(fit):
 
 
 def _plot(task, contour, fit, record):
-    from capsule_elastometry.fitting.fit_plot import plot_fit
+    from .fit_plot import plot_fit
 
     model_x, model_y = fit.model_outlines[0]
     axis_x, interface_y = fit.value("axis_x"), fit.value("interface_y")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capsule_elastometry.fitting.shape_fit import EDGE_BIAS, LABELS
+from .shape_fit import EDGE_BIAS, LABELS
 
 __all__ = ["FitContext", "fit_record", "joint_record", "format_fit"]
 

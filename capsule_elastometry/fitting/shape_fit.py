@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from capsule_elastometry.fitting.outline_model import ImageModel
+from .outline_model import ImageModel
 
 __all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time"]
 
@@ -408,7 +408,7 @@ def _uncertainty(jacobian, residual_parts, parameters):
 
 def _stage_one(contour, sigma, gamma, poisson):
     """(Y_2D, E_B/(Y R0^2)) from the solver-table estimates, NaN where none."""
-    from capsule_elastometry.fitting.estimates import estimate_moduli
+    from .estimates import estimate_moduli
 
     estimate = estimate_moduli(contour, sigma, gamma=gamma, poisson=poisson)
     young = estimate.young_modulus.value if estimate.success and estimate.young_modulus else math.nan
@@ -541,7 +541,7 @@ def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     if start is not None or gamma is not None:
         trials = [_starting_moduli(contours, sigmas, gamma, model, start, poisson)]
     else:
-        from capsule_elastometry.fitting.estimates import young_from_height
+        from .estimates import young_from_height
 
         # E_B from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
         _, bending, _ = _starting_moduli(contours, sigmas, GAMMA_STARTS[1] * sigmas[0], model, None, poisson)

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,8 +117,8 @@ class SolverTable:
 
 def build_solver_table(poisson=0.5) -> SolverTable:
     """Solve the grid of the module docstring (one continuation sweep per g and b)."""
-    from capsule_elastometry.parameters import ShapeParameters
-    from capsule_elastometry.solver import solve_sweep
+    from capsule_elastometry.shape.parameters import ShapeParameters
+    from capsule_elastometry.shape.solver import solve_sweep
 
     gammas, bendings, fractions = np.array(GAMMAS), np.array(BENDINGS), np.array(LOAD_FRACTIONS)
     height = np.full((len(bendings), len(gammas), len(fractions)), np.nan)
@@ -158,13 +157,16 @@ def _read(path, poisson):
 
 
 def _write(path, table):
-    try:
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".npz")
-        with os.fdopen(handle, "wb") as stream:
+    from capsule_elastometry.io.atomic import write_atomically
+
+    def write(temporary):
+        with open(temporary, "wb") as stream:
             np.savez(stream, gammas=table.gammas, bendings=table.bendings, fractions=table.fractions,
                      height=table.height, curvature=table.curvature)
-        os.replace(temporary, path)
+
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        write_atomically(path, write)
     except OSError:
         pass
 

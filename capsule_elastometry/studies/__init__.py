@@ -14,8 +14,8 @@ Each study is a module with the same small interface:
 ==========================  ===================================================
 name                        study
 ==========================  ===================================================
-shape-evolution             shapes for sigma/Y = -1..1, membrane and shell (Fig. num-solA);
-                            the asymmetric row is skipped until the asymmetric solver exists
+shape-evolution             shapes for sigma/Y = -1..1, membrane and shell, and the asymmetric
+                            row gamma_A/gamma_B = 1 ... 10 at sigma/Y = 1 (Fig. num-solA)
 contact-angle-height        theta and h vs sigma/gamma, three regimes (Fig. wetting_exponent A, B)
 edge-curvature              kappa_s vs E_B^(-1/2) sigma^(2/3), fitted C_E (Fig. wetting_exponent C)
 adsorption-energy           (dE_soft - dE_hard)/dE_hard vs E_B (Fig. adsorption)

@@ -18,15 +18,14 @@ Layout of a study file::
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import dataclass
-from datetime import datetime, timezone
 
 import numpy as np
 
-from .. import __version__
-from ..export import json_ready, write_atomically
+from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.json_format import json_ready
+from capsule_elastometry.io.provenance import provenance_attributes
 
 #: unit names of the dimensionless studies
 LENGTH = "R0"
@@ -73,17 +72,13 @@ def write_study_hdf5(path, study: str, description: str, config, datasets: dict,
     import h5py
 
     config_text = json.dumps(json_ready(config), sort_keys=True)
-    created = datetime.now(timezone.utc).isoformat(timespec="seconds")
     all_datasets = {**datasets, **_failure_datasets(failures)}
 
     def write(temporary):
         with h5py.File(temporary, "w") as file:
+            file.attrs.update(provenance_attributes(command_line, f"{study}\n{config_text}"))
             file.attrs.update({
-                "software": "capsule-elastometry", "software_version": __version__, "created": created,
-                "command_line": command_line or "", "study": study, "description": description,
-                "config": config_text,
-                "input_hash": hashlib.sha256(f"{study}\n{config_text}".encode()).hexdigest(),
-                "n_failures": len(failures),
+                "study": study, "description": description, "config": config_text, "n_failures": len(failures),
                 "skipped": json.dumps([{"label": label, "reason": reason} for label, reason in skipped]),
             })
             for name, dataset in all_datasets.items():

@@ -21,8 +21,8 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
-from ..parameters import ShapeParameters
-from ..solution import ShapeSolution, failed_solution
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solution import ShapeSolution, failed_solution
 
 
 @dataclass(frozen=True)
@@ -84,7 +84,7 @@ def solve_task(task: SweepTask, progress: Callable[[ShapeSolution], None] | None
         unexpected error inside the solver fails the rest of the sweep with the
         error as the message instead of ending the study.
     """
-    from ..solver import solve_sweep
+    from capsule_elastometry.shape.solver import solve_sweep
 
     solutions = []
 

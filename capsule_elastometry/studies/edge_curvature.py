@@ -1,7 +1,7 @@
 """Study 3, Fig. wetting_exponent C: edge curvature kappa_s against E_B^(-1/2) sigma^(2/3) at gamma = 0.
 
 Shells at gamma = 0 on the (E_B, sigma) grid of
-`capsule_elastometry.calibration` (its DEFAULT_SIGMAS and DEFAULT_BENDINGS),
+`capsule_elastometry.studies.calibration` (its DEFAULT_SIGMAS and DEFAULT_BENDINGS),
 one continuation sweep in sigma per E_B, and the least-squares line through
 the origin kappa_s = c E_B^(-1/2) sigma^(2/3); C_E = c^2 is printed next to the
 paper's 40.9 (`theory.PAPER_CURVATURE_PREFACTOR`).
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import theory
-from ..calibration import DEFAULT_BENDINGS, DEFAULT_SIGMAS, CurvaturePrefactorFit
-from ..parameters import ShapeParameters
+from capsule_elastometry.shape import theory
+from .calibration import DEFAULT_BENDINGS, DEFAULT_SIGMAS, CurvaturePrefactorFit
+from capsule_elastometry.shape.parameters import ShapeParameters
 from ._storage import BENDING, CURVATURE, NUMBER, TENSION, Dataset, pyplot, save_figure, write_study_hdf5
 from ._sweeps import SweepTask, count_points, point_failures, run_sweeps
 

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..parameters import ShapeParameters
-from ..solver import solve_asymmetric
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_asymmetric
 from ._storage import (LENGTH, NUMBER, TENSION, Dataset, contour_datasets, pyplot, save_figure,
                        write_study_hdf5)
 from ._sweeps import SweepTask, count_points, point_failures, run_sweeps

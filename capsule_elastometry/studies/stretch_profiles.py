@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import ShapeParameters
+from capsule_elastometry.shape.parameters import ShapeParameters
 from ._storage import NUMBER, TENSION, Dataset, contour_datasets, pyplot, save_figure, write_study_hdf5
 from ._sweeps import SweepTask, count_points, point_failures, run_sweeps
 

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .constitutive import (
+from .laws import (
     bending_energy_density,
     hoop_moment,
     hoop_tension,

@@ -17,9 +17,9 @@ def cap_theory_errors(regimes=None, model="membrane", bending=0.0, poisson=0.5):
     -------
     list of (gamma / Y, sigma / gamma, h / R0, relative error of Y_2D or NaN)
     """
-    from capsule_elastometry import theory
-    from capsule_elastometry.parameters import ShapeParameters
-    from capsule_elastometry.solver import solve_shape
+    from capsule_elastometry.shape import theory
+    from capsule_elastometry.shape.parameters import ShapeParameters
+    from capsule_elastometry.shape.solver import solve_shape
 
     rows = []
     for gamma, ratios in (regimes or REGIMES).items():

@@ -16,7 +16,7 @@ import numpy as np
 
 from .parameters import ShapeParameters
 from .theory import cap_contact_angle
-from .shape_equations import (
+from ._equations import (
     AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI,
     VOLUME, Z, MODEL_CODES, profile_closure,
 )

@@ -2,7 +2,7 @@
 
 PIXEL CONVENTION: **x right, y down, pixel centres at integer coordinates**;
 pixel ``image[i, j]`` is the square ``|x - j| <= 1/2, |y - i| <= 1/2`` (see
-`capsule_elastometry.coverage`). All lengths here are in px.
+`capsule_elastometry.imaging.coverage`). All lengths here are in px.
 
 The image is formed the way a bright-field microscope forms it, in this order:
 
@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .coverage import polygon_coverage
+from .polygons import offset_polygon
+from .scene import capsule_scene, gaussian_blur
 
 #: appearances: 'dark' silhouette, or bright interior inside a dark 'rim'
 APPEARANCES = ("dark", "rim")
@@ -302,47 +304,8 @@ def profile_to_image(r, z, geometry: ImageGeometry):
     return x, y
 
 
-def signed_distance(x, y, outline_x, outline_y) -> np.ndarray:
-    """Signed distance of points from a closed polygon, px: positive outside.
-
-    Parameters
-    ----------
-    x, y : ndarray of shape (M,)
-        Points, px.
-    outline_x, outline_y : ndarray of shape (N,)
-        Closed polygon (densely sampled: the nearest point is searched on the
-        segments next to the nearest few vertices).
-    """
-    from scipy.spatial import cKDTree
-
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    vertices = np.column_stack([outline_x, outline_y])
-    count = len(vertices)
-    _, nearest = cKDTree(vertices).query(np.column_stack([x, y]), k=min(4, count))
-    nearest = np.atleast_2d(nearest.T).T
-    best = np.full(x.shape, np.inf)
-    sign = np.ones(x.shape)
-    orientation = np.sign(_signed_area(outline_x, outline_y))
-    for column in range(nearest.shape[1]):
-        for start in (nearest[:, column] - 1, nearest[:, column]):
-            a = vertices[start % count]
-            b = vertices[(start + 1) % count]
-            edge = b - a
-            length2 = np.maximum(np.sum(edge**2, axis=1), 1e-300)
-            t = np.clip(((x - a[:, 0]) * edge[:, 0] + (y - a[:, 1]) * edge[:, 1]) / length2, 0.0, 1.0)
-            dx, dy = x - (a[:, 0] + t * edge[:, 0]), y - (a[:, 1] + t * edge[:, 1])
-            distance = np.hypot(dx, dy)
-            cross = edge[:, 0] * dy - edge[:, 1] * dx
-            closer = distance < best
-            best = np.where(closer, distance, best)
-            # counter-clockwise on screen (y down) means negative signed area; outside is then cross > 0
-            sign = np.where(closer, np.where(cross * -orientation >= 0, 1.0, -1.0), sign)
-    return sign * best
 
 
-def _signed_area(x, y) -> float:
-    """Shoelace area (positive for counter-clockwise in x-right, y-up axes)."""
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def _form_image(outline_x, outline_y, geometry: ImageGeometry, appearance: Appearance) -> np.ndarray:
@@ -359,7 +322,7 @@ def _form_image(outline_x, outline_y, geometry: ImageGeometry, appearance: Appea
     scene = _add_specks(scene, outline_x, outline_y, geometry, appearance, rng, fine, fine_shape)
     scene = _add_capsule(scene, outline_x, outline_y, appearance, fine, fine_shape)
     scene *= _illumination(geometry, appearance, fine_shape, factor)
-    blurred = _gaussian_blur(scene, appearance.blur * factor)
+    blurred = gaussian_blur(scene, appearance.blur * factor)
     pixels = blurred.reshape(geometry.height, factor, geometry.width, factor).mean(axis=(1, 3))
     contrast = appearance.background_upper - appearance.capsule_level
     pixels = pixels + rng.normal(0.0, appearance.noise * abs(contrast), pixels.shape)
@@ -426,27 +389,12 @@ def _inside(outline_x, outline_y, x, y) -> bool:
 def _add_capsule(scene, outline_x, outline_y, appearance, fine, fine_shape):
     outer = polygon_coverage(*fine(outline_x, outline_y), fine_shape).astype(np.float32)
     if appearance.kind == "dark":
-        return scene * (1 - outer) + appearance.capsule_level * outer
+        return capsule_scene(scene, outer, appearance.capsule_level)
     inner_x, inner_y = offset_polygon(outline_x, outline_y, -appearance.rim_width)
     inner = polygon_coverage(*fine(inner_x, inner_y), fine_shape).astype(np.float32)
-    inner = np.minimum(inner, outer)
-    return scene * (1 - outer) + appearance.capsule_level * (outer - inner) + appearance.interior_level * inner
+    return capsule_scene(scene, outer, appearance.capsule_level, inner, appearance.interior_level)
 
 
-def offset_polygon(x, y, distance):
-    """Move every vertex of a closed polygon along its outward normal by ``distance`` px (< 0: inward).
-
-    Normals are those of the chord between the two neighbouring vertices, so a
-    kink gets the bisecting direction; adequate for offsets small against the
-    radius of curvature, which is how rims are drawn.
-    """
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    tx, ty = np.roll(x, -1) - np.roll(x, 1), np.roll(y, -1) - np.roll(y, 1)
-    norm = np.maximum(np.hypot(tx, ty), 1e-300)
-    # counter-clockwise on screen has a negative shoelace area in (x, y down); outward is then (-ty, tx)
-    orientation = np.sign(_signed_area(x, y))
-    nx, ny = orientation * ty / norm, -orientation * tx / norm
-    return x + distance * nx, y + distance * ny
 
 
 def _illumination(geometry, appearance, fine_shape, factor):
@@ -461,12 +409,6 @@ def _illumination(geometry, appearance, fine_shape, factor):
     return ((1.0 + gradient) * (1.0 - appearance.vignetting * radius2)).astype(np.float32)
 
 
-def _gaussian_blur(scene, sigma):
-    if sigma <= 0:
-        return scene
-    import cv2
-    size = 2 * int(math.ceil(4.0 * sigma)) + 1
-    return cv2.GaussianBlur(scene, (size, size), sigmaX=sigma, sigmaY=sigma, borderType=cv2.BORDER_REPLICATE)
 
 
 def _require(condition, name, value, what):
@@ -478,7 +420,7 @@ def write_image(path, image) -> None:
     """Write an 8- or 16-bit gray image atomically; format from the suffix (.png, .tif/.tiff)."""
     import os
     import cv2
-    from .export import write_atomically
+    from capsule_elastometry.io.atomic import write_atomically
 
     suffix = os.path.splitext(os.fspath(path))[1].lower()
     if suffix not in (".png", ".tif", ".tiff"):

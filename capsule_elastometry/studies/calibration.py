@@ -14,8 +14,8 @@ from typing import Callable
 
 import numpy as np
 
-from .parameters import ShapeParameters
-from .solver import SolverSettings, solve_sweep
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import SolverSettings, solve_sweep
 
 #: the grid of the measurement (the paper's Fig. wetting_exponent C spans a similar range)
 DEFAULT_SIGMAS = (0.05, 0.1, 0.2, 0.4, 0.7, 1.0)

@@ -28,8 +28,8 @@ import math
 import numpy as np
 
 from .parameters import DimensionlessParameters
-from .shape_equations import AREA, BENDING, MOMENT, PSI, R, SHEAR, SHELL, STRETCHING, TAU, VOLUME
-from .shooting import SolverSettings, SymmetricShooting
+from ._equations import AREA, BENDING, MOMENT, PSI, R, SHEAR, SHELL, STRETCHING, TAU, VOLUME
+from ._shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
 #: contact-line moves up to this keep the inner shooting nodes in place

@@ -10,8 +10,8 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
-from .integrator import OK, integrate_adaptive, integrate_on_mesh
-from .shape_equations import LIQUID, N_STATE, SHELL, apex_state
+from ._integrator import OK, integrate_adaptive, integrate_on_mesh
+from ._equations import LIQUID, N_STATE, SHELL, apex_state
 
 
 @njit(cache=True, error_model="numpy")

@@ -17,10 +17,10 @@ import math
 from dataclasses import dataclass
 
 
-from .asymmetric import AsymmetricShooting
-from .continuation import solve_by_continuation
+from ._asymmetric import AsymmetricShooting
+from ._continuation import solve_by_continuation
 from .parameters import DimensionlessParameters
-from .shooting import NewtonOutcome, SolverSettings, newton
+from ._shooting import NewtonOutcome, SolverSettings, newton
 
 #: half-width of the central difference of G in l (G ~ 1e-12 accurate -> dG/dl ~ 1e-8)
 ENERGY_STEP = 1e-4

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import integrator as integ
-from . import segment_kernels as kernels
+from . import _integrator as integ
+from . import _segments as kernels
 from .parameters import DimensionlessParameters
-from .shape_equations import (
+from ._equations import (
     COUPLED,
     INTEGRALS,
     LIQUID,

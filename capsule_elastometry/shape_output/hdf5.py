@@ -25,17 +25,16 @@ contour group; its ``converged`` attribute is False and ``message`` says why.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import asdict, is_dataclass
-from datetime import datetime, timezone
 from typing import Iterable
 
 import numpy as np
 
-from . import __version__
-from .export import SCALARS, contour_units, parameter_units, scalar_quantities, tension_scale_name, write_atomically
-from .solution import ShapeSolution
+from .records import SCALARS, contour_units, parameter_units, scalar_quantities, tension_scale_name
+from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.provenance import provenance_attributes
+from capsule_elastometry.shape.solution import ShapeSolution
 
 GROUP_PREFIX = "solution_"
 
@@ -58,20 +57,15 @@ def write_solutions_hdf5(path, solutions: Iterable[ShapeSolution], command_line:
     import h5py
 
     solutions = list(solutions)
-    created = datetime.now(timezone.utc).isoformat(timespec="seconds")
     settings_text = json.dumps(asdict(settings) if is_dataclass(settings) else settings, sort_keys=True)
     inputs = json.dumps({"parameters": [s.parameters.as_dict() for s in solutions], "settings": settings_text},
                         sort_keys=True)
 
     def write(temporary):
         with h5py.File(temporary, "w") as file:
-            file.attrs["software"] = "capsule-elastometry"
-            file.attrs["software_version"] = __version__
-            file.attrs["created"] = created
-            file.attrs["command_line"] = command_line or ""
+            file.attrs.update(provenance_attributes(command_line, inputs))
             file.attrs["n_solutions"] = len(solutions)
             file.attrs["solver_settings"] = settings_text
-            file.attrs["input_hash"] = hashlib.sha256(inputs.encode()).hexdigest()
             for index, solution in enumerate(solutions):
                 _write_solution(file.create_group(f"{GROUP_PREFIX}{index:03d}"), solution)
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .parameters import DimensionlessParameters
-from .shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton
-from .shape_equations import N_STATE, PSI, R, TAU
+from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton
+from ._equations import N_STATE, PSI, R, TAU
 
 #: a membrane's equations are singular at tau_s = 0, so its sphere needs gamma > 0
 MEMBRANE_START_GAMMA = 0.05

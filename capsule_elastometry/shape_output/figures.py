@@ -9,8 +9,10 @@ from __future__ import annotations
 import os
 from typing import Iterable
 
-from .export import unit_name, write_atomically
-from .solution import ShapeSolution
+from capsule_elastometry.io.atomic import write_atomically
+
+from .records import unit_name
+from capsule_elastometry.shape.solution import ShapeSolution
 
 #: formats `plot_profiles` writes, chosen by the file suffix
 FORMATS = ("png", "pdf", "svg")

@@ -9,25 +9,17 @@ Units: every number is in the units of the input (any consistent system). The
 unit names given here assume SI input (lengths in m, tensions in N/m, bending
 modulus in N m): pressures are then in N m^-2 (Pa) and energies in N m (J).
 Angles are in radians.
-
-Every file is written through `write_atomically`: a reader never sees a
-half-written file, and a failed write leaves an existing file untouched.
 """
 
 from __future__ import annotations
 
-import contextlib
-import json
-import math
-import os
-import tempfile
-from dataclasses import asdict, is_dataclass
-from typing import Callable, Iterable
+from typing import Iterable
 
 import numpy as np
 
-from . import __version__
-from .solution import CONTOUR_DIMENSIONS, ShapeSolution, si_unit
+from capsule_elastometry import __version__
+from capsule_elastometry.io.json_format import json_ready
+from capsule_elastometry.shape.solution import CONTOUR_DIMENSIONS, ShapeSolution, si_unit
 
 #: dimension marker for angles (radians)
 ANGLE = "rad"
@@ -154,50 +146,8 @@ def solution_record(solution: ShapeSolution) -> dict:
     return json_ready(record)
 
 
-def json_text(data) -> str:
-    """Strict JSON of records from `solution_record` (NaN written as null), ending in a newline."""
-    return json.dumps(json_ready(data), indent=2, allow_nan=False) + "\n"
 
 
-def write_json(path, data) -> None:
-    """Write `json_text(data)` to ``path`` atomically."""
-    text = json_text(data)
-
-    def write(temporary):
-        with open(temporary, "w", encoding="utf-8") as file:
-            file.write(text)
-
-    write_atomically(path, write)
-
-
-def write_atomically(path, write_function: Callable[[str], None]) -> None:
-    """Create ``path`` by writing a temporary file beside it and renaming it.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The file to create or replace.
-    write_function : callable
-        Called with the temporary path (a str, in the same directory as
-        ``path``, already existing and empty); it writes the whole content there.
-
-    If ``write_function`` raises, the temporary file is removed, an existing
-    ``path`` is left untouched and the exception propagates. The new file gets
-    the permissions of the file it replaces, or the usual ones for a new file.
-    """
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
-    os.close(handle)
-    try:
-        write_function(temporary)
-        _flush_to_disk(temporary)
-        os.chmod(temporary, _new_file_mode(path))
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.remove(temporary)
-        raise
 
 
 def format_summary(solution: ShapeSolution) -> str:
@@ -275,42 +225,3 @@ def _nest(flat: dict) -> dict:
             target = target.setdefault(group, {})
         target[leaf] = value
     return nested
-
-
-def json_ready(value):
-    """Recursively convert to JSON types: dataclasses to dicts, numpy to Python, tuples to lists, non-finite to None.
-
-    Raises
-    ------
-    TypeError
-        For a value with no JSON form.
-    """
-    if is_dataclass(value) and not isinstance(value, type):
-        return json_ready(asdict(value))
-    if isinstance(value, dict):
-        return {str(key): json_ready(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [json_ready(item) for item in value]
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    raise TypeError(f"cannot convert {type(value).__name__} to JSON")
-
-
-def _flush_to_disk(path: str) -> None:
-    # the rename is only atomic across a crash if the data reached the disk first
-    with open(path, "rb") as file:
-        os.fsync(file.fileno())
-
-
-def _new_file_mode(path: str) -> int:
-    with contextlib.suppress(FileNotFoundError):
-        return os.stat(path).st_mode & 0o7777
-    umask = os.umask(0)  # the umask can only be read by setting it
-    os.umask(umask)
-    return 0o666 & ~umask

@@ -13,10 +13,10 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .contact_line import solve_asymmetric_dimensionless
-from .continuation import ShootingSolution, solve_by_continuation
+from ._contact_line import solve_asymmetric_dimensionless
+from ._continuation import ShootingSolution, solve_by_continuation
 from .parameters import ShapeParameters
-from .shooting import SolverSettings, default_segments
+from ._shooting import SolverSettings, default_segments
 from .solution import ShapeSolution, failed_solution, package_solution
 
 __all__ = ["SolverSettings", "solve_asymmetric", "solve_shape", "solve_sweep", "output_mesh", "resolve_on_mesh"]

@@ -3,7 +3,7 @@
 The compiled path is an adaptive explicit Runge-Kutta method of order 8, the
 Dormand-Prince DOP853 tableau with its combined 5th/3rd-order error estimate
 (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.10). The tableau is data,
-taken from scipy at import; the stepping code here knows nothing of its numbers.
+kept in `_dop853`; the stepping code here knows nothing of its numbers.
 At the tolerances the shooting needs (rtol ~1e-10) the 8th order takes about
 a fifth of the steps of a 5th-order method. Every adaptive run returns its mesh
 of accepted steps; `integrate_on_mesh` replays exactly that step sequence, so
@@ -18,16 +18,10 @@ compare the two.
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _tableau
 
-from .shape_equations import N_STATE, rhs
+from ._dop853 import A, B, C, E3, E5, N_STAGES
+from ._equations import N_STATE, rhs
 
-N_STAGES = _tableau.N_STAGES  # 12 stages; stage 12 is f at the new point (reused next step)
-A = np.ascontiguousarray(_tableau.A[:N_STAGES, :N_STAGES])
-B = np.ascontiguousarray(_tableau.B)
-C = np.ascontiguousarray(_tableau.C[:N_STAGES])
-E5 = np.ascontiguousarray(_tableau.E5)  # weights of the 5th-order error estimate (13 stages)
-E3 = np.ascontiguousarray(_tableau.E3)  # weights of the 3rd-order error estimate
 ERROR_EXPONENT = -1.0 / 8.0
 
 #: integration status codes: reached the end; step budget exhausted; step size underflow
