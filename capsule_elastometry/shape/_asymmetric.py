@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .parameters import DimensionlessParameters
-from ._equations import AREA, BENDING, MOMENT, PSI, R, SHEAR, SHELL, STRETCHING, TAU, VOLUME
+from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
 from ._shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
@@ -128,10 +128,7 @@ class AsymmetricShooting:
         radial = (-upper[:, SHEAR] * np.sin(upper[:, PSI]) + upper[:, TAU] * np.cos(upper[:, PSI])
                   - lower[:, SHEAR] * np.sin(lower[:, PSI]) + lower[:, TAU] * np.cos(lower[:, PSI])
                   - self.params.sigma) / self.tension_ref
-        conditions = [lower[:, R] - upper[:, R], radial]
-        if self.model == SHELL:
-            conditions += [lower[:, PSI] + upper[:, PSI] - math.pi, lower[:, MOMENT] - upper[:, MOMENT]]
-        conditions.append(volume)
+        conditions = [lower[:, R] - upper[:, R], radial, *self.lower.spec.contact_conditions(lower, upper), volume]
         return np.concatenate(mismatches + [np.column_stack(conditions)], axis=1)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:

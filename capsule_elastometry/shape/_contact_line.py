@@ -21,6 +21,7 @@ from ._asymmetric import AsymmetricShooting
 from ._continuation import solve_by_continuation
 from .parameters import DimensionlessParameters
 from ._shooting import NewtonOutcome, SolverSettings, newton
+from .models import MODELS
 
 #: half-width of the central difference of G in l (G ~ 1e-12 accurate -> dG/dl ~ 1e-8)
 ENERGY_STEP = 1e-4
@@ -185,7 +186,7 @@ def _follow_minimum(params, settings, n_segments, previous: _State, curvature: f
 
     Returns (state or None, dG/dl before the step, solves, curvature).
     """
-    if params.model == "liquid":
+    if not MODELS[params.model].elastic:  # the liquid's contact line is part of its shooting
         return _minimise_energy(params, settings, n_segments, previous, curvature)
     probe = _EnergyProbe(params, settings, n_segments)
     arc = previous.problem.contact_arc
@@ -206,7 +207,7 @@ def _minimise_energy(params, settings, n_segments, previous: _State, curvature: 
 
     Returns (state or None, dG/dl at the answer, number of shooting solves, G'' estimate).
     """
-    if params.model == "liquid":
+    if not MODELS[params.model].elastic:  # the liquid's contact line is part of its shooting
         problem = AsymmetricShooting(params, settings, n_segments)
         state = _solve_at(problem, previous.outcome.x, previous.outcome.inverse_jacobian)
         return state, 0.0, 1, curvature

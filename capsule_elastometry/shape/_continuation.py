@@ -14,10 +14,9 @@ import numpy as np
 
 from .parameters import DimensionlessParameters
 from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton
-from ._equations import N_STATE, PSI, R, TAU
+from ._state import N_STATE, PSI, R, TAU
+from .models import MODELS
 
-#: a membrane's equations are singular at tau_s = 0, so its sphere needs gamma > 0
-MEMBRANE_START_GAMMA = 0.05
 MIN_STEP = 1e-4
 
 
@@ -46,26 +45,17 @@ def sphere_unknowns(problem: SymmetricShooting) -> np.ndarray:
     states[:, R] = np.sin(s0)
     states[:, PSI] = s0
     states[:, TAU] = gamma
-    if problem.model == 0:
-        apex = [2.0 * gamma, 0.5 * math.pi]
-    elif problem.n_apex == 2:
-        apex = [1.0, 2.0 * gamma]
-    else:
-        apex = [1.0, 1.0, 2.0 * gamma]
-    return problem.unknowns_from_profile(s0, states, apex)
+    return problem.unknowns_from_profile(s0, states, problem.spec.sphere_apex(gamma))
 
 
 def start_parameters(target: DimensionlessParameters) -> DimensionlessParameters:
     """The sphere problem that the continuation starts from.
 
     The unit sphere with lambda = 1, tau = gamma, p0 = 2 gamma solves every model
-    at sigma = 0 for any E_B, so only a membrane with gamma near 0 (singular
-    tensions) starts elsewhere, at MEMBRANE_START_GAMMA.
+    at sigma = 0 for any E_B, so only a model with a positive ``start_gamma``
+    (the membrane, whose tensions are singular at gamma = 0) starts elsewhere.
     """
-    gamma = target.gamma
-    if target.model == "membrane":
-        gamma = max(gamma, MEMBRANE_START_GAMMA)
-    return target.replace(sigma=0.0, gamma=gamma)
+    return target.replace(sigma=0.0, gamma=max(target.gamma, MODELS[target.model].start_gamma))
 
 
 def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float) -> DimensionlessParameters:

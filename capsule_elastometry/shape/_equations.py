@@ -18,34 +18,22 @@ import math
 import numpy as np
 from numba import njit
 
-from .laws import (
-    bending_energy_density,
-    hoop_moment,
-    hoop_tension,
-    isotropic_tension,
-    meridional_bending_strain,
-    meridional_stretch,
-    stretching_energy_density,
+from ._state import (
+    AREA, BENDING, EB, GAMMA, K_PHI, K_S, KAPPA_PHI, KAPPA_S, LAMBDA_PHI, LAMBDA_S, M_PHI, MOMENT, N_CLOSURE,
+    N_STATE, NU, P0, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI, VOLUME, Z,
 )
+from .laws import HOOKE, bending_energy_density, hoop_moment, meridional_bending_strain
+from .models import MODELS
 
-LIQUID, MEMBRANE, SHELL = 0, 1, 2
-MODEL_CODES = {"liquid": LIQUID, "membrane": MEMBRANE, "shell": SHELL}
+#: the stretching law compiled into the kernels: numba resolves these module globals when it compiles
+STRETCHING_LAW = HOOKE
+meridional_stretch = STRETCHING_LAW.meridional_stretch
+hoop_tension = STRETCHING_LAW.hoop_tension
+isotropic_tension = STRETCHING_LAW.isotropic_tension
+stretching_energy_density = STRETCHING_LAW.energy_density
 
-R, Z, PSI, TAU, MOMENT, SHEAR, VOLUME, STRETCHING, BENDING, AREA = range(10)
-N_STATE = 10
-#: state entries that the equations feed back on (the others are plain integrals)
-COUPLED = {
-    LIQUID: (R, PSI),
-    MEMBRANE: (R, PSI, TAU),
-    SHELL: (R, PSI, TAU, MOMENT, SHEAR),
-}
-#: entries that are running integrals, summed over shooting segments
-INTEGRALS = (Z, VOLUME, STRETCHING, BENDING, AREA)
-
-P0, GAMMA, EB, NU = range(4)
-#: number of closure quantities returned by `closure`
-N_CLOSURE = 8
-LAMBDA_S, LAMBDA_PHI, TAU_PHI, KAPPA_S, KAPPA_PHI, M_PHI, K_S, K_PHI = range(N_CLOSURE)
+#: model codes, the only thing the compiled kernels know of `models` (numba freezes them as constants)
+LIQUID, MEMBRANE, SHELL = (MODELS[name].code for name in ("liquid", "membrane", "shell"))
 
 
 @njit(cache=True, error_model="numpy")

@@ -23,27 +23,10 @@ import numpy as np
 from . import _integrator as integ
 from . import _segments as kernels
 from .parameters import DimensionlessParameters
-from ._equations import (
-    COUPLED,
-    INTEGRALS,
-    LIQUID,
-    MEMBRANE,
-    MODEL_CODES,
-    MOMENT,
-    N_STATE,
-    PSI,
-    SHEAR,
-    SHELL,
-    TAU,
-    VOLUME,
-)
+from ._state import INTEGRALS, MOMENT, N_STATE, SHEAR, TAU, VOLUME
+from .models import HALF_ARC, MODELS
 
 HALF_VOLUME = 2.0 * math.pi / 3.0
-HALF_ARC = 0.5 * math.pi
-#: cap on the automatic segment count (E_B / tau down to ~1e-6)
-MAX_SEGMENTS = 128
-#: shooting segments of a membrane with gamma < 0.1 Y_2D
-MEMBRANE_SEGMENTS = 4
 #: integration tolerance of Newton iterates far from the solution (residual > 1e-3)
 LOOSE_RTOL = 1e-8
 #: a residual below this that a fresh Jacobian cannot reduce is rounding-limited (e.g.
@@ -84,24 +67,8 @@ class SolverSettings:
 
 
 def default_segments(params: DimensionlessParameters) -> int:
-    """Number of shooting segments for a half contour.
-
-    A shell under tension tau has a bending boundary layer of width
-    xi = sqrt(E_B / tau), and the shape equations carry modes growing like
-    exp(s / xi). Segments of length ~ 5 xi keep the growth per segment near
-    e^5 ~ 150, which Newton's method handles comfortably. A membrane at small
-    gamma is similarly sensitive to its apex values (shooting Jacobian entries
-    ~1e4 at gamma = 0, sigma = 0.05): four segments made every load from
-    sigma = 0.01 to 2 converge where one failed, while for gamma >= 0.1 a single
-    segment converges from the sphere in one step and is cheaper.
-    """
-    if params.model == "liquid":
-        return 1
-    if params.model == "membrane":
-        return MEMBRANE_SEGMENTS if params.gamma < 0.1 else 1
-    tension = max(params.gamma + abs(params.sigma), 0.05)
-    xi = min(math.sqrt(params.bending / tension), params.bending**0.25)
-    return int(min(MAX_SEGMENTS, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
+    """Number of shooting segments for a half contour (the model's rule, see `models`)."""
+    return MODELS[params.model].segments(params)
 
 
 class SymmetricShooting:
@@ -127,22 +94,24 @@ class SymmetricShooting:
                  end_arc: float = HALF_ARC, inner_nodes=None):
         self.params = params
         self.settings = settings
-        self.model = MODEL_CODES[params.model]
-        self.n_segments = 1 if self.model == LIQUID else n_segments
-        self.coupled = np.array(COUPLED[self.model])
+        self.spec = MODELS[params.model]
+        self.model = self.spec.code
+        # the liquid's single segment ends at its unknown contact arc
+        self.n_segments = n_segments if self.spec.elastic else 1
+        self.coupled = np.array(self.spec.coupled)
         self.integrals = np.array(INTEGRALS)
-        self.n_apex = 3 if self.model == SHELL else 2
+        self.n_apex = self.spec.n_apex
         self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
         eps = settings.apex_offset
-        if inner_nodes is None or self.model == LIQUID:
+        if inner_nodes is None or not self.spec.elastic:
             self.nodes = np.linspace(eps, end_arc, self.n_segments + 1)
         else:
             self.nodes = np.concatenate([[eps], inner_nodes, [end_arc]])
         self.node_bounds = np.column_stack([self.nodes[:-1], self.nodes[1:]])
         # tension-like residuals are measured relative to the largest tension in play
         self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
-        node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in COUPLED[self.model]]
-        end_scales = [1.0, 1.0, 1.0] if self.model == SHELL else [self.tension_ref, 1.0]
+        node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.spec.coupled]
+        end_scales = [self.tension_ref if tension else 1.0 for tension in self.spec.tension_like_ends] + [1.0]
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
         self.columns_moving = self._moving_columns()
         self.typical = self._typical_magnitudes()
@@ -150,7 +119,7 @@ class SymmetricShooting:
     # ---- unpacking -------------------------------------------------------
     def pressure_index(self) -> int:
         """Position of p0 in the unknown vector."""
-        return 0 if self.model == LIQUID else self.n_apex - 1
+        return self.spec.pressure_index
 
     def par(self, x: np.ndarray) -> np.ndarray:
         """Right-hand-side parameter array (p0, gamma, E_B, nu)."""
@@ -162,7 +131,7 @@ class SymmetricShooting:
 
         The liquid's single segment ends at the unknown arc length l.
         """
-        if self.model == LIQUID:
+        if not self.spec.elastic:
             return np.array([[self.settings.apex_offset, float(x[1])]])
         return self.node_bounds
 
@@ -246,13 +215,7 @@ class SymmetricShooting:
         """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
         last = ends[:, -1]
         volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME
-        p = self.params
-        if self.model == SHELL:
-            conditions = [last[:, PSI] - HALF_ARC, last[:, SHEAR] + 0.5 * p.sigma, volume]
-        elif self.model == MEMBRANE:
-            conditions = [2.0 * last[:, TAU] * np.cos(last[:, PSI]) - p.sigma, volume]
-        else:
-            conditions = [2.0 * p.gamma * np.cos(last[:, PSI]) - p.sigma, volume]
+        conditions = self.spec.end_conditions(last, self.params) + [volume]
         n_mismatch = len(self.coupled) * (self.n_segments - 1)
         return np.concatenate([self.mismatches(xs, ends),
                                np.column_stack(conditions) / self.residual_scale[n_mismatch:]], axis=1)
@@ -282,7 +245,8 @@ class SymmetricShooting:
         pressure = self.pressure_index()
         for k in range(self.n_segments):
             columns = self.columns_moving[k]
-            if self.settings.integrator == "scipy" or self.model == LIQUID:
+            # the liquid's segment end moves with an unknown: no replay on a fixed mesh
+            if self.settings.integrator == "scipy" or not self.spec.elastic:
                 all_ends[columns, k] = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
                 continue
             pars = np.tile(self.par(x), (len(columns), 1))
@@ -329,7 +293,7 @@ class SymmetricShooting:
     def _typical_magnitudes(self) -> np.ndarray:
         """Typical magnitude of every unknown, setting its finite-difference step."""
         node = [max(self.params.bending, 1e-6) if entry == MOMENT else
-                self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in COUPLED[self.model]]
+                self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.spec.coupled]
         return np.array([1.0] * self.n_apex + node * (self.n_segments - 1))
 
     # ---- profile -----------------------------------------------------------

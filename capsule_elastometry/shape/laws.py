@@ -1,15 +1,29 @@
-"""Hookean constitutive law of the shell (paper eq. constitutive-laws).
+"""Constitutive laws of the shell: the stretching law as an object, and the bending law.
 
 Dimensionless: lengths in units of R0, tensions in units of Y_2D, bending moments
-in units of Y_2D R0, so the rest curvatures are 1. Strains are linearised,
-e = lambda - 1, and the tensions are Cauchy tensions (per deformed length), which
-makes the law nonlinear in the stretches. The capsule-liquid tension gamma adds
-isotropically to both tensions.
+in units of Y_2D R0, so the rest curvatures are 1. Tensions are Cauchy tensions
+(per deformed length); the capsule-liquid tension gamma adds isotropically to
+both.
 
-All functions are compiled with numba so the shape equations can call them; as
-plain Python (``func.py_func``) they serve the scipy reference path and, since
-they are elementwise arithmetic, numpy arrays (cap theory in `theory`).
+A stretching law is a `StretchingLaw`: its energy density per rest area w, the
+two tensions tau_s = gamma + (1/lambda_phi) dw/dlambda_s and
+tau_phi = gamma + (1/lambda_s) dw/dlambda_phi, their isotropic value, and the
+inversion for lambda_s at given tau_s and lambda_phi, which the shape equations
+need. `HOOKE` (paper eq. constitutive-laws) is the law of the paper and of
+every model today: strains are linearised, e = lambda - 1,
+
+    w = (e_s^2 + 2 nu e_s e_phi + e_phi^2) / (2 (1 - nu^2)),
+
+which makes the Cauchy tensions nonlinear in the stretches. A new law is a new
+`StretchingLaw` entry of `LAWS`.
+
+The law functions are compiled with numba so the shape equations can call
+them; as plain Python (``func.py_func``) they serve the scipy reference path
+and, being elementwise arithmetic, numpy arrays (cap theory in `theory`).
 """
+
+from dataclasses import dataclass
+from typing import Callable
 
 from numba import njit
 
@@ -67,3 +81,40 @@ def bending_energy_density(meridional_strain, hoop_strain, bending, poisson):
     k_s = meridional_strain
     k_phi = hoop_strain
     return 0.5 * bending * (k_s * k_s + 2.0 * poisson * k_s * k_phi + k_phi * k_phi)
+
+
+@dataclass(frozen=True)
+class StretchingLaw:
+    """A 2D stretching law, in units of Y_2D (the small-strain 2D Young's modulus).
+
+    Attributes
+    ----------
+    name : str
+    energy_density : callable
+        ``(lambda_s, lambda_phi, nu) -> w``, energy per rest area.
+    meridional_tension, hoop_tension : callable
+        ``(lambda_s, lambda_phi, gamma, nu) -> tau_s`` and ``-> tau_phi``.
+    isotropic_tension : callable
+        ``(lambda, gamma, nu) -> tau`` for lambda_s = lambda_phi = lambda (the apex).
+    meridional_stretch : callable
+        ``(tau_s, lambda_phi, gamma, nu) -> lambda_s``, the inverse of
+        ``meridional_tension`` in lambda_s.
+    poisson_range : (float, float)
+        The open interval of Poisson ratios the law admits.
+    """
+
+    name: str
+    energy_density: Callable
+    meridional_tension: Callable
+    hoop_tension: Callable
+    isotropic_tension: Callable
+    meridional_stretch: Callable
+    poisson_range: tuple = (-1.0, 1.0)
+
+
+HOOKE = StretchingLaw(name="hooke", energy_density=stretching_energy_density, meridional_tension=meridional_tension,
+                      hoop_tension=hoop_tension, isotropic_tension=isotropic_tension,
+                      meridional_stretch=meridional_stretch)
+
+#: law name -> law
+LAWS = {law.name: law for law in (HOOKE,)}

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, asdict
 
-MODELS = ("liquid", "membrane", "shell")
+from .models import MODELS
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ class ShapeParameters:
     @property
     def tension_scale(self) -> float:
         """Tension unit T of the dimensionless problem: Y_2D, or gamma for a liquid."""
-        return self.gamma if self.model == "liquid" else self.young
+        return self.young if MODELS[self.model].elastic else self.gamma
 
     def dimensionless(self) -> "DimensionlessParameters":
         """The same problem in units of R0 and the tension scale."""
@@ -152,15 +152,16 @@ def _validate(p: ShapeParameters) -> None:
 
 
 def _validate_model_moduli(p: ShapeParameters) -> None:
-    if p.model == "liquid":
+    model = MODELS[p.model]
+    if not model.elastic:
         if p.young != 0 or p.bending != 0:
-            raise ValueError("model 'liquid' has no elastic moduli: leave `young` and `bending` at 0")
+            raise ValueError(f"model {p.model!r} has no elastic moduli: leave `young` and `bending` at 0")
         if p.gamma <= 0 or p.upper_gamma <= 0:
-            raise ValueError("model 'liquid' needs a positive `gamma` (it is the only tension)")
+            raise ValueError(f"model {p.model!r} needs a positive `gamma` (it is the only tension)")
         return
     if p.young <= 0:
         raise ValueError(f"model {p.model!r} needs a positive `young` (2D Young's modulus)")
-    if p.model == "membrane" and p.bending != 0:
-        raise ValueError("model 'membrane' has no bending rigidity: use model 'shell' for `bending` > 0")
-    if p.model == "shell" and p.bending <= 0:
-        raise ValueError("model 'shell' needs a positive `bending`; use model 'membrane' for E_B = 0")
+    if not model.bends and p.bending != 0:
+        raise ValueError(f"model {p.model!r} has no bending rigidity: use model 'shell' for `bending` > 0")
+    if model.bends and p.bending <= 0:
+        raise ValueError(f"model {p.model!r} needs a positive `bending`; use model 'membrane' for E_B = 0")

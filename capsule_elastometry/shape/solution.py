@@ -16,10 +16,10 @@ import numpy as np
 
 from .parameters import ShapeParameters
 from .theory import cap_contact_angle
-from ._equations import (
-    AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI,
-    VOLUME, Z, MODEL_CODES, profile_closure,
+from ._state import (
+    AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI, VOLUME, Z,
 )
+from .models import MODELS
 
 #: |lambda - 1| beyond which the linearised Hookean law is outside its regime
 STRAIN_WARNING = 0.3
@@ -195,8 +195,10 @@ def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pr
     counters
         residual_norm, iterations, continuation_steps, n_segments.
     """
+    from ._equations import profile_closure
+
     dimless = parameters.dimensionless()
-    model = MODEL_CODES[parameters.model]
+    model = MODELS[parameters.model].code
     branches = []
     for (s0, states), gamma in ((lower, dimless.gamma), (upper, dimless.upper_gamma)):
         par = np.array([pressure, gamma, dimless.bending, dimless.poisson])
@@ -262,6 +264,7 @@ def hard_adsorption_energy(sigma: float, gamma_a: float, gamma_b: float) -> floa
 def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> dict:
     """Scalar observables in physical units from the dimensionless branch profiles."""
     dimless = parameters.dimensionless()
+    model = MODELS[parameters.model]
     length, tension = parameters.radius, parameters.tension_scale
     energy_unit = tension * length**2
     (_, lower, lower_closure), (_, upper, upper_closure) = branches
@@ -270,7 +273,7 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
     stretching = lower[-1, STRETCHING] + upper[-1, STRETCHING]
     bending = lower[-1, BENDING] + upper[-1, BENDING]
     surface_energy = gamma_a * lower[-1, AREA] + gamma_b * upper[-1, AREA]
-    if parameters.model == "liquid":  # no rest shape: relative to the sphere in the preferred liquid
+    if not model.elastic:  # no rest shape: relative to the sphere in the preferred liquid
         surface = surface_energy - 4 * math.pi * min(gamma_a, gamma_b)
     else:
         rest_lower, rest_upper = 2 * math.pi * (1 - math.cos(contact_arc)), 2 * math.pi * (1 + math.cos(contact_arc))
@@ -279,7 +282,7 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
     from_lower, from_upper = free_energy - 4 * math.pi * gamma_a, free_energy - 4 * math.pi * gamma_b
     adsorption = from_lower if gamma_a <= gamma_b else from_upper
     hard = hard_adsorption_energy(dimless.sigma, gamma_a, gamma_b)
-    kinked = parameters.model != "shell"
+    kinked = not model.bends
     tensions = np.concatenate([branch[:, TAU] for branch in (lower, upper)]
                               + [closure[:, TAU_PHI] for closure in (lower_closure, upper_closure)])
     stretches = {name: np.concatenate([lower_closure[:, column], upper_closure[:, column]])
@@ -304,14 +307,14 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
         "lambda_s_range": (float(stretches["lambda_s"].min()), float(stretches["lambda_s"].max())),
         "lambda_phi_range": (float(stretches["lambda_phi"].min()), float(stretches["lambda_phi"].max())),
         "min_tension": float(tensions.min()) * tension,
-        "contact_arclength": math.nan if parameters.model == "liquid" else contact_arc * length,
+        "contact_arclength": contact_arc * length if model.elastic else math.nan,
         "transversality_residual": float(transversality) * tension,
     }
 
 
 def _warnings(parameters: ShapeParameters, contour: Contour) -> tuple:
     """Validity warnings of DESIGN.md section 4 (elastic models only)."""
-    if parameters.model == "liquid":
+    if not MODELS[parameters.model].elastic:
         return ()
     messages = []
     strain = max(abs(contour.lambda_s - 1.0).max(), abs(contour.lambda_phi - 1.0).max())

@@ -19,6 +19,7 @@ import numpy as np
 
 from capsule_elastometry import __version__
 from capsule_elastometry.io.json_format import json_ready
+from capsule_elastometry.shape.models import MODELS
 from capsule_elastometry.shape.solution import CONTOUR_DIMENSIONS, ShapeSolution, si_unit
 
 #: dimension marker for angles (radians)
@@ -91,7 +92,7 @@ def parameter_units() -> dict:
 
 def tension_scale_name(model: str) -> str:
     """Which input is the tension unit T of the dimensionless problem."""
-    return "gamma" if model == "liquid" else "young"
+    return MODELS[model].tension_scale_name
 
 
 def dimensionless_groups(parameters) -> dict:
