@@ -17,8 +17,8 @@ import numpy as np
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import SolverSettings, solve_shape
 
-SHELL = dict(model="shell", gamma=0.1, young=1.0, bending=1e-3)
-MEMBRANE = dict(model="membrane", gamma=0.1, young=1.0)
+SHELL = dict(model="shell", surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3)
+MEMBRANE = dict(model="membrane", surface_tension=0.1, young_modulus=1.0)
 REPEATS = 21
 
 
@@ -67,7 +67,7 @@ def integrator_ratio(kwargs):
 
 def asymmetric(kwargs, gamma_a, gamma_b, repeats=5):
     """Median time of an asymmetric solve (from gamma_A = gamma_B and the sphere)."""
-    parameters = ShapeParameters(sigma=1.0, **dict(kwargs, gamma=gamma_a), gamma_b=gamma_b)
+    parameters = ShapeParameters(sigma=1.0, **dict(kwargs, surface_tension=gamma_a), surface_tension_b=gamma_b)
     solution = solve_shape(parameters)
     assert solution.success, solution.message
     return median_ms(lambda: solve_shape(parameters), repeats)

@@ -19,7 +19,7 @@ from capsule_elastometry.shape.solver import solve_shape
 
 def warm_up() -> float:
     start = time.perf_counter()
-    solve_shape(ShapeParameters("shell", 0.5, gamma=0.1, young=1.0, bending=1e-3))
+    solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3))
     return time.perf_counter() - start
 
 

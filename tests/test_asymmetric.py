@@ -16,8 +16,8 @@ from capsule_elastometry.shape.solver import solve_asymmetric, solve_shape, solv
 from capsule_elastometry.cli.solve import main
 
 TIGHT = SolverSettings(rtol=1e-12, atol=1e-14)
-SHELL = dict(model="shell", young=1.0, bending=1e-3)
-MEMBRANE = dict(model="membrane", young=1.0)
+SHELL = dict(model="shell", young_modulus=1.0, bending_modulus=1e-3)
+MEMBRANE = dict(model="membrane", young_modulus=1.0)
 
 
 def observables(sol):
@@ -25,7 +25,7 @@ def observables(sol):
     return np.array(values + [sol.edge_curvature if sol.edge_curvature is not None else sol.contact_angle])
 
 
-@pytest.mark.parametrize("kwargs", [dict(SHELL, gamma=0.1), dict(MEMBRANE, gamma=0.1), dict(model="liquid", gamma=1.0)],
+@pytest.mark.parametrize("kwargs", [dict(SHELL, surface_tension=0.1), dict(MEMBRANE, surface_tension=0.1), dict(model="liquid", surface_tension=1.0)],
                          ids=["shell", "membrane", "liquid"])
 def test_symmetric_limit_of_the_asymmetric_path(kwargs):
     # gamma_A = gamma_B through the two-branch code: both branches, the energy
@@ -45,7 +45,7 @@ def test_symmetric_limit_of_the_asymmetric_path(kwargs):
 def test_asymmetric_liquid_lens_matches_the_exact_two_caps():
     # two spherical caps closing the Neumann triangle (theory.asymmetric_liquid_lens,
     # derived independently of the shooting); integration error only (rtol 1e-12)
-    sol = solve_shape(ShapeParameters(model="liquid", sigma=1.0, gamma=1.0, gamma_b=0.6), TIGHT)
+    sol = solve_shape(ShapeParameters(model="liquid", sigma=1.0, surface_tension=1.0, surface_tension_b=0.6), TIGHT)
     lens = theory.asymmetric_liquid_lens(1.0, 1.0, 0.6)
     assert sol.success, sol.message
     assert sol.height == pytest.approx(lens.height_upper, abs=1e-9)
@@ -58,7 +58,7 @@ def test_asymmetric_liquid_lens_matches_the_exact_two_caps():
 
 @pytest.fixture(scope="module")
 def shell_optimum():
-    params = ShapeParameters(sigma=1.0, gamma=0.5, gamma_b=0.1, **SHELL).dimensionless()
+    params = ShapeParameters(sigma=1.0, surface_tension=0.5, surface_tension_b=0.1, **SHELL).dimensionless()
     settings = SolverSettings()
     result = solve_asymmetric_dimensionless(params, settings, 9)
     assert result.success, result.message
@@ -94,8 +94,8 @@ def test_transversality_holds_at_the_optimum_only(shell_optimum):
 
 def test_swapping_the_liquids_mirrors_the_capsule():
     # gamma_A <-> gamma_B is the mirror z -> -z: l -> pi - l, same free energy
-    a = solve_shape(ShapeParameters(sigma=1.0, gamma=0.4, gamma_b=0.1, **MEMBRANE))
-    b = solve_shape(ShapeParameters(sigma=1.0, gamma=0.1, gamma_b=0.4, **MEMBRANE))
+    a = solve_shape(ShapeParameters(sigma=1.0, surface_tension=0.4, surface_tension_b=0.1, **MEMBRANE))
+    b = solve_shape(ShapeParameters(sigma=1.0, surface_tension=0.1, surface_tension_b=0.4, **MEMBRANE))
     assert a.success and b.success
     assert a.contact_arclength + b.contact_arclength == pytest.approx(math.pi, abs=1e-8)
     assert a.height == pytest.approx(b.height_lower, abs=1e-8)
@@ -105,7 +105,7 @@ def test_swapping_the_liquids_mirrors_the_capsule():
 
 def test_capsule_prefers_the_liquid_it_wets_better():
     # gamma_A > gamma_B: less area in liquid A, the contact line moves down (l < pi/2)
-    sol = solve_shape(ShapeParameters(sigma=1.0, gamma=0.5, gamma_b=0.1, **MEMBRANE))
+    sol = solve_shape(ShapeParameters(sigma=1.0, surface_tension=0.5, surface_tension_b=0.1, **MEMBRANE))
     assert sol.success and sol.contact_arclength < math.pi / 2 and sol.height > sol.height_lower
     assert sol.volume == pytest.approx(4 * math.pi / 3, rel=1e-9)
     assert sol.adsorption_energy == sol.adsorption_energy_from_upper  # the free capsule sits in B
@@ -113,7 +113,7 @@ def test_capsule_prefers_the_liquid_it_wets_better():
 
 @pytest.mark.parametrize("gamma_a, gamma_b, liquid", [(0.6, 0.1, "B (upper)"), (0.1, 0.6, "A (lower)")])
 def test_non_adsorbing_capsule_is_rejected(gamma_a, gamma_b, liquid):
-    sol = solve_shape(ShapeParameters(sigma=0.4, gamma=gamma_a, gamma_b=gamma_b, **MEMBRANE))
+    sol = solve_shape(ShapeParameters(sigma=0.4, surface_tension=gamma_a, surface_tension_b=gamma_b, **MEMBRANE))
     assert not sol.success
     assert "does not adsorb" in sol.message and liquid in sol.message
     assert sol.contour is None and math.isnan(sol.height)
@@ -126,7 +126,7 @@ def test_cli_asymmetric_json_keys_and_rejection(tmp_path):
                                   "--young", "1", "--json", str(out), "-q"])
     assert result.exit_code == 0, result.output
     record = json.loads(out.read_text())
-    assert record["converged"] and record["parameters"]["gamma_b"] == 0.1
+    assert record["converged"] and record["parameters"]["surface_tension_b"] == 0.1
     for key in ("contact_arclength", "transversality_residual", "height", "contact_radius", "adsorption_energy"):
         assert record[key] is not None
     assert abs(record["transversality_residual"]) < 1e-7
@@ -139,9 +139,9 @@ def test_cli_asymmetric_json_keys_and_rejection(tmp_path):
 
 
 def test_sweep_of_an_asymmetric_capsule_solves_each_point_asymmetrically():
-    base = ShapeParameters(sigma=0.0, gamma=0.4, gamma_b=0.1, **MEMBRANE)
+    base = ShapeParameters(sigma=0.0, surface_tension=0.4, surface_tension_b=0.1, **MEMBRANE)
     sweep = solve_sweep(base, [0.8, 1.0])
-    single = solve_shape(ShapeParameters(sigma=1.0, gamma=0.4, gamma_b=0.1, **MEMBRANE))
+    single = solve_shape(ShapeParameters(sigma=1.0, surface_tension=0.4, surface_tension_b=0.1, **MEMBRANE))
     assert all(s.success for s in sweep)
     assert sweep[-1].contact_arclength == pytest.approx(single.contact_arclength, abs=1e-9)
     assert sweep[-1].contact_arclength < math.pi / 2

@@ -46,8 +46,8 @@ CASES = [("shell", "dark", "standard"), ("shell", "rim", "standard"), ("membrane
 
 @pytest.fixture(scope="module")
 def solutions():
-    base = dict(sigma=0.5, gamma=0.1, young=1.0, poisson=0.5, radius=1.0)
-    return {"shell": solve_shape(ShapeParameters(model="shell", bending=1e-3, **base)),
+    base = dict(sigma=0.5, surface_tension=0.1, young_modulus=1.0, poisson=0.5, radius=1.0)
+    return {"shell": solve_shape(ShapeParameters(model="shell", bending_modulus=1e-3, **base)),
             "membrane": solve_shape(ShapeParameters(model="membrane", **base))}
 
 
@@ -272,8 +272,8 @@ def test_contour_file_rejects_bad_content(tmp_path):
 
 def measured_table():
     """Per-case figures (run this file as a script: ``python tests/test_extraction.py``)."""
-    base = dict(sigma=0.5, gamma=0.1, young=1.0, poisson=0.5, radius=1.0)
-    shapes = {"shell": solve_shape(ShapeParameters(model="shell", bending=1e-3, **base)),
+    base = dict(sigma=0.5, surface_tension=0.1, young_modulus=1.0, poisson=0.5, radius=1.0)
+    shapes = {"shell": solve_shape(ShapeParameters(model="shell", bending_modulus=1e-3, **base)),
               "membrane": solve_shape(ShapeParameters(model="membrane", **base))}
     header = ("case", "rms", "bias", "near", "R0 %", "h_up %", "h_low %", "r_c %", "kappa", "true")
     print("{:52s} {:>6s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s} {:>7s}".format(*header))

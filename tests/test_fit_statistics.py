@@ -22,7 +22,7 @@ GEOMETRY = ImageGeometry(rest_radius=150.0, width=560, height=340)
 
 
 def _solution(sigma):
-    return solve_shape(ShapeParameters(model="shell", sigma=sigma, gamma=GAMMA, young=1.0, bending=BENDING))
+    return solve_shape(ShapeParameters(model="shell", sigma=sigma, surface_tension=GAMMA, young_modulus=1.0, bending_modulus=BENDING))
 
 
 def _extract(sigma, seed):
@@ -52,7 +52,7 @@ def test_gamma_free_truth_within_two_standard_errors(gamma_free_fits):
 
 
 def test_gamma_free_correlation_is_reported(gamma_free_fits):
-    # DESIGN.md section 6: Y_2D and gamma correlate at -0.9 to -0.9997 for one image
+    # docs/fit_statistics.md section 5: Y_2D and gamma correlate at -0.9 to -0.9997 for one image
     fit = gamma_free_fits[0]
     young, gamma = fit.names.index("young_modulus"), fit.names.index("surface_tension")
     assert -0.9999 < fit.correlation[young, gamma] < -0.9
@@ -70,7 +70,7 @@ def test_joint_two_sigma_fit_recovers_young_and_gamma():
     assert abs(joint.young_modulus - 1.0) < 3 * joint.error("young_modulus")
     assert joint.names[3:] == ("axis_x[0]", "interface_y[0]", "rest_radius[0]",
                                "axis_x[1]", "interface_y[1]", "rest_radius[1]")
-    # DESIGN.md section 6: two sigmas fitted jointly recover most of what freeing gamma
+    # docs/fit_statistics.md section 2: two sigmas fitted jointly recover most of what freeing gamma
     # costs; the joint error of Y_2D must be clearly below a single image's
     single = fit_shape(contours[0], sigmas[0], None, model="shell")
     assert joint.error("young_modulus") < 0.7 * single.error("young_modulus")
@@ -104,7 +104,7 @@ def _normal_displacements(solution, moved, rest_px, spacing=1.0):
 
 
 def test_standard_errors_near_the_precision_floor():
-    # DESIGN.md section 6: the Cramer-Rao floor for one independent edge sample per px
+    # docs/fit_statistics.md section 7: the Cramer-Rao floor for one independent edge sample per px
     # of outline with normal noise sd_n, nuisance scale and shifts fitted. Here it is
     # computed from finite differences of solved outlines (no fitter code), for both
     # halves, with sd_n the fit's residual RMS. The fitter's errors must lie within ~2x
@@ -118,8 +118,8 @@ def test_standard_errors_near_the_precision_floor():
     # gamma is given in the unit of sigma: d/dlog(sigma/Y) scales sigma/Y and gamma/Y together
     columns = []
     for load, bending in ((math.exp(step), BENDING), (1.0, BENDING * math.exp(step))):
-        moved = solve_shape(ShapeParameters(model="shell", sigma=0.5 * load, gamma=GAMMA * load, young=1.0,
-                                            bending=bending), start=base)
+        moved = solve_shape(ShapeParameters(model="shell", sigma=0.5 * load, surface_tension=GAMMA * load, young_modulus=1.0,
+                                            bending_modulus=bending), start=base)
         shift, (r, z, nr, nz) = _normal_displacements(base, moved, 150.0)
         columns.append(shift / step)
     # nuisance, px per px: axis shift (normal component nr), interface shift (nz), scale ((r, z) . n)

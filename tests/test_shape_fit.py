@@ -18,7 +18,7 @@ GEOMETRY = ImageGeometry(rest_radius=150.0, width=560, height=340)
 
 
 def _extract(model, bending, seed):
-    solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, gamma=GAMMA, young=1.0, bending=bending))
+    solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0, bending_modulus=bending))
     rendered = render_shape(solution, GEOMETRY, Appearance(blur=1.5, noise=0.02, seed=seed))
     result = extract_contour(rendered.image)
     assert result.success, result.message
@@ -161,7 +161,7 @@ def test_the_right_model_has_no_misfit_warning(shell_fit):
 
 
 def _membrane_image(sigma, gamma, rest_radius, noise, seed=1):
-    solution = solve_shape(ShapeParameters(model="membrane", sigma=sigma, gamma=gamma, young=1.0))
+    solution = solve_shape(ShapeParameters(model="membrane", sigma=sigma, surface_tension=gamma, young_modulus=1.0))
     geometry = ImageGeometry(rest_radius=rest_radius, width=int(3.8 * rest_radius), height=int(2.4 * rest_radius))
     result = extract_contour(render_shape(solution, geometry, Appearance(blur=1.5, noise=noise, seed=seed)).image)
     assert result.success, result.message

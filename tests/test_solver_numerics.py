@@ -10,8 +10,8 @@ from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import SolverSettings, solve_shape
 from independent.discrete_energy import minimise_symmetric_shell
 
-SHELL = dict(model="shell", young=1.0, gamma=0.1, bending=1e-3)
-MEMBRANE = dict(model="membrane", young=1.0, gamma=0.1)
+SHELL = dict(model="shell", young_modulus=1.0, surface_tension=0.1, bending_modulus=1e-3)
+MEMBRANE = dict(model="membrane", young_modulus=1.0, surface_tension=0.1)
 
 
 def test_vendored_dop853_tableau_is_scipys_to_the_bit():
@@ -40,7 +40,7 @@ def observables(sol):
     return np.array(values + ([sol.edge_curvature] if sol.edge_curvature is not None else [sol.contact_angle]))
 
 
-@pytest.mark.parametrize("kwargs", [MEMBRANE, dict(SHELL, bending=1e-2), dict(model="liquid", gamma=1.0)],
+@pytest.mark.parametrize("kwargs", [MEMBRANE, dict(SHELL, bending_modulus=1e-2), dict(model="liquid", surface_tension=1.0)],
                          ids=["membrane", "shell", "liquid"])
 def test_compiled_and_scipy_integrators_agree(kwargs):
     # Dormand-Prince 5(4) (numba) and scipy's DOP853 on the plain-Python right-hand
@@ -49,7 +49,7 @@ def test_compiled_and_scipy_integrators_agree(kwargs):
     # The scipy solve starts from the compiled solution (its Python right-hand side
     # is ~100x slower, too slow for a continuation from the sphere in a test);
     # Newton must still re-converge on the scipy integration.
-    sigma = 0.5 * kwargs["gamma"] if kwargs["model"] == "liquid" else 0.5
+    sigma = 0.5 * kwargs["surface_tension"] if kwargs["model"] == "liquid" else 0.5
     compiled = solve(sigma, SolverSettings(rtol=1e-12, atol=1e-14), **kwargs)
     reference = solve_shape(ShapeParameters(sigma=sigma, **kwargs),
                             SolverSettings(rtol=1e-12, atol=1e-14, integrator="scipy"), start=compiled)
@@ -64,8 +64,8 @@ def test_agrees_with_direct_energy_minimisation(case):
     # the shooting solver. Its own error estimate (201 nodes) bounds the difference.
     discrete = minimise_symmetric_shell(case["sigma"], case["gamma"], 1e-3, n_nodes=201)
     assert discrete["converged"]
-    sol = solve(case["sigma"], SolverSettings(rtol=1e-12, atol=1e-14), model="shell", young=1.0,
-                gamma=case["gamma"], bending=1e-3)
+    sol = solve(case["sigma"], SolverSettings(rtol=1e-12, atol=1e-14), model="shell", young_modulus=1.0,
+                surface_tension=case["gamma"], bending_modulus=1e-3)
     error = discrete["error_estimate"]
     checks = {"height": sol.height, "contact_radius": sol.contact_radius,
               "edge_curvature": sol.edge_curvature, "pressure": sol.pressure,
@@ -130,7 +130,7 @@ def test_contractile_load_gives_a_dumbbell():
 
 def test_non_convergence_is_reported_not_raised():
     # a liquid with sigma > 2 gamma wets completely: no lens exists
-    sol = solve_shape(ShapeParameters(model="liquid", sigma=2.5, gamma=1.0))
+    sol = solve_shape(ShapeParameters(model="liquid", sigma=2.5, surface_tension=1.0))
     assert not sol.success
     assert "continuation stalled" in sol.message
     assert math.isnan(sol.height) and sol.contour is None
@@ -147,7 +147,7 @@ def test_replay_on_a_fixed_mesh_is_accurate_and_smooth_in_the_parameters():
 
     from capsule_elastometry.shape.solver import output_mesh, resolve_on_mesh
 
-    base = solve_shape(ShapeParameters(model="membrane", sigma=5.0, gamma=10.0, young=1.0))
+    base = solve_shape(ShapeParameters(model="membrane", sigma=5.0, surface_tension=10.0, young_modulus=1.0))
     mesh = output_mesh(base)
     replayed = resolve_on_mesh(base, mesh)
     s_fine = replayed.contour.s0
@@ -157,7 +157,7 @@ def test_replay_on_a_fixed_mesh_is_accurate_and_smooth_in_the_parameters():
 
     def height_change(step):
         moved = solve_shape(ShapeParameters(model="membrane", sigma=5.0 * math.exp(step),
-                                            gamma=10.0 * math.exp(step), young=1.0), start=base)
+                                            surface_tension=10.0 * math.exp(step), young_modulus=1.0), start=base)
         on_mesh = resolve_on_mesh(moved, mesh)
         return (on_mesh.contour.z - replayed.contour.z) / step
 

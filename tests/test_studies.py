@@ -6,6 +6,8 @@ are recorded (not raised) while the sweep goes on, and a process pool gives
 bit-identical numbers to the serial run.
 """
 
+import shlex
+import sys
 from concurrent.futures import ProcessPoolExecutor
 
 import h5py
@@ -19,6 +21,7 @@ from capsule_elastometry.studies import contact_angle_height, edge_curvature, sh
 from capsule_elastometry.studies._storage import read_study_hdf5
 from capsule_elastometry.studies._sweeps import SweepTask, solve_task
 from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.cli.common import not_converged
 from capsule_elastometry.cli.study import main
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -89,7 +92,7 @@ def test_an_exception_inside_the_solver_fails_the_rest_of_the_sweep_only(monkeyp
         raise FloatingPointError("overflow in the integrator")
 
     monkeypatch.setattr(solver, "solve_sweep", broken)
-    task = SweepTask("broken", ShapeParameters("membrane", 0.0, gamma=0.1, young=1.0), (0.1, 0.2))
+    task = SweepTask("broken", ShapeParameters("membrane", 0.0, surface_tension=0.1, young_modulus=1.0), (0.1, 0.2))
     solutions = solve_task(task)
     assert [s.success for s in solutions] == [False, False]
     assert "FloatingPointError: overflow in the integrator" in solutions[0].message
@@ -101,7 +104,7 @@ def test_both_rows_of_the_shape_evolution_are_complete(serial_outputs):
     config = result.config
     for model in shape_evolution.MODELS:
         row = result.asymmetric[model]
-        assert [s.parameters.gamma / s.parameters.gamma_b for s in row] == pytest.approx(list(config.gamma_ratios))
+        assert [s.parameters.surface_tension / s.parameters.surface_tension_b for s in row] == pytest.approx(list(config.gamma_ratios))
         assert all(s.success for s in row)
         # gamma_A = gamma_B is the symmetric capsule; gamma_A > gamma_B pushes it into liquid B
         assert row[0].contact_arclength == pytest.approx(np.pi / 2, abs=1e-8)
@@ -132,15 +135,37 @@ def test_progress_counts_every_point():
     assert sum(counted) == shape_evolution.total_points(config)
 
 
-def test_command_line_writes_the_files_and_rejects_bad_input(tmp_path):
-    result = CliRunner().invoke(main, ["edge-curvature", "stretch-profiles", "--out", str(tmp_path / "out"),
-                                       "--reduced", "--jobs", "1"])
+def test_command_line_writes_the_files_and_records_its_arguments(tmp_path, monkeypatch):
+    # sys.argv is the caller's (here pytest's): the files must record this command, not it
+    monkeypatch.setattr(sys, "argv", ["pytest", "-k", "nothing"])
+    args = ["edge-curvature", "stretch-profiles", "--out", str(tmp_path / "out"), "--reduced", "--jobs", "1"]
+    result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     assert "paper: 40.9" in result.output
     for name in ("edge-curvature", "stretch-profiles"):
         assert (tmp_path / "out" / f"{name}.png").is_file() and (tmp_path / "out" / f"{name}.h5").is_file()
-    assert CliRunner().invoke(main, ["edge-curvature", "--out", str(tmp_path), "--jobs", "0"]).exit_code == 2
-    assert CliRunner().invoke(main, ["no-such-study", "--out", str(tmp_path)]).exit_code == 2
+        with h5py.File(tmp_path / "out" / f"{name}.h5", "r") as file:
+            assert file.attrs["command_line"] == shlex.join(["capsule-study", *args])
+
+
+@pytest.mark.parametrize("args", [
+    ["edge-curvature", "--out", "{tmp}", "--jobs", "0"],
+    ["edge-curvature", "--out", "{tmp}", "--jobs", "two"],
+    ["no-such-study", "--out", "{tmp}"],
+    ["--out", "{tmp}"],                               # no study
+    ["edge-curvature"],                               # no --out
+    ["edge-curvature", "--out", "{tmp}/file.txt"],    # --out is a file
+    ["edge-curvature", "--out", "{tmp}/file.txt/sub"],  # --out cannot be created
+    ["edge-curvature", "--out", "{tmp}", "--bogus"],
+])
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args):
+    (tmp_path / "file.txt").write_text("not a folder")
+    result = CliRunner().invoke(main, [arg.format(tmp=tmp_path) for arg in args])
+    assert result.exit_code == 2, result.output
+    assert isinstance(result.exception, SystemExit)  # not an uncaught exception
+    assert result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Error: "), result.stderr
 
 
 def test_command_line_exits_1_when_points_fail_and_still_writes_the_outputs(tmp_path, monkeypatch):
@@ -150,3 +175,7 @@ def test_command_line_exits_1_when_points_fail_and_still_writes_the_outputs(tmp_
     result = CliRunner().invoke(main, ["contact-angle-height", "--out", str(tmp_path), "--quiet"])
     assert result.exit_code == 1
     assert (tmp_path / "contact-angle-height.h5").is_file() and (tmp_path / "contact-angle-height.png").is_file()
+    # the line every command prints for what did not converge
+    failures = read_study_hdf5(tmp_path / "contact-angle-height.h5")["data"]
+    label, message = failures["failures/label"][0], failures["failures/message"][0]
+    assert result.stderr.splitlines() == [not_converged(f"contact-angle-height: {label}, sigma = 2.5", message)]

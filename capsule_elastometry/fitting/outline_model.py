@@ -136,8 +136,8 @@ class ImageModel:
         key = (load, gamma, bending)
         if key in self.cache:
             return self.cache[key]
-        parameters = ShapeParameters(model=self.model, sigma=load, gamma=gamma, young=1.0,
-                                     bending=bending if self.model == "shell" else 0.0,
+        parameters = ShapeParameters(model=self.model, sigma=load, surface_tension=gamma, young_modulus=1.0,
+                                     bending_modulus=bending if self.model == "shell" else 0.0,
                                      poisson=self.poisson, radius=1.0)
         solution = solve_shape(parameters, self.settings, start=self.last)
         if not solution.success and self.last is not None:

@@ -58,7 +58,7 @@ NEAR_SINGULAR = 1e6
 #: noise correlated by the blur gives ~5 (0.5 px spacing, blur 1.2-1.5 px), a wrong model 40-75
 SYSTEMATIC_RESIDUALS = 20.0
 #: systematic edge bias (px, outward) whose effect on the parameters is reported: the
-#: extractor's measured bias is below ~0.02 px (issue 4), and DESIGN.md section 6 warns
+#: extractor's measured bias is below ~0.02 px (issue 4), and docs/fit_statistics.md section 6 warns
 #: that with gamma free such a bias can move Y_2D by several percent
 EDGE_BIAS = 0.01
 #: highest harmonic of the edge-bias patterns (`bias_patterns`)
@@ -647,7 +647,7 @@ def bias_patterns(problem, x):
     meets the interface line. An extractor's bias is smooth along the outline
     (on rendered images it wiggles by ~0.002 px with a period of ~30 degrees), and
     where Y_2D and gamma are hard to separate such a wiggle alone can move
-    Y_2D by several percent (DESIGN.md section 6).
+    Y_2D by several percent (docs/fit_statistics.md section 6).
     """
     columns = []
     for image, model in enumerate(problem.images):

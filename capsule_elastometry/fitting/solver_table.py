@@ -129,8 +129,8 @@ def build_solver_table(poisson=0.5) -> SolverTable:
         model = "shell" if bending > 0 else "membrane"
         for i, gamma in enumerate(gammas):
             loads = fractions[1:] * float(largest_load(gamma))
-            start = ShapeParameters(model=model, sigma=float(loads[0]), gamma=float(gamma), young=1.0,
-                                    bending=float(bending), poisson=float(poisson))
+            start = ShapeParameters(model=model, sigma=float(loads[0]), surface_tension=float(gamma), young_modulus=1.0,
+                                    bending_modulus=float(bending), poisson=float(poisson))
             for j, solution in enumerate(solve_sweep(start, loads), start=1):
                 if solution.success:
                     height[k, i, j] = solution.height

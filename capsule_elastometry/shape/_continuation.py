@@ -60,14 +60,14 @@ def start_parameters(target: DimensionlessParameters) -> DimensionlessParameters
 
 def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float) -> DimensionlessParameters:
     """Point at fraction t of the straight path a -> b (E_B geometrically)."""
-    if a.bending > 0 and b.bending > 0:
-        bending = a.bending * (b.bending / a.bending) ** t
+    if a.reduced_bending > 0 and b.reduced_bending > 0:
+        bending = a.reduced_bending * (b.reduced_bending / a.reduced_bending) ** t
     else:
-        bending = a.bending + t * (b.bending - a.bending)
+        bending = a.reduced_bending + t * (b.reduced_bending - a.reduced_bending)
     return a.replace(
         sigma=a.sigma + t * (b.sigma - a.sigma),
         gamma=a.gamma + t * (b.gamma - a.gamma),
-        bending=bending,
+        reduced_bending=bending,
         poisson=a.poisson + t * (b.poisson - a.poisson),
     )
 

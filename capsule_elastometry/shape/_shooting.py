@@ -1,7 +1,7 @@
 """Multiple shooting for the symmetric capsule (gamma_A = gamma_B).
 
 By mirror symmetry only the lower half, rest arc length s0 in [eps, pi/2], is
-integrated (DESIGN.md section 3). The half is cut into M segments; the unknowns
+integrated (docs/model.md section 12). The half is cut into M segments; the unknowns
 are the apex values, the pressure p0 and the coupled state at every inner node:
 
 - liquid:   (p0, l)             conditions 2 cos psi(l) = sigma/gamma, V = 2 pi/3
@@ -124,7 +124,7 @@ class SymmetricShooting:
     def par(self, x: np.ndarray) -> np.ndarray:
         """Right-hand-side parameter array (p0, gamma, E_B, nu)."""
         p = self.params
-        return np.array([x[self.pressure_index()], p.gamma, p.bending, p.poisson])
+        return np.array([x[self.pressure_index()], p.gamma, p.reduced_bending, p.poisson])
 
     def bounds(self, x: np.ndarray) -> np.ndarray:
         """Rest arc-length interval of every segment, shape (n_segments, 2).
@@ -292,7 +292,7 @@ class SymmetricShooting:
 
     def _typical_magnitudes(self) -> np.ndarray:
         """Typical magnitude of every unknown, setting its finite-difference step."""
-        node = [max(self.params.bending, 1e-6) if entry == MOMENT else
+        node = [max(self.params.reduced_bending, 1e-6) if entry == MOMENT else
                 self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.spec.coupled]
         return np.array([1.0] * self.n_apex + node * (self.n_segments - 1))
 

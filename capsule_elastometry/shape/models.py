@@ -97,7 +97,7 @@ class CapsuleModel:
     @property
     def tension_scale_name(self) -> str:
         """Which input is the tension unit T of the dimensionless problem."""
-        return "young" if self.elastic else "gamma"
+        return "young_modulus" if self.elastic else "surface_tension"
 
 
 def _shell_segments(params) -> int:
@@ -108,7 +108,7 @@ def _shell_segments(params) -> int:
     method handles comfortably.
     """
     tension = max(params.gamma + abs(params.sigma), 0.05)
-    xi = min(math.sqrt(params.bending / tension), params.bending**0.25)
+    xi = min(math.sqrt(params.reduced_bending / tension), params.reduced_bending**0.25)
     return int(min(MAX_SEGMENTS, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
 
 

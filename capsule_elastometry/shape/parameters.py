@@ -3,19 +3,34 @@
 The solver works in natural units: lengths in units of the rest radius R0 and
 tensions in units of a tension scale T, which is the 2D Young's modulus Y_2D for
 elastic capsules and the capsule-liquid tension gamma for a liquid droplet
-(DESIGN.md section 5). This module validates user input and converts between
+(docs/model.md section 10). This module validates user input and converts between
 the two descriptions.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, asdict
+import warnings
+from dataclasses import asdict, dataclass
 
 from .models import MODELS
 
 
-@dataclass(frozen=True)
+#: the dimensionless groups of a capsule, one table for the solve and the fit records:
+#: key -> (printed label, field of `DimensionlessParameters`). T is the tension scale:
+#: Y_2D for elastic capsules (always in a fit), gamma for a liquid droplet.
+DIMENSIONLESS_GROUPS = {
+    "reduced_sigma": ("sigma/T", "sigma"),
+    "reduced_surface_tension": ("gamma/T", "gamma"),
+    "reduced_bending": ("E_B/(T R0^2)", "reduced_bending"),
+}
+
+#: names of one release ago -> their names now (accepted with a DeprecationWarning)
+DEPRECATED_NAMES = {"gamma": "surface_tension", "young": "young_modulus", "bending": "bending_modulus",
+                    "gamma_b": "surface_tension_b"}
+
+
+@dataclass(frozen=True, init=False)
 class ShapeParameters:
     """Physical parameters of one forward problem (any consistent units, SI by convention).
 
@@ -28,53 +43,67 @@ class ShapeParameters:
         Tension of the liquid-liquid interface (the interface load), N/m.
         Positive stretches the capsule into a lens; negative (contractile)
         gives dumbbells.
-    gamma : float
-        Capsule-liquid surface tension, N/m: with the lower liquid A, and with
-        both liquids unless ``gamma_b`` is given.
-    young : float
+    surface_tension : float
+        Capsule-liquid surface tension gamma, N/m: with the lower liquid A, and
+        with both liquids unless ``surface_tension_b`` is given.
+    young_modulus : float
         2D Young's modulus Y_2D, N/m (0 for a liquid).
-    bending : float
+    bending_modulus : float
         Bending modulus E_B, N m (0 for a liquid or a membrane).
     poisson : float
         2D Poisson ratio nu, in (-1, 1).
     radius : float
         Rest radius R0 of the spherical rest shape, m.
-    gamma_b : float or None
-        Capsule-liquid surface tension with the upper liquid B, N/m; None means
-        the symmetric case gamma_B = gamma_A = ``gamma``.
+    surface_tension_b : float or None
+        Capsule-liquid surface tension gamma_B with the upper liquid B, N/m;
+        None means the symmetric case gamma_B = gamma_A = ``surface_tension``.
+
+    The names of one release ago (``gamma``, ``young``, ``bending``,
+    ``gamma_b``) are still accepted, and still readable as attributes, with a
+    DeprecationWarning.
     """
 
     model: str
     sigma: float
-    gamma: float = 0.0
-    young: float = 0.0
-    bending: float = 0.0
-    poisson: float = 0.5
-    radius: float = 1.0
-    gamma_b: float | None = None
+    surface_tension: float
+    young_modulus: float
+    bending_modulus: float
+    poisson: float
+    radius: float
+    surface_tension_b: float | None
+
+    def __init__(self, model, sigma, surface_tension=0.0, young_modulus=0.0, bending_modulus=0.0, poisson=0.5,
+                 radius=1.0, surface_tension_b=None, **deprecated):
+        values = dict(surface_tension=surface_tension, young_modulus=young_modulus,
+                      bending_modulus=bending_modulus, surface_tension_b=surface_tension_b)
+        for old, value in deprecated.items():
+            if old not in DEPRECATED_NAMES:
+                raise TypeError(f"ShapeParameters() got an unexpected keyword argument {old!r}")
+            _warn_deprecated(old)
+            values[DEPRECATED_NAMES[old]] = value
+        for name, value in dict(model=model, sigma=sigma, poisson=poisson, radius=radius, **values).items():
+            object.__setattr__(self, name, value)
+        _validate(self)
 
     @property
-    def gamma_a(self) -> float:
-        """Capsule tension with the lower liquid A."""
-        return self.gamma
+    def surface_tension_lower(self) -> float:
+        """gamma_A, the capsule tension with the lower liquid A."""
+        return self.surface_tension
 
     @property
-    def upper_gamma(self) -> float:
-        """Capsule tension with the upper liquid B (gamma when symmetric)."""
-        return self.gamma if self.gamma_b is None else self.gamma_b
+    def surface_tension_upper(self) -> float:
+        """gamma_B, the capsule tension with the upper liquid B (gamma_A when symmetric)."""
+        return self.surface_tension if self.surface_tension_b is None else self.surface_tension_b
 
     @property
     def symmetric(self) -> bool:
         """True when both liquids wet the capsule alike (gamma_A = gamma_B)."""
-        return self.upper_gamma == self.gamma
-
-    def __post_init__(self):
-        _validate(self)
+        return self.surface_tension_upper == self.surface_tension
 
     @property
     def tension_scale(self) -> float:
         """Tension unit T of the dimensionless problem: Y_2D, or gamma for a liquid."""
-        return self.young if MODELS[self.model].elastic else self.gamma
+        return self.young_modulus if MODELS[self.model].elastic else self.surface_tension
 
     def dimensionless(self) -> "DimensionlessParameters":
         """The same problem in units of R0 and the tension scale."""
@@ -82,15 +111,44 @@ class ShapeParameters:
         return DimensionlessParameters(
             model=self.model,
             sigma=self.sigma / scale,
-            gamma=self.gamma / scale,
-            bending=self.bending / (scale * self.radius**2),
+            gamma=self.surface_tension / scale,
+            reduced_bending=self.bending_modulus / (scale * self.radius**2),
             poisson=self.poisson,
-            gamma_b=None if self.gamma_b is None else self.gamma_b / scale,
+            gamma_b=None if self.surface_tension_b is None else self.surface_tension_b / scale,
         )
 
     def as_dict(self) -> dict:
-        """Plain dictionary of the parameters (for JSON and HDF5 metadata); gamma_b resolved."""
-        return dict(asdict(self), gamma_b=self.upper_gamma)
+        """Plain dictionary of the parameters (JSON and HDF5 metadata); surface_tension_b resolved."""
+        return dict(asdict(self), surface_tension_b=self.surface_tension_upper)
+
+    @property
+    def gamma(self) -> float:
+        """Deprecated name of `surface_tension`."""
+        _warn_deprecated("gamma")
+        return self.surface_tension
+
+    @property
+    def young(self) -> float:
+        """Deprecated name of `young_modulus`."""
+        _warn_deprecated("young")
+        return self.young_modulus
+
+    @property
+    def bending(self) -> float:
+        """Deprecated name of `bending_modulus`."""
+        _warn_deprecated("bending")
+        return self.bending_modulus
+
+    @property
+    def gamma_b(self) -> float | None:
+        """Deprecated name of `surface_tension_b`."""
+        _warn_deprecated("gamma_b")
+        return self.surface_tension_b
+
+
+def _warn_deprecated(old: str) -> None:
+    warnings.warn(f"ShapeParameters.{old} is deprecated and will be removed in the next release; "
+                  f"use {DEPRECATED_NAMES[old]}", DeprecationWarning, stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -104,15 +162,17 @@ class DimensionlessParameters:
         sigma / T.
     gamma : float
         gamma_A / T (exactly 1 for a liquid).
-    bending : float
+    reduced_bending : float
         E_B / (T R0^2) (the inverse Foppl-von Karman number for elastic models).
     poisson : float
+    gamma_b : float or None
+        gamma_B / T; None when symmetric.
     """
 
     model: str
     sigma: float
     gamma: float
-    bending: float
+    reduced_bending: float
     poisson: float
     gamma_b: float | None = None
 
@@ -136,11 +196,11 @@ def _require_finite(name: str, value: float) -> None:
 def _validate(p: ShapeParameters) -> None:
     if p.model not in MODELS:
         raise ValueError(f"`model` must be one of {', '.join(MODELS)}, got {p.model!r}")
-    for name in ("sigma", "gamma", "young", "bending", "poisson", "radius"):
+    for name in ("sigma", "surface_tension", "young_modulus", "bending_modulus", "poisson", "radius"):
         _require_finite(name, getattr(p, name))
-    if p.gamma_b is not None:
-        _require_finite("gamma_b", p.gamma_b)
-    for name in ("gamma", "young", "bending", "gamma_b"):
+    if p.surface_tension_b is not None:
+        _require_finite("surface_tension_b", p.surface_tension_b)
+    for name in ("surface_tension", "young_modulus", "bending_modulus", "surface_tension_b"):
         value = getattr(p, name)
         if value is not None and value < 0:
             raise ValueError(f"`{name}` must be non-negative, got {value!r}")
@@ -154,14 +214,15 @@ def _validate(p: ShapeParameters) -> None:
 def _validate_model_moduli(p: ShapeParameters) -> None:
     model = MODELS[p.model]
     if not model.elastic:
-        if p.young != 0 or p.bending != 0:
-            raise ValueError(f"model {p.model!r} has no elastic moduli: leave `young` and `bending` at 0")
-        if p.gamma <= 0 or p.upper_gamma <= 0:
-            raise ValueError(f"model {p.model!r} needs a positive `gamma` (it is the only tension)")
+        if p.young_modulus != 0 or p.bending_modulus != 0:
+            raise ValueError(f"model {p.model!r} has no elastic moduli: leave `young_modulus` and "
+                             "`bending_modulus` at 0")
+        if p.surface_tension <= 0 or p.surface_tension_upper <= 0:
+            raise ValueError(f"model {p.model!r} needs a positive `surface_tension` (it is the only tension)")
         return
-    if p.young <= 0:
-        raise ValueError(f"model {p.model!r} needs a positive `young` (2D Young's modulus)")
-    if not model.bends and p.bending != 0:
-        raise ValueError(f"model {p.model!r} has no bending rigidity: use model 'shell' for `bending` > 0")
-    if model.bends and p.bending <= 0:
-        raise ValueError(f"model {p.model!r} needs a positive `bending`; use model 'membrane' for E_B = 0")
+    if p.young_modulus <= 0:
+        raise ValueError(f"model {p.model!r} needs a positive `young_modulus` (2D Young's modulus)")
+    if not model.bends and p.bending_modulus != 0:
+        raise ValueError(f"model {p.model!r} has no bending rigidity: use model 'shell' for `bending_modulus` > 0")
+    if model.bends and p.bending_modulus <= 0:
+        raise ValueError(f"model {p.model!r} needs a positive `bending_modulus`; use model 'membrane' for E_B = 0")

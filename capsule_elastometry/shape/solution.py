@@ -2,7 +2,7 @@
 
 A `ShapeSolution` carries the whole closed contour, the scalar observables of
 the paper (height, contact radius and angle, edge curvature, pressure, volume,
-energies, adsorption energies), the validity warnings of DESIGN.md section 4,
+energies, adsorption energies), the validity warnings of docs/model.md section 11,
 and the solver's verdict. Non-convergence is a value (``success`` False with a
 message and NaN observables), never an exception.
 """
@@ -201,7 +201,7 @@ def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pr
     model = MODELS[parameters.model].code
     branches = []
     for (s0, states), gamma in ((lower, dimless.gamma), (upper, dimless.upper_gamma)):
-        par = np.array([pressure, gamma, dimless.bending, dimless.poisson])
+        par = np.array([pressure, gamma, dimless.reduced_bending, dimless.poisson])
         branches.append((s0, states, profile_closure(model, s0, states, par)))
     contour = _whole_contour(branches, parameters)
     scalars = _scalars(parameters, branches, pressure, contact_arc)
@@ -313,7 +313,7 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
 
 
 def _warnings(parameters: ShapeParameters, contour: Contour) -> tuple:
-    """Validity warnings of DESIGN.md section 4 (elastic models only)."""
+    """Validity warnings of docs/model.md section 11 (elastic models only)."""
     if not MODELS[parameters.model].elastic:
         return ()
     messages = []

@@ -16,7 +16,7 @@ Conventions
 * All functions broadcast over numpy arrays and return numpy scalars for scalar
   input. Malformed input raises ``ValueError`` naming the argument.
 
-Paper references are the ``\\label`` names of ``paper/capsules-at-liquid-interfaces.tex``.
+Paper references are the equation labels of the paper, as docs/model.md cites them.
 """
 
 from __future__ import annotations

@@ -6,13 +6,14 @@ see `export`)::
     /                         attrs: software, software_version, created (UTC, ISO 8601),
                                      command_line, n_solutions, solver_settings (JSON),
                                      input_hash (SHA-256 of the parameters and settings)
-    /solution_000             attrs: model, sigma, gamma, young, bending, poisson, radius,
+    /solution_000             attrs: model, sigma, surface_tension, young_modulus,
+                                     bending_modulus, poisson, radius, surface_tension_b,
                                      parameter_units (JSON), tension_scale, converged,
                                      message, warnings (array of str)
         height, contact_radius, contact_angle, ..., min_tension     scalars (0-d datasets)
         lambda_s_range, lambda_phi_range                           (min, max), shape (2,)
         energy/{stretching, bending, surface}
-        dimensionless/{sigma_over_tension_scale, ...}
+        dimensionless/{reduced_sigma, reduced_surface_tension, reduced_bending}
         solver/{residual_norm, iterations, continuation_steps, n_segments}
         contour/{s0, r, z, psi, tau_s, tau_phi, m_s, q, lambda_s, lambda_phi, kappa_s}
                                   shape (N,), lower apex to upper apex

@@ -20,6 +20,7 @@ import numpy as np
 from capsule_elastometry import __version__
 from capsule_elastometry.io.json_format import json_ready
 from capsule_elastometry.shape.models import MODELS
+from capsule_elastometry.shape.parameters import DIMENSIONLESS_GROUPS
 from capsule_elastometry.shape.solution import CONTOUR_DIMENSIONS, ShapeSolution, si_unit
 
 #: dimension marker for angles (radians)
@@ -62,15 +63,8 @@ SOLVER_COUNTERS = (
 
 #: dimension of each input parameter (length power, tension power)
 PARAMETER_DIMENSIONS = {
-    "sigma": (0, 1), "gamma": (0, 1), "young": (0, 1), "bending": (2, 1), "poisson": (0, 0), "radius": (1, 0),
-    "gamma_b": (0, 1),
-}
-
-#: dimensionless groups: record key -> (printed label, field of `DimensionlessParameters`)
-DIMENSIONLESS_GROUPS = {
-    "sigma_over_tension_scale": ("sigma/T", "sigma"),
-    "gamma_over_tension_scale": ("gamma/T", "gamma"),
-    "bending_over_tension_scale_radius_squared": ("E_B/(T R0^2)", "bending"),
+    "sigma": (0, 1), "surface_tension": (0, 1), "young_modulus": (0, 1), "bending_modulus": (2, 1),
+    "poisson": (0, 0), "radius": (1, 0), "surface_tension_b": (0, 1),
 }
 
 

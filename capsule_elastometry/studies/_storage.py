@@ -12,7 +12,7 @@ Layout of a study file::
                               {label, reason}: rows not computed)
     /<dataset>         the study's arrays (see each study's docstring); attrs units, description
     /<group>           groups may carry attrs (e.g. model, gamma of one sweep)
-    /failures/label, model, sigma, gamma, young, bending, message
+    /failures/label, model, sigma, surface_tension, young_modulus, bending_modulus, message
                        one entry per failed point (empty arrays when none failed)
 """
 
@@ -137,9 +137,10 @@ def _failure_datasets(failures) -> dict:
         "failures/label": Dataset(strings(f.label for f in failures), TEXT, "sweep or row of the point"),
         "failures/model": Dataset(strings(f.parameters.model for f in failures), TEXT, "model"),
         "failures/sigma": Dataset(numbers("sigma"), SCALE_TENSION, "interface load"),
-        "failures/gamma": Dataset(numbers("gamma"), SCALE_TENSION, "capsule-liquid surface tension"),
-        "failures/young": Dataset(numbers("young"), SCALE_TENSION, "2D Young's modulus"),
-        "failures/bending": Dataset(numbers("bending"), "T R0^2", "bending modulus"),
+        "failures/surface_tension": Dataset(numbers("surface_tension"), SCALE_TENSION,
+                                            "capsule-liquid surface tension"),
+        "failures/young_modulus": Dataset(numbers("young_modulus"), SCALE_TENSION, "2D Young's modulus"),
+        "failures/bending_modulus": Dataset(numbers("bending_modulus"), "T R0^2", "bending modulus"),
         "failures/message": Dataset(strings(f.message for f in failures), TEXT, "why the point failed"),
     }
 

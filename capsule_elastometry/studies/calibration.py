@@ -81,7 +81,7 @@ def measure_curvature_prefactor(sigmas=DEFAULT_SIGMAS, bendings=DEFAULT_BENDINGS
     curvatures = np.empty((bendings.size, sigmas.size))
     total = curvatures.size
     for i, bending in enumerate(bendings):
-        base = ShapeParameters(model="shell", sigma=0.0, gamma=0.0, young=1.0, bending=float(bending),
+        base = ShapeParameters(model="shell", sigma=0.0, surface_tension=0.0, young_modulus=1.0, bending_modulus=float(bending),
                                poisson=poisson)
         for j, solution in enumerate(solve_sweep(base, sigmas, settings)):
             if not solution.success:

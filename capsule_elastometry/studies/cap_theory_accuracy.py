@@ -25,8 +25,8 @@ def cap_theory_errors(regimes=None, model="membrane", bending=0.0, poisson=0.5):
     for gamma, ratios in (regimes or REGIMES).items():
         for ratio in ratios:
             sigma = ratio * gamma
-            solution = solve_shape(ShapeParameters(model=model, sigma=sigma, gamma=gamma, young=1.0,
-                                                   bending=bending, poisson=poisson))
+            solution = solve_shape(ShapeParameters(model=model, sigma=sigma, surface_tension=gamma, young_modulus=1.0,
+                                                   bending_modulus=bending, poisson=poisson))
             error = math.nan
             if solution.success:
                 try:

@@ -137,11 +137,11 @@ def sweep_tasks(config: ContactAngleHeightConfig) -> list[SweepTask]:
     tasks = []
     for series in config.series:
         if series.model == "liquid":
-            base = ShapeParameters("liquid", 0.0, gamma=1.0, poisson=config.poisson)
+            base = ShapeParameters("liquid", 0.0, surface_tension=1.0, poisson=config.poisson)
             gamma = 1.0
         else:
             bending = config.bending if series.model == "shell" else 0.0
-            base = ShapeParameters(series.model, 0.0, gamma=series.gamma, young=1.0, bending=bending,
+            base = ShapeParameters(series.model, 0.0, surface_tension=series.gamma, young_modulus=1.0, bending_modulus=bending,
                                    poisson=config.poisson)
             gamma = series.gamma
         tasks.append(SweepTask(series_label(series), base, tuple(r * gamma for r in series.ratios), config.settings))

@@ -129,16 +129,16 @@ def total_points(config: ShapeEvolutionConfig) -> int:
 
 
 def solve_asymmetric_row(task: AsymmetricRowTask, progress=None) -> list:
-    """Solve gamma_A/gamma_B = task.ratios at fixed sigma (gamma_B = task.parameters.gamma).
+    """Solve gamma_A/gamma_B = task.ratios at fixed sigma (gamma_B = task.parameters.surface_tension).
 
     Returns one ShapeSolution per ratio (warm start stripped, failures kept),
-    with ``gamma`` = gamma_A and ``gamma_b`` = gamma_B in its parameters. Each
+    with ``surface_tension`` = gamma_A and ``surface_tension_b`` = gamma_B in its parameters. Each
     ratio is solved by the asymmetric solver's own continuation from gamma_A = gamma_B.
     """
-    gamma_b = task.parameters.gamma
+    gamma_b = task.parameters.surface_tension
     solutions = []
     for ratio in task.ratios:
-        parameters = dataclasses.replace(task.parameters, gamma=ratio * gamma_b, gamma_b=gamma_b)
+        parameters = dataclasses.replace(task.parameters, surface_tension=ratio * gamma_b, surface_tension_b=gamma_b)
         solution = solve_asymmetric(parameters, task.settings)
         solutions.append(dataclasses.replace(solution, warm_start=None))
         if progress is not None:
@@ -181,7 +181,7 @@ def _asymmetric_row(config, executor, progress):
 
 def _base(model: str, config: ShapeEvolutionConfig) -> ShapeParameters:
     bending = config.bending if model == "shell" else 0.0
-    return ShapeParameters(model, 0.0, gamma=config.gamma, young=1.0, bending=bending, poisson=config.poisson)
+    return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0, bending_modulus=bending, poisson=config.poisson)
 
 
 # ----------------------------------------------------------------------------- output
