@@ -1,4 +1,7 @@
-"""Pieces shared by the command-line tools: exit codes, one-line errors, output paths."""
+"""Pieces shared by the command-line tools: the command class, one-line errors, shared options, output paths.
+
+Only click and the standard library are imported here, so that ``--help`` answers at once.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +12,9 @@ import click
 
 EXIT_NOT_CONVERGED = 1
 EXIT_BAD_INPUT = 2
+HDF5_SUFFIXES = (".h5", ".hdf5")
+#: the key under which `OneLineErrors` keeps the arguments of its command in ``ctx.meta``
+_ARGUMENTS = "capsule_elastometry.cli.arguments"
 
 
 class InputError(click.ClickException):
@@ -20,19 +26,81 @@ class InputError(click.ClickException):
 class OneLineErrors(click.Command):
     """A command whose usage errors print one line, without the usage text.
 
-    It also keeps the raw arguments in ``ctx.meta`` for the HDF5 file's
-    ``command_line`` attribute.
+    It keeps the arguments it parses in ``ctx.meta`` for `command_line`, and is
+    called by its own name (``capsule-fit``) unless given another, not after
+    ``sys.argv[0]``, which is the caller's (``pytest``) when run as a library.
     """
 
+    def main(self, args=None, prog_name=None, *rest, **extra):
+        """`click.Command.main`, by default under the command's own name."""
+        return super().main(args, prog_name or self.name, *rest, **extra)
+
     def make_context(self, info_name, args, parent=None, **extra):
-        raw = list(args)
+        """`click.Command.make_context` that keeps ``args`` and folds a usage error into one line."""
+        arguments = tuple(args)
         try:
             context = super().make_context(info_name, args, parent=parent, **extra)
         except click.UsageError as error:
             # without ctx, click prints no usage text; some of its messages span lines
             raise click.UsageError(" ".join(error.format_message().split())) from None
-        context.meta["command_line"] = shlex.join([info_name or self.name or "capsule", *raw])
+        context.meta[_ARGUMENTS] = arguments
         return context
+
+
+def command(name):
+    """Decorator of a command-line tool called ``name``: `OneLineErrors`, with ``-h`` for ``--help``."""
+    return click.command(name, cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
+
+
+def command_line(ctx: click.Context | None = None) -> str:
+    """The command line to record in output files: the command path and the arguments click parsed.
+
+    Taken from the click context (the current one by default), so it is right
+    under CliRunner and in library calls, where ``sys.argv`` is the caller's.
+    """
+    ctx = ctx or click.get_current_context()
+    arguments = shlex.join(ctx.meta.get(_ARGUMENTS, ()))
+    return f"{ctx.command_path} {arguments}" if arguments else ctx.command_path
+
+
+def not_converged(label: str, message: str) -> str:
+    """The one stderr line of every command for a solve or fit that did not converge.
+
+    ``did not converge: <label>: <message>``, with the message's line breaks
+    folded into spaces.
+    """
+    return f"did not converge: {label}: {' '.join(str(message).split())}"
+
+
+def json_option():
+    """``--json FILE`` (parameter ``json_path``): the results as JSON, '-' for stdout."""
+    return click.option("--json", "json_path", type=OutputPath(allow_dash=True),
+                        help="Write the results as JSON ('-': stdout).")
+
+
+def hdf5_option(what: str):
+    """``--hdf5 FILE`` (parameter ``hdf5_path``), ending in .h5 or .hdf5, that holds ``what``."""
+    return click.option("--hdf5", "hdf5_path", type=OutputPath(suffixes=HDF5_SUFFIXES),
+                        help=f"HDF5 file (.h5 or .hdf5) of {what}.")
+
+
+def plot_option(suffixes: tuple, what: str):
+    """``--plot FILE`` (parameter ``plot_path``), ending in one of ``suffixes``, that draws ``what``."""
+    kinds = [suffix.lstrip(".").upper() for suffix in suffixes]
+    kind = kinds[0] if len(kinds) == 1 else f"{', '.join(kinds[:-1])} or {kinds[-1]}"
+    return click.option("--plot", "plot_path", type=OutputPath(suffixes=suffixes), help=f"{kind} file of {what}.")
+
+
+def jobs_option():
+    """``--jobs N`` / ``-j N`` (parameter ``jobs``): worker processes, default 1."""
+    return click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
+                        help="Worker processes (1: serial); the results do not depend on it.")
+
+
+def quiet_option():
+    """``--quiet`` / ``-q`` (parameter ``quiet``): no summary and no progress bar."""
+    return click.option("--quiet", "-q", is_flag=True,
+                        help="No summary or progress bar (failures still reported on stderr).")
 
 
 class OutputPath(click.ParamType):

@@ -21,7 +21,8 @@ import sys
 
 import click
 
-from .common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
+from .common import (EXIT_NOT_CONVERGED, InputError, command, command_line, hdf5_option, jobs_option, json_option,
+                     not_converged, plot_option, quiet_option, write_output)
 
 STAGES = ("contour", "estimate", "full")
 MODELS = ("auto", "shell", "membrane")
@@ -51,7 +52,7 @@ class Region(click.ParamType):
         return numbers
 
 
-@click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
+@command("capsule-fit")
 @click.argument("inputs", nargs=-1, type=click.Path())
 @click.option("--sigma", multiple=True, type=float,
               help="Interface tension, N/m: once for all images, or once per image (then also a joint fit).")
@@ -66,14 +67,12 @@ class Region(click.ParamType):
 @click.option("--pixel-size", type=float, help="Pixel size in m: lengths in m and E_B in N m instead of px.")
 @click.option("--roi", type=Region(), help="Region of interest x,y,width,height in px.")
 @click.option("--joint", is_flag=True, help="Also fit all images jointly with shared moduli (same capsule).")
-@click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the results as JSON ('-': stdout).")
-@click.option("--hdf5", "hdf5_path", type=OutputPath(suffixes=(".h5", ".hdf5")),
-              help="Append the results to this HDF5 store as they finish.")
+@json_option()
+@hdf5_option("the results, appended as each image finishes (see --resume)")
 @click.option("--resume", is_flag=True, help="Skip images the --hdf5 store already holds (same file and options).")
-@click.option("--plot", "plot_path", type=OutputPath(suffixes=(".png",)),
-              help="PNG of the fit (several images: one file each, named after the image).")
-@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, help="Worker processes.")
-@click.option("--quiet", "-q", is_flag=True, help="No summary and no progress bar.")
+@plot_option((".png",), "the fit (several images: one file each, named after the image)")
+@jobs_option()
+@quiet_option()
 @click.pass_context
 def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, pixel_size, roi, joint, json_path,
          hdf5_path, resume, plot_path, jobs, quiet):
@@ -88,17 +87,16 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, 
         raise InputError("--resume needs --hdf5 (the store to resume)")
     tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path)
     report = sys.stderr if json_path == "-" else sys.stdout
-    results = _run(tasks, jobs, hdf5_path, resume, ctx.meta.get("command_line", ""), quiet)
+    results = _run(tasks, jobs, hdf5_path, resume, command_line(ctx), quiet)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
-                          ctx.meta.get("command_line", "")) if joint_wanted else None
-    summary = "" if quiet else _summary(results, joint_result, stage)
-    if summary:
-        click.echo(summary, file=report)
+                          command_line(ctx)) if joint_wanted else None
+    if not quiet:
+        _summary(results, joint_result, stage, report)
     if hdf5_path and not quiet:
         click.echo(f"wrote HDF5: {hdf5_path}", file=report)
     _write_json(json_path, results, joint_result, report, quiet)
-    _finish(results, joint_result)
+    _finish(ctx, results, joint_result)
 
 
 # ------------------------------------------------------------------------------ input
@@ -255,90 +253,13 @@ def _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_pa
 # ------------------------------------------------------------------------------ output
 
 
-def _summary(results, joint_result, stage) -> str:
-    from capsule_elastometry.fitting.report import format_fit
+def _summary(results, joint_result, stage, report):
+    """Print the terminal summary of the run (`format_summary`) to ``report``, if there is one."""
+    from capsule_elastometry.fitting.report import format_summary
 
-    if len(results) == 1 and joint_result is None:
-        return _one_summary(results[0], stage, format_fit)
-    lines = [_batch_row(result) for result in results]
-    if joint_result is not None:
-        lines.append(format_fit(joint_result.record) if joint_result.record.get("model")
-                     else f"joint fit: {joint_result.message}")
-    failed = sum(result.status != "ok" for result in results)
-    lines.append(f"{len(results) - failed} of {len(results)} images done" + (f", {failed} failed" if failed else ""))
-    return "\n".join(lines)
-
-
-def _one_summary(result, stage, format_fit):
-    record = result.record
-    if result.status == "failed":
-        return ""
-    if stage == "full":
-        text = format_fit(record)
-    elif stage == "estimate":
-        text = _estimate_summary(record)
-    else:
-        text = _contour_summary(record)
-    if record.get("plot"):
-        text += f"\nwrote plot: {record['plot']}"
-    return text
-
-
-def _batch_row(result):
-    name = result.path
-    if result.status == "failed":
-        return f"{name}: failed: {result.message}"
-    record = result.record
-    if result.status == "not_converged":
-        return f"{name}: did not converge: {result.message}"
-    if record.get("stage") == "contour":
-        return f"{name}: R0 {record['rest_radius']:.6g} {record['units']}"
-    parts = []
-    for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
-        quantity = record.get(key) or {}
-        if quantity.get("value") is not None:
-            error = f" +- {quantity['stderr']:.2g}" if quantity.get("stderr") is not None else ""
-            relation = " <= " if quantity.get("bound") == "upper" else " "
-            parts.append(f"{label}{relation}{quantity['value']:.5g}{error}")
-    rms = record.get("residual_rms_px")
-    return f"{name}: " + ", ".join(parts) + (f", RMS {rms:.3f} px" if rms is not None else "")
-
-
-def _estimate_summary(record) -> str:
-    units = record["units"]
-    lines = [f"closed-form estimates (stage 1), lengths in {units}"]
-    rows = [("Y_2D", "young_modulus"), ("Y_2D (cap theory)", "young_modulus_cap_theory"),
-            ("E_B", "bending_modulus"), ("E_B (paper prefactor)", "bending_modulus_paper"),
-            ("gamma", "surface_tension"), ("rim tension", "rim_tension"), ("thickness H", "thickness")]
-    for label, key in rows:
-        quantity = record[key]
-        if quantity is None or quantity["value"] is None:
-            lines.append(f"  {label:<22s} n/a")
-            continue
-        bound = " (upper bound)" if quantity.get("bound") == "upper" else ""
-        lines.append(f"  {label:<22s} {quantity['value']:.6g} {quantity['unit']}{bound}   [{quantity['method']}]")
-    for label, key, unit in (("rest radius R0", "rest_radius", units), ("height h", "height", units),
-                             ("h/R0", "reduced_height", ""), ("contact radius", "contact_radius", units),
-                             ("edge curvature", "edge_curvature", f"1/{units}")):
-        value = record[key]
-        lines.append(f"  {label:<22s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
-    lines += [f"  warning: {warning}" for warning in record["warnings"]]
-    return "\n".join(lines)
-
-
-def _contour_summary(record) -> str:
-    units = record["units"]
-    lines = [f"capsule contour ({record['source']}, {record.get('appearance') or 'contour'}), lengths in {units}"]
-    rows = [("rest radius R0", "rest_radius", units), ("height above interface", "height_upper", units),
-            ("height below interface", "height_lower", units), ("contact radius", "contact_radius", units),
-            ("edge curvature", "edge_curvature", f"1/{units}"), ("interface tilt", "interface_tilt", "rad"),
-            ("axis x", "axis_x", units), ("interface y at axis", "interface_y", units),
-            ("asymmetry (RMS)", "asymmetry", units)]
-    for label, key, unit in rows:
-        value = record[key]
-        lines.append(f"  {label:<24s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
-    lines += [f"  warning: {warning}" for warning in record["warnings"]]
-    return "\n".join(lines)
+    summary = format_summary(results, joint_result, stage)
+    if summary:
+        click.echo(summary, file=report)
 
 
 def _write_json(json_path, results, joint_result, report, quiet):
@@ -356,23 +277,23 @@ def _write_json(json_path, results, joint_result, report, quiet):
         write_output(json_path, "JSON", lambda: json_format.write_json(json_path, data), report, quiet)
 
 
-def _finish(results, joint_result):
-    """Exit 0, or raise the one-line error of a single failed image / a batch with failures."""
-    if len(results) == 1 and joint_result is None:
-        result = results[0]
-        if result.status == "failed":
-            error = InputError if result.failure == "input" else Failed
-            raise error(result.message if result.message.startswith(result.path) else
-                        f"{result.path}: {result.message}")
+def _finish(ctx, results, joint_result):
+    """Exit 0, or exit 1 after one stderr line per fit that did not converge; a failed image, or a batch
+    with failures, raises its one-line error instead."""
+    fits = results + ([joint_result] if joint_result is not None else [])
+    for result in fits:
         if result.status == "not_converged":
-            raise Failed(f"{result.path}: the fit did not converge ({result.message})")
-        return
-    failed = [result for result in results if result.status != "ok"]
-    if joint_result is not None and joint_result.status != "ok":
-        failed.append(joint_result)
+            click.echo(not_converged(result.path, result.message), err=True)
+    failed = [result for result in fits if result.status != "ok"]
+    if len(fits) > 1 and failed:
+        raise Failed(f"{len(failed)} of {len(fits)} fits failed or did not converge "
+                     f"(first: {failed[0].path}: {failed[0].message})")
+    if failed and failed[0].status == "failed":
+        result = failed[0]
+        error = InputError if result.failure == "input" else Failed
+        raise error(result.message if result.message.startswith(result.path) else f"{result.path}: {result.message}")
     if failed:
-        raise Failed(f"{len(failed)} of {len(results) + (joint_result is not None)} fits failed or did not "
-                     f"converge (first: {failed[0].path}: {failed[0].message})")
+        ctx.exit(EXIT_NOT_CONVERGED)
 
 
 if __name__ == "__main__":

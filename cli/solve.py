@@ -17,7 +17,8 @@ import sys
 
 import click
 
-from .common import EXIT_NOT_CONVERGED, InputError, OneLineErrors, OutputPath, write_output
+from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, command, command_line, hdf5_option, json_option,
+                     not_converged, plot_option, quiet_option, write_output)
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -65,7 +66,7 @@ class SigmaValues(click.ParamType):
         return number
 
 
-@click.command(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
+@command("capsule-solve")
 @click.option("--model", required=True, type=click.Choice(["liquid", "membrane", "shell"]),
               help="liquid (Laplace-Young), membrane (Hookean, no bending) or shell (Hookean with bending).")
 @click.option("--sigma", required=True, type=SigmaValues(),
@@ -80,10 +81,9 @@ class SigmaValues(click.ParamType):
 @click.option("--bending", type=float, default=0.0, help="Bending modulus E_B, N m (shell).")
 @click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio, in (-1, 1).")
 @click.option("--radius", type=float, default=1.0, show_default=True, help="Rest radius R0, m.")
-@click.option("--json", "json_path", type=OutputPath(allow_dash=True), help="Write the results as JSON ('-': stdout).")
-@click.option("--hdf5", "hdf5_path", type=OutputPath(), help="Write contours and scalars to an HDF5 file.")
-@click.option("--plot", "plot_path", type=OutputPath(suffixes=PLOT_SUFFIXES),
-              help="Draw the profiles (PNG, PDF or SVG).")
+@json_option()
+@hdf5_option("the contours and scalars")
+@plot_option(PLOT_SUFFIXES, "the profiles")
 @click.option("--render", "render_path", type=OutputPath(suffixes=(".png", ".tif", ".tiff")),
               help="Render the shape as a synthetic side-view image (PNG or TIFF; single --sigma only).")
 @click.option("--render-radius", type=float, default=150.0, show_default=True, help="Rendered R0, px.")
@@ -101,7 +101,7 @@ class SigmaValues(click.ParamType):
 @click.option("--render-specks", type=int, default=0, show_default=True, help="Number of dust specks.")
 @click.option("--render-bit-depth", type=click.Choice(["8", "16"]), default="8", show_default=True)
 @click.option("--render-seed", type=int, default=0, show_default=True, help="Seed of noise and specks.")
-@click.option("--quiet", "-q", is_flag=True, help="No summary or progress bar (failures still reported on stderr).")
+@quiet_option()
 @click.pass_context
 def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, radius, json_path, hdf5_path, plot_path, render_path,
          render_radius, render_size, render_appearance, render_rim_width, render_blur, render_noise, render_tilt,
@@ -126,8 +126,8 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, ra
         raise InputError("--gamma is the symmetric shorthand: give either --gamma or --gamma-a/--gamma-b")
     lower = gamma if gamma is not None else (gamma_a if gamma_a is not None else 0.0)
     try:
-        points = [ShapeParameters(model, value, gamma=lower, young=young, bending=bending,
-                                  poisson=poisson, radius=radius, gamma_b=gamma_b) for value in sigmas]
+        points = [ShapeParameters(model, value, surface_tension=lower, young_modulus=young, bending_modulus=bending,
+                                  poisson=poisson, radius=radius, surface_tension_b=gamma_b) for value in sigmas]
     except ValueError as error:
         raise InputError(_option_names(str(error))) from None
     if not points:
@@ -151,17 +151,15 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, ra
     if not quiet:
         click.echo(export.format_table(solutions) if sweep else export.format_summary(solutions[0]), file=report)
 
-    _write_outputs(solutions, sweep, settings, ctx.meta.get("command_line"), json_path, hdf5_path, plot_path,
-                   report, quiet)
+    _write_outputs(solutions, sweep, settings, command_line(ctx), json_path, hdf5_path, plot_path, report, quiet)
     if render_path and solutions[0].success:
         _render(solutions[0], render_settings, render_path, report, quiet)
     elif render_path:
-        click.echo(f"capsule-solve: not rendered ({render_path}): the shape did not converge", err=True)
-    failed = sum(not solution.success for solution in solutions)
+        click.echo(f"not rendered: {render_path}: no converged shape", err=True)
+    failed = [solution for solution in solutions if not solution.success]
+    for solution in failed:
+        click.echo(not_converged(f"sigma = {solution.parameters.sigma:g}", solution.message), err=True)
     if failed:
-        if quiet:
-            what = solutions[0].message if not sweep else f"{failed} of {len(solutions)} points"
-            click.echo(f"capsule-solve: did not converge: {what}", err=True)
         ctx.exit(EXIT_NOT_CONVERGED)
 
 
@@ -223,9 +221,18 @@ def _render(solution, settings, path, report, quiet):
     write_output(path, "image", lambda: write_image(path, rendered.image), report, quiet)
 
 
+#: library parameter -> the option that sets it, where the spellings differ
+OPTION_OF_PARAMETER = {"surface_tension": "gamma", "surface_tension_b": "gamma-b", "young_modulus": "young",
+                       "bending_modulus": "bending"}
+
+
 def _option_names(message: str) -> str:
-    """Name options as typed: `young` -> --young, `gamma_b` -> --gamma-b."""
-    return re.sub(r"`(\w+)`", lambda match: "--" + match.group(1).replace("_", "-"), message.splitlines()[0])
+    """Name options as typed: `young_modulus` -> --young, `surface_tension_b` -> --gamma-b."""
+    def option(match):
+        name = match.group(1)
+        return "--" + OPTION_OF_PARAMETER.get(name, name.replace("_", "-"))
+
+    return re.sub(r"`(\w+)`", option, message.splitlines()[0])
 
 
 if __name__ == "__main__":

@@ -18,26 +18,24 @@ an output that cannot be written.
 from __future__ import annotations
 
 import os
-import shlex
 import sys
 import time
 
 import click
 
-from .common import EXIT_NOT_CONVERGED, InputError
+from .common import EXIT_NOT_CONVERGED, InputError, command, command_line, jobs_option, not_converged, quiet_option
 
 #: study names, kept here so that --help does not import the studies
 STUDY_NAMES = ("shape-evolution", "contact-angle-height", "edge-curvature", "adsorption-energy", "stretch-profiles")
 
 
-@click.command(context_settings={"help_option_names": ["-h", "--help"]})
-@click.argument("names", nargs=-1, required=True, type=click.Choice(("all",) + STUDY_NAMES))
+@command("capsule-study")
+@click.argument("names", nargs=-1, required=True, type=click.Choice(("all",) + STUDY_NAMES), metavar="NAME...")
 @click.option("--out", "output_directory", required=True, type=click.Path(file_okay=False),
               help="Output folder (created if missing) for NAME.png and NAME.h5.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes for the independent sweeps of a study.")
+@jobs_option()
 @click.option("--reduced", is_flag=True, help="The small test grids instead of the full ones.")
-@click.option("--quiet", "-q", is_flag=True, help="No progress bar or summary (failures still reported on stderr).")
+@quiet_option()
 @click.pass_context
 def main(ctx, names, output_directory, jobs, reduced, quiet):
     """Compute the paper's studies and write NAME.png and NAME.h5 into --out.
@@ -48,14 +46,13 @@ def main(ctx, names, output_directory, jobs, reduced, quiet):
     """
     names = STUDY_NAMES if "all" in names else tuple(dict.fromkeys(names))
     _prepare(output_directory)
-    command_line = shlex.join(["capsule-study", *sys.argv[1:]]) if sys.argv else "capsule-study"
 
     from capsule_elastometry import studies
 
     failed = 0
     with studies.study_executor(jobs) as executor:
         for name in names:
-            failed += _run(studies, name, output_directory, reduced, executor, command_line, quiet)
+            failed += _run(studies, name, output_directory, reduced, executor, command_line(ctx), quiet)
     if failed:
         ctx.exit(EXIT_NOT_CONVERGED)
 
@@ -85,8 +82,8 @@ def _run(studies, name, directory, reduced, executor, command_line, quiet) -> in
         raise InputError(f"cannot write the outputs of {name} into {directory!r}: {error.strerror or error}") from None
     result = output.result
     for failure in result.failures:
-        click.echo(f"capsule-study: {name}: {failure.label}, sigma = {failure.parameters.sigma:g}: "
-                   f"did not converge: {failure.message}", err=True)
+        click.echo(not_converged(f"{name}: {failure.label}, sigma = {failure.parameters.sigma:g}", failure.message),
+                   err=True)
     if not quiet:
         for label, reason in result.skipped:
             click.echo(f"{name}: skipped {label}: {reason}", err=True)

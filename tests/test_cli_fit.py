@@ -1,6 +1,8 @@
 """`capsule-fit --stage contour|estimate`: JSON keys, units, plot, and one-line errors with exit codes."""
 
 import json
+import shlex
+import sys
 
 import numpy as np
 import pytest
@@ -9,6 +11,7 @@ from click.testing import CliRunner
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_profile, render_shape, write_image
 from capsule_elastometry.shape.solver import solve_shape
+from capsule_elastometry.fitting.fit_store import read_fit_store
 from capsule_elastometry.cli.fit import main
 
 KEYS = {"rest_radius", "height_upper", "height_lower", "contact_radius", "edge_curvature", "interface_tilt",
@@ -22,7 +25,7 @@ def run(*args):
 
 @pytest.fixture(scope="module")
 def capsule_png(tmp_path_factory):
-    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, gamma=0.1, young=1.0, bending=1e-3))
+    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3))
     rendered = render_shape(solution, ImageGeometry(rest_radius=100.0, width=400, height=240), Appearance())
     path = tmp_path_factory.mktemp("images") / "capsule.png"
     write_image(path, rendered.image)
@@ -125,6 +128,14 @@ def test_bad_options(capsule_png, tmp_path):
 def test_help_answers():
     result = run("--help")
     assert result.exit_code == 0 and "--stage" in result.output
+
+
+def test_store_records_the_command_line_click_parsed(capsule_png, tmp_path, monkeypatch):
+    # sys.argv is the caller's (here pytest's): the store must record this command, not it
+    monkeypatch.setattr(sys, "argv", ["pytest", "-k", "nothing"])
+    args = [str(capsule_png[0]), "--stage", "contour", "--hdf5", str(tmp_path / "my store.h5"), "-q"]
+    assert run(*args).exit_code == 0
+    assert read_fit_store(tmp_path / "my store.h5")["attrs"]["command_line"] == shlex.join(["capsule-fit", *args])
 
 
 ESTIMATE_KEYS = {"young_modulus", "bending_modulus", "surface_tension", "rest_radius", "height", "contact_radius",

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from capsule_elastometry.fitting import batch, shape_fit
+from capsule_elastometry.fitting import batch, report, shape_fit
 from capsule_elastometry.fitting.fit_store import read_fit_store
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape, write_image
 from capsule_elastometry.shape.solver import solve_shape
+from capsule_elastometry.cli.common import not_converged
 from capsule_elastometry.cli.fit import main
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_contours"
@@ -332,8 +333,8 @@ def joint_images(tmp_path_factory):
     folder = tmp_path_factory.mktemp("joint")
     paths = []
     for index, sigma in enumerate(JOINT_SIGMAS):
-        solution = solve_shape(ShapeParameters(model="shell", sigma=sigma, gamma=JOINT_GAMMA, young=1.0,
-                                               bending=1e-3))
+        solution = solve_shape(ShapeParameters(model="shell", sigma=sigma, surface_tension=JOINT_GAMMA, young_modulus=1.0,
+                                               bending_modulus=1e-3))
         rendered = render_shape(solution, ImageGeometry(rest_radius=150.0, width=560, height=340),
                                 Appearance(blur=1.5, noise=0.02, seed=11 + index))
         path = folder / f"sigma{index}.png"
@@ -388,6 +389,17 @@ def test_joint_fit_from_manifest_is_the_same(joint_cli, joint_manifest):
     assert records == cli_records
 
 
+def test_joint_table_prints_a_dash_for_a_missing_residual(joint_cli):
+    _, out = joint_cli
+    joint = json.loads(out.read_text())[-1]
+    joint["residual_rms_px"] = joint["images"][0]["residual_rms_px"] = None
+    lines = {line.split(":")[0].strip(): line for line in report.format_fit(joint).splitlines()}
+    assert lines[joint["images"][0]["source"]].endswith("residual RMS -")
+    assert lines[joint["images"][1]["source"]].endswith(" px")
+    (total,) = [line for line in lines.values() if line.lstrip().startswith("residual RMS")]
+    assert total.split()[2] == "-", total
+
+
 # ------------------------------------------------------------------------------ 8. bad input
 
 
@@ -420,11 +432,35 @@ def test_not_converged_reports_no_numbers(tmp_path, monkeypatch):
     result = run(sample("shell_clean"), "--sigma", SIGMA, "--gamma", GAMMA, "--jobs", 1, "--json", out, "-q")
     one_line_error(result, 1, "did not converge")
     record = json.loads(out.read_text())
+    assert result.stderr.splitlines() == [not_converged(str(sample("shell_clean")), record["message"])]
     assert record["converged"] is False
     for key in ("young_modulus", "bending_modulus", "surface_tension"):
         assert record[key]["value"] is None and record[key]["stderr"] is None, record[key]
     for key in ("rest_radius", "height", "contact_radius", "edge_curvature", "residual_rms_px"):
         assert record[key] is None, key
+    # in a batch: the same line for each image, then the count
+    result = run(sample("shell_clean"), sample("membrane_clean"), "--sigma", SIGMA, "--gamma", GAMMA, "--json", out,
+                 "-q")
+    records = json.loads(out.read_text())
+    assert result.exit_code == 1
+    assert result.stderr.splitlines()[:2] == [not_converged(r["source"], r["message"]) for r in records]
+    assert result.stderr.splitlines()[2].startswith("Error: 2 of 2 fits failed or did not converge")
+
+
+def test_summary_of_a_fit_without_residual_rms_prints_a_dash(monkeypatch):
+    # a rank-deficient Jacobian leaves the residual RMS and the condition number undefined (null)
+    full_record = report.fit_record
+
+    def rank_deficient(fit, context, image=0):
+        record = full_record(fit, context, image)
+        record["residual_rms_px"] = record["fit"]["condition_number"] = None
+        return record
+
+    monkeypatch.setattr(report, "fit_record", rank_deficient)
+    result = run(sample("shell_clean"), "--sigma", SIGMA, "--gamma", GAMMA, "--jobs", 1)
+    assert result.exit_code == 0, result.output
+    (line,) = [line for line in result.stdout.splitlines() if line.lstrip().startswith("residual RMS")]
+    assert line.split()[2] == "-" and line.endswith("condition number -)"), line
 
 
 # ------------------------------------------------------------------------------ 10. a folder as input

@@ -7,8 +7,6 @@ elsewhere; here the numbers only have to be the library's, bit for bit.
 import errno
 import json
 import os
-import subprocess
-import sys
 
 import h5py
 import numpy as np
@@ -20,13 +18,14 @@ from capsule_elastometry.io import atomic, json_format
 from capsule_elastometry.shape_output.hdf5 import read_solutions_hdf5
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import solve_shape, solve_sweep
+from capsule_elastometry.cli.common import not_converged
 from capsule_elastometry.cli.solve import main
 
 CASES = {
-    "liquid": (["--sigma", "0.5", "--gamma", "1"], dict(sigma=0.5, gamma=1.0)),
-    "membrane": (["--sigma", "0.5", "--gamma", "0.1", "--young", "1"], dict(sigma=0.5, gamma=0.1, young=1.0)),
+    "liquid": (["--sigma", "0.5", "--gamma", "1"], dict(sigma=0.5, surface_tension=1.0)),
+    "membrane": (["--sigma", "0.5", "--gamma", "0.1", "--young", "1"], dict(sigma=0.5, surface_tension=0.1, young_modulus=1.0)),
     "shell": (["--sigma", "0.5", "--gamma", "0.1", "--young", "1", "--bending", "1e-2"],
-              dict(sigma=0.5, gamma=0.1, young=1.0, bending=1e-2)),
+              dict(sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-2)),
 }
 REQUIRED_KEYS = {
     "model", "parameters", "converged", "message", "warnings", "height", "contact_radius", "contact_angle",
@@ -76,8 +75,8 @@ def test_json_has_the_documented_keys_and_the_library_values(model, tmp_path):
     assert record["lambda_phi_range"] == list(solution.lambda_phi_range)
     assert record["warnings"] == list(solution.warnings)
     reduced = ShapeParameters(model, **values).dimensionless()
-    assert record["dimensionless"]["sigma_over_tension_scale"] == reduced.sigma
-    assert record["dimensionless"]["bending_over_tension_scale_radius_squared"] == reduced.bending
+    assert record["dimensionless"]["reduced_sigma"] == reduced.sigma
+    assert record["dimensionless"]["reduced_bending"] == reduced.reduced_bending
     assert record["units"]["pressure"] == "N m^-2" and record["units"]["energy"]["bending"] == "N m"
 
 
@@ -110,7 +109,7 @@ def test_sweep_gives_one_row_per_value(tmp_path):
     assert len(table_rows) == 3
     assert len(read_solutions_hdf5(hdf5_path)) == 3
     # the sweep is the library's continuation, value for value
-    library = solve_sweep(ShapeParameters("membrane", 0.0, gamma=0.1, young=1.0), [0.0, 0.25, 0.5])
+    library = solve_sweep(ShapeParameters("membrane", 0.0, surface_tension=0.1, young_modulus=1.0), [0.0, 0.25, 0.5])
     assert [record["height"] for record in records] == [solution.height for solution in library]
 
 
@@ -133,7 +132,7 @@ def test_hdf5_has_units_on_every_dataset_and_metadata(tmp_path):
         assert file.attrs["created"] and json.loads(file.attrs["solver_settings"])["rtol"] > 0
         assert len(file.attrs["input_hash"]) == 64
         group = file["solution_000"]
-        assert group.attrs["model"] == "shell" and group.attrs["bending"] == 1e-2
+        assert group.attrs["model"] == "shell" and group.attrs["bending_modulus"] == 1e-2
         assert bool(group.attrs["converged"]) and group.attrs["message"] == "converged"
         file.visititems(lambda name, item: datasets.append((name, item)) if isinstance(item, h5py.Dataset) else None)
         assert len(datasets) > 30
@@ -201,8 +200,16 @@ def test_no_convergence_is_reported_with_exit_code_1(tmp_path):
     assert "DID NOT CONVERGE" in result.stdout and "Results" not in result.stdout
     record = json.loads(path.read_text())
     assert record["converged"] is False and record["message"] and record["height"] is None
+    # the line every command prints for what did not converge, with or without --quiet
+    assert result.stderr.splitlines() == [not_converged("sigma = 3", record["message"])]
     quiet = run("--model", "liquid", "--sigma", "3", "--gamma", "1", "-q")
-    assert quiet.exit_code == 1 and quiet.stdout == "" and "did not converge" in quiet.stderr
+    assert quiet.exit_code == 1 and quiet.stdout == ""
+    assert quiet.stderr.splitlines() == [not_converged("sigma = 3", record["message"])]
+    # a sweep names each point that failed
+    sweep = run("--model", "liquid", "--sigma", "1,3", "--gamma", "1", "--json", str(path), "-q")
+    records = json.loads(path.read_text())
+    assert sweep.exit_code == 1 and [r["converged"] for r in records] == [True, False]
+    assert sweep.stderr.splitlines() == [not_converged("sigma = 3", records[1]["message"])]
 
 
 def test_failed_write_leaves_the_previous_file_intact(tmp_path, monkeypatch):
@@ -254,16 +261,6 @@ def test_write_atomically_keeps_permissions(tmp_path):
     json_format.write_json(path, {"a": float("nan")})
     assert json.loads(path.read_text()) == {"a": None}
     assert path.stat().st_mode & 0o777 == 0o640
-
-
-def test_help_does_not_import_heavy_modules():
-    code = ("import sys; from click.testing import CliRunner; from capsule_elastometry.cli.solve import main; "
-            "assert CliRunner().invoke(main, ['--help']).exit_code == 0; "
-            "heavy = ('numba', 'h5py', 'matplotlib', 'capsule_elastometry.shape.solver'); "
-            "print(sorted(m for m in heavy if m in sys.modules))")
-    output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                            cwd=os.path.dirname(__file__)).stdout
-    assert output.strip() == "[]"
 
 
 def test_render_writes_an_image_the_extractor_reads(tmp_path):

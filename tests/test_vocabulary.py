@@ -16,9 +16,13 @@ OLD = dict(model="shell", sigma=0.5, gamma=0.1, young=2.0, bending=3e-3, gamma_b
 
 
 def test_old_keywords_warn_and_build_the_same_parameters():
-    with pytest.warns(DeprecationWarning, match="use young_modulus"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         old = ShapeParameters(**OLD)
     assert old == ShapeParameters(**NEW)
+    messages = sorted(str(warning.message).split("; ")[1] for warning in caught
+                      if issubclass(warning.category, DeprecationWarning))
+    assert messages == ["use bending_modulus", "use surface_tension", "use surface_tension_b", "use young_modulus"]
 
 
 @pytest.mark.parametrize("old, new", [("gamma", "surface_tension"), ("young", "young_modulus"),

@@ -1,4 +1,4 @@
-"""Plain records (the JSON keys of `capsule-fit --stage full`) and the terminal table of a shape fit.
+"""Plain records (the JSON keys of `capsule-fit --stage full`) and the terminal summaries of `capsule-fit`.
 
 Units: tensions in N/m (the unit of the given sigma). Lengths in px, or in m
 with a pixel size; E_B then in N m, and without one as the dimensionless
@@ -6,6 +6,9 @@ E_B / (Y_2D R0^2). Standard errors of derived values (E_B in N m, thickness H,
 Y_3D = Y_2D / H, the Foppl-von Karman number Y_2D R0^2 / E_B) are propagated
 through the fit's full covariance, so the correlation of Y_2D, E_B and R0 counts.
 A fit that did not converge has null values: its numbers are never reported.
+The summaries print "n/a" for a quantity that does not apply (E_B of a membrane)
+and "-" for a number the record lacks (a residual RMS or condition number that
+could not be computed, as with a rank-deficient Jacobian, or a NaN made null by JSON).
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ import numpy as np
 
 from .shape_fit import EDGE_BIAS, LABELS
 
-__all__ = ["FitContext", "fit_record", "joint_record", "format_fit"]
+__all__ = ["FitContext", "fit_record", "joint_record", "format_fit", "format_summary", "format_batch_row",
+           "format_estimate", "format_contour"]
 
 TENSION_UNIT = "N/m"
 _GEOMETRY = ("axis_x", "interface_y", "rest_radius")
@@ -252,37 +256,202 @@ def _number(quantity):
     return text
 
 
+def _formatted(value, spec, unit=""):
+    """``value`` in the format ``spec``, then its unit; "-" if the value is missing (None)."""
+    return "-" if value is None else f"{value:{spec}} {unit}".rstrip()
+
+
 def format_fit(record) -> str:
-    """Readable terminal table of a full-fit (or joint) record: values +- errors with units, and warnings."""
+    """Readable terminal table of a full-fit (or joint) record: values +- errors with units, and warnings.
+
+    Parameters
+    ----------
+    record : dict
+        From `fit_record` or `joint_record` (or read back from JSON, where NaN is null).
+
+    Returns
+    -------
+    str
+        The model and source, the moduli, derived values, dimensionless groups,
+        geometry, the systematic edge-bias shifts, the residual RMS and the
+        warnings; for a fit that did not converge only its message and warnings.
+    """
     title = record.get("source") or ", ".join(record.get("sources", []))
     head = f"{'joint fit' if record['kind'] == 'joint' else 'shape fit'} ({record['model']}): {title}"
+    warnings = [f"  warning: {warning}" for warning in record["warnings"]]
     if not record["converged"]:
-        return "\n".join([head, f"  did not converge: {record['message']}"] +
-                         [f"  warning: {w}" for w in record["warnings"]])
-    lines = [head]
+        return "\n".join([head, f"  did not converge: {record['message']}", *warnings])
+    return "\n".join([head, *_value_lines(record), *_quality_lines(record), *warnings])
+
+
+def _value_lines(record):
+    """Lines of the moduli, the derived values, the dimensionless groups and the geometry."""
+    lines = []
     for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
         lines.append(f"  {label:<24s} {_number(record[key])}")
     for label, key in (("thickness H", "thickness"), ("Y_3D", "young_modulus_3d"),
                        ("FvK number", "foppl_von_karman_number")):
         if record["derived"].get(key) is not None:
             lines.append(f"  {label:<24s} {_number(record['derived'][key])}")
-    groups = record["dimensionless"]
-    lines.append(f"  {'sigma/Y_2D, gamma/Y_2D':<24s} {groups['sigma_over_young']:.4g}, {groups['gamma_over_young']:.4g}"
-                 + (f"; E_B/(Y_2D R0^2) {groups['bending_over_young_radius2']:.4g}" if record["model"] == "shell" else ""))
+    groups = {key: _formatted(value, ".4g") for key, value in record["dimensionless"].items()}
+    lines.append(f"  {'sigma/Y_2D, gamma/Y_2D':<24s} {groups['sigma_over_young']}, {groups['gamma_over_young']}"
+                 + (f"; E_B/(Y_2D R0^2) {groups['bending_over_young_radius2']}" if record["model"] == "shell" else ""))
     lines.append(f"  {'rest radius R0':<24s} {_number(record['rest_radius'])}")
     units = record["units"]
     for label, key, unit in (("height", "height", units), ("contact radius", "contact_radius", units),
                              ("edge curvature", "edge_curvature", f"1/{units}")):
         if record.get(key) is not None:
             lines.append(f"  {label:<24s} {record[key]:.5g} {unit}")
-    for image in record.get("images", []):
-        lines.append(f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
-                     f"residual RMS {image['residual_rms_px']:.3f} px")
-    shifts = record["fit"]["edge_bias_relative_shift"]
-    lines.append(f"  {'edge bias ' + str(record['fit']['edge_bias_px']) + ' px moves':<24s} "
-                 + ", ".join(f"{LABELS[k]} {abs(v):.2%}" for k, v in shifts.items() if v is not None)
+    return lines
+
+
+def _quality_lines(record):
+    """Lines of each image of a joint fit, the edge-bias shifts and the residual RMS."""
+    lines = [f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
+             f"residual RMS {_formatted(image['residual_rms_px'], '.3f', 'px')}" for image in record.get("images", [])]
+    fit = record["fit"]
+    lines.append(f"  {'edge bias ' + str(fit['edge_bias_px']) + ' px moves':<24s} "
+                 + ", ".join(f"{LABELS[k]} {abs(v):.2%}" for k, v in fit["edge_bias_relative_shift"].items()
+                             if v is not None)
                  + " (systematic, not in the +- errors)")
-    lines.append(f"  {'residual RMS':<24s} {record['residual_rms_px']:.3f} px "
-                 f"({record['fit']['iterations']} evaluations, condition number {record['fit']['condition_number']:.3g})")
+    lines.append(f"  {'residual RMS':<24s} {_formatted(record['residual_rms_px'], '.3f', 'px')} "
+                 f"({fit['iterations']} evaluations, condition number {_formatted(fit['condition_number'], '.3g')})")
+    return lines
+
+
+def format_summary(results, joint_result, stage) -> str:
+    """The terminal summary of a `capsule-fit` run.
+
+    Parameters
+    ----------
+    results : list of TaskResult
+        One per image: ``path``, ``status`` ("ok", "failed" or "not_converged"),
+        ``message`` and ``record``.
+    joint_result : TaskResult or None
+        The joint fit of the images, if one was run.
+    stage : {"contour", "estimate", "full"}
+
+    Returns
+    -------
+    str
+        For a single image its table (`format_fit`, `format_estimate` or
+        `format_contour`; empty if the image failed); for several, one row per
+        image (`format_batch_row`), the joint fit's table and a count.
+    """
+    if len(results) == 1 and joint_result is None:
+        return _single_summary(results[0], stage)
+    lines = [format_batch_row(result) for result in results]
+    if joint_result is not None:
+        lines.append(format_fit(joint_result.record) if joint_result.record.get("model")
+                     else f"joint fit: {joint_result.message}")
+    failed = sum(result.status != "ok" for result in results)
+    lines.append(f"{len(results) - failed} of {len(results)} images done" + (f", {failed} failed" if failed else ""))
+    return "\n".join(lines)
+
+
+def _single_summary(result, stage):
+    """The table of one image for its stage, and the plot it wrote; empty if the image failed."""
+    if result.status == "failed":
+        return ""
+    record = result.record
+    text = {"full": format_fit, "estimate": format_estimate, "contour": format_contour}[stage](record)
+    if record.get("plot"):
+        text += f"\nwrote plot: {record['plot']}"
+    return text
+
+
+def format_batch_row(result) -> str:
+    """One line of a batch summary: the image and its moduli +- errors and residual RMS, or why it failed.
+
+    Parameters
+    ----------
+    result : TaskResult
+        ``path``, ``status``, ``message`` and ``record`` of one image.
+
+    Returns
+    -------
+    str
+        ``PATH: Y_2D ..., E_B ..., gamma ..., RMS ... px`` (``E_B <= ...`` for
+        an upper bound), ``PATH: R0 ...`` at the contour stage, or
+        ``PATH: failed: ...`` / ``PATH: did not converge: ...``.
+    """
+    name = result.path
+    if result.status == "failed":
+        return f"{name}: failed: {result.message}"
+    record = result.record
+    if result.status == "not_converged":
+        return f"{name}: did not converge: {result.message}"
+    if record.get("stage") == "contour":
+        return f"{name}: R0 {_formatted(record['rest_radius'], '.6g', record['units'])}"
+    parts = []
+    for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
+        quantity = record.get(key) or {}
+        if quantity.get("value") is not None:
+            error = f" +- {quantity['stderr']:.2g}" if quantity.get("stderr") is not None else ""
+            relation = " <= " if quantity.get("bound") == "upper" else " "
+            parts.append(f"{label}{relation}{quantity['value']:.5g}{error}")
+    rms = record.get("residual_rms_px")
+    return f"{name}: " + ", ".join(parts) + (f", RMS {rms:.3f} px" if rms is not None else "")
+
+
+def format_estimate(record) -> str:
+    """Terminal table of a `capsule-fit --stage estimate` record.
+
+    Parameters
+    ----------
+    record : dict
+        The closed-form estimates (stage 1) of one image.
+
+    Returns
+    -------
+    str
+        Each modulus with its unit and method ("n/a" where it does not apply),
+        the geometry, and the warnings.
+    """
+    units = record["units"]
+    lines = [f"closed-form estimates (stage 1), lengths in {units}"]
+    rows = [("Y_2D", "young_modulus"), ("Y_2D (cap theory)", "young_modulus_cap_theory"),
+            ("E_B", "bending_modulus"), ("E_B (paper prefactor)", "bending_modulus_paper"),
+            ("gamma", "surface_tension"), ("rim tension", "rim_tension"), ("thickness H", "thickness")]
+    for label, key in rows:
+        quantity = record[key]
+        if quantity is None or quantity["value"] is None:
+            lines.append(f"  {label:<22s} n/a")
+            continue
+        bound = " (upper bound)" if quantity.get("bound") == "upper" else ""
+        lines.append(f"  {label:<22s} {quantity['value']:.6g} {quantity['unit']}{bound}   [{quantity['method']}]")
+    for label, key, unit in (("rest radius R0", "rest_radius", units), ("height h", "height", units),
+                             ("h/R0", "reduced_height", ""), ("contact radius", "contact_radius", units),
+                             ("edge curvature", "edge_curvature", f"1/{units}")):
+        value = record[key]
+        lines.append(f"  {label:<22s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
+    lines += [f"  warning: {warning}" for warning in record["warnings"]]
+    return "\n".join(lines)
+
+
+def format_contour(record) -> str:
+    """Terminal table of a `capsule-fit --stage contour` record.
+
+    Parameters
+    ----------
+    record : dict
+        The extracted outline's geometry of one image.
+
+    Returns
+    -------
+    str
+        Source and appearance, each length with its unit ("n/a" where it does
+        not apply), and the warnings.
+    """
+    units = record["units"]
+    lines = [f"capsule contour ({record['source']}, {record.get('appearance') or 'contour'}), lengths in {units}"]
+    rows = [("rest radius R0", "rest_radius", units), ("height above interface", "height_upper", units),
+            ("height below interface", "height_lower", units), ("contact radius", "contact_radius", units),
+            ("edge curvature", "edge_curvature", f"1/{units}"), ("interface tilt", "interface_tilt", "rad"),
+            ("axis x", "axis_x", units), ("interface y at axis", "interface_y", units),
+            ("asymmetry (RMS)", "asymmetry", units)]
+    for label, key, unit in rows:
+        value = record[key]
+        lines.append(f"  {label:<24s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
     lines += [f"  warning: {warning}" for warning in record["warnings"]]
     return "\n".join(lines)
