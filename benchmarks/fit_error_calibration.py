@@ -18,7 +18,7 @@ from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
 from capsule_elastometry.shape.solver import solve_shape
 
-TRUTH = {"young_modulus": 1.0, "surface_tension": 0.1, "bending_modulus": 1e-3}
+TRUTH = {"young_modulus": 1.0, "surface_tension": 0.1, "reduced_bending": 1e-3}
 
 
 def main(count=30):

@@ -15,7 +15,7 @@ The names most users need are re-exported here. They load on first use, so
 that command-line help answers at once.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["ShapeParameters", "ShapeSolution", "SolverSettings", "solve_asymmetric", "solve_shape", "solve_sweep",
            "__version__"]

@@ -138,8 +138,8 @@ def test_store_records_the_command_line_click_parsed(capsule_png, tmp_path, monk
     assert read_fit_store(tmp_path / "my store.h5")["attrs"]["command_line"] == shlex.join(["capsule-fit", *args])
 
 
-ESTIMATE_KEYS = {"young_modulus", "bending_modulus", "surface_tension", "rest_radius", "height", "contact_radius",
-                 "edge_curvature", "stage", "warnings"}
+ESTIMATE_KEYS = {"young_modulus", "reduced_bending", "bending_modulus", "surface_tension", "rest_radius", "height",
+                 "contact_radius", "edge_curvature", "stage", "warnings"}
 
 
 def test_estimate_stage_json_and_table(capsule_png, tmp_path):
@@ -150,11 +150,12 @@ def test_estimate_stage_json_and_table(capsule_png, tmp_path):
     assert "Y_2D" in result.output and "cap theory" in result.output
     record = json.loads(out.read_text())
     assert ESTIMATE_KEYS <= set(record) and record["stage"] == "estimate"
-    for key in ("young_modulus", "bending_modulus", "surface_tension"):
+    for key in ("young_modulus", "reduced_bending", "surface_tension"):
         assert {"value", "stderr", "unit", "fitted", "method"} <= set(record[key])
         assert record[key]["stderr"] is None and record[key]["fitted"] is False
     assert record["young_modulus"]["value"] == pytest.approx(1.0, rel=0.05)
-    assert record["bending_modulus"]["unit"] == "E_B/(Y_2D R0^2)"
+    assert record["reduced_bending"]["unit"] == "E_B/(Y_2D R0^2)"
+    assert record["bending_modulus"] is None  # E_B in N m needs --pixel-size
     metric = tmp_path / "m.json"
     assert run(path, "--stage", "estimate", "--sigma", "0.5", "--gamma", "0.1", "--pixel-size", "1e-7",
                "--thickness", "1e-6", "--json", metric, "-q").exit_code == 0

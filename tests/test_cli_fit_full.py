@@ -82,7 +82,7 @@ def test_single_fit_json_record(metric_fit):
     _, out, _, _ = metric_fit
     record = json.loads(out.read_text())
     assert isinstance(record, dict)
-    for key in ("young_modulus", "bending_modulus", "surface_tension"):
+    for key in ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension"):
         assert QUANTITY_KEYS <= set(record[key]), record[key]
     for key in ("rest_radius", "height", "contact_radius", "edge_curvature", "residual_rms_px", "converged",
                 "message", "warnings", "model", "stage"):
@@ -147,13 +147,14 @@ def test_without_pixel_size_lengths_in_px(tmp_path):
     assert result.exit_code == 0, result.output
     record = json.loads(out.read_text())
     assert record["units"] == "px"
-    assert record["bending_modulus"]["unit"] == "E_B/(Y_2D R0^2)"
+    assert record["reduced_bending"]["unit"] == "E_B/(Y_2D R0^2)"
+    assert record["bending_modulus"]["value"] is None and record["bending_modulus"]["unit"] == "N m"
     assert record["rest_radius"]["unit"] == "px" and record["derived"]["thickness"]["unit"] == "px"
     assert record["derived"]["young_modulus_3d"] is None  # Y_3D needs a thickness in m
     shell = truth("shell_clean")
     # same tolerances as the metric run (0.5% on R0, 10% on E_B), now in px and in the dimensionless E_B
     assert record["rest_radius"]["value"] == pytest.approx(shell["image"]["rest_radius_px"], rel=0.005)
-    assert record["bending_modulus"]["value"] == pytest.approx(shell["dimensionless"]["bending"], rel=0.10)
+    assert record["reduced_bending"]["value"] == pytest.approx(shell["dimensionless"]["bending"], rel=0.10)
     assert record["young_modulus"]["value"] == pytest.approx(PHYSICAL["young_2d_N_per_m"], rel=0.01)
 
 
@@ -434,7 +435,7 @@ def test_not_converged_reports_no_numbers(tmp_path, monkeypatch):
     record = json.loads(out.read_text())
     assert result.stderr.splitlines() == [not_converged(str(sample("shell_clean")), record["message"])]
     assert record["converged"] is False
-    for key in ("young_modulus", "bending_modulus", "surface_tension"):
+    for key in ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension"):
         assert record[key]["value"] is None and record[key]["stderr"] is None, record[key]
     for key in ("rest_radius", "height", "contact_radius", "edge_curvature", "residual_rms_px"):
         assert record[key] is None, key

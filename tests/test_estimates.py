@@ -51,14 +51,15 @@ def test_shell_bending_from_table_and_prefactors(extracted, table):
     case = ("shell", 1e-3, 0.1)
     _, result = extracted[case]
     estimate = estimate_moduli(result, SIGMA, gamma=0.1, table=table)
-    assert estimate.edge_resolved and estimate.bending_modulus.unit == "E_B/(Y_2D R0^2)"
-    print("E_B/(Y R0^2):", estimate.bending_modulus.value, estimate.bending_modulus_paper.value)
-    assert estimate.bending_modulus.value == pytest.approx(1e-3, rel=0.5)
-    assert estimate.bending_modulus_paper.value > estimate.bending_modulus.value
+    assert estimate.edge_resolved and estimate.reduced_bending.unit == "E_B/(Y_2D R0^2)"
+    assert estimate.bending_modulus is None  # N m needs a pixel size
+    print("E_B/(Y R0^2):", estimate.reduced_bending.value, estimate.reduced_bending_paper.value)
+    assert estimate.reduced_bending.value == pytest.approx(1e-3, rel=0.5)
+    assert estimate.reduced_bending_paper.value > estimate.reduced_bending.value
     metric = estimate_moduli(result, SIGMA, gamma=0.1, pixel_size=1e-7, table=table)
     radius = result.profile.rest_radius * 1e-7
     assert metric.bending_modulus.unit == "N m"
-    assert metric.bending_modulus.value == pytest.approx(estimate.bending_modulus.value * radius**2
+    assert metric.bending_modulus.value == pytest.approx(estimate.reduced_bending.value * radius**2
                                                          * metric.young_modulus.value, rel=1e-9)
 
 
@@ -66,8 +67,8 @@ def test_membrane_rim_gives_upper_bound(extracted, table):
     _, result = extracted[("membrane", 0.0, 0.1)]
     estimate = estimate_moduli(result, SIGMA, gamma=0.1, table=table)
     assert not estimate.edge_resolved
-    if estimate.bending_modulus is not None:
-        assert estimate.bending_modulus.bound == "upper"
+    if estimate.reduced_bending is not None:
+        assert estimate.reduced_bending.bound == "upper"
     assert any("upper bound" in w for w in estimate.warnings)
 
 
@@ -85,7 +86,7 @@ def test_thickness_path_is_eq_eb(extracted, table):
     thickness = 0.02 * 150.0  # px: sqrt(12 (1 - nu^2) E_B / Y) = 0.095 R0 at the truth; any positive H
     estimate = estimate_moduli(result, SIGMA, gamma=0.1, thickness=thickness, table=table)
     y = estimate.young_modulus.value
-    eb = estimate.bending_modulus.value * y * estimate.rest_radius**2
+    eb = estimate.reduced_bending.value * y * estimate.rest_radius**2
     assert y == pytest.approx(12 * 0.75 * eb / thickness**2, rel=1e-9)
     bending, young = theory.moduli_from_curvature_and_thickness(estimate.edge_curvature, thickness, SIGMA)
     assert y == pytest.approx(float(young), rel=1e-12) and "EBkappa" in estimate.young_modulus.method

@@ -47,7 +47,7 @@ def test_propagated_bending_error_matches_the_linear_formula(shell_metric):
     record = shell_metric.record
     names = record["fit"]["parameters"]
     values, covariance = shell_metric.arrays["values"], shell_metric.arrays["covariance"]
-    y, b, r = (names.index(n) for n in ("young_modulus", "bending_modulus", "rest_radius"))
+    y, b, r = (names.index(n) for n in ("young_modulus", "reduced_bending", "rest_radius"))
     gradient = np.zeros(len(names))
     gradient[[y, b, r]] = 1 / values[y], 1 / values[b], 2 / values[r]
     relative = math.sqrt(gradient @ covariance @ gradient)
@@ -74,7 +74,8 @@ def test_auto_model_falls_back_to_a_membrane_without_a_resolved_rim():
     record = result.record
     assert result.status == "ok" and record["model"] == "membrane"
     assert any("not resolved" in warning and "membrane" in warning for warning in record["warnings"])
-    assert record["bending_modulus"]["bound"] == "upper" and record["bending_modulus"]["fitted"] is False
+    assert record["reduced_bending"]["bound"] == "upper" and record["reduced_bending"]["fitted"] is False
+    assert record["bending_modulus"]["value"] is None  # no --pixel-size: no E_B in N m
     assert record["young_modulus"]["value"] == pytest.approx(truth["young_2d_N_per_m"], rel=0.01)
 
 
@@ -86,7 +87,7 @@ def test_known_thickness_fixes_the_bending_modulus():
     record = result.record
     assert result.status == "ok"
     assert record["bending_modulus"]["fitted"] is False
-    assert "bending_modulus" not in record["fit"]["parameters"]
+    assert "reduced_bending" not in record["fit"]["parameters"]
     assert record["young_modulus"]["value"] == pytest.approx(truth["young_2d_N_per_m"], rel=0.01)
     # E_B follows from the fitted Y_2D and the given H by eq. eb: its error is Y_2D's
     # (~1e-4 here) plus twice the relative difference between the extracted R0 (which
@@ -106,7 +107,7 @@ def test_a_fit_that_does_not_converge_reports_no_numbers(monkeypatch):
     record = result.record
     assert result.status == "not_converged" and record["converged"] is False
     assert "did not converge" in record["message"]
-    for key in ("young_modulus", "bending_modulus", "surface_tension"):
+    for key in ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension"):
         assert record[key]["value"] is None and record[key]["stderr"] is None
     assert record["rest_radius"] is None and record["residual_rms_px"] is None
 
@@ -164,3 +165,21 @@ def test_the_wrong_model_is_flagged_twice():
     warnings = " ".join(result.record["warnings"])
     assert result.status == "ok"
     assert "systematic" in warnings and "stage-1 estimate" in warnings
+
+
+def test_fit_and_solve_records_share_their_names(shell_metric):
+    # one vocabulary: a quantity that both records hold has one name in both
+    from capsule_elastometry.shape import ShapeParameters, solve_shape
+    from capsule_elastometry.shape_output.records import solution_record
+
+    fit = shell_metric.record
+    solve = solution_record(solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0,
+                                                        bending_modulus=1e-3)))
+    assert set(fit["dimensionless"]) == set(solve["dimensionless"]) - {"tension_scale"}
+    assert solve["dimensionless"]["tension_scale"] == "young_modulus"
+    for name in ("sigma", "young_modulus", "bending_modulus", "surface_tension"):
+        assert name in solve["parameters"] and name in fit, name
+    for name in ("height", "contact_radius", "edge_curvature"):
+        assert name in solve and name in fit, name
+    assert fit["bending_modulus"]["unit"] == "N m" and fit["reduced_bending"]["unit"] == "E_B/(Y_2D R0^2)"
+    assert fit["dimensionless"]["reduced_bending"] == fit["reduced_bending"]["value"]

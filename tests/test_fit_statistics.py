@@ -41,7 +41,7 @@ def test_gamma_free_truth_within_two_standard_errors(gamma_free_fits):
     # For a Gaussian estimate |z| < 2 holds with probability 95.4%; asking for >= 9 of
     # 10 fails a correct fitter with probability ~8% per parameter, but the seeds are
     # fixed, and an error bar wrong by a factor 2 would fail (P(|z| < 2) drops to 68%).
-    truths = {"young_modulus": 1.0, "surface_tension": GAMMA, "bending_modulus": BENDING}
+    truths = {"young_modulus": 1.0, "surface_tension": GAMMA, "reduced_bending": BENDING}
     for fit in gamma_free_fits:
         assert fit.success, fit.message
         assert fit.fitted("surface_tension")
@@ -132,6 +132,6 @@ def test_standard_errors_near_the_precision_floor():
     floor = np.sqrt(np.diag(np.linalg.inv(design.T @ design))) * sd_n
     # relative floors of Y (d log Y = -d log(sigma/Y)) and E_B/(Y R0^2)
     ratio_young = (fit.error("young_modulus") / fit.young_modulus) / floor[0]
-    ratio_bending = (fit.error("bending_modulus") / fit.bending_modulus) / floor[1]
+    ratio_bending = (fit.error("reduced_bending") / fit.value("reduced_bending")) / floor[1]
     print(f"stderr / floor: Y {ratio_young:.2f}, E_B {ratio_bending:.2f}")
     assert 1.0 < ratio_young < 2.5 and 1.0 < ratio_bending < 2.5

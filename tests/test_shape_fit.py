@@ -44,9 +44,9 @@ def test_shell_recovers_young_and_bending(shell_fit):
     fit = shell_fit
     assert fit.success, fit.message
     young_error = fit.young_modulus - 1.0
-    bending_error = fit.bending_modulus / BENDING - 1.0
+    bending_error = fit.value("reduced_bending") / BENDING - 1.0
     print(f"shell: Y error {young_error:+.2e} (stderr {fit.error('young_modulus'):.2e}), E_B error "
-          f"{bending_error:+.2e} (relative stderr {fit.error('bending_modulus') / BENDING:.2e}), "
+          f"{bending_error:+.2e} (relative stderr {fit.error('reduced_bending') / BENDING:.2e}), "
           f"rms {fit.residual_rms_px:.3f} px, {fit.iterations} evaluations, condition {fit.condition_number:.1f}")
     assert abs(young_error) < 0.01
     assert abs(bending_error) < 0.10
@@ -55,12 +55,12 @@ def test_shell_recovers_young_and_bending(shell_fit):
 
 def test_shell_reports_errors_and_geometry(shell, shell_fit):
     fit = shell_fit
-    assert fit.names == ("young_modulus", "bending_modulus", "axis_x", "interface_y", "rest_radius")
+    assert fit.names == ("young_modulus", "reduced_bending", "axis_x", "interface_y", "rest_radius")
     assert np.all(np.isfinite(fit.stderr)) and np.all(fit.stderr > 0)
     assert fit.rank == 5 and math.isfinite(fit.condition_number)
     # the truth within a few reported standard errors (observed: ~0.2 for Y_2D, ~0.5 for E_B)
     assert abs(fit.young_modulus - 1.0) < 4 * fit.error("young_modulus")
-    assert abs(fit.bending_modulus - BENDING) < 4 * fit.error("bending_modulus")
+    assert abs(fit.value("reduced_bending") - BENDING) < 4 * fit.error("reduced_bending")
     assert np.allclose(np.diag(fit.correlation), 1.0) and np.all(np.abs(fit.correlation) <= 1 + 1e-12)
     axis_x, interface_y = GEOMETRY.centre
     assert fit.value("axis_x") == pytest.approx(axis_x, abs=0.05)
@@ -77,7 +77,7 @@ def test_membrane_recovers_young(membrane):
           f"rms {fit.residual_rms_px:.3f} px")
     assert fit.names == ("young_modulus", "axis_x", "interface_y", "rest_radius")
     assert abs(error) < 0.01 and fit.residual_rms_px < 0.1
-    assert math.isnan(fit.bending_modulus)
+    assert math.isnan(fit.value("reduced_bending"))
 
 
 def test_far_start_converges(shell):
@@ -85,7 +85,7 @@ def test_far_start_converges(shell):
     assert fit.success, fit.message
     print(f"far start: Y error {fit.young_modulus - 1:+.2e}, {fit.iterations} evaluations")
     assert abs(fit.young_modulus - 1.0) < 0.01
-    assert abs(fit.bending_modulus / BENDING - 1.0) < 0.10
+    assert abs(fit.value("reduced_bending") / BENDING - 1.0) < 0.10
 
 
 def test_non_convergence_is_reported(shell, monkeypatch):
@@ -218,7 +218,7 @@ def test_reported_edge_bias_shift_matches_refits_of_biased_outlines(shell):
     phi = np.arctan2(fit.value("interface_y") - shell.outline_y, shell.outline_x - fit.value("axis_x"))
     patterns = [np.ones_like(phi)] + [f(k * phi) for k in range(1, shape_fit.BIAS_HARMONICS + 1)
                                       for f in (np.cos, np.sin)]
-    start = (fit.young_modulus, fit.bending_modulus, fit.surface_tension)
+    start = (fit.young_modulus, fit.value("reduced_bending"), fit.surface_tension)
     changes = []
     for pattern in patterns:
         moved = replace(shell, outline_x=shell.outline_x + 0.01 * pattern * nx,

@@ -51,3 +51,21 @@ def test_dimensionless_group_keys_are_named_for_what_they_are():
     assert set(DIMENSIONLESS_GROUPS) == {"reduced_sigma", "reduced_surface_tension", "reduced_bending"}
     reduced = ShapeParameters(**NEW).dimensionless()
     assert reduced.reduced_bending == pytest.approx(3e-3 / 2.0)
+
+
+def test_fit_names_of_one_release_ago_warn():
+    import numpy as np
+
+    from capsule_elastometry.fitting import ShapeFit, fit_shape
+
+    fit = ShapeFit(success=True, message="", model="shell", names=("young_modulus", "reduced_bending"),
+                   values=np.array([1.0, 2e-3]), stderr=np.array([0.1, 1e-4]), reduced_bending=2e-3)
+    with pytest.warns(DeprecationWarning, match="ShapeFit.reduced_bending"):
+        assert fit.bending == 2e-3
+    with pytest.warns(DeprecationWarning, match="reduced_bending"):
+        assert fit.bending_modulus == fit.value("reduced_bending") == 2e-3
+    # the keyword is renamed before the arguments are checked, so a bad contour still warns first
+    with pytest.warns(DeprecationWarning, match="reduced_bending="), pytest.raises(ValueError, match="contour"):
+        fit_shape(object(), 0.5, bending=1e-3)
+    with pytest.raises(TypeError, match="bendng"):
+        fit_shape(object(), 0.5, bendng=1e-3)

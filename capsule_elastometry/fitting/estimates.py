@@ -66,6 +66,10 @@ _HEIGHT_MISMATCH = 0.02
 _MAX_ITERATIONS = 30
 
 
+#: unit of the reduced bending modulus E_B / (Y_2D R0^2)
+REDUCED_BENDING_UNIT = "E_B/(Y_2D R0^2)"
+
+
 @dataclass(frozen=True)
 class Quantity:
     """One estimated value: ``value`` in ``unit``, the ``method`` that gave it, ``bound`` None/'upper'."""
@@ -91,12 +95,15 @@ class Estimate:
         False when no estimate of Y_2D could be made (then ``message`` says why).
     message : str
     warnings : tuple of str
-    young_modulus, bending_modulus, surface_tension : Quantity or None
-        The best stage-1 values (solver table where it reaches, else cap theory).
+    young_modulus, reduced_bending, surface_tension : Quantity or None
+        The best stage-1 values (solver table where it reaches, else cap
+        theory); ``reduced_bending`` is E_B / (Y_2D R0^2).
+    bending_modulus : Quantity or None
+        E_B in N m: only with a pixel size (without one, see ``reduced_bending``).
     young_modulus_cap_theory : Quantity or None
         Cap theory's Y_2D, reported beside the table's.
-    bending_modulus_paper : Quantity or None
-        E_B with the paper's prefactor 40.9, for comparison.
+    reduced_bending_paper, bending_modulus_paper : Quantity or None
+        E_B with the paper's prefactor 40.9, for comparison (reduced; N m with a pixel size).
     rim_tension : Quantity or None
         tau_s = sigma / (2 cos theta_eff), what one height determines.
     thickness : Quantity or None
@@ -116,9 +123,11 @@ class Estimate:
     message: str
     warnings: tuple = ()
     young_modulus: Quantity | None = None
+    reduced_bending: Quantity | None = None
     bending_modulus: Quantity | None = None
     surface_tension: Quantity | None = None
     young_modulus_cap_theory: Quantity | None = None
+    reduced_bending_paper: Quantity | None = None
     bending_modulus_paper: Quantity | None = None
     rim_tension: Quantity | None = None
     thickness: Quantity | None = None
@@ -137,8 +146,9 @@ class Estimate:
 
     def record(self) -> dict:
         """Plain record for JSON (the `capsule-fit --stage estimate` keys)."""
-        quantities = ("young_modulus", "bending_modulus", "surface_tension", "young_modulus_cap_theory",
-                      "bending_modulus_paper", "rim_tension", "thickness")
+        quantities = ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension",
+                      "young_modulus_cap_theory", "reduced_bending_paper", "bending_modulus_paper", "rim_tension",
+                      "thickness")
         record = {key: (getattr(self, key).record() if getattr(self, key) is not None else None)
                   for key in quantities}
         for key in ("rest_radius", "height", "contact_radius", "edge_curvature", "reduced_height",
@@ -356,7 +366,6 @@ def estimate_moduli(geometry, sigma, gamma=None, thickness=None, poisson=0.5, pi
 def _estimate(shape, h, sigma, gamma, thickness, poisson, scale, metric, table, common):
     notes = list(shape.warnings)
     tension_unit = "N/m"
-    bending_unit = "N m" if metric else "E_B/(Y_2D R0^2)"
     radius = shape.rest_radius * scale
     theta = float(theory.cap_contact_angle(h))
     rim = Quantity(sigma / (2 * math.cos(theta)), tension_unit, "sigma / (2 cos theta_eff), one height")
@@ -388,27 +397,29 @@ def _estimate(shape, h, sigma, gamma, thickness, poisson, scale, metric, table, 
 
     surface = (Quantity(gamma, tension_unit, "given") if gamma is not None
                else Quantity(rim.value, tension_unit, "rim tension (upper bound at Y_2D -> 0)", "upper"))
-    bending, paper, thick = _bending(shape, sigma, young, bending_reduced, thickness, poisson, scale, metric,
-                                     bending_unit, notes)
+    (reduced, bending), (reduced_paper, paper), thick = _bending(shape, sigma, young, bending_reduced, thickness,
+                                                                 poisson, scale, metric, notes)
     if thickness is not None:
         young = Quantity(thick[1], tension_unit, "rim curvature and thickness (eq. EBkappa)")
         thick = Quantity(thickness, "m" if metric else "px", "given")
     elif thick is not None:
-        thick = Quantity(thick, "m" if metric else "px", "eq. eb from E_B and Y_2D", bending.bound)
+        thick = Quantity(thick, "m" if metric else "px", "eq. eb from E_B and Y_2D", reduced.bound)
     if young is None:
         return Estimate(False, "no estimate of Y_2D: " + "; ".join(notes), tuple(notes), rim_tension=rim,
                         effective_contact_angle=theta, **common)
-    return Estimate(True, "closed-form estimates", tuple(notes), young_modulus=young, bending_modulus=bending,
-                    surface_tension=surface, young_modulus_cap_theory=cap, bending_modulus_paper=paper,
+    return Estimate(True, "closed-form estimates", tuple(notes), young_modulus=young, reduced_bending=reduced,
+                    bending_modulus=bending, surface_tension=surface, young_modulus_cap_theory=cap,
+                    reduced_bending_paper=reduced_paper, bending_modulus_paper=paper,
                     rim_tension=rim, thickness=thick, effective_contact_angle=theta,
                     extra={"radius_m": radius if metric else None}, **common)
 
 
-def _bending(shape, sigma, young, bending_reduced, thickness, poisson, scale, metric, unit, notes):
-    """(E_B, E_B with the paper's prefactor, thickness info) as Quantities, in ``unit``."""
+def _bending(shape, sigma, young, bending_reduced, thickness, poisson, scale, metric, notes):
+    """E_B, E_B with the paper's prefactor (each a `_both_units` pair) and the thickness info."""
+    nothing = (None, None)
     if not (math.isfinite(shape.edge_curvature) and shape.edge_curvature > 0):
         notes.append("no rim curvature measured: no E_B")
-        return None, None, None
+        return nothing, nothing, None
     kappa = shape.edge_curvature / scale
     radius = shape.rest_radius * scale
     if thickness is not None:
@@ -417,24 +428,34 @@ def _bending(shape, sigma, young, bending_reduced, thickness, poisson, scale, me
         young_h = float(young_h)
         paper_b, _ = theory.moduli_from_curvature_and_thickness(kappa, thickness, sigma, poisson,
                                                                prefactor=theory.PAPER_CURVATURE_PREFACTOR)
-        reduce = 1.0 if metric else 1.0 / (young_h * radius**2)
-        return (Quantity(bending * reduce, unit, "rim curvature and thickness (eq. EBkappa)"),
-                Quantity(float(paper_b) * reduce, unit, "eq. EBkappa, paper prefactor 40.9"), (bending, young_h))
+        reduce = 1.0 / (young_h * radius**2)
+        return (_both_units(bending, reduce, metric, "rim curvature and thickness (eq. EBkappa)"),
+                _both_units(float(paper_b), reduce, metric, "eq. EBkappa, paper prefactor 40.9"), (bending, young_h))
     if young is None:
-        return None, None, None
+        return nothing, nothing, None
     y = young.value
-    reduce = 1.0 if metric else 1.0 / (y * radius**2)
+    reduce = 1.0 / (y * radius**2)
     upper = None if shape.edge_resolved else "upper"
     suffix = "" if shape.edge_resolved else " (upper bound: rim not resolved)"
     if not shape.edge_resolved:
         notes.append("rim curvature not resolved (edge radius below ~2 px): E_B is an upper bound")
     measured = float(theory.bending_from_curvature(kappa, y, sigma))
-    paper = Quantity(float(theory.bending_from_curvature(kappa, y, sigma, prefactor=theory.PAPER_CURVATURE_PREFACTOR))
-                     * reduce, unit, "eq. EBkappa1, paper prefactor 40.9" + suffix, upper)
+    paper = _both_units(float(theory.bending_from_curvature(kappa, y, sigma, prefactor=theory.PAPER_CURVATURE_PREFACTOR)),
+                        reduce, metric, "eq. EBkappa1, paper prefactor 40.9" + suffix, upper)
     if bending_reduced is not None:
         value = bending_reduced * y * radius**2
-        best = Quantity(value * reduce, unit, "solver table (rim curvature)")
+        best = _both_units(value, reduce, metric, "solver table (rim curvature)")
     else:
         value = measured
-        best = Quantity(measured * reduce, unit, "eq. EBkappa1, solver prefactor 1.786" + suffix, upper)
+        best = _both_units(measured, reduce, metric, "eq. EBkappa1, solver prefactor 1.786" + suffix, upper)
     return best, paper, float(theory.thickness_from_moduli(value, y, poisson))
+
+
+def _both_units(value, reduce, metric, method, bound=None):
+    """E_B as (reduced_bending, bending_modulus): E_B/(Y_2D R0^2) always, N m only with a pixel size.
+
+    ``value`` is E_B in the length unit (N m with a pixel size, else N/m px^2),
+    ``reduce`` = 1 / (Y_2D R0^2) in the same unit.
+    """
+    return (Quantity(value * reduce, REDUCED_BENDING_UNIT, method, bound),
+            Quantity(value, "N m", method, bound) if metric else None)

@@ -50,7 +50,7 @@ STATUSES = ("ok", "not_converged", "failed")
 COMPLETED_STATUSES = ("ok", "not_converged")
 
 #: record keys whose ``value`` and ``stderr`` become summary columns
-SUMMARY_QUANTITIES = ("young_modulus", "bending_modulus", "surface_tension")
+SUMMARY_QUANTITIES = ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension")
 
 #: summary columns of text, then of floats
 TEXT_COLUMNS = ("name", "key", "status")

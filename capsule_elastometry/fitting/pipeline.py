@@ -234,11 +234,9 @@ def _full(task, key, contour, estimate, arrays):
         raise TaskError("a thickness needs a resolved rim (a shell), but the rim is not resolved")
     start = _start(estimate, task, model)
     fit = fit_shape(contour, task.sigma, task.gamma, model=model, start=start, poisson=task.poisson,
-                    bending=fixed_bending(task, contour))
-    bound = estimate.bending_modulus
+                    reduced_bending=fixed_bending(task, contour))
     context = FitContext(pixel_size=task.pixel_size, poisson=task.poisson,
-                         rim_resolved=bool(contour.profile.edge_resolved),
-                         bending_bound=bound.value if bound is not None and bound.bound == "upper" else None,
+                         rim_resolved=bool(contour.profile.edge_resolved), bending_bound=_bending_bound(estimate),
                          notes=tuple(contour.warnings) + tuple(notes))
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
     if not fit.success:
@@ -267,6 +265,14 @@ def _sanity(estimate, fit, task):
             f"{gap:+.0%}: check the model, the interface line and the outline in the plot"]
 
 
+def _bending_bound(estimate):
+    """Stage 1's upper bound of E_B (reduced, and in N m or None), or None where it is no bound."""
+    reduced, physical = estimate.reduced_bending, estimate.bending_modulus
+    if reduced is None or reduced.bound != "upper":
+        return None
+    return reduced.value, None if physical is None else physical.value
+
+
 def _start(estimate, task, model):
     """Starting moduli from stage 1 when gamma is given; None lets the fit scan gamma itself."""
     if task.gamma is None:
@@ -275,10 +281,10 @@ def _start(estimate, task, model):
     if not (math.isfinite(young) and young > 0):
         return None
     bending = math.nan
-    if estimate.bending_modulus is not None and estimate.bending_modulus.value:
-        bending = estimate.bending_modulus.value
-        if task.pixel_size is not None:  # N m -> E_B / (Y R0^2)
-            bending /= young * (estimate.rest_radius**2)
+    if estimate.bending_modulus is not None and estimate.bending_modulus.value:  # N m -> E_B / (Y R0^2)
+        bending = estimate.bending_modulus.value / (young * (estimate.rest_radius**2))
+    elif estimate.reduced_bending is not None and estimate.reduced_bending.value:
+        bending = estimate.reduced_bending.value
     if not (math.isfinite(bending) and bending > 0):
         bending = 1e-3
     return (young, min(bending, 0.1)) if model == "shell" else (young, 1e-3)

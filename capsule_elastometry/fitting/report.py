@@ -18,12 +18,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from capsule_elastometry.shape.parameters import DIMENSIONLESS_GROUPS
+
 from .shape_fit import EDGE_BIAS, LABELS
 
 __all__ = ["FitContext", "fit_record", "joint_record", "format_fit", "format_summary", "format_batch_row",
            "format_estimate", "format_contour"]
 
 TENSION_UNIT = "N/m"
+BENDING_UNIT = "N m"
+REDUCED_BENDING_UNIT = "E_B/(Y_2D R0^2)"
+#: the method note of a bending modulus in N m that a fit without a pixel size cannot give
+NEEDS_PIXEL_SIZE = "needs --pixel-size (see reduced_bending)"
 _GEOMETRY = ("axis_x", "interface_y", "rest_radius")
 
 
@@ -38,8 +44,9 @@ class FitContext:
     poisson : float
     rim_resolved : bool
         Whether the extracted rim curvature is resolved (edge radius >= ~2 px).
-    bending_bound : float or None
-        Stage-1 upper bound of E_B (in the reported unit) when the rim is not resolved.
+    bending_bound : (float, float or None) or None
+        Stage-1 upper bound of E_B when the rim is not resolved: E_B/(Y_2D R0^2),
+        and E_B in N m (None without a pixel size).
     notes : tuple of str
         Warnings from the pipeline (model choice, extraction) put before the fit's own.
     """
@@ -47,7 +54,7 @@ class FitContext:
     pixel_size: float | None = None
     poisson: float = 0.5
     rim_resolved: bool = True
-    bending_bound: float | None = None
+    bending_bound: tuple | None = None
     notes: tuple = ()
 
     @property
@@ -92,7 +99,7 @@ class _Parameters:
         self.index = {name: names.index(name) for name in names if not name.endswith("]")}
         for name in _GEOMETRY:
             self.index[name] = names.index(name + suffix)
-        for name, fixed in (("bending_modulus", fit.bending), ("surface_tension", fit.gamma)):
+        for name, fixed in (("reduced_bending", fit.reduced_bending), ("surface_tension", fit.gamma)):
             if name not in self.index:
                 self._append_fixed(name, fixed)
 
@@ -109,7 +116,11 @@ class _Parameters:
 
 
 def _moduli(fit, parameters, context):
-    """young_modulus, bending_modulus, surface_tension and the derived values as records."""
+    """young_modulus, reduced_bending, bending_modulus, surface_tension and the derived values as records.
+
+    ``bending_modulus`` is E_B in N m, which needs the pixel size; without one its
+    value is null and ``reduced_bending`` (E_B / (Y_2D R0^2)) carries the result.
+    """
     scale, metric = context.scale, context.pixel_size is not None
     radius = (lambda get: get("rest_radius") * scale)
     record = {"young_modulus": _quantity(fit.young_modulus, fit.error("young_modulus"), TENSION_UNIT, True),
@@ -118,32 +129,43 @@ def _moduli(fit, parameters, context):
                                   _quantity(fit.gamma, None, TENSION_UNIT, False, method="given"))}
     derived = {"thickness": None, "young_modulus_3d": None, "foppl_von_karman_number": None}
     if fit.model == "membrane":
-        bound = context.bending_bound
-        record["bending_modulus"] = _quantity(bound, None, "N m" if metric else "E_B/(Y_2D R0^2)", False,
-                                              bound="upper" if bound is not None else None,
-                                              method="membrane model (E_B = 0)" if bound is None else
-                                              "rim curvature not resolved: upper bound from stage 1")
+        record.update(_membrane_bending(context.bending_bound))
         return record, derived
-    if metric:
-        bending = parameters.derived(lambda get: get("bending_modulus") * get("young_modulus") * radius(get) ** 2)
-        unit = "N m"
-    else:
-        bending = (fit.bending, fit.error("bending_modulus") if fit.fitted("bending_modulus") else None)
-        unit = "E_B/(Y_2D R0^2)"
-    extra = {"method": "given thickness"} if not fit.fitted("bending_modulus") else {}
-    if not context.rim_resolved:
-        extra = {"bound": "upper", "upper_bound": _finite(bending[0] + 2 * (bending[1] or 0))}
-    record["bending_modulus"] = _quantity(*bending, unit, fit.fitted("bending_modulus"), **extra)
+    free = fit.fitted("reduced_bending")
+    reduced = (fit.reduced_bending, fit.error("reduced_bending") if free else None)
+    bending = (parameters.derived(lambda get: get("reduced_bending") * get("young_modulus") * radius(get) ** 2)
+               if metric else (None, None))
+    record["reduced_bending"] = _quantity(*reduced, REDUCED_BENDING_UNIT, free, **_bending_extra(reduced, free, context))
+    record["bending_modulus"] = _quantity(*bending, BENDING_UNIT, free, **(
+        _bending_extra(bending, free, context) if metric else {"method": NEEDS_PIXEL_SIZE}))
     factor = 12.0 * (1.0 - context.poisson**2)
-    thickness = parameters.derived(lambda get: radius(get) * math.sqrt(factor * get("bending_modulus")))
+    thickness = parameters.derived(lambda get: radius(get) * math.sqrt(factor * get("reduced_bending")))
     derived["thickness"] = _quantity(*thickness, context.length_unit, False, method="eq. eb")
     if metric:
         young_3d = parameters.derived(lambda get: get("young_modulus") /
-                                      (radius(get) * math.sqrt(factor * get("bending_modulus"))))
+                                      (radius(get) * math.sqrt(factor * get("reduced_bending"))))
         derived["young_modulus_3d"] = _quantity(*young_3d, "Pa", False, method="Y_2D / H")
-    fvk = parameters.derived(lambda get: 1.0 / get("bending_modulus"))
+    fvk = parameters.derived(lambda get: 1.0 / get("reduced_bending"))
     derived["foppl_von_karman_number"] = _quantity(*fvk, "", False, method="Y_2D R0^2 / E_B")
     return record, derived
+
+
+def _bending_extra(bending, free, context) -> dict:
+    """How E_B was obtained: given (a thickness), or an upper bound where the rim is not resolved."""
+    if not context.rim_resolved:
+        return {"bound": "upper", "upper_bound": _finite(bending[0] + 2 * (bending[1] or 0))}
+    return {} if free else {"method": "given thickness"}
+
+
+def _membrane_bending(bound) -> dict:
+    """E_B of a membrane fit: 0 by the model, or the stage-1 upper bound where the rim was not resolved."""
+    reduced, physical = bound if bound is not None else (None, None)
+    method = "membrane model (E_B = 0)" if bound is None else "rim curvature not resolved: upper bound from stage 1"
+    flag = "upper" if bound is not None else None
+    physical_method = method if bound is None or physical is not None else NEEDS_PIXEL_SIZE
+    return {"reduced_bending": _quantity(reduced, None, REDUCED_BENDING_UNIT, False, bound=flag, method=method),
+            "bending_modulus": _quantity(physical, None, BENDING_UNIT, False, bound=flag if physical else None,
+                                         method=physical_method)}
 
 
 def _shape(fit, parameters, image, context):
@@ -167,13 +189,14 @@ def _empty(model, stage, message, warnings, units):
     nothing = {"value": None, "stderr": None, "unit": None, "fitted": False}
     return {"kind": "image", "stage": stage, "model": model, "converged": False, "message": message,
             "warnings": list(warnings), "units": units,
-            "young_modulus": dict(nothing, unit=TENSION_UNIT), "bending_modulus": dict(nothing),
+            "young_modulus": dict(nothing, unit=TENSION_UNIT), "reduced_bending": dict(nothing),
+            "bending_modulus": dict(nothing, unit=BENDING_UNIT),
             "surface_tension": dict(nothing, unit=TENSION_UNIT), "rest_radius": None, "height": None,
             "contact_radius": None, "edge_curvature": None, "residual_rms_px": None}
 
 
 def _fit_details(fit):
-    moduli = [name for name in fit.names if name in ("young_modulus", "bending_modulus", "surface_tension")]
+    moduli = [name for name in fit.names if name in ("young_modulus", "reduced_bending", "surface_tension")]
     count = len(moduli)
     shifts = {name: _finite(fit.edge_bias_shift[i] / fit.values[i]) for i, name in enumerate(moduli)}
     return {"parameters": list(fit.names), "parameter_units": list(fit.units),
@@ -196,7 +219,8 @@ def fit_record(fit, context: FitContext, image: int = 0) -> dict:
     Returns
     -------
     dict
-        Keys young_modulus, bending_modulus, surface_tension (each value, stderr,
+        Keys young_modulus, reduced_bending (E_B / (Y_2D R0^2)), bending_modulus
+        (N m; null without a pixel size), surface_tension (each value, stderr,
         unit, fitted), rest_radius, height, contact_radius, edge_curvature,
         residual_rms_px, converged, message, warnings, model, stage, derived,
         fit (parameters, correlation of the moduli, rank, condition number,
@@ -210,8 +234,9 @@ def fit_record(fit, context: FitContext, image: int = 0) -> dict:
     parameters = _Parameters(fit, image)
     moduli, derived = _moduli(fit, parameters, context)
     young = fit.young_modulus
-    groups = {"sigma_over_young": fit.sigmas[image] / young, "gamma_over_young": fit.gamma / young,
-              "bending_over_young_radius2": fit.bending}
+    # in units of T = Y_2D, under the keys that `capsule-solve` uses too
+    reduced = {"sigma": fit.sigmas[image] / young, "gamma": fit.gamma / young, "reduced_bending": fit.reduced_bending}
+    groups = {key: reduced[field] for key, (_, field) in DIMENSIONLESS_GROUPS.items()}
     record = {"kind": "image", "stage": "full", "model": fit.model, "converged": True, "message": fit.message,
               "warnings": warnings, "units": context.length_unit, "sigma": fit.sigmas[image], **moduli,
               **_shape(fit, parameters, image, context), "derived": derived, "dimensionless": groups,
@@ -261,6 +286,14 @@ def _formatted(value, spec, unit=""):
     return "-" if value is None else f"{value:{spec}} {unit}".rstrip()
 
 
+def _moduli_rows(record):
+    """(label, quantity) of Y_2D, E_B and gamma: E_B in N m where known, else in units of Y_2D R0^2."""
+    bending = record.get("bending_modulus") or {}
+    physical = bending.get("value") is not None or record.get("reduced_bending") is None
+    return (("Y_2D", record.get("young_modulus")), ("E_B", bending if physical else record.get("reduced_bending")),
+            ("gamma", record.get("surface_tension")))
+
+
 def format_fit(record) -> str:
     """Readable terminal table of a full-fit (or joint) record: values +- errors with units, and warnings.
 
@@ -287,15 +320,15 @@ def format_fit(record) -> str:
 def _value_lines(record):
     """Lines of the moduli, the derived values, the dimensionless groups and the geometry."""
     lines = []
-    for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
-        lines.append(f"  {label:<24s} {_number(record[key])}")
+    for label, quantity in _moduli_rows(record):
+        lines.append(f"  {label:<24s} {_number(quantity)}")
     for label, key in (("thickness H", "thickness"), ("Y_3D", "young_modulus_3d"),
                        ("FvK number", "foppl_von_karman_number")):
         if record["derived"].get(key) is not None:
             lines.append(f"  {label:<24s} {_number(record['derived'][key])}")
     groups = {key: _formatted(value, ".4g") for key, value in record["dimensionless"].items()}
-    lines.append(f"  {'sigma/Y_2D, gamma/Y_2D':<24s} {groups['sigma_over_young']}, {groups['gamma_over_young']}"
-                 + (f"; E_B/(Y_2D R0^2) {groups['bending_over_young_radius2']}" if record["model"] == "shell" else ""))
+    lines.append(f"  {'sigma/Y_2D, gamma/Y_2D':<24s} {groups['reduced_sigma']}, {groups['reduced_surface_tension']}"
+                 + (f"; E_B/(Y_2D R0^2) {groups['reduced_bending']}" if record["model"] == "shell" else ""))
     lines.append(f"  {'rest radius R0':<24s} {_number(record['rest_radius'])}")
     units = record["units"]
     for label, key, unit in (("height", "height", units), ("contact radius", "contact_radius", units),
@@ -384,8 +417,8 @@ def format_batch_row(result) -> str:
     if record.get("stage") == "contour":
         return f"{name}: R0 {_formatted(record['rest_radius'], '.6g', record['units'])}"
     parts = []
-    for label, key in (("Y_2D", "young_modulus"), ("E_B", "bending_modulus"), ("gamma", "surface_tension")):
-        quantity = record.get(key) or {}
+    for label, quantity in _moduli_rows(record):
+        quantity = quantity or {}
         if quantity.get("value") is not None:
             error = f" +- {quantity['stderr']:.2g}" if quantity.get("stderr") is not None else ""
             relation = " <= " if quantity.get("bound") == "upper" else " "
@@ -410,8 +443,10 @@ def format_estimate(record) -> str:
     """
     units = record["units"]
     lines = [f"closed-form estimates (stage 1), lengths in {units}"]
-    rows = [("Y_2D", "young_modulus"), ("Y_2D (cap theory)", "young_modulus_cap_theory"),
-            ("E_B", "bending_modulus"), ("E_B (paper prefactor)", "bending_modulus_paper"),
+    metric = record.get("bending_modulus") is not None
+    bending_rows = ([("E_B", "bending_modulus"), ("E_B (paper prefactor)", "bending_modulus_paper")] if metric else
+                    [("E_B", "reduced_bending"), ("E_B (paper prefactor)", "reduced_bending_paper")])
+    rows = [("Y_2D", "young_modulus"), ("Y_2D (cap theory)", "young_modulus_cap_theory"), *bending_rows,
             ("gamma", "surface_tension"), ("rim tension", "rim_tension"), ("thickness H", "thickness")]
     for label, key in rows:
         quantity = record[key]

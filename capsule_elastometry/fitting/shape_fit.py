@@ -35,6 +35,7 @@ number above `NEAR_SINGULAR`) adds a warning that says what would fix it.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,7 +70,7 @@ GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
 RESTARTS = 3
 
 #: how the moduli are named in messages
-LABELS = {"young_modulus": "Y_2D", "bending_modulus": "E_B", "surface_tension": "gamma"}
+LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma"}
 
 _MESSAGES = {
     -1: "improper input to least_squares",
@@ -86,7 +87,7 @@ class ShapeFit:
     """Result of the full shape fit (stage 2) of one image or of several jointly.
 
     Parameters are named in ``names`` with units in ``units``: 'young_modulus'
-    (Y_2D, in the unit of sigma), 'bending_modulus' (free shells only,
+    (Y_2D, in the unit of sigma), 'reduced_bending' (free shells only,
     E_B / (Y_2D R0^2)), 'surface_tension' (gamma free only, unit of sigma), then
     per image 'axis_x', 'interface_y', 'rest_radius' (px; suffixed '[i]' in a
     joint fit). On failure ``success`` is False, ``message`` says why, and values
@@ -110,8 +111,9 @@ class ShapeFit:
     iterations, jacobian_evaluations : int
     gamma : float
         The given gamma, or the fitted one.
-    bending : float
-        E_B / (Y_2D R0^2): fitted, given, or 0 for membranes.
+    reduced_bending : float
+        E_B / (Y_2D R0^2): fitted, given, or 0 for membranes. (The fit has no
+        length scale in m; `fitting.report` gives E_B in N m with a pixel size.)
     sigmas : tuple of float
     solutions : tuple
         Per image the solved shape at the fitted moduli (dimensionless: R0 = Y_2D = 1).
@@ -141,7 +143,7 @@ class ShapeFit:
     iterations: int = 0
     jacobian_evaluations: int = 0
     gamma: float = math.nan
-    bending: float = math.nan
+    reduced_bending: float = math.nan
     sigmas: tuple = ()
     solutions: tuple = ()
     residuals: tuple = ()
@@ -169,8 +171,16 @@ class ShapeFit:
         return self.value("young_modulus")
 
     @property
+    def bending(self) -> float:
+        """Deprecated name of `reduced_bending` (E_B / (Y_2D R0^2), not a modulus in N m)."""
+        _warn_renamed("ShapeFit.bending", "ShapeFit.reduced_bending")
+        return self.reduced_bending
+
+    @property
     def bending_modulus(self) -> float:
-        return self.value("bending_modulus")
+        """Deprecated: the fitted E_B / (Y_2D R0^2), now ``value('reduced_bending')``."""
+        _warn_renamed("ShapeFit.bending_modulus", "ShapeFit.value('reduced_bending')")
+        return self.value("reduced_bending")
 
     @property
     def surface_tension(self) -> float:
@@ -183,6 +193,22 @@ class ShapeFit:
 
 
 # -------------------------------------------------------------------------- validation
+
+
+def _warn_renamed(old: str, new: str) -> None:
+    warnings.warn(f"{old} is deprecated and will be removed in the next release; use {new}", DeprecationWarning,
+                  stacklevel=3)
+
+
+def _renamed_keyword(reduced_bending, deprecated: dict):
+    """``reduced_bending``, or the value of its deprecated keyword ``bending`` (with a warning)."""
+    unknown = set(deprecated) - {"bending"}
+    if unknown:
+        raise TypeError(f"unexpected keyword argument {sorted(unknown)[0]!r}")
+    if "bending" not in deprecated:
+        return reduced_bending
+    _warn_renamed("the keyword bending=", "reduced_bending=")
+    return deprecated["bending"]
 
 
 def _positive(value, name):
@@ -231,8 +257,8 @@ def _validate(contours, sigmas, gamma, model, poisson, bending):
         raise ValueError(f"`poisson` must be in (-1, 1), got {poisson!r}")
     if bending is not None:
         if model != "shell":
-            raise ValueError("`bending` applies to shells, not to membranes")
-        bending = _positive(bending, "bending")
+            raise ValueError("`reduced_bending` applies to shells, not to membranes")
+        bending = _positive(bending, "reduced_bending")
     name = "contour_result" if len(contours) == 1 else "contours"
     for contour in contours:
         _validate_contour(contour, name)
@@ -260,7 +286,7 @@ class _Layout:
         return self.moduli + 3 * self.images
 
     def names(self):
-        names = ["young_modulus"] + ["bending_modulus"] * self.free_bending + ["surface_tension"] * self.free_gamma
+        names = ["young_modulus"] + ["reduced_bending"] * self.free_bending + ["surface_tension"] * self.free_gamma
         suffixes = [""] if self.images == 1 else [f"[{i}]" for i in range(self.images)]
         for suffix in suffixes:
             names += [f"axis_x{suffix}", f"interface_y{suffix}", f"rest_radius{suffix}"]
@@ -412,7 +438,7 @@ def _stage_one(contour, sigma, gamma, poisson):
 
     estimate = estimate_moduli(contour, sigma, gamma=gamma, poisson=poisson)
     young = estimate.young_modulus.value if estimate.success and estimate.young_modulus else math.nan
-    bending = estimate.bending_modulus.value if estimate.success and estimate.bending_modulus else math.nan
+    bending = estimate.reduced_bending.value if estimate.success and estimate.reduced_bending else math.nan
     return young, bending
 
 
@@ -441,7 +467,7 @@ def _starting_moduli(contours, sigmas, gamma, model, start, poisson):
 
 
 def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              bending=None) -> ShapeFit:
+              reduced_bending=None, **deprecated) -> ShapeFit:
     """Fit the solver's outline to one extracted contour (stage 2).
 
     Parameters
@@ -454,15 +480,15 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
     gamma : float, optional
         Capsule-liquid surface tension, >= 0, same unit as ``sigma``; None: fitted.
     model : {'shell', 'membrane'}
-    start : tuple (young_modulus, bending_modulus[, gamma]), optional
+    start : tuple (young_modulus, reduced_bending[, gamma]), optional
         Starting Y_2D (unit of sigma), E_B / (Y_2D R0^2) (ignored for membranes) and
         gamma; by default the stage-1 estimates (`estimate_moduli`).
     poisson : float
         2D Poisson ratio, fixed.
     settings : SolverSettings, optional
-    bending : float, optional
+    reduced_bending : float, optional
         Fixed E_B / (Y_2D R0^2) of a shell (for example from a known thickness);
-        None: fitted.
+        None: fitted. (``bending=`` is its deprecated name.)
 
     Returns
     -------
@@ -476,11 +502,11 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
         On a bad argument, naming it.
     """
     return fit_joint([contour_result], [sigma], gamma=gamma, model=model, start=start, poisson=poisson,
-                     settings=settings, bending=bending)
+                     settings=settings, reduced_bending=_renamed_keyword(reduced_bending, deprecated))
 
 
 def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              bending=None) -> ShapeFit:
+              reduced_bending=None, **deprecated) -> ShapeFit:
     """Fit several images of one capsule at different interface tensions with shared moduli.
 
     Y_2D, E_B / (Y_2D R0^2) and gamma are shared; each image keeps its own axis,
@@ -492,7 +518,7 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     contours : sequence of ContourResult
     sigmas : sequence of float
         The interface tension of each image, > 0, one unit for all.
-    gamma, model, start, poisson, settings, bending
+    gamma, model, start, poisson, settings, reduced_bending
         As in `fit_shape`.
 
     Returns
@@ -505,6 +531,7 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
         On a bad argument, naming it.
     """
     contours = list(contours)
+    bending = _renamed_keyword(reduced_bending, deprecated)
     sigmas, gamma, poisson, bending = _validate(contours, list(sigmas), gamma, model, poisson, bending)
     layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
                      free_gamma=gamma is None, images=len(contours))
@@ -635,7 +662,7 @@ def _package(fit, problem, layout, common):
                 + _bias_warnings(values, stderr, bias, layout))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
-                    residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, bending=bending,
+                    residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
                     edge_bias_shift=bias, warnings=warnings, **counters, **common)
 
