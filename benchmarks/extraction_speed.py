@@ -16,7 +16,8 @@ from capsule_elastometry.shape.solver import solve_shape
 
 
 def main(repeats=5):
-    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3))
+    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
     geometry = ImageGeometry(rest_radius=150.0, width=1200, height=834)
     image = render_shape(solution, geometry, Appearance(kind="rim", specks=10, illumination=0.2)).image
     extract_contour(image)

@@ -22,7 +22,8 @@ TRUTH = {"young_modulus": 1.0, "surface_tension": 0.1, "reduced_bending": 1e-3}
 
 
 def main(count=30):
-    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3))
+    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
     geometry = ImageGeometry(rest_radius=150.0, width=560, height=340)
     scores = []
     for seed in range(100, 100 + count):

@@ -29,7 +29,8 @@ SIGMA, GAMMA = 0.05, 0.01  # N/m; Y_2D = 0.1 N/m, so sigma/Y = 0.5 and gamma/Y =
 
 
 def _frames(folder, count):
-    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3))
+    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
     geometry = ImageGeometry(rest_radius=150.0, width=640, height=400)
     paths = []
     for seed in range(count):

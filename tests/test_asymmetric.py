@@ -25,7 +25,8 @@ def observables(sol):
     return np.array(values + [sol.edge_curvature if sol.edge_curvature is not None else sol.contact_angle])
 
 
-@pytest.mark.parametrize("kwargs", [dict(SHELL, surface_tension=0.1), dict(MEMBRANE, surface_tension=0.1), dict(model="liquid", surface_tension=1.0)],
+@pytest.mark.parametrize("kwargs", [dict(SHELL, surface_tension=0.1), dict(MEMBRANE, surface_tension=0.1),
+                                    dict(model="liquid", surface_tension=1.0)],
                          ids=["shell", "membrane", "liquid"])
 def test_symmetric_limit_of_the_asymmetric_path(kwargs):
     # gamma_A = gamma_B through the two-branch code: both branches, the energy

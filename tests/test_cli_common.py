@@ -53,7 +53,8 @@ def test_shared_options_are_the_same_in_every_command(option):
 
 
 def test_not_converged_is_one_line():
-    assert not_converged("sigma = 3", "stalled\n  after 12 steps") == "did not converge: sigma = 3: stalled after 12 steps"
+    assert not_converged("sigma = 3",
+                         "stalled\n  after 12 steps") == "did not converge: sigma = 3: stalled after 12 steps"
 
 
 def test_recorded_command_line_comes_from_the_click_context(tmp_path, monkeypatch):

@@ -25,7 +25,8 @@ def run(*args):
 
 @pytest.fixture(scope="module")
 def capsule_png(tmp_path_factory):
-    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3))
+    solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
     rendered = render_shape(solution, ImageGeometry(rest_radius=100.0, width=400, height=240), Appearance())
     path = tmp_path_factory.mktemp("images") / "capsule.png"
     write_image(path, rendered.image)

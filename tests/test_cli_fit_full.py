@@ -182,8 +182,8 @@ def test_gamma_free_is_fitted(tmp_path):
 def run_subprocess(*args, timeout=180):
     """The CLI in a fresh process: `--jobs 2` forks workers, which must not inherit this process's
     running OpenCV thread pool (see test_jobs_after_opencv_in_parent_does_not_hang)."""
-    completed = subprocess.run([sys.executable, "-m", "capsule_elastometry.cli.fit", *[str(a) for a in args]], capture_output=True,
-                               text=True, timeout=timeout, cwd=TESTS)
+    completed = subprocess.run([sys.executable, "-m", "capsule_elastometry.cli.fit", *[str(a) for a in args]],
+                               capture_output=True, text=True, timeout=timeout, cwd=TESTS)
     return completed.returncode, completed.stdout + completed.stderr
 
 
@@ -334,8 +334,8 @@ def joint_images(tmp_path_factory):
     folder = tmp_path_factory.mktemp("joint")
     paths = []
     for index, sigma in enumerate(JOINT_SIGMAS):
-        solution = solve_shape(ShapeParameters(model="shell", sigma=sigma, surface_tension=JOINT_GAMMA, young_modulus=1.0,
-                                               bending_modulus=1e-3))
+        solution = solve_shape(ShapeParameters(model="shell", sigma=sigma, surface_tension=JOINT_GAMMA,
+                                               young_modulus=1.0, bending_modulus=1e-3))
         rendered = render_shape(solution, ImageGeometry(rest_radius=150.0, width=560, height=340),
                                 Appearance(blur=1.5, noise=0.02, seed=11 + index))
         path = folder / f"sigma{index}.png"

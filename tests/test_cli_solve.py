@@ -23,7 +23,8 @@ from capsule_elastometry.cli.solve import main
 
 CASES = {
     "liquid": (["--sigma", "0.5", "--gamma", "1"], dict(sigma=0.5, surface_tension=1.0)),
-    "membrane": (["--sigma", "0.5", "--gamma", "0.1", "--young", "1"], dict(sigma=0.5, surface_tension=0.1, young_modulus=1.0)),
+    "membrane": (["--sigma", "0.5", "--gamma", "0.1", "--young", "1"], dict(sigma=0.5, surface_tension=0.1,
+                                                                            young_modulus=1.0)),
     "shell": (["--sigma", "0.5", "--gamma", "0.1", "--young", "1", "--bending", "1e-2"],
               dict(sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-2)),
 }

@@ -20,7 +20,8 @@ GRID = [(gamma, bending) for gamma in (0.0, 0.01, 0.1, 1.0) for bending in (0.0,
 
 def sweep(gamma, bending):
     model = "membrane" if bending == 0 else "shell"
-    return solve_sweep(ShapeParameters(model=model, sigma=0.0, surface_tension=gamma, young_modulus=1.0, bending_modulus=bending), SIGMAS)
+    return solve_sweep(ShapeParameters(model=model, sigma=0.0, surface_tension=gamma, young_modulus=1.0,
+                                       bending_modulus=bending), SIGMAS)
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,8 @@ def table():
 def extracted():
     out = {}
     for seed, (model, bending, gamma) in enumerate(CASES):
-        solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, surface_tension=gamma, young_modulus=1.0, bending_modulus=bending))
+        solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, surface_tension=gamma, young_modulus=1.0,
+                                               bending_modulus=bending))
         rendered = render_shape(solution, ImageGeometry(rest_radius=150.0, width=560, height=340),
                                 Appearance(blur=1.5, noise=0.02, seed=seed + 1))
         result = extract_contour(rendered.image)
@@ -113,5 +114,6 @@ def test_bad_inputs_name_the_argument(extracted, table):
 def test_table_matches_solver_off_grid(table):
     # between nodes in gamma, sigma and E_B: the interpolation error is far below the 5% budget
     for model, bending, gamma, sigma in (("membrane", 0.0, 0.2, 0.7), ("shell", 3e-3, 0.5, 0.33)):
-        solution = solve_shape(ShapeParameters(model=model, sigma=sigma, surface_tension=gamma, young_modulus=1.0, bending_modulus=bending))
+        solution = solve_shape(ShapeParameters(model=model, sigma=sigma, surface_tension=gamma, young_modulus=1.0,
+                                               bending_modulus=bending))
         assert table.reduced_height(sigma, gamma, bending) == pytest.approx(solution.height, rel=1e-2)

@@ -22,7 +22,8 @@ GEOMETRY = ImageGeometry(rest_radius=150.0, width=560, height=340)
 
 
 def _solution(sigma):
-    return solve_shape(ShapeParameters(model="shell", sigma=sigma, surface_tension=GAMMA, young_modulus=1.0, bending_modulus=BENDING))
+    return solve_shape(ShapeParameters(model="shell", sigma=sigma, surface_tension=GAMMA, young_modulus=1.0,
+                                       bending_modulus=BENDING))
 
 
 def _extract(sigma, seed):
@@ -118,8 +119,8 @@ def test_standard_errors_near_the_precision_floor():
     # gamma is given in the unit of sigma: d/dlog(sigma/Y) scales sigma/Y and gamma/Y together
     columns = []
     for load, bending in ((math.exp(step), BENDING), (1.0, BENDING * math.exp(step))):
-        moved = solve_shape(ShapeParameters(model="shell", sigma=0.5 * load, surface_tension=GAMMA * load, young_modulus=1.0,
-                                            bending_modulus=bending), start=base)
+        moved = solve_shape(ShapeParameters(model="shell", sigma=0.5 * load, surface_tension=GAMMA * load,
+                                            young_modulus=1.0, bending_modulus=bending), start=base)
         shift, (r, z, nr, nz) = _normal_displacements(base, moved, 150.0)
         columns.append(shift / step)
     # nuisance, px per px: axis shift (normal component nr), interface shift (nz), scale ((r, z) . n)

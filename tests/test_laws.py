@@ -48,7 +48,7 @@ def test_inversion_and_isotropic_tension(name):
 
 
 def test_hooke_small_strain_modulus_is_young():
-    # equibiaxial stretch lambda of a Hookean sheet: tau = (lambda - 1) / ((1 - nu) lambda) -> Y_2D (lambda - 1) / (1 - nu)
+    # equibiaxial stretch of a Hookean sheet: tau = (lambda - 1) / ((1 - nu) lambda) -> Y_2D (lambda - 1) / (1 - nu)
     strain = 1e-6
     tau = _python(HOOKE.isotropic_tension)(1 + strain, 0.0, 0.3)
     assert tau == pytest.approx(strain / 0.7, rel=1e-5)

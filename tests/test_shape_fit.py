@@ -18,7 +18,8 @@ GEOMETRY = ImageGeometry(rest_radius=150.0, width=560, height=340)
 
 
 def _extract(model, bending, seed):
-    solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0, bending_modulus=bending))
+    solution = solve_shape(ShapeParameters(model=model, sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
+                                           bending_modulus=bending))
     rendered = render_shape(solution, GEOMETRY, Appearance(blur=1.5, noise=0.02, seed=seed))
     result = extract_contour(rendered.image)
     assert result.success, result.message

@@ -40,7 +40,8 @@ def observables(sol):
     return np.array(values + ([sol.edge_curvature] if sol.edge_curvature is not None else [sol.contact_angle]))
 
 
-@pytest.mark.parametrize("kwargs", [MEMBRANE, dict(SHELL, bending_modulus=1e-2), dict(model="liquid", surface_tension=1.0)],
+@pytest.mark.parametrize("kwargs", [MEMBRANE, dict(SHELL, bending_modulus=1e-2),
+                                    dict(model="liquid", surface_tension=1.0)],
                          ids=["membrane", "shell", "liquid"])
 def test_compiled_and_scipy_integrators_agree(kwargs):
     # Dormand-Prince 5(4) (numba) and scipy's DOP853 on the plain-Python right-hand

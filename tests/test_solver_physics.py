@@ -141,7 +141,8 @@ def test_bending_energy_obeys_envelope_theorem():
     # dG/dE_B = (bending energy) / E_B at fixed shape (envelope theorem).
     kwargs = dict(model="shell", young_modulus=1.0, surface_tension=0.1)
     mid = solve(0.5, TIGHT, bending_modulus=1e-3, **kwargs)
-    lower, upper = (solve(0.5, TIGHT, bending_modulus=1e-3 * (1 + d), **kwargs).adsorption_energy for d in (-1e-4, 1e-4))
+    lower, upper = (solve(0.5, TIGHT, bending_modulus=1e-3 * (1 + d), **kwargs).adsorption_energy for d in (-1e-4,
+                                                                                                            1e-4))
     assert (upper - lower) / 2e-7 == pytest.approx(mid.energy.bending / 1e-3, rel=1e-6)
 
 

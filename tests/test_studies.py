@@ -104,7 +104,8 @@ def test_both_rows_of_the_shape_evolution_are_complete(serial_outputs):
     config = result.config
     for model in shape_evolution.MODELS:
         row = result.asymmetric[model]
-        assert [s.parameters.surface_tension / s.parameters.surface_tension_b for s in row] == pytest.approx(list(config.gamma_ratios))
+        ratios = [s.parameters.surface_tension / s.parameters.surface_tension_b for s in row]
+        assert ratios == pytest.approx(list(config.gamma_ratios))
         assert all(s.success for s in row)
         # gamma_A = gamma_B is the symmetric capsule; gamma_A > gamma_B pushes it into liquid B
         assert row[0].contact_arclength == pytest.approx(np.pi / 2, abs=1e-8)

@@ -16,7 +16,6 @@ import math
 import os
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
 
 __all__ = ["FitTask", "TaskResult", "run_task", "task_key", "CONTOUR_SUFFIXES"]
 

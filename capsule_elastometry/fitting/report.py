@@ -135,7 +135,8 @@ def _moduli(fit, parameters, context):
     reduced = (fit.reduced_bending, fit.error("reduced_bending") if free else None)
     bending = (parameters.derived(lambda get: get("reduced_bending") * get("young_modulus") * radius(get) ** 2)
                if metric else (None, None))
-    record["reduced_bending"] = _quantity(*reduced, REDUCED_BENDING_UNIT, free, **_bending_extra(reduced, free, context))
+    extra = _bending_extra(reduced, free, context)
+    record["reduced_bending"] = _quantity(*reduced, REDUCED_BENDING_UNIT, free, **extra)
     record["bending_modulus"] = _quantity(*bending, BENDING_UNIT, free, **(
         _bending_extra(bending, free, context) if metric else {"method": NEEDS_PIXEL_SIZE}))
     factor = 12.0 * (1.0 - context.poisson**2)

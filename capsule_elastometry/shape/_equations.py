@@ -19,8 +19,8 @@ import numpy as np
 from numba import njit
 
 from ._state import (
-    AREA, BENDING, EB, GAMMA, K_PHI, K_S, KAPPA_PHI, KAPPA_S, LAMBDA_PHI, LAMBDA_S, M_PHI, MOMENT, N_CLOSURE,
-    N_STATE, NU, P0, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI, VOLUME, Z,
+    AREA, BENDING, EB, GAMMA, MOMENT, N_CLOSURE,
+    N_STATE, NU, P0, PSI, R, SHEAR, STRETCHING, TAU, VOLUME, Z,
 )
 from .laws import HOOKE, bending_energy_density, hoop_moment, meridional_bending_strain
 from .models import MODELS

@@ -642,7 +642,8 @@ def bending_from_curvature(kappa, young, sigma, *, prefactor=MEASURED_CURVATURE_
     return _prefactor(prefactor) * young ** (-1.0 / 3.0) * sigma ** (4.0 / 3.0) / kappa**2
 
 
-def moduli_from_curvature_and_thickness(kappa, thickness, sigma, poisson=0.5, *, prefactor=MEASURED_CURVATURE_PREFACTOR):
+def moduli_from_curvature_and_thickness(kappa, thickness, sigma, poisson=0.5, *,
+                                        prefactor=MEASURED_CURVATURE_PREFACTOR):
     """Bending and Young's moduli from the rim curvature and a known shell thickness (eqn:EBkappa).
 
     Eliminating Y_2D = 12 (1 - nu^2) E_B / H^2 (eqn:eb) from eqn:EBkappa1 gives

@@ -91,7 +91,8 @@ def sweep_tasks(config: AdsorptionEnergyConfig) -> list[SweepTask]:
 
 
 def _base(model, bending, config) -> ShapeParameters:
-    return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0, bending_modulus=float(bending), poisson=config.poisson)
+    return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0,
+                           bending_modulus=float(bending), poisson=config.poisson)
 
 
 def total_points(config: AdsorptionEnergyConfig) -> int:

@@ -81,8 +81,8 @@ def measure_curvature_prefactor(sigmas=DEFAULT_SIGMAS, bendings=DEFAULT_BENDINGS
     curvatures = np.empty((bendings.size, sigmas.size))
     total = curvatures.size
     for i, bending in enumerate(bendings):
-        base = ShapeParameters(model="shell", sigma=0.0, surface_tension=0.0, young_modulus=1.0, bending_modulus=float(bending),
-                               poisson=poisson)
+        base = ShapeParameters(model="shell", sigma=0.0, surface_tension=0.0, young_modulus=1.0,
+                               bending_modulus=float(bending), poisson=poisson)
         for j, solution in enumerate(solve_sweep(base, sigmas, settings)):
             if not solution.success:
                 raise RuntimeError(f"prefactor grid point E_B = {bending:g}, sigma = {sigmas[j]:g} "

@@ -141,8 +141,8 @@ def sweep_tasks(config: ContactAngleHeightConfig) -> list[SweepTask]:
             gamma = 1.0
         else:
             bending = config.bending if series.model == "shell" else 0.0
-            base = ShapeParameters(series.model, 0.0, surface_tension=series.gamma, young_modulus=1.0, bending_modulus=bending,
-                                   poisson=config.poisson)
+            base = ShapeParameters(series.model, 0.0, surface_tension=series.gamma, young_modulus=1.0,
+                                   bending_modulus=bending, poisson=config.poisson)
             gamma = series.gamma
         tasks.append(SweepTask(series_label(series), base, tuple(r * gamma for r in series.ratios), config.settings))
     return tasks

@@ -81,8 +81,8 @@ class EdgeCurvatureResult:
 def sweep_tasks(config: EdgeCurvatureConfig) -> list[SweepTask]:
     """One sweep in sigma per E_B, as in `calibration.measure_curvature_prefactor`."""
     return [SweepTask(f"shell, gamma = 0, E_B = {bending:g}",
-                      ShapeParameters("shell", 0.0, surface_tension=0.0, young_modulus=1.0, bending_modulus=float(bending),
-                                      poisson=config.poisson),
+                      ShapeParameters("shell", 0.0, surface_tension=0.0, young_modulus=1.0,
+                                      bending_modulus=float(bending), poisson=config.poisson),
                       tuple(float(s) for s in config.sigmas), config.settings) for bending in config.bendings]
 
 

@@ -181,7 +181,8 @@ def _asymmetric_row(config, executor, progress):
 
 def _base(model: str, config: ShapeEvolutionConfig) -> ShapeParameters:
     bending = config.bending if model == "shell" else 0.0
-    return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0, bending_modulus=bending, poisson=config.poisson)
+    return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0, bending_modulus=bending,
+                           poisson=config.poisson)
 
 
 # ----------------------------------------------------------------------------- output

@@ -78,7 +78,8 @@ def sweep_tasks(config: StretchProfilesConfig) -> list[SweepTask]:
     """One sweep in sigma per (model, gamma)."""
     return [SweepTask(f"{model}, gamma/Y = {gamma:g}",
                       ShapeParameters(model, 0.0, surface_tension=float(gamma), young_modulus=1.0,
-                                      bending_modulus=config.bending if model == "shell" else 0.0, poisson=config.poisson),
+                                      bending_modulus=config.bending if model == "shell" else 0.0,
+                                      poisson=config.poisson),
                       tuple(float(s) for s in config.sigmas), config.settings)
             for model in MODELS for gamma in config.gammas]
 
@@ -103,7 +104,8 @@ def compute(config: StretchProfilesConfig | None = None, *, reduced: bool = Fals
 def _profile(solution) -> StretchProfile:
     parameters, contour = solution.parameters, solution.contour
     arrays = [np.empty(0)] * 3 if contour is None else [getattr(contour, name) for name in CONTOUR_FIELDS]
-    return StretchProfile(parameters.model, parameters.surface_tension, parameters.sigma, bool(solution.success), *arrays)
+    return StretchProfile(parameters.model, parameters.surface_tension, parameters.sigma, bool(solution.success),
+                          *arrays)
 
 
 # ----------------------------------------------------------------------------- output
