@@ -17,6 +17,8 @@ import sys
 
 import click
 
+from capsule_elastometry.shape.laws import LAWS
+
 from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, command, command_line, hdf5_option, json_option,
                      not_converged, plot_option, quiet_option, write_output)
 
@@ -80,6 +82,11 @@ class SigmaValues(click.ParamType):
 @click.option("--young", type=float, default=0.0, help="2D Young's modulus Y_2D, N/m (membrane, shell).")
 @click.option("--bending", type=float, default=0.0, help="Bending modulus E_B, N m (shell).")
 @click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio, in (-1, 1).")
+@click.option("--law", type=click.Choice(list(LAWS)), default="hooke", show_default=True,
+              help="Stretching law (membrane, shell); --young is its small-strain modulus. neo-hookean and "
+                   "mooney-rivlin need --poisson 0.5, skalak 0 < nu < 1.")
+@click.option("--mooney-rivlin-psi", type=float, default=1.0, show_default=True,
+              help="Mooney-Rivlin fraction psi of the neo-Hookean term, in [0, 1] (1: neo-Hookean).")
 @click.option("--radius", type=float, default=1.0, show_default=True, help="Rest radius R0, m.")
 @json_option()
 @hdf5_option("the contours and scalars")
@@ -103,7 +110,8 @@ class SigmaValues(click.ParamType):
 @click.option("--render-seed", type=int, default=0, show_default=True, help="Seed of noise and specks.")
 @quiet_option()
 @click.pass_context
-def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, radius, json_path, hdf5_path, plot_path, render_path,
+def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, law, mooney_rivlin_psi, radius, json_path,
+         hdf5_path, plot_path, render_path,
          render_radius, render_size, render_appearance, render_rim_width, render_blur, render_noise, render_tilt,
          render_line_width, render_illumination, render_specks, render_bit_depth, render_seed, quiet):
     """Solve the shape of a capsule adsorbed at a liquid-liquid interface.
@@ -127,7 +135,8 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, ra
     lower = gamma if gamma is not None else (gamma_a if gamma_a is not None else 0.0)
     try:
         points = [ShapeParameters(model, value, surface_tension=lower, young_modulus=young, bending_modulus=bending,
-                                  poisson=poisson, radius=radius, surface_tension_b=gamma_b) for value in sigmas]
+                                  poisson=poisson, radius=radius, surface_tension_b=gamma_b, law=law,
+                                  mooney_rivlin_psi=mooney_rivlin_psi) for value in sigmas]
     except ValueError as error:
         raise InputError(_option_names(str(error))) from None
     if not points:

@@ -60,7 +60,7 @@ def test_json_has_the_documented_keys_and_the_library_values(model, tmp_path):
         if key not in ("model", "converged", "message", "warnings", "units", "software_version"):
             assert key in record["units"], key
             if isinstance(value, dict):
-                assert set(value) - {"tension_scale", "model"} <= set(record["units"][key]), key
+                assert set(value) - {"tension_scale", "model", "law"} <= set(record["units"][key]), key  # names
 
     # The CLI calls the same deterministic solver: the JSON round trip of a float is
     # exact, so the values must be equal, not merely close.

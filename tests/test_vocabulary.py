@@ -44,7 +44,7 @@ def test_new_names_raise_no_warning_and_unknown_keywords_fail():
 def test_parameter_record_uses_the_physical_names():
     record = ShapeParameters(**NEW).as_dict()
     assert set(record) == {"model", "sigma", "surface_tension", "young_modulus", "bending_modulus", "poisson",
-                           "radius", "surface_tension_b"}
+                           "radius", "surface_tension_b", "law", "mooney_rivlin_psi", "volume_ratio"}
 
 
 def test_dimensionless_group_keys_are_named_for_what_they_are():

@@ -124,7 +124,8 @@ class AsymmetricShooting:
         """Batch version: xs of shape (B, n), ends a pair of (B, n_segments, N_STATE) arrays."""
         mismatches = [branch.mismatches(self.local(xs, b), ends[b]) for b, branch in enumerate(self.branches)]
         lower, upper = ends[0][:, -1], ends[1][:, -1]
-        volume = ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1) - TOTAL_VOLUME
+        volume = (ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1)
+                  - TOTAL_VOLUME * self.params.volume_ratio)
         radial = (-upper[:, SHEAR] * np.sin(upper[:, PSI]) + upper[:, TAU] * np.cos(upper[:, PSI])
                   - lower[:, SHEAR] * np.sin(lower[:, PSI]) + lower[:, TAU] * np.cos(lower[:, PSI])
                   - self.params.sigma) / self.tension_ref

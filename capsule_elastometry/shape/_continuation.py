@@ -52,10 +52,11 @@ def start_parameters(target: DimensionlessParameters) -> DimensionlessParameters
     """The sphere problem that the continuation starts from.
 
     The unit sphere with lambda = 1, tau = gamma, p0 = 2 gamma solves every model
-    at sigma = 0 for any E_B, so only a model with a positive ``start_gamma``
-    (the membrane, whose tensions are singular at gamma = 0) starts elsewhere.
+    and law at sigma = 0 and the rest volume for any E_B, so only a model with a
+    positive ``start_gamma`` (the membrane, whose tensions are singular at
+    gamma = 0) starts elsewhere.
     """
-    return target.replace(sigma=0.0, gamma=max(target.gamma, MODELS[target.model].start_gamma))
+    return target.replace(sigma=0.0, gamma=max(target.gamma, MODELS[target.model].start_gamma), volume_ratio=1.0)
 
 
 def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float) -> DimensionlessParameters:
@@ -69,6 +70,7 @@ def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float
         gamma=a.gamma + t * (b.gamma - a.gamma),
         reduced_bending=bending,
         poisson=a.poisson + t * (b.poisson - a.poisson),
+        volume_ratio=a.volume_ratio + t * (b.volume_ratio - a.volume_ratio),
     )
 
 
@@ -77,7 +79,7 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
     """Solve ``target``, continuing from ``start`` or else from the sphere.
 
     From the sphere the path runs first in sigma (at the starting gamma), then
-    in gamma to the target value.
+    in gamma and the volume to the target values.
     """
     inverse_jacobian, predecessors = None, ()
     if start is None:

@@ -10,7 +10,7 @@ The state vector has N_STATE entries for every model (unused ones stay 0):
 r, z, psi, tau_s, m_s, q, and the running integrals of the enclosed volume,
 the stretching energy, the bending energy and the deformed area.
 
-``par`` is the float array (p0, gamma, E_B, nu).
+``par`` is the float array (p0, gamma, E_B, nu, law code, Mooney-Rivlin psi).
 """
 
 import math
@@ -19,18 +19,14 @@ import numpy as np
 from numba import njit
 
 from ._state import (
-    AREA, BENDING, EB, GAMMA, MOMENT, N_CLOSURE,
-    N_STATE, NU, P0, PSI, R, SHEAR, STRETCHING, TAU, VOLUME, Z,
+    AREA, BENDING, EB, GAMMA, LAW, MOMENT, N_CLOSURE, N_STATE, NU, P0, PSI, PSI_MR, R, SHEAR, STRETCHING, TAU, VOLUME,
+    Z,
 )
-from .laws import HOOKE, bending_energy_density, hoop_moment, meridional_bending_strain
+from ._constitutive import (
+    bending_energy_density, energy_density, hoop_moment, hoop_tension, isotropic_tension, meridional_bending_strain,
+    meridional_stretch,
+)
 from .models import MODELS
-
-#: the stretching law compiled into the kernels: numba resolves these module globals when it compiles
-STRETCHING_LAW = HOOKE
-meridional_stretch = STRETCHING_LAW.meridional_stretch
-hoop_tension = STRETCHING_LAW.hoop_tension
-isotropic_tension = STRETCHING_LAW.isotropic_tension
-stretching_energy_density = STRETCHING_LAW.energy_density
 
 #: model codes, the only thing the compiled kernels know of `models` (numba freezes them as constants)
 LIQUID, MEMBRANE, SHELL = (MODELS[name].code for name in ("liquid", "membrane", "shell"))
@@ -56,10 +52,11 @@ def closure(model, s0, y, par):
     if model == LIQUID:
         return 1.0, 1.0, gamma, p0 / gamma - kappa_phi, kappa_phi, 0.0, 0.0, 0.0
     lambda_phi = r / math.sin(s0)
-    lambda_s = meridional_stretch(tau, lambda_phi, gamma, poisson)
+    law, psi_mr = par[LAW], par[PSI_MR]
+    lambda_s = meridional_stretch(law, tau, lambda_phi, gamma, poisson, psi_mr)
     if not lambda_s > 0.0:
         return nan, nan, nan, nan, nan, nan, nan, nan
-    tau_phi = hoop_tension(lambda_s, lambda_phi, gamma, poisson)
+    tau_phi = hoop_tension(law, lambda_s, lambda_phi, gamma, poisson, psi_mr)
     if model == MEMBRANE:
         if not tau > 0.0:
             return nan, nan, nan, nan, nan, nan, nan, nan
@@ -93,7 +90,7 @@ def rhs(model, s0, y, par, dyds):
         return
     rest_area = 2.0 * math.pi * math.sin(s0)
     dyds[TAU] = lambda_s * ((tau_phi - tau) / r * cos_psi + kappa_s * q)
-    dyds[STRETCHING] = stretching_energy_density(lambda_s, lambda_phi, par[NU]) * rest_area
+    dyds[STRETCHING] = energy_density(par[LAW], lambda_s, lambda_phi, par[NU], par[PSI_MR]) * rest_area
     if model == SHELL:
         dyds[MOMENT] = lambda_s * ((m_phi - m_s) / r * cos_psi - q)
         dyds[SHEAR] = lambda_s * (-kappa_s * tau - kappa_phi * tau_phi - q / r * cos_psi + par[P0])
@@ -134,14 +131,14 @@ def apex_state(model, stretch0, curvature0, par, eps):
         y[VOLUME] = 0.25 * math.pi * kappa0 * eps**4
         y[AREA] = area0
         return y
-    tau0 = isotropic_tension(stretch0, gamma, poisson)
+    tau0 = isotropic_tension(par[LAW], stretch0, gamma, poisson, par[PSI_MR])
     kappa0 = curvature0 if model == SHELL else p0 / (2.0 * tau0)
     y[R] = stretch0 * math.sin(eps)
     y[PSI] = stretch0 * kappa0 * eps
     y[Z] = 0.5 * stretch0 * stretch0 * kappa0 * eps * eps
     y[TAU] = tau0
     y[VOLUME] = 0.25 * math.pi * stretch0**4 * kappa0 * eps**4
-    y[STRETCHING] = stretching_energy_density(stretch0, stretch0, poisson) * area0
+    y[STRETCHING] = energy_density(par[LAW], stretch0, stretch0, poisson, par[PSI_MR]) * area0
     y[AREA] = stretch0 * stretch0 * area0
     if model == SHELL:
         strain0 = stretch0 * kappa0 - 1.0

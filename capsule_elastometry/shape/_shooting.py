@@ -113,6 +113,7 @@ class SymmetricShooting:
         node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.spec.coupled]
         end_scales = [self.tension_ref if tension else 1.0 for tension in self.spec.tension_like_ends] + [1.0]
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
+        self.law_constants = params.law_constants()
         self.columns_moving = self._moving_columns()
         self.typical = self._typical_magnitudes()
 
@@ -122,9 +123,9 @@ class SymmetricShooting:
         return self.spec.pressure_index
 
     def par(self, x: np.ndarray) -> np.ndarray:
-        """Right-hand-side parameter array (p0, gamma, E_B, nu)."""
+        """Right-hand-side parameter array (p0, gamma, E_B, nu, law code, psi)."""
         p = self.params
-        return np.array([x[self.pressure_index()], p.gamma, p.reduced_bending, p.poisson])
+        return np.array([x[self.pressure_index()], p.gamma, p.reduced_bending, p.poisson, *self.law_constants])
 
     def bounds(self, x: np.ndarray) -> np.ndarray:
         """Rest arc-length interval of every segment, shape (n_segments, 2).
@@ -214,7 +215,7 @@ class SymmetricShooting:
     def residuals(self, xs, ends) -> np.ndarray:
         """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
         last = ends[:, -1]
-        volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME
+        volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME * self.params.volume_ratio
         conditions = self.spec.end_conditions(last, self.params) + [volume]
         n_mismatch = len(self.coupled) * (self.n_segments - 1)
         return np.concatenate([self.mismatches(xs, ends),

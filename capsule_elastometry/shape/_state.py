@@ -11,8 +11,9 @@ N_STATE = 10
 #: entries that are running integrals, summed over shooting segments
 INTEGRALS = (Z, VOLUME, STRETCHING, BENDING, AREA)
 
-#: entries of the right-hand-side parameter array ``par``
-P0, GAMMA, EB, NU = range(4)
+#: entries of the right-hand-side parameter array ``par``: p0, gamma, E_B, nu, then the
+#: stretching law's code and its Mooney-Rivlin fraction psi (see `_constitutive`)
+P0, GAMMA, EB, NU, LAW, PSI_MR = range(6)
 
 #: closure quantities returned by `_equations.closure`
 N_CLOSURE = 8

@@ -1,4 +1,4 @@
-"""Constitutive laws of the shell: the stretching law as an object, and the bending law.
+"""Constitutive laws of the shell: the stretching laws as objects, and the bending law.
 
 Dimensionless: lengths in units of R0, tensions in units of Y_2D, bending moments
 in units of Y_2D R0, so the rest curvatures are 1. Tensions are Cauchy tensions
@@ -9,78 +9,27 @@ A stretching law is a `StretchingLaw`: its energy density per rest area w, the
 two tensions tau_s = gamma + (1/lambda_phi) dw/dlambda_s and
 tau_phi = gamma + (1/lambda_s) dw/dlambda_phi, their isotropic value, and the
 inversion for lambda_s at given tau_s and lambda_phi, which the shape equations
-need. `HOOKE` (paper eq. constitutive-laws) is the law of the paper and of
-every model today: strains are linearised, e = lambda - 1,
+need. Every law takes the small-strain Y_2D (and nu where it has one), so all
+agree to first order in the strain:
 
-    w = (e_s^2 + 2 nu e_s e_phi + e_phi^2) / (2 (1 - nu^2)),
+- ``hooke`` (paper eq. constitutive-laws): w = [e_s^2 + 2 nu e_s e_phi + e_phi^2] / (2 (1 - nu^2)),
+  e = lambda - 1; any nu in (-1, 1);
+- ``neo-hookean``: w = (G/2) (ls^2 + lp^2 + ls^-2 lp^-2 - 3), G = Y_2D / 3, nu = 1/2 only;
+- ``mooney-rivlin``: w = (G/2) [psi (ls^2 + lp^2 + ls^-2 lp^-2 - 3) + (1 - psi) (ls^-2 + lp^-2 + ls^2 lp^2 - 3)],
+  G = Y_2D / 3, 0 <= psi <= 1 (psi = 1 is neo-Hookean), nu = 1/2 only;
+- ``skalak``: w = (G/4) [I1^2 + 2 I1 - 2 I2 + C I2^2], I1 = ls^2 + lp^2 - 2, I2 = ls^2 lp^2 - 1,
+  C = nu / (1 - nu), G = Y_2D (1 + C) / (2 (1 + 2C)), 0 < nu < 1.
 
-which makes the Cauchy tensions nonlinear in the stretches. A new law is a new
-`StretchingLaw` entry of `LAWS`.
-
-The law functions are compiled with numba so the shape equations can call
-them; as plain Python (``func.py_func``) they serve the scipy reference path
-and, being elementwise arithmetic, numpy arrays (cap theory in `theory`).
+The compiled kernels (and the bending law, the same for every stretching law)
+live in `_constitutive`; a new law is an entry of `LAWS` and its kernels there.
+This module loads no compiled code until a law is evaluated, so the command
+line can list the laws at once.
 """
 
 from dataclasses import dataclass
-from typing import Callable
 
-from numba import njit
-
-
-@njit(cache=True, error_model="numpy")
-def meridional_stretch(tau_s, lambda_phi, gamma, poisson):
-    """lambda_s from the meridional tension tau_s and the hoop stretch lambda_phi.
-
-    Inverts tau_s = (e_s + nu e_phi) / ((1 - nu^2) lambda_phi) + gamma.
-    """
-    return 1.0 - poisson * (lambda_phi - 1.0) + (1.0 - poisson * poisson) * lambda_phi * (tau_s - gamma)
-
-
-@njit(cache=True, error_model="numpy")
-def meridional_tension(lambda_s, lambda_phi, gamma, poisson):
-    """tau_s = (e_s + nu e_phi) / ((1 - nu^2) lambda_phi) + gamma (the inverse of `meridional_stretch`)."""
-    return (lambda_s - 1.0 + poisson * (lambda_phi - 1.0)) / ((1.0 - poisson * poisson) * lambda_phi) + gamma
-
-
-@njit(cache=True, error_model="numpy")
-def hoop_tension(lambda_s, lambda_phi, gamma, poisson):
-    """tau_phi = (e_phi + nu e_s) / ((1 - nu^2) lambda_s) + gamma."""
-    return (lambda_phi - 1.0 + poisson * (lambda_s - 1.0)) / ((1.0 - poisson * poisson) * lambda_s) + gamma
-
-
-@njit(cache=True, error_model="numpy")
-def isotropic_tension(stretch, gamma, poisson):
-    """Tension of an isotropic stretch lambda_s = lambda_phi = stretch (the apex state)."""
-    return (stretch - 1.0) / ((1.0 - poisson) * stretch) + gamma
-
-
-@njit(cache=True, error_model="numpy")
-def meridional_bending_strain(m_s, hoop_bending_strain, lambda_phi, bending, poisson):
-    """K_s from the meridional moment: inverts m_s = E_B (K_s + nu K_phi) / lambda_phi."""
-    return lambda_phi * m_s / bending - poisson * hoop_bending_strain
-
-
-@njit(cache=True, error_model="numpy")
-def hoop_moment(meridional_strain, hoop_strain, lambda_s, bending, poisson):
-    """m_phi = E_B (K_phi + nu K_s) / lambda_s."""
-    return bending * (hoop_strain + poisson * meridional_strain) / lambda_s
-
-
-@njit(cache=True, error_model="numpy")
-def stretching_energy_density(lambda_s, lambda_phi, poisson):
-    """Stretching energy per rest area, (e_s^2 + 2 nu e_s e_phi + e_phi^2) / (2 (1 - nu^2))."""
-    e_s = lambda_s - 1.0
-    e_phi = lambda_phi - 1.0
-    return 0.5 * (e_s * e_s + 2.0 * poisson * e_s * e_phi + e_phi * e_phi) / (1.0 - poisson * poisson)
-
-
-@njit(cache=True, error_model="numpy")
-def bending_energy_density(meridional_strain, hoop_strain, bending, poisson):
-    """Bending energy per rest area, E_B (K_s^2 + 2 nu K_s K_phi + K_phi^2) / 2."""
-    k_s = meridional_strain
-    k_phi = hoop_strain
-    return 0.5 * bending * (k_s * k_s + 2.0 * poisson * k_s * k_phi + k_phi * k_phi)
+#: kernel families of `_constitutive` (neo-Hookean is Mooney-Rivlin at psi = 1)
+HOOKE_KERNELS, MOONEY_RIVLIN_KERNELS, SKALAK_KERNELS = range(3)
 
 
 @dataclass(frozen=True)
@@ -90,31 +39,88 @@ class StretchingLaw:
     Attributes
     ----------
     name : str
-    energy_density : callable
-        ``(lambda_s, lambda_phi, nu) -> w``, energy per rest area.
-    meridional_tension, hoop_tension : callable
-        ``(lambda_s, lambda_phi, gamma, nu) -> tau_s`` and ``-> tau_phi``.
-    isotropic_tension : callable
-        ``(lambda, gamma, nu) -> tau`` for lambda_s = lambda_phi = lambda (the apex).
-    meridional_stretch : callable
-        ``(tau_s, lambda_phi, gamma, nu) -> lambda_s``, the inverse of
-        ``meridional_tension`` in lambda_s.
+        As the command line spells it.
+    code : int
+        Selects the law's kernels in `_constitutive`.
     poisson_range : (float, float)
-        The open interval of Poisson ratios the law admits.
+        The open interval of Poisson ratios the law admits (None: only `fixed_poisson`).
+    fixed_poisson : float or None
+        The one Poisson ratio of an incompressible law (1/2).
+    fixed_psi : float or None
+        The Mooney-Rivlin fraction the law fixes (1 for neo-Hookean); None where
+        it is a parameter (Mooney-Rivlin) or has no meaning.
+    uses_psi : bool
+        Whether the Mooney-Rivlin fraction psi enters w.
+
+    The methods take stretches (scalars or arrays, broadcast), gamma and the
+    constants nu and psi, and return tensions in units of Y_2D (energies in
+    units of Y_2D R0^2 per rest area R0^2).
     """
 
     name: str
-    energy_density: Callable
-    meridional_tension: Callable
-    hoop_tension: Callable
-    isotropic_tension: Callable
-    meridional_stretch: Callable
-    poisson_range: tuple = (-1.0, 1.0)
+    code: int
+    poisson_range: tuple | None = (-1.0, 1.0)
+    fixed_poisson: float | None = None
+    fixed_psi: float | None = None
+    uses_psi: bool = False
+
+    def check(self, poisson: float, psi: float) -> None:
+        """Raise ValueError naming what the law does not admit."""
+        if self.fixed_poisson is not None and poisson != self.fixed_poisson:
+            raise ValueError(f"law {self.name!r} admits only `poisson` = {self.fixed_poisson:g} "
+                             f"(incompressible), got {poisson!r}")
+        if self.poisson_range is not None and not self.poisson_range[0] < poisson < self.poisson_range[1]:
+            low, high = self.poisson_range
+            raise ValueError(f"law {self.name!r} needs `poisson` in ({low:g}, {high:g}), got {poisson!r}")
+        if self.uses_psi and self.fixed_psi is None and not 0.0 <= psi <= 1.0:
+            raise ValueError(f"`mooney_rivlin_psi` must lie in [0, 1], got {psi!r}")
+
+    def psi(self, psi: float) -> float:
+        """The Mooney-Rivlin fraction the kernels get (the fixed one where the law fixes it)."""
+        return self.fixed_psi if self.fixed_psi is not None else psi
+
+    def energy_density(self, lambda_s, lambda_phi, poisson=0.5, psi=1.0):
+        """w(lambda_s, lambda_phi) per rest area."""
+        return _broadcast(_kernels().energy_density, self.code, lambda_s, lambda_phi, poisson, self.psi(psi))
+
+    def meridional_tension(self, lambda_s, lambda_phi, gamma=0.0, poisson=0.5, psi=1.0):
+        """tau_s = gamma + (1/lambda_phi) dw/dlambda_s."""
+        return _broadcast(_kernels().meridional_tension, self.code, lambda_s, lambda_phi, gamma, poisson,
+                          self.psi(psi))
+
+    def hoop_tension(self, lambda_s, lambda_phi, gamma=0.0, poisson=0.5, psi=1.0):
+        """tau_phi = gamma + (1/lambda_s) dw/dlambda_phi."""
+        return _broadcast(_kernels().hoop_tension, self.code, lambda_s, lambda_phi, gamma, poisson, self.psi(psi))
+
+    def isotropic_tension(self, stretch, gamma=0.0, poisson=0.5, psi=1.0):
+        """The tension at lambda_s = lambda_phi = stretch."""
+        return _broadcast(_kernels().isotropic_tension, self.code, stretch, gamma, poisson, self.psi(psi))
+
+    def meridional_stretch(self, tau_s, lambda_phi, gamma=0.0, poisson=0.5, psi=1.0):
+        """lambda_s at meridional tension tau_s and hoop stretch lambda_phi (NaN where the law has none)."""
+        return _broadcast(_kernels().meridional_stretch, self.code, tau_s, lambda_phi, gamma, poisson, self.psi(psi))
 
 
-HOOKE = StretchingLaw(name="hooke", energy_density=stretching_energy_density, meridional_tension=meridional_tension,
-                      hoop_tension=hoop_tension, isotropic_tension=isotropic_tension,
-                      meridional_stretch=meridional_stretch)
+def _kernels():
+    from . import _constitutive
 
-#: law name -> law
-LAWS = {law.name: law for law in (HOOKE,)}
+    return _constitutive
+
+
+def _broadcast(kernel, code, *arguments):
+    """A compiled scalar kernel over broadcast arrays (a float for scalar input)."""
+    import numpy as np
+
+    values = np.vectorize(lambda *scalars: kernel(code, *scalars), otypes=[float])(*arguments)
+    return float(values) if np.ndim(values) == 0 else values
+
+
+HOOKE = StretchingLaw("hooke", HOOKE_KERNELS)
+NEO_HOOKEAN = StretchingLaw("neo-hookean", MOONEY_RIVLIN_KERNELS, poisson_range=None, fixed_poisson=0.5,
+                            fixed_psi=1.0, uses_psi=True)
+MOONEY_RIVLIN = StretchingLaw("mooney-rivlin", MOONEY_RIVLIN_KERNELS, poisson_range=None, fixed_poisson=0.5,
+                              uses_psi=True)
+SKALAK = StretchingLaw("skalak", SKALAK_KERNELS, poisson_range=(0.0, 1.0))
+
+#: law name -> law, in the order the command line lists them
+LAWS = {law.name: law for law in (HOOKE, NEO_HOOKEAN, MOONEY_RIVLIN, SKALAK)}

@@ -105,11 +105,24 @@ def _shell_segments(params) -> int:
 
     The shape equations carry modes growing like exp(s / xi); segments of
     length ~5 xi keep the growth per segment near e^5 ~ 150, which Newton's
-    method handles comfortably.
+    method handles comfortably. The tension tau is the larger of the loads'
+    and that of the capsule inflated to its volume (an inflated sphere's
+    isotropic tension, which an elastic capsule at V = V0 does not have).
     """
-    tension = max(params.gamma + abs(params.sigma), 0.05)
+    tension = max(params.gamma + abs(params.sigma), _inflation_tension(params), 0.05)
     xi = min(math.sqrt(params.reduced_bending / tension), params.reduced_bending**0.25)
     return int(min(MAX_SEGMENTS, max(1, math.ceil(HALF_ARC / (5.0 * xi)))))
+
+
+def _inflation_tension(params) -> float:
+    """Isotropic tension of the capsule's rest sphere blown up to its volume (gamma at V = V0)."""
+    if params.volume_ratio == 1.0:
+        return params.gamma
+    from .laws import LAWS
+
+    law = LAWS[params.law]
+    return law.isotropic_tension(params.volume_ratio ** (1.0 / 3.0), params.gamma, params.poisson,
+                                 params.mooney_rivlin_psi)
 
 
 def _membrane_segments(params) -> int:

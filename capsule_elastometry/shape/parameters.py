@@ -13,6 +13,7 @@ import math
 import warnings
 from dataclasses import asdict, dataclass
 
+from .laws import LAWS
 from .models import MODELS
 
 
@@ -57,6 +58,14 @@ class ShapeParameters:
     surface_tension_b : float or None
         Capsule-liquid surface tension gamma_B with the upper liquid B, N/m;
         None means the symmetric case gamma_B = gamma_A = ``surface_tension``.
+    law : {'hooke', 'neo-hookean', 'mooney-rivlin', 'skalak'}
+        Stretching law of the membrane or shell (`laws.LAWS`); ``young_modulus``
+        is its small-strain 2D Young's modulus. The liquid has none ('hooke').
+    mooney_rivlin_psi : float
+        Fraction psi of the neo-Hookean term of the Mooney-Rivlin law, in [0, 1].
+    volume_ratio : float
+        Enclosed volume over the rest volume 4 pi R0^3 / 3, > 0 (1: the capsule
+        keeps its volume; above 1 it is inflated, as by an osmotic pressure).
 
     The names of one release ago (``gamma``, ``young``, ``bending``,
     ``gamma_b``) are still accepted, and still readable as attributes, with a
@@ -71,11 +80,16 @@ class ShapeParameters:
     poisson: float
     radius: float
     surface_tension_b: float | None
+    law: str
+    mooney_rivlin_psi: float
+    volume_ratio: float
 
     def __init__(self, model, sigma, surface_tension=0.0, young_modulus=0.0, bending_modulus=0.0, poisson=0.5,
-                 radius=1.0, surface_tension_b=None, **deprecated):
+                 radius=1.0, surface_tension_b=None, law="hooke", mooney_rivlin_psi=1.0, volume_ratio=1.0,
+                 **deprecated):
         values = dict(surface_tension=surface_tension, young_modulus=young_modulus,
-                      bending_modulus=bending_modulus, surface_tension_b=surface_tension_b)
+                      bending_modulus=bending_modulus, surface_tension_b=surface_tension_b, law=law,
+                      mooney_rivlin_psi=mooney_rivlin_psi, volume_ratio=volume_ratio)
         for old, value in deprecated.items():
             if old not in DEPRECATED_NAMES:
                 raise TypeError(f"ShapeParameters() got an unexpected keyword argument {old!r}")
@@ -115,6 +129,9 @@ class ShapeParameters:
             reduced_bending=self.bending_modulus / (scale * self.radius**2),
             poisson=self.poisson,
             gamma_b=None if self.surface_tension_b is None else self.surface_tension_b / scale,
+            law=self.law,
+            mooney_rivlin_psi=self.mooney_rivlin_psi,
+            volume_ratio=self.volume_ratio,
         )
 
     def as_dict(self) -> dict:
@@ -167,6 +184,11 @@ class DimensionlessParameters:
     poisson : float
     gamma_b : float or None
         gamma_B / T; None when symmetric.
+    law : str
+        Name of the stretching law.
+    mooney_rivlin_psi : float
+    volume_ratio : float
+        V / V0.
     """
 
     model: str
@@ -175,6 +197,14 @@ class DimensionlessParameters:
     reduced_bending: float
     poisson: float
     gamma_b: float | None = None
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
+    volume_ratio: float = 1.0
+
+    def law_constants(self) -> tuple:
+        """(law code, psi) as the compiled equations read them from ``par``."""
+        law = LAWS[self.law]
+        return float(law.code), float(law.psi(self.mooney_rivlin_psi))
 
     @property
     def upper_gamma(self) -> float:
@@ -206,9 +236,13 @@ def _validate(p: ShapeParameters) -> None:
             raise ValueError(f"`{name}` must be non-negative, got {value!r}")
     if p.radius <= 0:
         raise ValueError(f"`radius` must be positive, got {p.radius!r}")
+    _require_finite("volume_ratio", p.volume_ratio)
+    if p.volume_ratio <= 0:
+        raise ValueError(f"`volume_ratio` must be positive, got {p.volume_ratio!r}")
     if not -1.0 < p.poisson < 1.0:
         raise ValueError(f"`poisson` must lie in (-1, 1), got {p.poisson!r}")
     _validate_model_moduli(p)
+    _validate_law(p)
 
 
 def _validate_model_moduli(p: ShapeParameters) -> None:
@@ -226,3 +260,12 @@ def _validate_model_moduli(p: ShapeParameters) -> None:
         raise ValueError(f"model {p.model!r} has no bending rigidity: use model 'shell' for `bending_modulus` > 0")
     if model.bends and p.bending_modulus <= 0:
         raise ValueError(f"model {p.model!r} needs a positive `bending_modulus`; use model 'membrane' for E_B = 0")
+
+
+def _validate_law(p: ShapeParameters) -> None:
+    if p.law not in LAWS:
+        raise ValueError(f"`law` must be one of {', '.join(LAWS)}, got {p.law!r}")
+    _require_finite("mooney_rivlin_psi", p.mooney_rivlin_psi)
+    if not MODELS[p.model].elastic and p.law != "hooke":
+        raise ValueError(f"model {p.model!r} has no stretching law: leave `law` at 'hooke'")
+    LAWS[p.law].check(p.poisson, p.mooney_rivlin_psi)

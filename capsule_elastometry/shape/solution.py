@@ -201,7 +201,7 @@ def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pr
     model = MODELS[parameters.model].code
     branches = []
     for (s0, states), gamma in ((lower, dimless.gamma), (upper, dimless.upper_gamma)):
-        par = np.array([pressure, gamma, dimless.reduced_bending, dimless.poisson])
+        par = np.array([pressure, gamma, dimless.reduced_bending, dimless.poisson, *dimless.law_constants()])
         branches.append((s0, states, profile_closure(model, s0, states, par)))
     contour = _whole_contour(branches, parameters)
     scalars = _scalars(parameters, branches, pressure, contact_arc)
@@ -318,9 +318,9 @@ def _warnings(parameters: ShapeParameters, contour: Contour) -> tuple:
         return ()
     messages = []
     strain = max(abs(contour.lambda_s - 1.0).max(), abs(contour.lambda_phi - 1.0).max())
-    if strain > STRAIN_WARNING:
+    if strain > STRAIN_WARNING and parameters.law == "hooke":
         messages.append(f"large strain: max |lambda - 1| = {strain:.3g} > {STRAIN_WARNING}, "
-                        "beyond the small-strain regime of the Hookean law")
+                        "beyond the small-strain regime of the Hookean law (see --law)")
     min_tension = min(contour.tau_s.min(), contour.tau_phi.min())
     if min_tension < -COMPRESSION_THRESHOLD * parameters.tension_scale:
         messages.append(f"compressive tension: min(tau_s, tau_phi) = {min_tension:.3g} < 0; "

@@ -112,13 +112,18 @@ def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: 
 def _solve_dimensionless(parameters: ShapeParameters, settings: SolverSettings,
                          start: ShootingSolution | None) -> ShootingSolution:
     target = parameters.dimensionless()
-    if start is not None and start.params.model != target.model:
+    if start is not None and not _same_material(start.params, target):
         start = None
     n_segments = settings.n_segments or _segments_for(target, start)
     # The shooting systems are small (<= ~250 unknowns): threaded BLAS only adds
     # contention, which made solves up to 10x slower on a loaded 2-core machine.
     with _blas_controller().limit(limits=1, user_api="blas"):
         return solve_by_continuation(target, settings, n_segments, start)
+
+
+def _same_material(a, b) -> bool:
+    """Whether a solution for ``a`` can start a continuation to ``b``: one model and one stretching law."""
+    return (a.model, a.law, a.mooney_rivlin_psi) == (b.model, b.law, b.mooney_rivlin_psi)
 
 
 def _segments_for(target, start) -> int:

@@ -384,11 +384,11 @@ def _stretches(h):
 def _tensions(h, gamma, poisson):
     # The solver's Hookean law (eqn:constitutive-laws), tensions per Y_2D; the plain
     # Python versions of the compiled functions broadcast over numpy arrays.
-    from .laws import HOOKE
+    from ._constitutive import _hooke_hoop_tension, _hooke_meridional_tension
 
     lambda_s, lambda_phi = _stretches(h)
-    return (HOOKE.meridional_tension.py_func(lambda_s, lambda_phi, gamma, poisson),
-            HOOKE.hoop_tension.py_func(lambda_s, lambda_phi, gamma, poisson))
+    return (_hooke_meridional_tension.py_func(lambda_s, lambda_phi, gamma, poisson),
+            _hooke_hoop_tension.py_func(lambda_s, lambda_phi, gamma, poisson))
 
 
 def _load(h, gamma, poisson):

@@ -8,6 +8,7 @@ see `export`)::
                                      input_hash (SHA-256 of the parameters and settings)
     /solution_000             attrs: model, sigma, surface_tension, young_modulus,
                                      bending_modulus, poisson, radius, surface_tension_b,
+                                     law, mooney_rivlin_psi,
                                      parameter_units (JSON), tension_scale, converged,
                                      message, warnings (array of str)
         height, contact_radius, contact_angle, ..., min_tension     scalars (0-d datasets)
@@ -32,7 +33,7 @@ from typing import Iterable
 
 import numpy as np
 
-from .records import SCALARS, contour_units, parameter_units, scalar_quantities, tension_scale_name
+from .records import TEXT_PARAMETERS, SCALARS, contour_units, parameter_units, scalar_quantities, tension_scale_name
 from capsule_elastometry.io.atomic import write_atomically
 from capsule_elastometry.io.provenance import provenance_attributes
 from capsule_elastometry.shape.solution import ShapeSolution
@@ -93,10 +94,8 @@ def _write_solution(group, solution: ShapeSolution) -> None:
     import h5py
 
     parameters = solution.parameters
-    group.attrs["model"] = parameters.model
     for name, value in parameters.as_dict().items():
-        if name != "model":
-            group.attrs[name] = float(value)
+        group.attrs[name] = value if name in TEXT_PARAMETERS else float(value)
     group.attrs["parameter_units"] = json.dumps(parameter_units())
     group.attrs["tension_scale"] = tension_scale_name(parameters.model)
     group.attrs["converged"] = bool(solution.success)
@@ -112,8 +111,8 @@ def _write_solution(group, solution: ShapeSolution) -> None:
 
 
 def _read_solution(group) -> dict:
-    parameters = {"model": str(group.attrs["model"])}
-    parameters.update({name: float(group.attrs[name]) for name in parameter_units()})
+    parameters = {name: _text(group.attrs[name]) for name in TEXT_PARAMETERS if name in group.attrs}
+    parameters.update({name: float(group.attrs[name]) for name in parameter_units() if name in group.attrs})
     record = {
         "model": parameters["model"],
         "parameters": parameters,

@@ -64,8 +64,11 @@ SOLVER_COUNTERS = (
 #: dimension of each input parameter (length power, tension power)
 PARAMETER_DIMENSIONS = {
     "sigma": (0, 1), "surface_tension": (0, 1), "young_modulus": (0, 1), "bending_modulus": (2, 1),
-    "poisson": (0, 0), "radius": (1, 0), "surface_tension_b": (0, 1),
+    "poisson": (0, 0), "radius": (1, 0), "surface_tension_b": (0, 1), "mooney_rivlin_psi": (0, 0),
+    "volume_ratio": (0, 0),
 }
+#: input parameters that are names, not numbers
+TEXT_PARAMETERS = ("model", "law")
 
 
 def unit_name(dimension) -> str:
@@ -152,7 +155,7 @@ def format_summary(solution: ShapeSolution) -> str:
     lines = [f"capsule-elastometry {__version__}: model {parameters.model}", "Parameters"]
     for name, value in parameters.as_dict().items():
         if name != "model":
-            lines.append(f"  {name:<10} {_number(value):>14}  {units[name]}")
+            lines.append(f"  {name:<18} {_number(value):>14}  {units.get(name, '')}".rstrip())
     lines.append(f"Dimensionless groups (T = {tension_scale_name(parameters.model)})")
     for key, value in dimensionless_groups(parameters).items():
         lines.append(f"  {DIMENSIONLESS_GROUPS[key][0]:<14} {_number(value):>14}")
@@ -203,6 +206,8 @@ def _verdict(solution: ShapeSolution) -> str:
 def _number(value) -> str:
     if value is None:
         return "-"
+    if isinstance(value, str):
+        return value
     if isinstance(value, tuple):
         return "(" + ", ".join(_number(v) for v in value) + ")"
     if isinstance(value, (int, np.integer)) and not isinstance(value, bool):

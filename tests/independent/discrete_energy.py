@@ -2,15 +2,19 @@
 
 This module is deliberately standalone (numpy/scipy only) and shares no code
 with ``capsule_elastometry``.  It solves the symmetric adsorption problem of
-an axisymmetric Hookean shell (rest shape: unit sphere, 2D Young modulus 1)
-at a liquid-liquid interface by minimising the free energy
+an axisymmetric elastic shell (rest shape: unit sphere, small-strain 2D Young
+modulus 1) at a liquid-liquid interface by minimising the free energy
 
     G = int w dA0 - sigma * pi * r(pi/2)**2,      V = 4 pi / 3 fixed,
 
-with the energy density (surface term outside the factor 1/2)
+with the energy density
 
-    w = Y/(2(1-nu^2)) (e_s^2 + 2 nu e_s e_phi + e_phi^2)
-        + E_B/2 (K_s^2 + 2 nu K_s K_phi + K_phi^2) + gamma lambda_s lambda_phi.
+    w = w_s(lambda_s, lambda_phi)
+        + E_B/2 (K_s^2 + 2 nu K_s K_phi + K_phi^2) + gamma lambda_s lambda_phi,
+
+where the stretching energy w_s is one of the laws of ``STRETCHING_LAWS``
+(Hooke, neo-Hookean, Mooney-Rivlin, Skalak), written here from their
+definitions with their own derivatives.
 
 Discretisation
 --------------
@@ -49,6 +53,41 @@ from scipy.interpolate import CubicSpline
 HALF_PI = 0.5 * np.pi
 VOLUME = 4.0 * np.pi / 3.0
 _COMPLEX_STEP = 1e-30
+
+
+# --------------------------------------------------------------------------
+# stretching laws: (w, dw/dls, dw/dlp) as functions of (ls, lp, nu, psi)
+# --------------------------------------------------------------------------
+
+def _hooke(ls, lp, nu, psi):
+    es, ep = ls - 1.0, lp - 1.0
+    k = 1.0 / (1.0 - nu ** 2)
+    return 0.5 * k * (es * es + 2 * nu * es * ep + ep * ep), k * (es + nu * ep), k * (ep + nu * es)
+
+
+def _mooney_rivlin(ls, lp, nu, psi):
+    # G = Y/3: psi (I1-type terms) + (1 - psi) (the inverse-stretch terms); psi = 1 is neo-Hookean
+    g = 1.0 / 3.0
+    a = ls * ls + lp * lp + 1.0 / (ls * ls * lp * lp) - 3.0
+    b = 1.0 / (ls * ls) + 1.0 / (lp * lp) + ls * ls * lp * lp - 3.0
+    da_ds, da_dp = 2 * ls - 2 / (ls ** 3 * lp * lp), 2 * lp - 2 / (lp ** 3 * ls * ls)
+    db_ds, db_dp = -2 / ls ** 3 + 2 * ls * lp * lp, -2 / lp ** 3 + 2 * lp * ls * ls
+    return (0.5 * g * (psi * a + (1 - psi) * b), 0.5 * g * (psi * da_ds + (1 - psi) * db_ds),
+            0.5 * g * (psi * da_dp + (1 - psi) * db_dp))
+
+
+def _skalak(ls, lp, nu, psi):
+    c = nu / (1.0 - nu)
+    g = (1.0 + c) / (2.0 * (1.0 + 2.0 * c))
+    i1, i2 = ls * ls + lp * lp - 2.0, ls * ls * lp * lp - 1.0
+    w = 0.25 * g * (i1 * i1 + 2 * i1 - 2 * i2 + c * i2 * i2)
+    # dw/dI1 = G/4 (2 I1 + 2), dw/dI2 = G/4 (-2 + 2 C I2); dI1/dls = 2 ls, dI2/dls = 2 ls lp^2
+    w1, w2 = 0.25 * g * (2 * i1 + 2), 0.25 * g * (-2 + 2 * c * i2)
+    return w, w1 * 2 * ls + w2 * 2 * ls * lp * lp, w1 * 2 * lp + w2 * 2 * lp * ls * ls
+
+
+STRETCHING_LAWS = {"hooke": _hooke, "neo-hookean": _mooney_rivlin, "mooney-rivlin": _mooney_rivlin,
+                   "skalak": _skalak}
 
 
 # --------------------------------------------------------------------------
@@ -158,6 +197,10 @@ class ShellProblem:
         Rest arc-length nodes from :func:`rest_mesh`.
     target_volume : float, optional
         Enclosed volume imposed on the whole capsule (default ``4 pi / 3``).
+    law : str, optional
+        Key of ``STRETCHING_LAWS``.
+    psi : float, optional
+        Mooney-Rivlin fraction (1 for neo-Hookean).
     """
 
     sigma: float
@@ -166,6 +209,13 @@ class ShellProblem:
     poisson: float
     nodes: np.ndarray
     target_volume: float = VOLUME
+    law: str = "hooke"
+    psi: float = 1.0
+
+    def stretching(self, g):
+        """(w_s, dw_s/dlambda_s, dw_s/dlambda_phi) at the segment midpoints."""
+        psi = 1.0 if self.law == "neo-hookean" else self.psi
+        return STRETCHING_LAWS[self.law](g["lam"], g["rm"] / self.r0_mid, self.poisson, psi)
 
     def __post_init__(self):
         self.h = np.diff(self.nodes)
@@ -173,7 +223,6 @@ class ShellProblem:
         self.r0_mid = np.sin(self.s0_mid)
         # rest area of the segment, counted twice for both halves
         self.area = 2.0 * 2.0 * np.pi * self.r0_mid * self.h
-        self.stiff = 1.0 / (1.0 - self.poisson ** 2)
 
     @property
     def n_segments(self):
@@ -238,13 +287,11 @@ def geometry(prob, x):
 
 
 def energy_density(prob, g):
-    """Hookean energy density ``w`` at the segment midpoints."""
+    """Energy density ``w`` at the segment midpoints."""
     nu = prob.poisson
-    stretch = g["e_s"] ** 2 + 2 * nu * g["e_s"] * g["e_phi"] + g["e_phi"] ** 2
     bend = g["K_s"] ** 2 + 2 * nu * g["K_s"] * g["K_phi"] + g["K_phi"] ** 2
     surface = g["lam"] * g["rm"] / prob.r0_mid
-    return 0.5 * prob.stiff * stretch + 0.5 * prob.bending * bend \
-        + prob.gamma * surface
+    return prob.stretching(g)[0] + 0.5 * prob.bending * bend + prob.gamma * surface
 
 
 def free_energy(prob, x):
@@ -307,8 +354,7 @@ def energy_gradient(prob, x):
     """Analytic gradient of :func:`free_energy` with respect to ``x``."""
     g = geometry(prob, x)
     nu, a, r0 = prob.poisson, prob.area, prob.r0_mid
-    tau_s = prob.stiff * (g["e_s"] + nu * g["e_phi"])
-    tau_phi = prob.stiff * (g["e_phi"] + nu * g["e_s"])
+    _, tau_s, tau_phi = prob.stretching(g)  # nominal tensions dw/dlambda
     m_s = prob.bending * (g["K_s"] + nu * g["K_phi"])
     m_phi = prob.bending * (g["K_phi"] + nu * g["K_s"])
     d_lam = a * (tau_s + prob.gamma * g["rm"] / r0)
@@ -573,7 +619,7 @@ def solve_with_continuation(prob, n_steps):
     converged = True
     for sigma in np.linspace(0.0, prob.sigma, n_steps + 1)[1:]:
         step = ShellProblem(sigma, prob.gamma, prob.bending, prob.poisson,
-                            prob.nodes, prob.target_volume)
+                            prob.nodes, prob.target_volume, prob.law, prob.psi)
         x, pressure, ok, _ = solve_kkt(step, x, pressure)
         converged &= ok
     return x, pressure, converged
@@ -617,7 +663,7 @@ QUANTITIES = ("height", "contact_radius", "edge_curvature", "pressure", "energy"
 
 
 def minimise_symmetric_shell(sigma, gamma, bending, poisson=0.5, n_nodes=801,
-                             levels=3, layer_width=None, n_steps=None):
+                             levels=3, layer_width=None, n_steps=None, law="hooke", psi=1.0):
     """Minimise the discretised free energy of a symmetric adsorbed shell.
 
     Parameters
@@ -640,6 +686,8 @@ def minimise_symmetric_shell(sigma, gamma, bending, poisson=0.5, n_nodes=801,
     n_steps : int, optional
         Continuation steps in ``sigma`` on the coarsest mesh; default grows
         with ``sigma / (gamma + 1)``.
+    law, psi : str, float, optional
+        Stretching law (``STRETCHING_LAWS``) and Mooney-Rivlin fraction.
 
     Returns
     -------
@@ -667,7 +715,7 @@ def minimise_symmetric_shell(sigma, gamma, bending, poisson=0.5, n_nodes=801,
     states, per_mesh, converged = [], {q: [] for q in QUANTITIES}, True
     for n in meshes:
         prob = ShellProblem(sigma, gamma, bending, poisson,
-                            rest_mesh(n, layer_width))
+                            rest_mesh(n, layer_width), law=law, psi=psi)
         if not states:
             x, pressure, ok = solve_with_continuation(prob, n_steps)
         else:
