@@ -21,6 +21,9 @@ import sys
 
 import click
 
+from capsule_elastometry.fitting.pipeline import COMPARE
+from capsule_elastometry.shape.laws import LAWS
+
 from .common import (EXIT_NOT_CONVERGED, InputError, command, command_line, hdf5_option, jobs_option, json_option,
                      not_converged, plot_option, quiet_option, write_output)
 
@@ -62,6 +65,11 @@ class Region(click.ParamType):
 @click.option("--poisson", type=float, default=0.5, show_default=True, help="2D Poisson ratio.")
 @click.option("--model", type=click.Choice(MODELS), default="auto", show_default=True,
               help="auto: shell, or membrane when the rim is not resolved.")
+@click.option("--law", type=click.Choice([*LAWS, COMPARE]), default="hooke", show_default=True,
+              help="Stretching law of the model shapes (Y_2D is its small-strain modulus); 'compare' fits every "
+                   "law and says which the residuals prefer and whether the image can tell them apart.")
+@click.option("--mooney-rivlin-psi", type=float, default=1.0, show_default=True,
+              help="Mooney-Rivlin fraction psi, in [0, 1] (law mooney-rivlin; 1 is neo-Hookean).")
 @click.option("--stage", type=click.Choice(STAGES), default="full", show_default=True,
               help="Stop after 'contour' (geometry) or 'estimate' (closed-form moduli); 'full' fits the shape.")
 @click.option("--pixel-size", type=float, help="Pixel size in m: lengths in m and E_B in N m instead of px.")
@@ -74,21 +82,25 @@ class Region(click.ParamType):
 @jobs_option()
 @quiet_option()
 @click.pass_context
-def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, stage, pixel_size, roi, joint, json_path,
-         hdf5_path, resume, plot_path, jobs, quiet):
+def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mooney_rivlin_psi, stage, pixel_size,
+         roi, joint, json_path, hdf5_path, resume, plot_path, jobs, quiet):
     """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
     capsule-fit a.png b.png --sigma 0.05 --sigma 0.03 (joint fit); capsule-fit 'frames/*.png' --sigma 0.05 --jobs 2
     """
     _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, manifest)
+    _check_law(law, poisson, mooney_rivlin_psi)
     paths, sigmas = _inputs(inputs, manifest, sigma, stage)
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
-    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path)
+    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path,
+                   dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi))
+    joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
+    if joint_wanted and law == COMPARE:
+        raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
     report = sys.stderr if json_path == "-" else sys.stdout
     results = _run(tasks, jobs, hdf5_path, resume, command_line(ctx), quiet)
-    joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
                           command_line(ctx)) if joint_wanted else None
     if not quiet:
@@ -118,6 +130,16 @@ def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, m
         raise InputError(f"--poisson must lie in (-1, 1), got {poisson!r}")
     if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
+
+
+def _check_law(law, poisson, psi):
+    if law == COMPARE:
+        return
+    try:
+        LAWS[law].check(poisson, psi)
+    except ValueError as error:
+        raise InputError(str(error).replace("`poisson`", "--poisson").replace("`mooney_rivlin_psi`",
+                                                                               "--mooney-rivlin-psi")) from None
 
 
 def _expand(item):
@@ -193,11 +215,11 @@ def _plot_names(plot_path, paths):
             for index, name in enumerate(stems)]
 
 
-def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path):
+def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path, material):
     from capsule_elastometry.fitting.pipeline import FitTask
 
     return [FitTask(path=path, sigma=value, gamma=gamma, model=model, stage=stage, thickness=thickness,
-                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot)
+                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, **material)
             for path, value, plot in zip(paths, sigmas, _plot_names(plot_path, paths))]
 
 

@@ -139,7 +139,8 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
         notes = sorted({note for _, n in chosen for note in n})
     first = replace(used[0][0], thickness=thickness, pixel_size=pixel_size, poisson=poisson)
     fit = fit_joint(contours, [task.sigma for task, _ in used], gamma=gamma, model=model, poisson=poisson,
-                    reduced_bending=fixed_bending(first, contours[0]))
+                    reduced_bending=fixed_bending(first, contours[0]), law=first.law,
+                    mooney_rivlin_psi=first.mooney_rivlin_psi)
     resolved = all(bool(c.profile.edge_resolved) for c in contours)
     record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
                                           notes=tuple(notes)), [task.path for task, _ in used])

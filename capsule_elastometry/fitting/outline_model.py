@@ -111,14 +111,17 @@ class ImageModel:
     model : {'shell', 'membrane'}
     poisson : float
     settings : SolverSettings or None
+    material : dict, optional
+        The stretching law: ``law`` and ``mooney_rivlin_psi`` as `ShapeParameters` takes them.
     """
 
-    def __init__(self, contour_result, model, poisson, settings):
+    def __init__(self, contour_result, model, poisson, settings, material=None):
         self.points_x = np.asarray(contour_result.outline_x, dtype=float)
         self.points_y = np.asarray(contour_result.outline_y, dtype=float)
         self.tilt = float(contour_result.interface_tilt)
         self.rest_radius_px = float(contour_result.profile.rest_radius)
         self.model, self.poisson, self.settings = model, poisson, settings
+        self.material = dict(material or {})
         self.counts = None
         self.mesh = None  # the integration mesh every solve of this image is replayed on
         self.last = None  # last converged solve: the warm start for the next
@@ -138,7 +141,7 @@ class ImageModel:
             return self.cache[key]
         parameters = ShapeParameters(model=self.model, sigma=load, surface_tension=gamma, young_modulus=1.0,
                                      bending_modulus=bending if self.model == "shell" else 0.0,
-                                     poisson=self.poisson, radius=1.0)
+                                     poisson=self.poisson, radius=1.0, **self.material)
         solution = solve_shape(parameters, self.settings, start=self.last)
         if not solution.success and self.last is not None:
             # a warm start far from the target (another candidate start) can fail where the sphere does not

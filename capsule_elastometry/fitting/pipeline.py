@@ -21,6 +21,8 @@ __all__ = ["FitTask", "TaskResult", "run_task", "task_key", "CONTOUR_SUFFIXES"]
 
 CONTOUR_SUFFIXES = (".csv", ".txt")
 MODELS = ("shell", "membrane", "auto")
+#: the `FitTask.law` that fits every law and compares them
+COMPARE = "compare"
 STAGES = ("contour", "estimate", "full")
 
 
@@ -47,6 +49,11 @@ class FitTask:
     roi : tuple (x, y, width, height) or None
     plot : str or None
         PNG to write the fit overlay to.
+    law : str
+        Stretching law of the model shapes (`shape.laws.LAWS`), or 'compare' to
+        fit under every law and report which the residuals prefer.
+    mooney_rivlin_psi : float
+        The Mooney-Rivlin fraction psi (law 'mooney-rivlin').
     """
 
     path: str
@@ -59,6 +66,8 @@ class FitTask:
     pixel_size: float | None = None
     roi: tuple | None = None
     plot: str | None = None
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
 
     def settings(self) -> dict:
         """The options that change the result (the resume key hashes these with the file)."""
@@ -153,6 +162,19 @@ def _validate(task):
             raise TaskError("a thickness applies to shells, not to the membrane model")
     if task.pixel_size is not None and not (math.isfinite(task.pixel_size) and task.pixel_size > 0):
         raise TaskError(f"pixel size must be a positive number of m, got {task.pixel_size!r}")
+    _validate_law(task)
+
+
+def _validate_law(task):
+    from capsule_elastometry.shape.laws import LAWS
+
+    if task.law != COMPARE and task.law not in LAWS:
+        raise TaskError(f"law must be one of {', '.join(LAWS)} or {COMPARE}, got {task.law!r}")
+    if task.law != COMPARE:
+        try:
+            LAWS[task.law].check(task.poisson, task.mooney_rivlin_psi)
+        except ValueError as error:
+            raise TaskError(str(error).replace("`", "")) from None
 
 
 def extract(task: FitTask):
@@ -225,19 +247,26 @@ def fixed_bending(task, contour):
 
 
 def _full(task, key, contour, estimate, arrays):
+    from .law_comparison import compare_laws, preferred_law
     from .report import FitContext, fit_record
-    from .shape_fit import fit_shape
 
     model, notes = choose_model(task, contour)
     if task.thickness is not None and model == "membrane":
         raise TaskError("a thickness needs a resolved rim (a shell), but the rim is not resolved")
-    start = _start(estimate, task, model)
-    fit = fit_shape(contour, task.sigma, task.gamma, model=model, start=start, poisson=task.poisson,
-                    reduced_bending=fixed_bending(task, contour))
     context = FitContext(pixel_size=task.pixel_size, poisson=task.poisson,
                          rim_resolved=bool(contour.profile.edge_resolved), bending_bound=_bending_bound(estimate),
                          notes=tuple(contour.warnings) + tuple(notes))
+    if task.law == COMPARE:
+        fits = compare_laws(lambda law: _fit(task, contour, estimate, model, law), task.poisson,
+                            task.mooney_rivlin_psi)
+        fit = fits[preferred_law(fits)]
+    else:
+        fits, fit = None, _fit(task, contour, estimate, model, task.law)
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
+    if fits is not None:
+        from .law_comparison import comparison_record
+
+        record["law_comparison"] = comparison_record(fits, context)
     if not fit.success:
         return TaskResult(task.path, "not_converged", fit.message, record, arrays, key, contour)
     record["warnings"] += _sanity(estimate, fit, task)
@@ -247,15 +276,28 @@ def _full(task, key, contour, estimate, arrays):
     return TaskResult(task.path, "ok", fit.message, record, arrays, key, contour)
 
 
+def _fit(task, contour, estimate, model, law):
+    """The shape fit of the task's image under one stretching law."""
+    from .shape_fit import fit_shape
+
+    return fit_shape(contour, task.sigma, task.gamma, model=model, start=_start(estimate, task, model),
+                     poisson=task.poisson, reduced_bending=fixed_bending(task, contour), law=law,
+                     mooney_rivlin_psi=task.mooney_rivlin_psi)
+
+
 #: stage 1 (solver table, gamma given) and the shape fit agree to ~2% on rendered images;
 #: a larger gap means the outline is not what the model describes
 STAGE_ONE_DISAGREEMENT = 0.1
 
 
 def _sanity(estimate, fit, task):
-    """A warning when the stage-1 Y_2D and the fitted one disagree (gamma given, solver table)."""
+    """A warning when the stage-1 Y_2D and the fitted one disagree (gamma given, solver table, Hooke).
+
+    The solver table is Hookean: under another law the fitted small-strain Y_2D may
+    differ from it by more than the threshold with the outline as it should be.
+    """
     young = estimate.young_modulus
-    if task.gamma is None or young is None or "solver table" not in young.method:
+    if task.gamma is None or young is None or "solver table" not in young.method or fit.law != "hooke":
         return []
     gap = fit.young_modulus / young.value - 1
     if abs(gap) <= STAGE_ONE_DISAGREEMENT:

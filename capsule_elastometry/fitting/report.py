@@ -186,6 +186,14 @@ def _shape(fit, parameters, image, context):
             "residual_rms_px": _finite(np.sqrt(np.mean(residuals**2)))}
 
 
+def _law(fit) -> dict:
+    """The stretching law of the fit (with psi where the law has one as a parameter)."""
+    record = {"law": fit.law}
+    if fit.law == "mooney-rivlin":
+        record["mooney_rivlin_psi"] = fit.mooney_rivlin_psi
+    return record
+
+
 def _empty(model, stage, message, warnings, units):
     nothing = {"value": None, "stderr": None, "unit": None, "fitted": False}
     return {"kind": "image", "stage": stage, "model": model, "converged": False, "message": message,
@@ -229,7 +237,7 @@ def fit_record(fit, context: FitContext, image: int = 0) -> dict:
     """
     warnings = list(context.notes) + list(fit.warnings)
     if not fit.success:
-        return _empty(fit.model, "full", fit.message, warnings, context.length_unit)
+        return dict(_empty(fit.model, "full", fit.message, warnings, context.length_unit), **_law(fit))
     # the fitted shape's own validity warnings (large strains, compressive tensions)
     warnings += [f"fitted shape: {w}" for w in dict.fromkeys(w for s in fit.solutions for w in s.warnings)]
     parameters = _Parameters(fit, image)
@@ -238,8 +246,9 @@ def fit_record(fit, context: FitContext, image: int = 0) -> dict:
     # in units of T = Y_2D, under the keys that `capsule-solve` uses too
     reduced = {"sigma": fit.sigmas[image] / young, "gamma": fit.gamma / young, "reduced_bending": fit.reduced_bending}
     groups = {key: reduced[field] for key, (_, field) in DIMENSIONLESS_GROUPS.items()}
-    record = {"kind": "image", "stage": "full", "model": fit.model, "converged": True, "message": fit.message,
-              "warnings": warnings, "units": context.length_unit, "sigma": fit.sigmas[image], **moduli,
+    record = {"kind": "image", "stage": "full", "model": fit.model, **_law(fit), "converged": True,
+              "message": fit.message, "warnings": warnings, "units": context.length_unit, "sigma": fit.sigmas[image],
+              **moduli,
               **_shape(fit, parameters, image, context), "derived": derived, "dimensionless": groups,
               "fit": _fit_details(fit)}
     if len(fit.sigmas) == 1:
@@ -311,11 +320,13 @@ def format_fit(record) -> str:
         warnings; for a fit that did not converge only its message and warnings.
     """
     title = record.get("source") or ", ".join(record.get("sources", []))
-    head = f"{'joint fit' if record['kind'] == 'joint' else 'shape fit'} ({record['model']}): {title}"
+    law = record.get("law", "hooke")
+    material = record["model"] + ("" if law == "hooke" else f", {law}")
+    head = f"{'joint fit' if record['kind'] == 'joint' else 'shape fit'} ({material}): {title}"
     warnings = [f"  warning: {warning}" for warning in record["warnings"]]
     if not record["converged"]:
         return "\n".join([head, f"  did not converge: {record['message']}", *warnings])
-    return "\n".join([head, *_value_lines(record), *_quality_lines(record), *warnings])
+    return "\n".join([head, *_value_lines(record), *_quality_lines(record), *_comparison_lines(record), *warnings])
 
 
 def _value_lines(record):
@@ -350,6 +361,27 @@ def _quality_lines(record):
                  + " (systematic, not in the +- errors)")
     lines.append(f"  {'residual RMS':<24s} {_formatted(record['residual_rms_px'], '.3f', 'px')} "
                  f"({fit['iterations']} evaluations, condition number {_formatted(fit['condition_number'], '.3g')})")
+    return lines
+
+
+def _comparison_lines(record):
+    """Lines of a `--law compare` run: each law's residual RMS, moduli and outline distance, then the verdict."""
+    comparison = record.get("law_comparison")
+    if not comparison:
+        return []
+    lines = ["  laws compared (residual RMS; Y_2D; outline distance from the preferred law's, max):"]
+    for name, entry in comparison["laws"].items():
+        if "not_fitted" in entry:
+            lines.append(f"    {name:<14s} not fitted: {entry['not_fitted']}")
+        elif not entry["converged"]:
+            lines.append(f"    {name:<14s} did not converge: {entry['message']}")
+        else:
+            young = entry["young_modulus"]
+            error = f" +- {young['stderr']:.2g}" if young["stderr"] is not None else ""
+            lines.append(f"    {name:<14s} {_formatted(entry['residual_rms_px'], '.4f', 'px')}; "
+                         f"Y_2D {young['value']:.5g}{error} N/m; "
+                         f"{_formatted(entry['outline_difference_px']['max'], '.3g', 'px')}")
+    lines.append(f"  {comparison['verdict']}")
     return lines
 
 

@@ -114,6 +114,8 @@ class ShapeFit:
     reduced_bending : float
         E_B / (Y_2D R0^2): fitted, given, or 0 for membranes. (The fit has no
         length scale in m; `fitting.report` gives E_B in N m with a pixel size.)
+    law, mooney_rivlin_psi : str, float
+        The stretching law of the model shapes.
     sigmas : tuple of float
     solutions : tuple
         Per image the solved shape at the fitted moduli (dimensionless: R0 = Y_2D = 1).
@@ -144,6 +146,8 @@ class ShapeFit:
     jacobian_evaluations: int = 0
     gamma: float = math.nan
     reduced_bending: float = math.nan
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
     sigmas: tuple = ()
     solutions: tuple = ()
     residuals: tuple = ()
@@ -244,6 +248,16 @@ def _validate_contour(contour_result, name):
         raise ValueError(f"`{name}` must carry a finite axis, interface line and rest radius")
 
 
+def _material(law, psi, poisson) -> dict:
+    """The stretching law as `ShapeParameters` takes it (ValueError for a law or nu it does not admit)."""
+    from capsule_elastometry.shape.laws import LAWS
+
+    if law not in LAWS:
+        raise ValueError(f"`law` must be one of {', '.join(LAWS)}, got {law!r}")
+    LAWS[law].check(poisson, psi)
+    return {"law": law, "mooney_rivlin_psi": float(psi)}
+
+
 def _validate(contours, sigmas, gamma, model, poisson, bending):
     if model not in ("shell", "membrane"):
         raise ValueError(f"`model` must be 'shell' or 'membrane', got {model!r}")
@@ -300,12 +314,12 @@ class _Layout:
 class _JointProblem:
     """Residuals and Jacobian of the fit of one or more images with shared moduli."""
 
-    def __init__(self, contours, sigmas, gamma, bending, layout, model, poisson, settings):
+    def __init__(self, contours, sigmas, gamma, bending, layout, model, poisson, settings, material):
         self.layout = layout
         self.ratios = np.array(sigmas) / sigmas[0]
         self.sigma_ref = sigmas[0]
         self.gamma, self.bending = gamma, bending
-        self.images = [ImageModel(contour, model, poisson, settings) for contour in contours]
+        self.images = [ImageModel(contour, model, poisson, settings, material) for contour in contours]
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
 
     def origin(self, young, bending, gamma):
@@ -467,7 +481,7 @@ def _starting_moduli(contours, sigmas, gamma, model, start, poisson):
 
 
 def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              reduced_bending=None, **deprecated) -> ShapeFit:
+              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, **deprecated) -> ShapeFit:
     """Fit the solver's outline to one extracted contour (stage 2).
 
     Parameters
@@ -489,6 +503,11 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
     reduced_bending : float, optional
         Fixed E_B / (Y_2D R0^2) of a shell (for example from a known thickness);
         None: fitted. (``bending=`` is its deprecated name.)
+    law : str
+        Stretching law of the model shapes (`shape.laws.LAWS`); Y_2D is its
+        small-strain 2D Young's modulus.
+    mooney_rivlin_psi : float
+        The Mooney-Rivlin fraction psi (law 'mooney-rivlin').
 
     Returns
     -------
@@ -502,11 +521,12 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
         On a bad argument, naming it.
     """
     return fit_joint([contour_result], [sigma], gamma=gamma, model=model, start=start, poisson=poisson,
-                     settings=settings, reduced_bending=_renamed_keyword(reduced_bending, deprecated))
+                     settings=settings, reduced_bending=_renamed_keyword(reduced_bending, deprecated), law=law,
+                     mooney_rivlin_psi=mooney_rivlin_psi)
 
 
 def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              reduced_bending=None, **deprecated) -> ShapeFit:
+              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, **deprecated) -> ShapeFit:
     """Fit several images of one capsule at different interface tensions with shared moduli.
 
     Y_2D, E_B / (Y_2D R0^2) and gamma are shared; each image keeps its own axis,
@@ -518,7 +538,7 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     contours : sequence of ContourResult
     sigmas : sequence of float
         The interface tension of each image, > 0, one unit for all.
-    gamma, model, start, poisson, settings, reduced_bending
+    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi
         As in `fit_shape`.
 
     Returns
@@ -533,10 +553,11 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     contours = list(contours)
     bending = _renamed_keyword(reduced_bending, deprecated)
     sigmas, gamma, poisson, bending = _validate(contours, list(sigmas), gamma, model, poisson, bending)
+    material = _material(law, mooney_rivlin_psi, poisson)
     layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
                      free_gamma=gamma is None, images=len(contours))
-    common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas}
-    problem = _JointProblem(contours, sigmas, gamma, bending, layout, model, poisson, settings)
+    common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas, **material}
+    problem = _JointProblem(contours, sigmas, gamma, bending, layout, model, poisson, settings, material)
     origin = _best_start(problem, contours, sigmas, gamma, model, start, poisson)
     if origin is None:
         return _failure("the solver did not converge at the starting moduli", **common,
