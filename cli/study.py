@@ -17,11 +17,14 @@ an output that cannot be written.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
 
 import click
+
+from capsule_elastometry.shape.laws import LAWS
 
 from .common import EXIT_NOT_CONVERGED, InputError, command, command_line, jobs_option, not_converged, quiet_option
 
@@ -35,9 +38,13 @@ STUDY_NAMES = ("shape-evolution", "contact-angle-height", "edge-curvature", "ads
               help="Output folder (created if missing) for NAME.png and NAME.h5.")
 @jobs_option()
 @click.option("--reduced", is_flag=True, help="The small test grids instead of the full ones.")
+@click.option("--law", type=click.Choice(list(LAWS)), default="hooke", show_default=True,
+              help="Stretching law of the elastic capsules (the studies run at nu = 1/2).")
+@click.option("--mooney-rivlin-psi", type=float, default=1.0, show_default=True,
+              help="Mooney-Rivlin fraction psi, in [0, 1] (law mooney-rivlin).")
 @quiet_option()
 @click.pass_context
-def main(ctx, names, output_directory, jobs, reduced, quiet):
+def main(ctx, names, output_directory, jobs, reduced, law, mooney_rivlin_psi, quiet):
     """Compute the paper's studies and write NAME.png and NAME.h5 into --out.
 
     Studies: shape-evolution (Fig. num-solA), contact-angle-height (Fig.
@@ -45,6 +52,11 @@ def main(ctx, names, output_directory, jobs, reduced, quiet):
     adsorption-energy (Fig. adsorption), stretch-profiles (Fig. lambdas), or all.
     """
     names = STUDY_NAMES if "all" in names else tuple(dict.fromkeys(names))
+    try:
+        LAWS[law].check(0.5, mooney_rivlin_psi)
+    except ValueError as error:
+        raise InputError(str(error).replace("`mooney_rivlin_psi`", "--mooney-rivlin-psi")) from None
+    material = dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi)
     _prepare(output_directory)
 
     from capsule_elastometry import studies
@@ -52,7 +64,7 @@ def main(ctx, names, output_directory, jobs, reduced, quiet):
     failed = 0
     with studies.study_executor(jobs) as executor:
         for name in names:
-            failed += _run(studies, name, output_directory, reduced, executor, command_line(ctx), quiet)
+            failed += _run(studies, name, output_directory, reduced, material, executor, command_line(ctx), quiet)
     if failed:
         ctx.exit(EXIT_NOT_CONVERGED)
 
@@ -66,9 +78,9 @@ def _prepare(directory) -> None:
         raise InputError(f"cannot write into {directory!r}: permission denied")
 
 
-def _run(studies, name, directory, reduced, executor, command_line, quiet) -> int:
+def _run(studies, name, directory, reduced, material, executor, command_line, quiet) -> int:
     """Run one study with a progress bar; report; return its number of failed points."""
-    config = studies.default_config(name, reduced)
+    config = dataclasses.replace(studies.default_config(name, reduced), **material)
     total = studies.load_study(name).total_points(config)
     start = time.perf_counter()
     try:

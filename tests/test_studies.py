@@ -180,3 +180,22 @@ def test_command_line_exits_1_when_points_fail_and_still_writes_the_outputs(tmp_
     failures = read_study_hdf5(tmp_path / "contact-angle-height.h5")["data"]
     label, message = failures["failures/label"][0], failures["failures/message"][0]
     assert result.stderr.splitlines() == [not_converged(f"contact-angle-height: {label}, sigma = 2.5", message)]
+
+
+def test_a_study_runs_under_another_stretching_law(tmp_path):
+    # capsule-study --law: the elastic capsules of the study follow the law, the file records it,
+    # and the result differs from Hooke's (C_E over the reduced grid: 1.73 neo-Hookean, ~1.6 Hooke)
+    import dataclasses
+    import json
+
+    from capsule_elastometry.cli.study import main
+
+    result = CliRunner().invoke(main, ["edge-curvature", "--out", str(tmp_path), "--reduced", "--law", "neo-hookean",
+                                       "-q"])
+    assert result.exit_code == 0, result.output
+    with h5py.File(tmp_path / "edge-curvature.h5", "r") as file:
+        assert json.loads(file.attrs["config"])["law"] == "neo-hookean"
+    neo = studies.load_study("edge-curvature").compute(
+        dataclasses.replace(studies.default_config("edge-curvature", reduced=True), law="neo-hookean"))
+    hooke = studies.load_study("edge-curvature").compute(reduced=True)
+    assert abs(neo.fit.prefactor / hooke.fit.prefactor - 1) > 0.01

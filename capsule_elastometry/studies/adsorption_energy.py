@@ -33,6 +33,8 @@ class AdsorptionEnergyConfig:
     bendings: tuple = tuple(float(value) for value in np.geomspace(1e-4, 10.0, 11))
     gamma: float = 0.1
     poisson: float = 0.5
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
     membrane: bool = True
     settings: object = None
 
@@ -92,7 +94,8 @@ def sweep_tasks(config: AdsorptionEnergyConfig) -> list[SweepTask]:
 
 def _base(model, bending, config) -> ShapeParameters:
     return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0,
-                           bending_modulus=float(bending), poisson=config.poisson)
+                           bending_modulus=float(bending), poisson=config.poisson, law=config.law,
+                           mooney_rivlin_psi=config.mooney_rivlin_psi)
 
 
 def total_points(config: AdsorptionEnergyConfig) -> int:

@@ -68,6 +68,8 @@ class ContactAngleHeightConfig:
     bending : float
         E_B/(Y R0^2) of the shells.
     poisson : float
+    law, mooney_rivlin_psi : str, float
+        Stretching law of the elastic capsules (`shape.laws.LAWS`).
     settings : SolverSettings or None
     """
 
@@ -79,6 +81,8 @@ class ContactAngleHeightConfig:
     )
     bending: float = 1e-3
     poisson: float = 0.5
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
     settings: object = None
 
     @classmethod
@@ -142,7 +146,8 @@ def sweep_tasks(config: ContactAngleHeightConfig) -> list[SweepTask]:
         else:
             bending = config.bending if series.model == "shell" else 0.0
             base = ShapeParameters(series.model, 0.0, surface_tension=series.gamma, young_modulus=1.0,
-                                   bending_modulus=bending, poisson=config.poisson)
+                                   bending_modulus=bending, poisson=config.poisson, law=config.law,
+                                   mooney_rivlin_psi=config.mooney_rivlin_psi)
             gamma = series.gamma
         tasks.append(SweepTask(series_label(series), base, tuple(r * gamma for r in series.ratios), config.settings))
     return tasks

@@ -40,6 +40,8 @@ class EdgeCurvatureConfig:
     sigmas: tuple = DEFAULT_SIGMAS
     bendings: tuple = DEFAULT_BENDINGS
     poisson: float = 0.5
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
     settings: object = None
 
     @classmethod
@@ -82,7 +84,8 @@ def sweep_tasks(config: EdgeCurvatureConfig) -> list[SweepTask]:
     """One sweep in sigma per E_B, as in `calibration.measure_curvature_prefactor`."""
     return [SweepTask(f"shell, gamma = 0, E_B = {bending:g}",
                       ShapeParameters("shell", 0.0, surface_tension=0.0, young_modulus=1.0,
-                                      bending_modulus=float(bending), poisson=config.poisson),
+                                      bending_modulus=float(bending), poisson=config.poisson, law=config.law,
+                                      mooney_rivlin_psi=config.mooney_rivlin_psi),
                       tuple(float(s) for s in config.sigmas), config.settings) for bending in config.bendings]
 
 

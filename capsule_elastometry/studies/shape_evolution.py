@@ -46,6 +46,8 @@ class ShapeEvolutionConfig:
     bending : float
         E_B/(Y R0^2) of the shell.
     poisson : float
+    law, mooney_rivlin_psi : str, float
+        Stretching law of the elastic capsules (`shape.laws.LAWS`).
     gamma_ratios : tuple of float
         gamma_A/gamma_B of the asymmetric row, increasing from 1.
     asymmetric_sigma : float
@@ -57,6 +59,8 @@ class ShapeEvolutionConfig:
     gamma: float = 0.1
     bending: float = 1e-3
     poisson: float = 0.5
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
     gamma_ratios: tuple = (1.0, 2.0, 4.0, 6.0, 8.0, 10.0)
     asymmetric_sigma: float = 1.0
     settings: object = None
@@ -182,7 +186,8 @@ def _asymmetric_row(config, executor, progress):
 def _base(model: str, config: ShapeEvolutionConfig) -> ShapeParameters:
     bending = config.bending if model == "shell" else 0.0
     return ShapeParameters(model, 0.0, surface_tension=config.gamma, young_modulus=1.0, bending_modulus=bending,
-                           poisson=config.poisson)
+                           poisson=config.poisson, law=config.law,
+                           mooney_rivlin_psi=config.mooney_rivlin_psi)
 
 
 # ----------------------------------------------------------------------------- output

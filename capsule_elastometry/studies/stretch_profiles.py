@@ -35,6 +35,8 @@ class StretchProfilesConfig:
     gammas: tuple = (0.1, 1.0)
     bending: float = 1e-3
     poisson: float = 0.5
+    law: str = "hooke"
+    mooney_rivlin_psi: float = 1.0
     settings: object = None
 
     @classmethod
@@ -79,7 +81,8 @@ def sweep_tasks(config: StretchProfilesConfig) -> list[SweepTask]:
     return [SweepTask(f"{model}, gamma/Y = {gamma:g}",
                       ShapeParameters(model, 0.0, surface_tension=float(gamma), young_modulus=1.0,
                                       bending_modulus=config.bending if model == "shell" else 0.0,
-                                      poisson=config.poisson),
+                                      poisson=config.poisson, law=config.law,
+                                      mooney_rivlin_psi=config.mooney_rivlin_psi),
                       tuple(float(s) for s in config.sigmas), config.settings)
             for model in MODELS for gamma in config.gammas]
 
