@@ -220,6 +220,9 @@ def _run(task, key):
         return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)
     if task.stage == "estimate":
         record = dict(estimate.record(), kind="image", source=task.path)
+        if task.law != "hooke":
+            record["warnings"].append(f"the closed-form estimates assume the Hookean law; --law {task.law} "
+                                      "applies to the shape fit (--stage full)")
         _overlay(task, contour, record)
         return TaskResult(task.path, "ok", estimate.message, record, arrays, key, contour)
     return _full(task, key, contour, estimate, arrays)
@@ -263,6 +266,8 @@ def _full(task, key, contour, estimate, arrays):
     else:
         fits, fit = None, _fit(task, contour, estimate, model, task.law)
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
+    if fit.law != "hooke":
+        record["warnings"].append(f"the stage-1 estimates are Hookean: under {fit.law} they are starting values only")
     if fits is not None:
         from .law_comparison import comparison_record
 
