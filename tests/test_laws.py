@@ -73,7 +73,8 @@ def test_small_strain_limit_is_hooke(name, poisson, psi):
     for strain in (1e-2, 1e-3):
         ls, lp = 1 + strain, 1 - 0.4 * strain
         hooke = np.array([HOOKE.meridional_tension(ls, lp, 0.0, poisson), HOOKE.hoop_tension(ls, lp, 0.0, poisson)])
-        other = np.array([law.meridional_tension(ls, lp, 0.0, poisson, psi), law.hoop_tension(ls, lp, 0.0, poisson, psi)])
+        other = np.array([law.meridional_tension(ls, lp, 0.0, poisson, psi),
+                          law.hoop_tension(ls, lp, 0.0, poisson, psi)])
         assert np.all(np.abs(other - hooke) < 10 * strain**2)
         differences.append(np.abs(other - hooke).max())
         energy = abs(law.energy_density(ls, lp, poisson, psi) - HOOKE.energy_density(ls, lp, poisson))

@@ -440,8 +440,8 @@ def _bending(shape, sigma, young, bending_reduced, thickness, poisson, scale, me
     if not shape.edge_resolved:
         notes.append("rim curvature not resolved (edge radius below ~2 px): E_B is an upper bound")
     measured = float(theory.bending_from_curvature(kappa, y, sigma))
-    paper = _both_units(float(theory.bending_from_curvature(kappa, y, sigma, prefactor=theory.PAPER_CURVATURE_PREFACTOR)),
-                        reduce, metric, "eq. EBkappa1, paper prefactor 40.9" + suffix, upper)
+    paper_value = float(theory.bending_from_curvature(kappa, y, sigma, prefactor=theory.PAPER_CURVATURE_PREFACTOR))
+    paper = _both_units(paper_value, reduce, metric, "eq. EBkappa1, paper prefactor 40.9" + suffix, upper)
     if bending_reduced is not None:
         value = bending_reduced * y * radius**2
         best = _both_units(value, reduce, metric, "solver table (rim curvature)")

@@ -185,8 +185,8 @@ def meridional_stretch(law, tau_s, lp, gamma, nu, psi):
     low = _skalak_branch_start(lp, nu) if law == SKALAK else 0.0
     if law == SKALAK and _derivative(law, low, lp, nu, psi) > target:
         return math.nan  # below the smallest tension of the monotone branch
-    return _newton_on_branch(law, target, lp, nu, psi, low, max(_hooke_meridional_stretch(tau_s, lp, gamma, 0.5),
-                                                                  1.01 * low, 0.05))
+    guess = max(_hooke_meridional_stretch(tau_s, lp, gamma, 0.5), 1.01 * low, 0.05)
+    return _newton_on_branch(law, target, lp, nu, psi, low, guess)
 
 
 @njit(cache=True, error_model="numpy")
