@@ -135,3 +135,11 @@ def write_output(path, what, write, report, quiet):
         raise InputError(f"cannot write {what} file {path!r}: {error.strerror or error}") from None
     if not quiet:
         click.echo(f"wrote {what}: {path}", file=report)
+
+
+def announce_compilation(quiet: bool) -> None:
+    """Say on stderr, once after an installation, that the first solve compiles the kernels."""
+    from capsule_elastometry.shape.solver import kernels_compiled
+
+    if not quiet and not kernels_compiled():
+        click.echo("compiling the solver kernels, once, ~15 s", err=True)

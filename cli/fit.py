@@ -24,8 +24,8 @@ import click
 from capsule_elastometry.fitting.pipeline import COMPARE
 from capsule_elastometry.shape.laws import LAWS
 
-from .common import (EXIT_NOT_CONVERGED, InputError, command, command_line, hdf5_option, jobs_option, json_option,
-                     not_converged, plot_option, quiet_option, write_output)
+from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, command, command_line, hdf5_option,
+                     jobs_option, json_option, not_converged, plot_option, quiet_option, write_output)
 
 STAGES = ("contour", "estimate", "full")
 MODELS = ("auto", "shell", "membrane")
@@ -100,6 +100,8 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     if joint_wanted and law == COMPARE:
         raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
     report = sys.stderr if json_path == "-" else sys.stdout
+    if stage == "full":
+        announce_compilation(quiet)
     results = _run(tasks, jobs, hdf5_path, resume, command_line(ctx), quiet)
     joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
                           command_line(ctx)) if joint_wanted else None

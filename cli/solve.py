@@ -19,8 +19,8 @@ import click
 
 from capsule_elastometry.shape.laws import LAWS
 
-from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, command, command_line, hdf5_option, json_option,
-                     not_converged, plot_option, quiet_option, write_output)
+from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, announce_compilation, command, command_line,
+                     hdf5_option, json_option, not_converged, plot_option, quiet_option, write_output)
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -150,6 +150,8 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
                                            render_illumination, render_specks, render_bit_depth, render_seed)
 
     from capsule_elastometry.shape.solver import SolverSettings, solve_shape, solve_sweep
+
+    announce_compilation(quiet)
 
     settings = SolverSettings()
     report = sys.stderr if json_path == "-" else sys.stdout

@@ -26,7 +26,8 @@ import click
 
 from capsule_elastometry.shape.laws import LAWS
 
-from .common import EXIT_NOT_CONVERGED, InputError, command, command_line, jobs_option, not_converged, quiet_option
+from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, command, command_line, jobs_option,
+                     not_converged, quiet_option)
 
 #: study names, kept here so that --help does not import the studies
 STUDY_NAMES = ("shape-evolution", "contact-angle-height", "edge-curvature", "adsorption-energy", "stretch-profiles")
@@ -62,6 +63,7 @@ def main(ctx, names, output_directory, jobs, reduced, law, mooney_rivlin_psi, qu
     from capsule_elastometry import studies
 
     failed = 0
+    announce_compilation(quiet)
     with studies.study_executor(jobs) as executor:
         for name in names:
             failed += _run(studies, name, output_directory, reduced, material, executor, command_line(ctx), quiet)

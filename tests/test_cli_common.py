@@ -69,3 +69,17 @@ def test_recorded_command_line_comes_from_the_click_context(tmp_path, monkeypatc
     solve.main.main(args, standalone_mode=False)
     with h5py.File(path, "r") as file:
         assert shlex.split(file.attrs["command_line"]) == ["capsule-solve", *args]
+
+
+def test_the_first_compilation_is_announced_once(monkeypatch):
+    # after a solve numba's cache holds the kernels: nothing to announce; with an empty cache
+    # (faked here) each command says once, on stderr, that the first solve compiles
+    from capsule_elastometry.shape import solver
+
+    assert CliRunner().invoke(solve.main, MEMBRANE).exit_code == 0
+    assert solver.kernels_compiled()
+    monkeypatch.setattr(solver, "kernels_compiled", lambda: False)
+    result = CliRunner().invoke(solve.main, MEMBRANE)
+    assert result.exit_code == 0 and result.stderr.count("compiling the solver kernels, once, ~15 s") == 1
+    quiet = CliRunner().invoke(solve.main, [*MEMBRANE, "-q"])
+    assert "compiling" not in quiet.stderr

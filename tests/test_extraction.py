@@ -292,3 +292,16 @@ def measured_table():
 
 if __name__ == "__main__":
     measured_table()
+
+
+def test_trimmed_mean_is_scipys_trim_mean():
+    # the extractor's robust profile average replaces scipy.stats.trim_mean (0.5 s of imports);
+    # it must give the same doubles, or every extracted outline would move
+    from scipy.stats import trim_mean
+
+    from capsule_elastometry.contour.edges import _trimmed_mean
+
+    rng = np.random.default_rng(7)
+    for shape in ((37, 11), (200, 31), (5, 3), (10, 1)):
+        values = rng.normal(size=shape) * rng.uniform(0.1, 10.0)
+        assert np.array_equal(_trimmed_mean(values, 0.1), trim_mean(values, 0.1, axis=0))

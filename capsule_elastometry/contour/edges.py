@@ -232,9 +232,21 @@ def _typical(profiles):
     2.7 px per unit level), so the estimate must be as efficient as possible;
     the trimming still drops specks and stray profiles.
     """
-    from scipy.stats import trim_mean
+    return _trimmed_mean(profiles, 0.1)
 
-    return trim_mean(profiles, 0.1, axis=0)
+
+def _trimmed_mean(values, fraction):
+    """Mean along axis 0 without the lowest and highest ``fraction`` of the values.
+
+    The arithmetic of scipy's ``trim_mean`` (the same partition, the same mean), so
+    that results do not change, without importing scipy.stats, which alone costs
+    ~0.5 s of start-up in every command that extracts a contour.
+    """
+    count = values.shape[0]
+    low = int(fraction * count)
+    high = count - low
+    ordered = np.partition(values, (low, high - 1), axis=0)
+    return np.mean(ordered[low:high], axis=0)
 
 
 def _fit_edge(offsets, profile, kind):

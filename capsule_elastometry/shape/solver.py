@@ -19,7 +19,8 @@ from .parameters import ShapeParameters
 from ._shooting import SolverSettings, default_segments
 from .solution import ShapeSolution, failed_solution, package_solution
 
-__all__ = ["SolverSettings", "solve_asymmetric", "solve_shape", "solve_sweep", "output_mesh", "resolve_on_mesh"]
+__all__ = ["SolverSettings", "kernels_compiled", "solve_asymmetric", "solve_shape", "solve_sweep", "output_mesh",
+           "resolve_on_mesh"]
 
 
 def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = None,
@@ -197,3 +198,23 @@ def _package(parameters: ShapeParameters, shooting: ShootingSolution, meshes=Non
     s0, states = shooting.problem.profile(outcome.x, outcome.meshes if meshes is None else meshes)
     pressure = outcome.x[shooting.problem.pressure_index()]
     return package_solution(parameters, (s0, states), (s0, states), pressure, warm_start=shooting, **counters)
+
+
+def kernels_compiled() -> bool:
+    """Whether numba's on-disk cache holds the solver's main kernel.
+
+    False means that the next solve compiles the kernels first (~15 s, once
+    after an installation). Read from the cache folder numba reports; where
+    that cannot be read, True (nothing to announce).
+    """
+    import os
+
+    from . import _segments
+
+    kernel = _segments.integrate_segments_adaptive
+    try:
+        folder = kernel._cache.cache_path
+        prefix = f"_segments.{kernel.__name__}-"
+        return any(name.startswith(prefix) and name.endswith(".nbi") for name in os.listdir(folder))
+    except (AttributeError, OSError):
+        return True

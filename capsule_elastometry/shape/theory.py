@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = [
     "PAPER_CURVATURE_PREFACTOR",
@@ -522,6 +521,8 @@ def cap_theory_height(sigma, gamma, poisson=0.5):
 
 
 def _cap_theory_root(sigma, gamma, poisson):
+    from scipy.optimize import brentq  # loaded on use: scipy.optimize is 0.35 s of start-up
+
     def excess(h):
         return _load(h, gamma, poisson) - sigma
 
