@@ -121,3 +121,39 @@ def test_every_law_matches_an_independent_energy_minimisation(law, poisson, psi,
         difference = abs(value - discrete[name])
         assert difference < 1e-6 * max(1.0, abs(value)), (name, value, discrete[name])
         assert difference < 3 * discrete["error_estimate"][name] + 1e-9, (name, difference, discrete["error_estimate"])
+
+
+def test_the_law_and_its_parameters_are_recorded_in_json_and_hdf5(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from capsule_elastometry.cli.solve import main
+    from capsule_elastometry.shape_output.hdf5 import read_solutions_hdf5
+
+    json_path, hdf5_path = tmp_path / "out.json", tmp_path / "out.h5"
+    result = CliRunner().invoke(main, ["--model", "shell", "--sigma", "0.5", "--gamma", "0.1", "--young", "1",
+                                       "--bending", "1e-3", "--law", "mooney-rivlin", "--mooney-rivlin-psi", "0.3",
+                                       "--json", str(json_path), "--hdf5", str(hdf5_path), "-q"])
+    assert result.exit_code == 0, result.output
+    record = json.loads(json_path.read_text())["parameters"]
+    stored = read_solutions_hdf5(hdf5_path)[0]["parameters"]
+    for parameters in (record, stored):
+        assert parameters["law"] == "mooney-rivlin" and parameters["mooney_rivlin_psi"] == 0.3
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--model", "shell", "--law", "neo-hookean", "--poisson", "0.4"], "admits only --poisson = 0.5"),
+    (["--model", "shell", "--law", "skalak", "--poisson", "-0.1"], "needs --poisson in (0, 1)"),
+    (["--model", "shell", "--law", "mooney-rivlin", "--mooney-rivlin-psi", "-1"], "--mooney-rivlin-psi must lie"),
+    (["--model", "liquid", "--law", "skalak"], "has no stretching law"),
+])
+def test_a_law_the_parameters_do_not_admit_is_a_one_line_error(arguments, message):
+    from click.testing import CliRunner
+
+    from capsule_elastometry.cli.solve import main
+
+    young = [] if "liquid" in arguments else ["--young", "1", "--bending", "1e-3"]
+    result = CliRunner().invoke(main, [*arguments, "--sigma", "0.5", "--gamma", "0.1", *young])
+    assert result.exit_code == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert message in result.stderr, result.stderr
