@@ -457,7 +457,10 @@ def format_batch_row(result) -> str:
             relation = " <= " if quantity.get("bound") == "upper" else " "
             parts.append(f"{label}{relation}{quantity['value']:.5g}{error}")
     rms = record.get("residual_rms_px")
-    return f"{name}: " + ", ".join(parts) + (f", RMS {rms:.3f} px" if rms is not None else "")
+    law = record.get("law", "hooke")
+    preferred = " (preferred of the laws compared)" if record.get("law_comparison") else ""
+    law_note = f", law {law}{preferred}" if law != "hooke" or preferred else ""
+    return f"{name}: " + ", ".join(parts) + (f", RMS {rms:.3f} px" if rms is not None else "") + law_note
 
 
 def format_estimate(record) -> str:
