@@ -38,6 +38,28 @@ class Failed(click.ClickException):
     exit_code = EXIT_NOT_CONVERGED
 
 
+class FrameRange(click.ParamType):
+    """``START:STOP:STEP`` of frame indices, as a Python slice (any part may be left out)."""
+
+    name = "START:STOP:STEP"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, slice):
+            return value
+        parts = str(value).split(":")
+        try:
+            if not 1 <= len(parts) <= 3 or (len(parts) == 1 and not parts[0].strip()):
+                raise ValueError
+            numbers = [int(part) if part.strip() else None for part in parts]
+        except ValueError:
+            self.fail(f"expected START:STOP:STEP of whole numbers, got {value!r}", param, ctx)
+        if len(numbers) == 1:  # one frame
+            numbers = [numbers[0], numbers[0] + 1 if numbers[0] != -1 else None]
+        if len(numbers) == 3 and numbers[2] is not None and numbers[2] <= 0:
+            self.fail(f"STEP must be a positive number of frames, got {numbers[2]}", param, ctx)
+        return slice(*numbers)
+
+
 class Region(click.ParamType):
     """``x,y,width,height`` in px."""
 
@@ -74,6 +96,7 @@ class Region(click.ParamType):
               help="Stop after 'contour' (geometry) or 'estimate' (closed-form moduli); 'full' fits the shape.")
 @click.option("--pixel-size", type=float, help="Pixel size in m: lengths in m and E_B in N m instead of px.")
 @click.option("--roi", type=Region(), help="Region of interest x,y,width,height in px.")
+@click.option("--frames", type=FrameRange(), help="Frames of video inputs to fit, START:STOP:STEP (default: all).")
 @click.option("--joint", is_flag=True, help="Also fit all images jointly with shared moduli (same capsule).")
 @json_option()
 @hdf5_option("the results, appended as each image finishes (see --resume)")
@@ -83,7 +106,7 @@ class Region(click.ParamType):
 @quiet_option()
 @click.pass_context
 def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mooney_rivlin_psi, stage, pixel_size,
-         roi, joint, json_path, hdf5_path, resume, plot_path, jobs, quiet):
+         roi, frames, joint, json_path, hdf5_path, resume, plot_path, jobs, quiet):
     """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
@@ -95,7 +118,7 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
     tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path,
-                   dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi))
+                   dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi), frames)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     if joint_wanted and law == COMPARE:
         raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
@@ -217,12 +240,38 @@ def _plot_names(plot_path, paths):
             for index, name in enumerate(stems)]
 
 
-def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path, material):
+def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path, material, frames):
     from capsule_elastometry.fitting.pipeline import FitTask
 
+    inputs = _frames_of(paths, sigmas, frames)
+    labels = [path if frame is None else "{0}_frame{2:06d}{1}".format(*os.path.splitext(path), frame)
+              for path, frame, _ in inputs]
     return [FitTask(path=path, sigma=value, gamma=gamma, model=model, stage=stage, thickness=thickness,
-                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, **material)
-            for path, value, plot in zip(paths, sigmas, _plot_names(plot_path, paths))]
+                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, frame=frame, **material)
+            for (path, frame, value), plot in zip(inputs, _plot_names(plot_path, labels))]
+
+
+def _frames_of(paths, sigmas, frames):
+    """(path, frame or None, sigma) per task: every selected frame of a video, each other input once."""
+    from capsule_elastometry.contour import ImageError
+    from capsule_elastometry.contour.video import frame_count, is_video
+
+    inputs = []
+    for path, value in zip(paths, sigmas):
+        if not is_video(path):
+            inputs.append((path, None, value))
+            continue
+        try:
+            count = frame_count(path)
+        except ImageError as error:
+            raise InputError(str(error)) from None
+        selected = range(count)[frames] if frames is not None else range(count)
+        if not selected:
+            raise InputError(f"{path}: --frames selects none of its {count} frames")
+        inputs.extend((path, index, value) for index in selected)
+    if frames is not None and all(frame is None for _, frame, _ in inputs):
+        raise InputError("--frames selects frames of video inputs (.avi, .mp4, ...), and none was given")
+    return inputs
 
 
 # ------------------------------------------------------------------------------ running
@@ -304,10 +353,12 @@ def _write_json(json_path, results, joint_result, report, quiet):
 def _finish(ctx, results, joint_result):
     """Exit 0, or exit 1 after one stderr line per fit that did not converge; a failed image, or a batch
     with failures, raises its one-line error instead."""
+    from capsule_elastometry.fitting.report import input_label
+
     fits = results + ([joint_result] if joint_result is not None else [])
     for result in fits:
         if result.status == "not_converged":
-            click.echo(not_converged(result.path, result.message), err=True)
+            click.echo(not_converged(input_label(result), result.message), err=True)
     failed = [result for result in fits if result.status != "ok"]
     if len(fits) > 1 and failed:
         raise Failed(f"{len(failed)} of {len(fits)} fits failed or did not converge "

@@ -15,6 +15,7 @@ import json
 import math
 import os
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 
 
 __all__ = ["FitTask", "TaskResult", "run_task", "task_key", "CONTOUR_SUFFIXES"]
@@ -49,6 +50,8 @@ class FitTask:
     roi : tuple (x, y, width, height) or None
     plot : str or None
         PNG to write the fit overlay to.
+    frame : int or None
+        Frame index when ``path`` is a video (read alone, in the worker).
     law : str
         Stretching law of the model shapes (`shape.laws.LAWS`), or 'compare' to
         fit under every law and report which the residuals prefer.
@@ -66,6 +69,7 @@ class FitTask:
     pixel_size: float | None = None
     roi: tuple | None = None
     plot: str | None = None
+    frame: int | None = None
     law: str = "hooke"
     mooney_rivlin_psi: float = 1.0
 
@@ -95,6 +99,20 @@ class TaskError(ValueError):
     """Bad input of one task: the image fails with this message."""
 
 
+def _input_digest(task) -> str:
+    """SHA-256 of the task's input: the file's bytes, or a video frame's decoded pixels.
+
+    A frame is hashed by its pixels, not by the whole video, which would be read
+    again for every frame of a long sequence.
+    """
+    if task.frame is None:
+        return _file_digest(task.path)
+    try:
+        return hashlib.sha256(_video_frame(task.path, task.frame)[0].tobytes()).hexdigest()
+    except TaskError:
+        return "unreadable"
+
+
 def _file_digest(path) -> str:
     from .fit_store import file_hash
 
@@ -105,13 +123,13 @@ def _file_digest(path) -> str:
 
 
 def task_key(task: FitTask, digest: str | None = None) -> str:
-    """Resume key: SHA-256 of the path as given, the file's bytes and the options that change the result.
+    """Resume key: SHA-256 of the path as given, the input (`_input_digest`) and the options that change the result.
 
     The path counts so that identical frames of a video keep one entry each.
     ``digest`` is the file's SHA-256 if already known (the file is not read again).
     """
     options = json.dumps(task.settings(), sort_keys=True)
-    digest = _file_digest(task.path) if digest is None else digest
+    digest = _input_digest(task) if digest is None else digest
     return hashlib.sha256(f"{task.path}\n{digest}\n{options}".encode()).hexdigest()
 
 
@@ -128,7 +146,7 @@ def run_task(task: FitTask) -> TaskResult:
         Never raises: bad input, a bad image and even an internal error are 'failed'
         results with the reason.
     """
-    digest = _file_digest(task.path)
+    digest = _input_digest(task)
     key = task_key(task, digest)
     try:
         result = _run(task, key)
@@ -138,6 +156,8 @@ def run_task(task: FitTask) -> TaskResult:
         result = _failed(task, key, f"internal error, please report it: {type(error).__name__}: {error}",
                          failure="internal")
     result.record.update(input_sha256=digest, settings=task.settings())
+    if task.frame is not None and result.failure != "input":
+        result.record.update(frame_fields(task))
     return result
 
 
@@ -177,8 +197,32 @@ def _validate_law(task):
             raise TaskError(str(error).replace("`", "")) from None
 
 
+@lru_cache(maxsize=2)
+def _video_frame(path, index):
+    """(frame, time stamp) of a video, decoded once per task (extraction, hash and plot share it)."""
+    from capsule_elastometry.contour import ImageError
+    from capsule_elastometry.contour.video import read_frame
+
+    try:
+        return read_frame(path, index)
+    except ImageError as error:
+        raise TaskError(str(error)) from None
+
+
+def image_source(task: FitTask):
+    """What `load_image` reads for the task: its file, or its frame of a video (TaskError if unreadable)."""
+    return task.path if task.frame is None else _video_frame(task.path, task.frame)[0]
+
+
+def frame_fields(task: FitTask) -> dict:
+    """The frame index and time stamp (s, from the file's frame rate) of a video task; {} otherwise."""
+    if task.frame is None:
+        return {}
+    return {"frame": task.frame, "time_s": _video_frame(task.path, task.frame)[1]}
+
+
 def extract(task: FitTask):
-    """The ContourResult of the task's image or contour file (TaskError on bad input)."""
+    """The ContourResult of the task's image, video frame or contour file (TaskError on bad input)."""
     from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
 
     if not os.path.isfile(task.path):
@@ -188,7 +232,7 @@ def extract(task: FitTask):
             if task.roi is not None:
                 raise TaskError("a region of interest (--roi) applies to images, not to contour files")
             return read_contour_file(task.path)
-        return extract_contour(task.path, roi=task.roi)
+        return extract_contour(image_source(task), roi=task.roi)
     except ImageError as error:
         raise TaskError(str(error)) from None
     except ValueError as error:
@@ -354,7 +398,7 @@ def _plot(task, contour, fit, record):
     reach = fit.solutions[0].contact_radius * scale
     tilt = contour.interface_tilt
     rims = [(axis_x + side * reach * math.cos(tilt), interface_y + side * reach * math.sin(tilt)) for side in (-1, 1)]
-    image = None if contour.source != "image" else task.path
+    image = None if contour.source != "image" else image_source(task)
     title = (f"{os.path.basename(task.path)}: Y_2D = {record['young_modulus']['value']:.4g} N/m, "
              f"residual RMS {record['residual_rms_px']:.3f} px")
     plot_fit(task.plot, contour.outline_x, contour.outline_y, model_x, model_y, fit.residuals[0], image=image,
@@ -365,7 +409,7 @@ def _overlay(task, contour, record):
     from capsule_elastometry.contour.overlay import plot_overlay
 
     if task.plot:
-        _write_plot(record, task.plot, lambda: plot_overlay(contour, task.path, task.plot))
+        _write_plot(record, task.plot, lambda: plot_overlay(contour, image_source(task), task.plot))
 
 
 def _write_plot(record, path, draw):

@@ -426,6 +426,12 @@ def _single_summary(result, stage):
     return text
 
 
+def input_label(result) -> str:
+    """How a result names its input: the path, with the frame index for a frame of a video."""
+    frame = result.record.get("frame")
+    return result.path if frame is None else f"{result.path} frame {frame}"
+
+
 def format_batch_row(result) -> str:
     """One line of a batch summary: the image and its moduli +- errors and residual RMS, or why it failed.
 
@@ -441,7 +447,7 @@ def format_batch_row(result) -> str:
         an upper bound), ``PATH: R0 ...`` at the contour stage, or
         ``PATH: failed: ...`` / ``PATH: did not converge: ...``.
     """
-    name = result.path
+    name = input_label(result)
     if result.status == "failed":
         return f"{name}: failed: {result.message}"
     record = result.record
