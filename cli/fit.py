@@ -18,6 +18,7 @@ import glob
 import math
 import os
 import sys
+import time
 
 import click
 
@@ -293,12 +294,24 @@ def _run(tasks, jobs, hdf5_path, resume, command_line, quiet):
 
     store = _store(hdf5_path, command_line, tasks)
     show = not quiet and len(tasks) > 1
-    with click.progressbar(length=len(tasks), label="fitting", file=sys.stderr, show_pos=True) if show \
-            else _NoProgress() as bar:
+    with click.progressbar(length=len(tasks), label="fitting", file=sys.stderr, show_pos=True, show_eta=True,
+                           item_show_func=lambda rate: rate) if show else _NoProgress() as bar:
+        rate = _Rate()
         try:
-            return run_parallel(tasks, jobs, store, resume, on_result=lambda _: bar.update(1))
+            return run_parallel(tasks, jobs, store, resume, on_result=lambda _: bar.update(1, rate.tick()))
         except OSError as error:
             raise InputError(f"cannot write HDF5 file {hdf5_path!r}: {error.strerror or error}") from None
+
+
+class _Rate:
+    """Images per second since the batch started, for the progress bar (ETA is click's own)."""
+
+    def __init__(self):
+        self.start, self.count = time.perf_counter(), 0
+
+    def tick(self) -> str:
+        self.count += 1
+        return f"{self.count / max(time.perf_counter() - self.start, 1e-9):.2f} images/s"
 
 
 class _NoProgress:
@@ -308,7 +321,7 @@ class _NoProgress:
     def __exit__(self, *exc):
         return False
 
-    def update(self, steps):
+    def update(self, steps, current_item=None):
         pass
 
 
