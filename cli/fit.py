@@ -104,10 +104,13 @@ class Region(click.ParamType):
 @click.option("--resume", is_flag=True, help="Skip images the --hdf5 store already holds (same file and options).")
 @plot_option((".png",), "the fit (several images: one file each, named after the image)")
 @jobs_option()
+@click.option("--dask", "dask_address", metavar="ADDRESS",
+              help="Run the batch on a dask.distributed scheduler at ADDRESS, or 'local' for a cluster of --jobs "
+                   "worker processes on this machine (pip install 'capsule-elastometry[dask]').")
 @quiet_option()
 @click.pass_context
 def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mooney_rivlin_psi, stage, pixel_size,
-         roi, frames, joint, json_path, hdf5_path, resume, plot_path, jobs, quiet):
+         roi, frames, joint, json_path, hdf5_path, resume, plot_path, jobs, dask_address, quiet):
     """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
@@ -126,7 +129,7 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     report = sys.stderr if json_path == "-" else sys.stdout
     if stage == "full":
         announce_compilation(quiet)
-    results = _run(tasks, jobs, hdf5_path, resume, command_line(ctx), quiet)
+    results = _run(tasks, jobs, dask_address, hdf5_path, resume, command_line(ctx), quiet)
     joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
                           command_line(ctx)) if joint_wanted else None
     if not quiet:
@@ -289,18 +292,31 @@ def _store(hdf5_path, command_line, tasks):
         raise InputError(str(error)) from None
 
 
-def _run(tasks, jobs, hdf5_path, resume, command_line, quiet):
-    from capsule_elastometry.fitting.batch import run_parallel
-
+def _run(tasks, jobs, dask_address, hdf5_path, resume, command_line, quiet):
     store = _store(hdf5_path, command_line, tasks)
     show = not quiet and len(tasks) > 1
     with click.progressbar(length=len(tasks), label="fitting", file=sys.stderr, show_pos=True, show_eta=True,
                            item_show_func=lambda rate: rate) if show else _NoProgress() as bar:
         rate = _Rate()
         try:
-            return run_parallel(tasks, jobs, store, resume, on_result=lambda _: bar.update(1, rate.tick()))
+            return _batch(tasks, jobs, dask_address, store, resume, lambda _: bar.update(1, rate.tick()))
         except OSError as error:
             raise InputError(f"cannot write HDF5 file {hdf5_path!r}: {error.strerror or error}") from None
+
+
+def _batch(tasks, jobs, dask_address, store, resume, on_result):
+    """The batch on the local pool of --jobs, or on the dask cluster of --dask."""
+    from capsule_elastometry.fitting.batch import run_batch, run_parallel
+
+    if dask_address is None:
+        return run_parallel(tasks, jobs, store, resume, on_result=on_result)
+    from capsule_elastometry.fitting.distributed import DaskUnavailable, dask_executor
+
+    try:
+        with dask_executor(dask_address, workers=jobs if jobs > 1 else None) as executor:
+            return run_batch(tasks, executor, store, resume, on_result)
+    except DaskUnavailable as error:
+        raise InputError(f"--dask: {error}") from None
 
 
 class _Rate:
