@@ -6,6 +6,7 @@ Only click and the standard library are imported here, so that ``--help`` answer
 from __future__ import annotations
 
 import os
+import re
 import shlex
 
 import click
@@ -143,3 +144,27 @@ def announce_compilation(quiet: bool) -> None:
 
     if not quiet and not kernels_compiled():
         click.echo("compiling the solver kernels, once, ~15 s", err=True)
+
+
+#: library parameter -> the option that sets it, where the spellings differ
+OPTION_OF_PARAMETER = {"surface_tension": "gamma", "surface_tension_b": "gamma-b", "young_modulus": "young",
+                       "bending_modulus": "bending"}
+
+
+def option_names(message: str) -> str:
+    """A library error's first line with its parameters named as options: `young_modulus` -> --young."""
+    def option(match):
+        name = match.group(1)
+        return "--" + OPTION_OF_PARAMETER.get(name, name.replace("_", "-"))
+
+    return re.sub(r"`(\w+)`", option, message.splitlines()[0])
+
+
+def check_law(law: str, poisson: float, psi: float) -> None:
+    """InputError, naming the options, for a stretching law that does not admit ``poisson`` or ``psi``."""
+    from capsule_elastometry.shape.laws import LAWS
+
+    try:
+        LAWS[law].check(poisson, psi)
+    except ValueError as error:
+        raise InputError(option_names(str(error))) from None

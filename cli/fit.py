@@ -25,8 +25,8 @@ import click
 from capsule_elastometry.fitting.pipeline import COMPARE
 from capsule_elastometry.shape.laws import LAWS
 
-from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, command, command_line, hdf5_option,
-                     jobs_option, json_option, not_converged, plot_option, quiet_option, write_output)
+from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, check_law, command, command_line,
+                     hdf5_option, jobs_option, json_option, not_converged, plot_option, quiet_option, write_output)
 
 STAGES = ("contour", "estimate", "full")
 MODELS = ("auto", "shell", "membrane")
@@ -117,7 +117,8 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     capsule-fit a.png b.png --sigma 0.05 --sigma 0.03 (joint fit); capsule-fit 'frames/*.png' --sigma 0.05 --jobs 2
     """
     _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, manifest)
-    _check_law(law, poisson, mooney_rivlin_psi)
+    if law != COMPARE:
+        check_law(law, poisson, mooney_rivlin_psi)
     paths, sigmas = _inputs(inputs, manifest, sigma, stage)
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
@@ -159,16 +160,6 @@ def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, m
         raise InputError(f"--poisson must lie in (-1, 1), got {poisson!r}")
     if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
-
-
-def _check_law(law, poisson, psi):
-    if law == COMPARE:
-        return
-    try:
-        LAWS[law].check(poisson, psi)
-    except ValueError as error:
-        raise InputError(str(error).replace("`poisson`", "--poisson").replace("`mooney_rivlin_psi`",
-                                                                               "--mooney-rivlin-psi")) from None
 
 
 def _expand(item):

@@ -20,7 +20,7 @@ import click
 from capsule_elastometry.shape.laws import LAWS
 
 from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, announce_compilation, command, command_line,
-                     hdf5_option, json_option, not_converged, plot_option, quiet_option, write_output)
+                     hdf5_option, json_option, not_converged, option_names, plot_option, quiet_option, write_output)
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -138,7 +138,7 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
                                   poisson=poisson, radius=radius, surface_tension_b=gamma_b, law=law,
                                   mooney_rivlin_psi=mooney_rivlin_psi) for value in sigmas]
     except ValueError as error:
-        raise InputError(_option_names(str(error))) from None
+        raise InputError(option_names(str(error))) from None
     if not points:
         raise InputError("--sigma: no values given")
     render_settings = None
@@ -230,20 +230,6 @@ def _render(solution, settings, path, report, quiet):
     geometry, look = settings
     rendered = render_shape(solution, geometry, look)
     write_output(path, "image", lambda: write_image(path, rendered.image), report, quiet)
-
-
-#: library parameter -> the option that sets it, where the spellings differ
-OPTION_OF_PARAMETER = {"surface_tension": "gamma", "surface_tension_b": "gamma-b", "young_modulus": "young",
-                       "bending_modulus": "bending"}
-
-
-def _option_names(message: str) -> str:
-    """Name options as typed: `young_modulus` -> --young, `surface_tension_b` -> --gamma-b."""
-    def option(match):
-        name = match.group(1)
-        return "--" + OPTION_OF_PARAMETER.get(name, name.replace("_", "-"))
-
-    return re.sub(r"`(\w+)`", option, message.splitlines()[0])
 
 
 if __name__ == "__main__":

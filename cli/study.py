@@ -26,9 +26,11 @@ import click
 
 from capsule_elastometry.shape.laws import LAWS
 
-from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, command, command_line, jobs_option,
-                     not_converged, quiet_option)
+from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, check_law, command, command_line,
+                     jobs_option, not_converged, quiet_option)
 
+#: the Poisson ratio of every study's config
+STUDY_POISSON = 0.5
 #: study names, kept here so that --help does not import the studies
 STUDY_NAMES = ("shape-evolution", "contact-angle-height", "edge-curvature", "adsorption-energy", "stretch-profiles")
 
@@ -53,10 +55,7 @@ def main(ctx, names, output_directory, jobs, reduced, law, mooney_rivlin_psi, qu
     adsorption-energy (Fig. adsorption), stretch-profiles (Fig. lambdas), or all.
     """
     names = STUDY_NAMES if "all" in names else tuple(dict.fromkeys(names))
-    try:
-        LAWS[law].check(0.5, mooney_rivlin_psi)
-    except ValueError as error:
-        raise InputError(str(error).replace("`mooney_rivlin_psi`", "--mooney-rivlin-psi")) from None
+    check_law(law, STUDY_POISSON, mooney_rivlin_psi)
     material = dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi)
     _prepare(output_directory)
 

@@ -10,7 +10,7 @@ apart by this image, whatever the RMS values say.
 
 from __future__ import annotations
 
-import math
+from .report import _finite
 
 
 def compare_laws(fit_under, poisson, psi) -> dict:
@@ -116,7 +116,3 @@ def _verdict(preferred, largest, rms, distinguishable) -> str:
                 "this image cannot tell the laws apart")
     return (f"the residuals prefer {preferred}; the laws' outlines differ by up to {largest:.3g} px, "
             f"{largest / rms:.1f} times the residual RMS ({rms:.3g} px)")
-
-
-def _finite(value):
-    return float(value) if value is not None and math.isfinite(float(value)) else None

@@ -294,7 +294,7 @@ def fixed_bending(task, contour):
 
 
 def _full(task, key, contour, estimate, arrays):
-    from .law_comparison import compare_laws, preferred_law
+    from .law_comparison import compare_laws, comparison_record, preferred_law
     from .report import FitContext, fit_record
 
     model, notes = choose_model(task, contour)
@@ -313,8 +313,6 @@ def _full(task, key, contour, estimate, arrays):
     if fit.law != "hooke":
         record["warnings"].append(f"the stage-1 estimates are Hookean: under {fit.law} they are starting values only")
     if fits is not None:
-        from .law_comparison import comparison_record
-
         record["law_comparison"] = comparison_record(fits, context)
     if not fit.success:
         return TaskResult(task.path, "not_converged", fit.message, record, arrays, key, contour)

@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 from ._state import MOMENT, PSI, R, SHEAR, TAU
+from .laws import LAWS
 
 HALF_ARC = 0.5 * math.pi
 #: cap on the automatic segment count (E_B / tau down to ~1e-6)
@@ -118,8 +119,6 @@ def _inflation_tension(params) -> float:
     """Isotropic tension of the capsule's rest sphere blown up to its volume (gamma at V = V0)."""
     if params.volume_ratio == 1.0:
         return params.gamma
-    from .laws import LAWS
-
     law = LAWS[params.law]
     return law.isotropic_tension(params.volume_ratio ** (1.0 / 3.0), params.gamma, params.poisson,
                                  params.mooney_rivlin_psi)
