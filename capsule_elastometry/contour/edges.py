@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .spline_sampling import sample_spline
+from .spline_sampling import sample_spline, spline_coefficients
 
 #: Gaussian smoothing applied to the image (and to the model) before sampling, px
 PRESMOOTH = 1.0
@@ -111,8 +111,6 @@ def resample(x, y, spacing=SPACING, smoothing=0.0):
     Returns ``x, y, normal_x, normal_y`` (outward unit normals for a
     counter-clockwise-on-screen curve), each of shape (M,).
     """
-    from scipy.ndimage import gaussian_filter1d
-
     x, y = np.asarray(x, float), np.asarray(y, float)
     step = np.hypot(np.diff(x, append=x[0]), np.diff(y, append=y[0]))
     arc = np.concatenate([[0.0], np.cumsum(step)])
@@ -122,26 +120,46 @@ def resample(x, y, spacing=SPACING, smoothing=0.0):
     xe = np.interp(even, arc, np.append(x, x[0]))
     ye = np.interp(even, arc, np.append(y, y[0]))
     if smoothing > 0:
-        xe = gaussian_filter1d(xe, smoothing / (length / count), mode="wrap")
-        ye = gaussian_filter1d(ye, smoothing / (length / count), mode="wrap")
+        xe = smooth_periodic(xe, smoothing / (length / count))
+        ye = smooth_periodic(ye, smoothing / (length / count))
     tangent_x, tangent_y = np.roll(xe, -1) - np.roll(xe, 1), np.roll(ye, -1) - np.roll(ye, 1)
     norm = np.maximum(np.hypot(tangent_x, tangent_y), 1e-300)
     # counter-clockwise on screen (y down): the outward normal is (-t_y, t_x)
     return xe, ye, -tangent_y / norm, tangent_x / norm
 
 
+def smooth_periodic(values, sd):
+    """A periodic sequence convolved with a Gaussian of ``sd`` samples, truncated at 4 sd and normalised.
+
+    Parameters
+    ----------
+    values : ndarray of shape (M,)
+        One period (the samples of a closed curve).
+    sd : float
+        Standard deviation in samples, > 0.
+
+    Returns
+    -------
+    ndarray of shape (M,)
+        As scipy.ndimage.gaussian_filter1d(values, sd, mode='wrap'), to rounding.
+    """
+    radius = int(4.0 * sd + 0.5)
+    offsets = np.arange(-radius, radius + 1)
+    kernel = np.exp(-0.5 * (offsets / sd) ** 2)
+    wrapped = np.take(values, np.arange(-radius, values.size + radius), mode="wrap")
+    return np.convolve(wrapped, kernel / kernel.sum(), mode="valid")
+
+
 def spline_window(image, x, y, margin):
     """Cubic spline coefficients of the part of ``image`` within ``margin`` px of the points, and its origin."""
-    from scipy.ndimage import spline_filter
-
     top, bottom, left, right = _window(x, y, image.shape, margin)
-    return spline_filter(np.asarray(image[top:bottom, left:right], dtype=np.float64), order=3), (left, top)
+    return spline_coefficients(image[top:bottom, left:right]), (left, top)
 
 
 def sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin=(0, 0)):
     """Image values along the normals: array of shape (M, len(offsets)).
 
-    ``coefficients`` is the cubic spline filter of the image (scipy.ndimage.spline_filter);
+    ``coefficients`` are the cubic spline coefficients of the image (`spline_coefficients`);
     ``origin`` is the (x, y) of its pixel [0, 0].
     """
     px = x[:, None] + offsets[None, :] * normal_x[:, None] - origin[0]
@@ -350,7 +368,6 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
         RMS of the forward-model correction applied, px.
     """
     import cv2
-    from scipy.ndimage import gaussian_filter1d, spline_filter
 
     inside, outside = level_offsets(model)
     offsets = np.arange(inside - 1.0, outside + 1.0 + STEP / 2, STEP)
@@ -358,7 +375,7 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     top, bottom, left, right = window
     origin = (left, top)
     observed = cv2.GaussianBlur(normalized[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
-    measured = crossings(sample_profiles(spline_filter(observed, order=3), x, y, normal_x, normal_y, offsets,
+    measured = crossings(sample_profiles(spline_coefficients(observed), x, y, normal_x, normal_y, offsets,
                                          origin), offsets, inside, outside)
     missing = int(np.sum(~np.isfinite(measured)))
     # along the line the crossings see the line more than the outline: their mismatch is not used,
@@ -366,24 +383,24 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     blind = _along_line(x, y, normal_x, normal_y, line, model)
     if line_removed is not None and np.any(blind):
         cleaned = cv2.GaussianBlur(line_removed[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
-        start = crossings(sample_profiles(spline_filter(cleaned, order=3), x, y, normal_x, normal_y, offsets,
+        start = crossings(sample_profiles(spline_coefficients(cleaned), x, y, normal_x, normal_y, offsets,
                                           origin), offsets, inside, outside)
         measured_start = np.where(blind, start, measured)
     else:
         measured_start = measured
     # start smooth and stay smooth: the crossings cannot see outline detail finer than the blur, so
     # detail is never copied from them, only the smoothed mismatch between image and model is added
-    position = gaussian_filter1d(fill_gaps(measured_start), RESIDUAL_SMOOTHING, mode="wrap")
+    position = smooth_periodic(fill_gaps(measured_start), RESIDUAL_SMOOTHING)
     start = position.copy()
     local_background = background[top:bottom, left:right]
     for _ in range(ROUNDS):
         outline_x, outline_y = x + position * normal_x, y + position * normal_y
         synthetic = render_model(outline_x - left, outline_y - top, local_background, line, model, origin)
         synthetic = cv2.GaussianBlur(synthetic, (0, 0), PRESMOOTH)
-        found = crossings(sample_profiles(spline_filter(synthetic, order=3), x, y, normal_x, normal_y, offsets,
+        found = crossings(sample_profiles(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets,
                                           origin), offsets, inside, outside)
         mismatch = np.where(blind, np.nan, measured - found)
-        position = position + DAMPING * gaussian_filter1d(fill_gaps(mismatch), RESIDUAL_SMOOTHING, mode="wrap")
+        position = position + DAMPING * smooth_periodic(fill_gaps(mismatch), RESIDUAL_SMOOTHING)
     correction = float(np.sqrt(np.mean((position - start) ** 2)))
     return x + position * normal_x, y + position * normal_y, missing, correction
 

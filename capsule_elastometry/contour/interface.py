@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .spline_sampling import sample_spline
+from .spline_sampling import sample_spline, spline_coefficients
 
 #: half-distance of the line detector's side samples, px
 DETECTOR_REACH = 4
@@ -134,6 +134,10 @@ def _robust_line(x, y, weight):
     return InterfaceLine(float(intercept), float(slope), int(np.sum(inliers)), float(np.sqrt(np.mean(residual**2))))
 
 
+#: rows of image kept above and below the samples of `line_profile`
+BAND_MARGIN = 12
+
+
 def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     """Median profile of a normalised image across the line, sampled along its normal.
 
@@ -151,19 +155,18 @@ def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     -------
     offsets, profile : ndarray of shape (M,)
     """
-    from scipy.ndimage import spline_filter
-
     offsets = np.arange(-reach, reach + step / 2, step)
     norm = math.hypot(1.0, line.slope)
     normal_x, normal_y = -line.slope / norm, 1.0 / norm
     x = columns[:, None] + offsets[None, :] * normal_x
     y = line.y_at(columns)[:, None] + offsets[None, :] * normal_y
-    # interpolate within the band of rows the samples need, not the whole image
-    top = int(max(np.floor(y.min()) - 4, 0))
-    bottom = int(min(np.ceil(y.max()) + 5, normalized.shape[0]))
+    # interpolate within the band of rows the samples need, not the whole image; the band's
+    # mirrored ends reach the samples attenuated by |sqrt(3) - 2|^BAND_MARGIN ~ 1e-7
+    top = int(max(np.floor(y.min()) - BAND_MARGIN, 0))
+    bottom = int(min(np.ceil(y.max()) + BAND_MARGIN + 1, normalized.shape[0]))
     if bottom - top < 2:
         return offsets, np.ones_like(offsets)
-    band = spline_filter(np.asarray(normalized[top:bottom], dtype=np.float64), order=3, mode="nearest")
+    band = spline_coefficients(normalized[top:bottom])
     samples = sample_spline(band, y.ravel() - top, x.ravel()).reshape(x.shape)
     return offsets, np.median(samples, axis=0)
 

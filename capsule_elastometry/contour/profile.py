@@ -239,41 +239,69 @@ KINK_ANGLE = 0.35
 
 
 def _boundary_layer_curve(p, reach, shared, step=0.1):
-    """(sigma, r, z) of the model curve from -reach to reach (sigma: arc length from the contact point)."""
+    """(sigma, r, z) of the model curve from -reach to reach (sigma: arc length from the contact point).
+
+    ``p`` has shape (n,) or (batch, n); r and z then have shape (M,) or (batch, M).
+    """
+    p = np.asarray(p, dtype=float)
     if shared:
-        r0, z0, angle, peak, far_up, far_low, log_length = p
+        r0, z0, angle, peak, far_up, far_low, log_length = np.moveaxis(p, -1, 0)[..., None]
         angle_up = angle_low = angle
         peak_up = peak_low = peak
     else:
-        r0, z0, angle_up, angle_low, peak_up, peak_low, far_up, far_low, log_length = p
-    length = math.exp(log_length)
+        r0, z0, angle_up, angle_low, peak_up, peak_low, far_up, far_low, log_length = np.moveaxis(p, -1, 0)[..., None]
+    length = np.exp(log_length)
     s = np.arange(0.0, reach + step, step)
     relaxed = length * (1.0 - np.exp(-s / length))
+
+    def cumulative(v):
+        steps = 0.5 * (v[..., 1:] + v[..., :-1]) * step
+        return np.concatenate([np.zeros(steps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)], axis=-1)
 
     def branch(angle, peak, far, sign):
         # tangent angle of the profile traversed upwards (increasing z); the curvature turns it towards the axis
         theta = angle + sign * (far * s + (peak - far) * relaxed)
-        dr, dz = np.cos(theta), np.sin(theta)
-        cumulative = lambda v: np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * step)])
-        return r0 + sign * cumulative(dr), z0 + sign * cumulative(dz)
+        return r0 + sign * cumulative(np.cos(theta)), z0 + sign * cumulative(np.sin(theta))
 
     r_up, z_up = branch(angle_up, peak_up, far_up, 1.0)
     r_low, z_low = branch(angle_low, peak_low, far_low, -1.0)
-    return (np.concatenate([-s[::-1], s[1:]]), np.concatenate([r_low[::-1], r_up[1:]]),
-            np.concatenate([z_low[::-1], z_up[1:]]))
+    return (np.concatenate([-s[::-1], s[1:]]), np.concatenate([r_low[..., ::-1], r_up[..., 1:]], axis=-1),
+            np.concatenate([z_low[..., ::-1], z_up[..., 1:]], axis=-1))
+
+
+def _interpolation(grid, at):
+    """Right-hand indices and weights of linear interpolation on an increasing ``grid`` at ``at`` (clamped)."""
+    right = np.clip(np.searchsorted(grid, at), 1, grid.size - 1)
+    weight = np.clip((at - grid[right - 1]) / (grid[right] - grid[right - 1]), 0.0, 1.0)
+    return right, weight
 
 
 def _fit_boundary_layer(sigma, r, z, contact, reach, shared):
-    """Least-squares boundary-layer parameters (see `_edge_curvature`), normal distances; None if it fails."""
+    """Least-squares boundary-layer parameters (see `_edge_curvature`), normal distances; None if it fails.
+
+    The Jacobian is the forward difference of scipy's default ('2-point',
+    step sqrt(eps) max(1, |p|)), its columns computed in one batch.
+    """
     from scipy.optimize import least_squares
 
+    grid, _, _ = _boundary_layer_curve(np.zeros(7), reach + 2.0, True)
+    right, weight = _interpolation(grid, sigma)
+
+    def at_sigma(values):
+        return values[..., right - 1] * (1.0 - weight) + values[..., right] * weight
+
     def residual(p):
-        s, mr, mz = _boundary_layer_curve(p, reach + 2.0, shared)
-        tr, tz = np.gradient(mr), np.gradient(mz)
+        _, mr, mz = _boundary_layer_curve(p, reach + 2.0, shared)
+        tr, tz = np.gradient(mr, axis=-1), np.gradient(mz, axis=-1)
         norm = np.hypot(tr, tz)
-        at_r, at_z = np.interp(sigma, s, mr), np.interp(sigma, s, mz)
         # only the normal part: arc length measured on a noisy outline is slightly stretched
-        return ((r - at_r) * np.interp(sigma, s, tz / norm) - (z - at_z) * np.interp(sigma, s, tr / norm))
+        return (r - at_sigma(mr)) * at_sigma(tz / norm) - (z - at_sigma(mz)) * at_sigma(tr / norm)
+
+    def jacobian(p):
+        steps = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(p))
+        steps = np.where(p + steps > upper_bounds, -steps, steps)
+        shifted = p[None, :] + np.diag(steps)
+        return ((residual(shifted) - residual(p)[None, :]) / steps[:, None]).T
 
     def tangent(chosen):
         slope = np.polyfit(z[chosen], r[chosen], 1)[0] if np.sum(chosen) >= 3 else 0.0
@@ -289,9 +317,9 @@ def _fit_boundary_layer(sigma, r, z, contact, reach, shared):
         start = [contact, 0.0, angle_up, angle_low, start_peak, start_peak, start_far, start_far, start_length]
         scale = [1.0, 1.0, 0.1, 0.1, 0.01, 0.01, 0.01, 0.01, 0.5]
     lower = [-np.inf] * (len(start) - 1) + [math.log(0.2)]
-    upper = [np.inf] * (len(start) - 1) + [math.log(reach)]
+    upper_bounds = np.array([np.inf] * (len(start) - 1) + [math.log(reach)])
     try:
-        fit = least_squares(residual, start, x_scale=scale, bounds=(lower, upper))
+        fit = least_squares(residual, start, jac=jacobian, x_scale=scale, bounds=(lower, upper_bounds))
     except (ValueError, np.linalg.LinAlgError):
         return None
     return fit.x if fit.success else None

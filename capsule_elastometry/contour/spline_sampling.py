@@ -1,14 +1,23 @@
-"""Cubic B-spline sampling of an image at arbitrary points, compiled.
+"""Cubic B-spline interpolation of an image: its coefficients and its values at arbitrary points, compiled.
 
-The same evaluation as ``scipy.ndimage.map_coordinates(coefficients, ..., order=3,
-prefilter=False, mode="nearest")`` on coefficients from ``scipy.ndimage.spline_filter``
-(for points whose 4 x 4 support lies inside the array the results agree to
-rounding; at the border the support indices are clamped), about four times
-faster: the extractor samples ~1.5 million points per megapixel image.
+`spline_coefficients` is the interpolating prefilter (the image extended by
+mirror symmetry about its first and last pixels, as scipy.ndimage.spline_filter's
+default mode); `sample_spline` then evaluates the spline like
+``scipy.ndimage.map_coordinates(coefficients, ..., order=3, prefilter=False,
+mode="nearest")`` (for points whose 4 x 4 support lies inside the array the
+results agree to rounding; at the border the support indices are clamped),
+about four times faster: the extractor samples ~1.5 million points per
+megapixel image. Both are here, not in scipy.ndimage, because importing
+scipy.ndimage alone takes ~0.5 s, a third of a one-image fit's start.
 """
+
+import math
 
 import numpy as np
 from numba import njit
+
+#: the pole of the cubic B-spline's inverse filter, sqrt(3) - 2
+POLE = math.sqrt(3.0) - 2.0
 
 
 @njit(cache=True)
@@ -28,7 +37,7 @@ def sample_spline(coefficients, rows, columns):
     Parameters
     ----------
     coefficients : ndarray of shape (height, width), float64
-        Cubic B-spline coefficients (scipy.ndimage.spline_filter of the image).
+        Cubic B-spline coefficients (`spline_coefficients` of the image).
     rows, columns : ndarray of shape (N,)
         Sample positions in array coordinates (row = y, column = x; pixel centres at integers).
 
@@ -55,3 +64,63 @@ def sample_spline(coefficients, rows, columns):
             total += wy[a] * row_sum
         out[n] = total
     return out
+
+
+@njit(cache=True)
+def _prefilter_line(line):
+    """Cubic B-spline coefficients of one mirror-extended line, in place (Unser's recursive filter).
+
+    The interpolation condition (c[k-1] + 4 c[k] + c[k+1]) / 6 = x[k] is
+    solved by a causal then an anticausal first-order recursion with pole z
+    = sqrt(3) - 2 and gain (1 - z)(1 - 1/z) = 6. For the extension x[-k] =
+    x[k], x[n-1+k] = x[n-1-k] (period 2n - 2) the causal start is the exact
+    sum over one period and the anticausal start follows in closed form.
+    """
+    n = line.size
+    if n == 1:
+        return
+    z = POLE
+    for k in range(n):
+        line[k] *= 6.0
+    power, mirrored = z, z ** (n - 1)
+    start = line[0] + mirrored * line[n - 1]
+    mirrored *= mirrored / z
+    for k in range(1, n - 1):
+        start += (power + mirrored) * line[k]
+        power *= z
+        mirrored /= z
+    line[0] = start / (1.0 - power * power)
+    for k in range(1, n):
+        line[k] += z * line[k - 1]
+    line[n - 1] = z / (z * z - 1.0) * (z * line[n - 2] + line[n - 1])
+    for k in range(n - 2, -1, -1):
+        line[k] = z * (line[k + 1] - line[k])
+
+
+@njit(cache=True)
+def _prefilter_rows(array):
+    for row in range(array.shape[0]):
+        _prefilter_line(array[row])
+
+
+def spline_coefficients(image) -> np.ndarray:
+    """Cubic B-spline coefficients of an image, its values continued by mirror symmetry at the borders.
+
+    Parameters
+    ----------
+    image : array_like of shape (height, width)
+
+    Returns
+    -------
+    ndarray of shape (height, width), float64
+        The coefficients for `sample_spline`: the spline through them takes
+        the image's values at the pixel centres (scipy.ndimage.spline_filter
+        with order=3 and mode='mirror' gives the same to rounding).
+    """
+    coefficients = np.array(image, dtype=np.float64, order="C")
+    if coefficients.ndim != 2:
+        raise ValueError(f"spline_coefficients needs a 2-D image, got shape {coefficients.shape}")
+    _prefilter_rows(coefficients)
+    transposed = np.ascontiguousarray(coefficients.T)
+    _prefilter_rows(transposed)
+    return np.ascontiguousarray(transposed.T)
