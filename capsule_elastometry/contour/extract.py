@@ -97,12 +97,22 @@ def _divide_line(normalized, line):
     columns = np.arange(normalized.shape[1])
     offsets, profile = interface.line_profile(normalized, line, columns)
     profile = profile / max(float(np.median(np.concatenate([profile[:8], profile[-8:]]))), 1e-12)
-    rows, cols = np.mgrid[0:normalized.shape[0], 0:normalized.shape[1]]
-    distance = line.offset(cols, rows)
+    top, bottom = _rows_within(line, offsets[-1], normalized.shape)
+    distance = line.offset(columns[None, :], np.arange(top, bottom)[:, None])
     near = np.abs(distance) < offsets[-1]
     divided = normalized.copy()
-    divided[near] /= np.maximum(np.interp(distance[near], offsets, profile), 0.05)
+    band = divided[top:bottom]
+    band[near] /= np.maximum(np.interp(distance[near], offsets, profile), 0.05)
     return divided
+
+
+def _rows_within(line, reach, shape):
+    """[top, bottom) of the image rows holding every pixel within ``reach`` px of the line."""
+    rows, columns = shape
+    ends = line.y_at(np.array([0.0, columns - 1.0]))
+    half = reach * math.hypot(1.0, line.slope)
+    return (int(np.clip(math.floor(ends.min() - half), 0, rows)),
+            int(np.clip(math.ceil(ends.max() + half) + 1, 0, rows)))
 
 
 def _refit_without_capsule(image, line, mask):

@@ -66,41 +66,80 @@ def sample_spline(coefficients, rows, columns):
     return out
 
 
-@njit(cache=True)
-def _prefilter_line(line):
-    """Cubic B-spline coefficients of one mirror-extended line, in place (Unser's recursive filter).
+#: terms of the causal start kept: |z|^HORIZON ~ 1e-23, far below rounding
+HORIZON = 40
 
-    The interpolation condition (c[k-1] + 4 c[k] + c[k+1]) / 6 = x[k] is
-    solved by a causal then an anticausal first-order recursion with pole z
-    = sqrt(3) - 2 and gain (1 - z)(1 - 1/z) = 6. For the extension x[-k] =
-    x[k], x[n-1+k] = x[n-1-k] (period 2n - 2) the causal start is the exact
-    sum over one period and the anticausal start follows in closed form.
+
+@njit(cache=True)
+def _causal_start_weights(n):
+    """Weights w[k] of the causal start c+[0] = sum_k w[k] x[k] of a mirror-extended line of n > 1 samples.
+
+    The extension x[-k] = x[k], x[n-1+k] = x[n-1-k] has period 2n - 2, so
+    c+[0] = sum over one period of z^j x[-j] / (1 - z^(2n-2)): x[0] and
+    x[n-1] appear once, the others twice (z^k and z^(2n-2-k)). Beyond
+    `HORIZON` samples the weights are below rounding and are left out.
     """
-    n = line.size
-    if n == 1:
-        return
     z = POLE
-    for k in range(n):
-        line[k] *= 6.0
-    power, mirrored = z, z ** (n - 1)
-    start = line[0] + mirrored * line[n - 1]
-    mirrored *= mirrored / z
-    for k in range(1, n - 1):
-        start += (power + mirrored) * line[k]
-        power *= z
-        mirrored /= z
-    line[0] = start / (1.0 - power * power)
-    for k in range(1, n):
-        line[k] += z * line[k - 1]
-    line[n - 1] = z / (z * z - 1.0) * (z * line[n - 2] + line[n - 1])
-    for k in range(n - 2, -1, -1):
-        line[k] = z * (line[k + 1] - line[k])
+    count = min(n, HORIZON)
+    weights = np.empty(count)
+    scale = 1.0 / (1.0 - z ** (2 * n - 2))
+    for k in range(count):
+        if k == 0 or k == n - 1:
+            weights[k] = z ** k * scale
+        else:
+            weights[k] = (z ** k + z ** (2 * n - 2 - k)) * scale
+    return weights
 
 
 @njit(cache=True)
 def _prefilter_rows(array):
-    for row in range(array.shape[0]):
-        _prefilter_line(array[row])
+    """Cubic B-spline prefilter along axis 1, in place (Unser's recursive filter).
+
+    The interpolation condition (c[k-1] + 4 c[k] + c[k+1]) / 6 = x[k] is
+    solved by a causal then an anticausal first-order recursion with pole z
+    = sqrt(3) - 2 and gain (1 - z)(1 - 1/z) = 6; for the mirror extension the
+    anticausal start is z / (z^2 - 1) (z c+[n-2] + c+[n-1]).
+    """
+    rows, n = array.shape
+    if n == 1:
+        return
+    z = POLE
+    weights = _causal_start_weights(n)
+    for row in range(rows):
+        line = array[row]
+        start = 0.0
+        for k in range(weights.size):
+            start += weights[k] * line[k]
+        line[0] = 6.0 * start
+        for k in range(1, n):
+            line[k] = 6.0 * line[k] + z * line[k - 1]
+        line[n - 1] = z / (z * z - 1.0) * (z * line[n - 2] + line[n - 1])
+        for k in range(n - 2, -1, -1):
+            line[k] = z * (line[k + 1] - line[k])
+
+
+@njit(cache=True)
+def _prefilter_columns(array):
+    """As `_prefilter_rows` along axis 0, sweeping whole rows at a time (row-major memory order)."""
+    n, columns = array.shape
+    if n == 1:
+        return
+    z = POLE
+    weights = _causal_start_weights(n)
+    start = np.zeros(columns)
+    for k in range(weights.size):
+        for j in range(columns):
+            start[j] += weights[k] * array[k, j]
+    for j in range(columns):
+        array[0, j] = 6.0 * start[j]
+    for k in range(1, n):
+        for j in range(columns):
+            array[k, j] = 6.0 * array[k, j] + z * array[k - 1, j]
+    for j in range(columns):
+        array[n - 1, j] = z / (z * z - 1.0) * (z * array[n - 2, j] + array[n - 1, j])
+    for k in range(n - 2, -1, -1):
+        for j in range(columns):
+            array[k, j] = z * (array[k + 1, j] - array[k, j])
 
 
 def spline_coefficients(image) -> np.ndarray:
@@ -121,6 +160,5 @@ def spline_coefficients(image) -> np.ndarray:
     if coefficients.ndim != 2:
         raise ValueError(f"spline_coefficients needs a 2-D image, got shape {coefficients.shape}")
     _prefilter_rows(coefficients)
-    transposed = np.ascontiguousarray(coefficients.T)
-    _prefilter_rows(transposed)
-    return np.ascontiguousarray(transposed.T)
+    _prefilter_columns(coefficients)
+    return coefficients
