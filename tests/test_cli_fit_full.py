@@ -428,7 +428,7 @@ def test_bad_input_one_line_exit_2(tmp_path):
 
 
 def test_not_converged_reports_no_numbers(tmp_path, monkeypatch):
-    monkeypatch.setattr(shape_fit, "MAX_EVALUATIONS", 1)
+    monkeypatch.setattr(shape_fit, "EVALUATIONS_PER_PARAMETER", 0.2)
     out = tmp_path / "nc.json"
     result = run(sample("shell_clean"), "--sigma", SIGMA, "--gamma", GAMMA, "--jobs", 1, "--json", out, "-q")
     one_line_error(result, 1, "did not converge")

@@ -102,7 +102,7 @@ def test_thickness_with_an_unresolved_rim_fails_as_bad_input():
 
 
 def test_a_fit_that_does_not_converge_reports_no_numbers(monkeypatch):
-    monkeypatch.setattr(shape_fit, "MAX_EVALUATIONS", 1)
+    monkeypatch.setattr(shape_fit, "EVALUATIONS_PER_PARAMETER", 0.2)
     result = run_task(_task("shell_clean", gamma=None))
     record = result.record
     assert result.status == "not_converged" and record["converged"] is False

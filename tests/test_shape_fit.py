@@ -90,7 +90,7 @@ def test_far_start_converges(shell):
 
 
 def test_non_convergence_is_reported(shell, monkeypatch):
-    monkeypatch.setattr(shape_fit, "MAX_EVALUATIONS", 2)
+    monkeypatch.setattr(shape_fit, "EVALUATIONS_PER_PARAMETER", 0.2)
     fit = fit_shape(shell, SIGMA, GAMMA, model="shell", start=(2.0, 3e-3))
     assert not fit.success and not fit
     assert "did not converge" in fit.message
@@ -231,3 +231,21 @@ def test_reported_edge_bias_shift_matches_refits_of_biased_outlines(shell):
     reported = fit.edge_bias_shift[fit.names.index("young_modulus")]
     print(f"edge bias: refit {worst:+.3e}, reported {reported:+.3e}")
     assert reported == pytest.approx(worst, rel=0.10)
+
+
+def test_thick_shell_with_gamma_free_converges_within_its_errors():
+    # issue 11: E_B/(Y R0^2) = 0.1, gamma/Y = 0.1, sigma/Y = 1 with gamma free once stopped on the
+    # evaluation limit: stage 1 starts E_B a factor ~10 low and the fit needs ~80 evaluations to get
+    # there. Tolerance: 3 standard errors (the image noise is the only random error here, and a
+    # 3-sigma band misses a correct fit with probability 0.3% per modulus), and at most 2%.
+    solution = solve_shape(ShapeParameters(model="shell", sigma=1.0, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=0.1))
+    image = render_shape(solution, ImageGeometry(rest_radius=150.0, width=700, height=500),
+                         Appearance(noise=0.01, seed=3)).image
+    fit = fit_shape(extract_contour(image), 1.0, model="shell")
+    assert fit.success, fit.message
+    truths = {"young_modulus": 1.0, "reduced_bending": 0.1, "surface_tension": 0.1}
+    for name, truth in truths.items():
+        error = fit.value(name) - truth
+        print(f"{name}: {fit.value(name):.5g} (truth {truth}), stderr {fit.error(name):.2g}")
+        assert abs(error) < 3.0 * fit.error(name) and abs(error) < 0.02 * truth

@@ -48,7 +48,9 @@ __all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time"]
 MODULUS_STEP = 1e-5
 #: residual (px) returned for every point when the solver fails at a trial point
 FAILED_RESIDUAL = 1e3
-MAX_EVALUATIONS = 60
+#: least-squares evaluations allowed per fitted parameter (a thick shell started from the cap theory's
+#: E_B, a factor ~10 low, needs ~80 for its 6 parameters)
+EVALUATIONS_PER_PARAMETER = 30
 #: the log moduli stay within this of their starting values (a factor e^2.5 ~ 12)
 MODULUS_REACH = 2.5
 #: a free modulus with relative standard error above this is "not determined"
@@ -626,7 +628,7 @@ def _least_squares(problem, origin):
     # region is one x_scale wide rather than as wide as the start vector
     fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
                         jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
-                        bounds=(lower - origin, upper - origin), method="trf", max_nfev=MAX_EVALUATIONS,
+                        bounds=(lower - origin, upper - origin), method="trf", max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
                         ftol=1e-10, xtol=1e-10, gtol=1e-10)
     fit.x = fit.x + origin
     return fit
