@@ -13,6 +13,7 @@ unreadable file, not an image, bad options, an output that cannot be written).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import glob
 import math
@@ -130,9 +131,11 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     report = sys.stderr if json_path == "-" else sys.stdout
     if stage == "full":
         announce_compilation(quiet)
-    results = _run(tasks, jobs, dask_address, hdf5_path, resume, command_line(ctx), quiet)
-    joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path,
-                          command_line(ctx)) if joint_wanted else None
+    store = _store(hdf5_path, command_line(ctx), tasks)
+    with _writing(store, hdf5_path):
+        results = _run(tasks, jobs, dask_address, store, resume, quiet)
+        joint_result = _joint(tasks, results, gamma, model, thickness, poisson, pixel_size,
+                              store) if joint_wanted else None
     if not quiet:
         _summary(results, joint_result, stage, report)
     if hdf5_path and not quiet:
@@ -283,16 +286,22 @@ def _store(hdf5_path, command_line, tasks):
         raise InputError(str(error)) from None
 
 
-def _run(tasks, jobs, dask_address, hdf5_path, resume, command_line, quiet):
-    store = _store(hdf5_path, command_line, tasks)
+@contextlib.contextmanager
+def _writing(store, hdf5_path):
+    """Close the store (if any) however the run ends; an OSError writing it is a one-line error."""
+    try:
+        with store if store is not None else contextlib.nullcontext():
+            yield
+    except OSError as error:
+        raise InputError(f"cannot write HDF5 file {hdf5_path!r}: {error.strerror or error}") from None
+
+
+def _run(tasks, jobs, dask_address, store, resume, quiet):
     show = not quiet and len(tasks) > 1
     with click.progressbar(length=len(tasks), label="fitting", file=sys.stderr, show_pos=True, show_eta=True,
                            item_show_func=lambda rate: rate) if show else _NoProgress() as bar:
         rate = _Rate()
-        try:
-            return _batch(tasks, jobs, dask_address, store, resume, lambda _: bar.update(1, rate.tick()))
-        except OSError as error:
-            raise InputError(f"cannot write HDF5 file {hdf5_path!r}: {error.strerror or error}") from None
+        return _batch(tasks, jobs, dask_address, store, resume, lambda _: bar.update(1, rate.tick()))
 
 
 def _batch(tasks, jobs, dask_address, store, resume, on_result):
@@ -332,12 +341,11 @@ class _NoProgress:
         pass
 
 
-def _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, hdf5_path, command_line):
+def _joint(tasks, results, gamma, model, thickness, poisson, pixel_size, store):
     from capsule_elastometry.fitting.batch import run_joint, store_entry
 
     result = run_joint(tasks, results, gamma=gamma, model=model, thickness=thickness, poisson=poisson,
                        pixel_size=pixel_size)
-    store = _store(hdf5_path, command_line, tasks)
     if store is not None:
         store.append(store_entry(result))
     return result

@@ -41,8 +41,8 @@ def test_an_interrupted_batch_keeps_its_results_and_resumes(tmp_path, monkeypatc
         if len(arrived) == 2:
             raise Interrupted  # as Ctrl-C or a killed job would, between two images
 
-    with pytest.raises(Interrupted):
-        run_batch(_tasks(), store=FitStore(path), on_result=stop_after_two)
+    with pytest.raises(Interrupted), FitStore(path) as store:
+        run_batch(_tasks(), store=store, on_result=stop_after_two)
     stored = read_fit_store(path)["entries"]
     assert [entry["name"] for entry in stored] == [t.path for t in _tasks()[:2]]
     assert all(entry["arrays"]["contour/x"].size > 100 for entry in stored)
@@ -50,7 +50,8 @@ def test_an_interrupted_batch_keeps_its_results_and_resumes(tmp_path, monkeypatc
     calls = []
     original = batch.run_task
     monkeypatch.setattr(batch, "run_task", lambda task: calls.append(task.path) or original(task))
-    resumed = run_batch(_tasks(), store=FitStore(path), resume=True)
+    with FitStore(path) as store:
+        resumed = run_batch(_tasks(), store=store, resume=True)
     assert calls == [t.path for t in _tasks()[2:]]  # only the two the interruption lost
     assert [r.status for r in resumed] == ["ok"] * 4
     assert resumed[0].record == stored[0]["record"]

@@ -50,7 +50,8 @@ def run_batch(tasks, executor=None, store=None, resume=False, on_result=None) ->
         Runs `run_task` (which must be importable in its workers); None: one by
         one in this process.
     store : FitStore, optional
-        Each result is appended (atomically) as soon as it arrives.
+        Each result is appended (and committed) as soon as it arrives; the store
+        stays open for the caller to close (it is a context manager).
     resume : bool
         With a store, tasks whose key the store has completed are not run again;
         their stored records are returned instead.
@@ -86,12 +87,10 @@ def run_batch(tasks, executor=None, store=None, resume=False, on_result=None) ->
 
 
 def _skip_completed(tasks, store, results, on_result):
-    from .fit_store import read_fit_store
-
     done = store.completed()
     if not done:
         return list(range(len(tasks)))
-    stored = {entry["key"]: entry for entry in read_fit_store(store.path)["entries"]}
+    stored = {entry["key"]: entry for entry in store.entries(done, arrays=False)}
     pending = []
     for index, task in enumerate(tasks):
         key = task_key(task)
@@ -177,7 +176,9 @@ def run_parallel(tasks, jobs, store=None, resume=False, on_result=None) -> list[
     threads are limited to one in the parent first, and the forked children
     leave OpenCV's thread settings alone: a child that touches the thread pool it
     inherited deadlocks. Elsewhere the pool spawns fresh workers, which set one
-    OpenCV thread each.
+    OpenCV thread each. The children also inherit the store's open file, which
+    they never touch (they return their results to this process, which writes
+    them, and end without closing what they inherited).
 
     Parameters
     ----------

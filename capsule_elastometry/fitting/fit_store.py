@@ -1,64 +1,108 @@
-"""A crash-safe HDF5 store of fit results, one entry per image, appended as a batch runs.
+"""A crash-safe HDF5 store of fit results, one entry per image, appended in place as a batch runs.
 
-Every `FitStore.append` copies the current file beside itself, adds the entry
-to the copy and renames the copy over the original (`io.atomic.write_atomically`),
-so an interrupted batch leaves either the old or the new complete file, never a
-half-written one. A resumed batch skips the keys in `FitStore.completed`.
+A `FitStore` opens its file once (at the first `append`, or at `open`), writes
+the header attributes, switches HDF5 to SWMR mode (single writer, multiple
+readers) and from then on appends every entry in place: the datasets grow, the
+entry is written and flushed, so an append costs the same at the 10,000th entry
+as at the first. `close` (or the end of a ``with`` block) ends the run; a
+resumed batch skips the keys in `FitStore.completed`.
 
-Layout::
+Crash safety. The rows are a log, committed one by one: an append writes the
+row's values and texts, flushes them, and only then counts the row in
+``rows/count``, so a writer killed at any moment (kill -9 included) leaves every
+committed entry intact and a torn last row that no reader sees. HDF5 marks a
+file open in SWMR mode as such; a plain ``h5py.File(path, "r")`` refuses a file
+so marked (by a live writer, or by one that crashed) while a reader with
+``swmr=True`` reads it, as `read_fit_store` does. The next `FitStore` to append
+to a file left marked by a crash copies its committed entries (the latest of
+each key) into a fresh file, written beside it and renamed over it, and goes on
+there: one O(N) copy per crash. This protects against the process dying; after
+a power cut or an operating-system crash the file is only as safe as the
+filesystem's ordering of writes (nothing is fsync'ed per entry).
 
-    /                  attrs: format (= FORMAT), format_version, software, software_version,
-                              created, modified (UTC, ISO 8601), command_line (latest run),
-                              command_lines (JSON list of every distinct non-empty command line
-                              that appended, in order), settings (JSON, latest run)
-    /entries/000000    attrs: name, key, status, record (JSON, NaN written as null)
-        <array datasets>      an array name "contour/x" is the dataset x in the subgroup
-                              contour; an optional ``units`` attribute per dataset
-    /entries/000001 ...       zero-padded append index; a replaced entry keeps its slot
-    /summary           one row per slot: name, key, status (str) and the float columns of
-                       `SUMMARY_QUANTITIES` (value and stderr) and residual_rms_px, NaN if
-                       the record lacks them; e.g. ``f["summary/young_modulus"][:]``
+Reading while a batch runs: `read_fit_store` at any time, or in h5py::
 
-The copy makes a batch of N images write O(N^2) bytes in all: with entries of
-~150 kB that is seconds for hundreds of frames, and the price of a file that
-a crash cannot corrupt.
+    with h5py.File("run.h5", "r", swmr=True) as f:
+        young = f["summary/young_modulus"][:]
 
-Deleting the replaced entry's group does not shrink the file: HDF5 keeps the
-freed space, so a store with many replacements can be compacted with h5repack.
+Only readers with ``swmr=True`` can open the file while it is written (h5py
+says "file is already open for write" to the others), and a reader that stays
+open sees new rows after ``dataset.refresh()``. One writer at a time: a second
+`FitStore` appending to a file being written raises BlockingIOError (where
+``fcntl`` exists; an HDF5 reader also holds the file against this check, and a
+writer cannot open a cleanly closed store that a reader holds open either).
+
+Layout (format_version 2)::
+
+    /                      attrs: format (= FORMAT), format_version, software, software_version,
+                           created, modified (UTC, ISO 8601; a fixed-length string, which the
+                           SWMR writer can update on close), command_line (latest run),
+                           command_lines (JSON list of every distinct non-empty command line
+                           that appended, in order), settings (JSON, latest run)
+    /rows/count            int64: rows [0, count) are committed; any later one is a torn append
+    /rows/<field>/utf8     uint8: the UTF-8 texts of one field of every row, one after another,
+                           for the fields name, key, status, record (JSON, NaN written as null)
+                           and arrays (JSON index of the row's arrays, below)
+    /rows/<field>/bounds   int64 (rows, 2): start and stop of each row's text in utf8
+    /arrays/<heap>         1-D: the values (C order) of every row's arrays of one dtype kind, in
+                           the heaps bool, int64, uint64, float64 and complex128; an array is read
+                           back in its own dtype (it casts safely to its heap's)
+    /summary/<column>      one slot per key, in first-append order, overwritten in place when the
+                           key is appended again: row (the key's latest row), status, and the
+                           float columns of `SUMMARY_QUANTITIES` (value and stderr) and
+                           residual_rms_px, NaN where the record lacks them
+
+The arrays index of a row maps each array name ("contour/x") to its place:
+``{"dataset": "arrays/float64", "start": ..., "shape": [...], "dtype": "<f8",
+"units": "px"}`` (units only if given). Row ``i``'s contour/x, in h5py::
+
+    def text(field):
+        start, stop = f[f"rows/{field}/bounds"][i]
+        return f[f"rows/{field}/utf8"][start:stop].tobytes().decode()
+    place = json.loads(text("arrays"))["contour/x"]
+    size = math.prod(place["shape"])
+    x = f[place["dataset"]][place["start"]:place["start"] + size].reshape(place["shape"])
+
+A key appended again gets a new row, which readers take in place of the old one
+(whose bytes stay in the file, unread; a recovery copy drops them).
+
+Why this layout. No variable-length strings: SWMR does not cover HDF5's global
+heap, and a reader of a vlen string dataset being written fails now and then
+("actual len exceeds EOA"); texts are bytes with bounds instead, and the summary
+identifies a key's entry by its row rather than by name and key strings. Values
+in heaps by dtype kind rather than a dataset per array name: a SWMR writer
+cannot create datasets, so every dataset exists before SWMR starts, and an array
+name first seen late (an image fitted after failed ones, the joint fit's
+covariance) needs no leaving and re-entering SWMR mode, which any reader holding
+the file open would block.
+
+Format 1 (a group /entries/NNNNNN per entry, attributes name, key, status and
+record, and the whole file copied on every append, O(N^2) over a batch) is still
+read; the first append converts the file to format 2 (once, atomically).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
-import math
 import os
-import shutil
 
 import numpy as np
 
 from capsule_elastometry import __version__
 from capsule_elastometry.io.atomic import write_atomically
 from capsule_elastometry.io.json_format import json_ready
-from capsule_elastometry.io.provenance import provenance_attributes, utc_now
 
-FORMAT = "capsule-elastometry fit store"
-FORMAT_VERSION = 1
-STATUSES = ("ok", "not_converged", "failed")
+from . import _store_layout as layout
+from ._store_layout import (FLOAT_COLUMNS, FORMAT, FORMAT_VERSION, STATUSES,  # noqa: F401 (the format's public names)
+                            SUMMARY_QUANTITIES, TEXT_COLUMNS)
 
 #: statuses whose entries a resumed batch does not try again
 COMPLETED_STATUSES = ("ok", "not_converged")
 
-#: record keys whose ``value`` and ``stderr`` become summary columns
-SUMMARY_QUANTITIES = ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension")
-
-#: summary columns of text, then of floats
-TEXT_COLUMNS = ("name", "key", "status")
-FLOAT_COLUMNS = tuple(column for quantity in SUMMARY_QUANTITIES
-                      for column in (quantity, f"{quantity}_stderr")) + ("residual_rms_px",)
-
 #: numpy dtype kinds an entry array may have (bool, integers, floats, complex)
-ARRAY_KINDS = "biufc"
+ARRAY_KINDS = "".join(layout.HEAP_DTYPES)
 
 _CHUNK_BYTES = 1 << 20
 
@@ -84,16 +128,22 @@ def file_hash(path) -> str:
 
 
 class FitStore:
-    """Append-only (per key: replace-in-place) HDF5 store of one batch's fit results.
+    """Append-only HDF5 store of one batch's fit results; an entry appended again replaces its key's entry.
+
+    The file is opened for writing at the first `append` (or at `open`) and
+    held open, in SWMR mode, until `close`; use the store as a context manager
+    so that it is closed however the run ends. Closing is not needed for the
+    entries' safety (each is committed as it is appended) but sets
+    ``modified`` and lets plain (non-SWMR) readers open the file.
 
     Parameters
     ----------
     path : str or path-like
-        The store file. It is not created here but by the first `append`.
+        The store file. It is not created here but when the store opens.
     command_line : str, optional
-        The command line of this run, recorded on each append.
+        The command line of this run, recorded when the store opens.
     settings : dict, optional
-        The settings of this run (JSON-serialisable), recorded on each append.
+        The settings of this run (JSON-serialisable), recorded when the store opens.
 
     Raises
     ------
@@ -105,9 +155,45 @@ class FitStore:
         self.path = os.fspath(path)
         self.command_line = command_line
         self.settings = settings
+        self._writer = None
         if os.path.exists(self.path):
-            with _open_store(self.path):
-                pass
+            layout.open_for_reading(self.path).close()
+
+    def open(self) -> FitStore:
+        """Open the file for appending, if not open yet, and record this run in its header.
+
+        A missing file is created; a format-1 store, or one left marked open by
+        a writer that crashed, is first rewritten in format 2 (atomically).
+
+        Returns
+        -------
+        FitStore
+            This store.
+
+        Raises
+        ------
+        BlockingIOError
+            If another process holds the file open.
+        OSError
+            If the file cannot be written.
+        """
+        if self._writer is None:
+            if os.path.exists(self.path) and _needs_rewrite(self.path):
+                _rewrite(self.path)
+            self._writer = layout.StoreWriter(self.path, self._run_attributes, create=not os.path.exists(self.path))
+        return self
+
+    def close(self) -> None:
+        """Close the file if it is open (setting ``modified``); the store can be opened again."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.close()
+
+    def __enter__(self) -> FitStore:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def completed(self) -> set[str]:
         """Keys a resumed batch should skip.
@@ -115,26 +201,44 @@ class FitStore:
         Returns
         -------
         set of str
-            Keys of the entries whose status is 'ok' or 'not_converged';
+            Keys whose latest entry has status 'ok' or 'not_converged';
             'failed' entries are not included, so they are tried again.
         """
-        if not os.path.exists(self.path):
-            return set()
-        with _open_store(self.path) as file:
-            keys = _text_column(file, "key")
-            statuses = _text_column(file, "status")
-        return {key for key, status in zip(keys, statuses) if status in COMPLETED_STATUSES}
+        with self._reading() as file:
+            states = {} if file is None else layout.key_states(file)
+        return {key for key, status in states.items() if status in COMPLETED_STATUSES}
+
+    def entries(self, keys=None, arrays: bool = True) -> list[dict]:
+        """The stored entries of some keys, read through the writer's handle if the store is open.
+
+        Parameters
+        ----------
+        keys : iterable of str, optional
+            The keys wanted (those the store lacks are left out); None: all.
+        arrays : bool
+            False leaves out each entry's arrays and units (a resume needs only
+            the records, and reads far less).
+
+        Returns
+        -------
+        list of dict
+            The latest entry of each key in first-append order, as in `read_fit_store`.
+        """
+        with self._reading() as file:
+            return [] if file is None else list(layout.iter_entries(file, keys, arrays))
 
     def append(self, entry: dict) -> None:
-        """Add one entry atomically; an existing entry with the same key is replaced in its slot.
+        """Add one entry and commit it (opening the store first if needed).
 
         Parameters
         ----------
         entry : dict
             ``name`` and ``key`` (non-empty str), ``status`` (one of `STATUSES`),
             ``record`` (JSON-serialisable dict; NaN and infinities are stored as
-            null), ``arrays`` (name -> numeric array, "/" in a name makes
-            subgroups) and, optionally, ``units`` (array name -> unit str).
+            null), ``arrays`` (name -> numeric array; a name is "/"-separated
+            parts, none empty, and no name lies under another) and, optionally,
+            ``units`` (array name -> unit str). An entry with the key of an earlier one replaces it for
+            every reader.
 
         Raises
         ------
@@ -143,184 +247,90 @@ class FitStore:
             longer a fit store.
         """
         entry = _validated_entry(entry)
-        write_atomically(self.path, lambda temporary: self._write_copy_with(temporary, entry))
+        self.open()
+        self._writer.append(entry)
 
     def __len__(self) -> int:
-        """Number of entries in the file (0 before the first append)."""
-        if not os.path.exists(self.path):
-            return 0
-        with _open_store(self.path) as file:
-            return len(file["entries"])
+        """Number of keys in the store (0 before the first append)."""
+        with self._reading() as file:
+            return 0 if file is None else len(layout.key_states(file))
 
-    def _write_copy_with(self, temporary: str, entry: dict) -> None:
-        import h5py
+    @contextlib.contextmanager
+    def _reading(self):
+        """The open file to read: the writer's if open (HDF5 must not open it twice), else a reader's, or None."""
+        if self._writer is not None:
+            yield self._writer.file
+        elif os.path.exists(self.path):
+            with layout.open_for_reading(self.path) as file:
+                yield file
+        else:
+            yield None
 
-        exists = os.path.exists(self.path)
-        if exists:
-            shutil.copyfile(self.path, temporary)
-        with h5py.File(temporary, "a" if exists else "w") as file:
-            if exists:
-                _check_store(file, self.path)
-            else:
-                _write_new_header(file)
-            self._update_header(file)
-            index = _slot_of(file, entry["key"])
-            _write_entry(file["entries"], index, entry)
-            _write_summary_row(file["summary"], index, entry)
-
-    def _update_header(self, file) -> None:
-        file.attrs["software_version"] = __version__
-        file.attrs["modified"] = utc_now()
-        file.attrs["command_line"] = self.command_line
-        command_lines = json.loads(file.attrs["command_lines"])
+    def _run_attributes(self, current) -> dict:
+        """This run's header attributes, given the file's current ones."""
+        command_lines = json.loads(current["command_lines"])
         if self.command_line and self.command_line not in command_lines:
             command_lines.append(self.command_line)
-        file.attrs["command_lines"] = json.dumps(command_lines)
-        file.attrs["settings"] = json.dumps(_json_ready(self.settings), allow_nan=False)
+        return {"software_version": __version__, "command_line": self.command_line,
+                "command_lines": json.dumps(command_lines),
+                "settings": json.dumps(_json_ready(self.settings), allow_nan=False)}
 
 
 def read_fit_store(path) -> dict:
-    """Read a whole fit store.
+    """Read a whole fit store, also while it is being written or after its writer crashed.
 
     Parameters
     ----------
     path : str or path-like
-        A file written by `FitStore`.
+        A file written by `FitStore` (format 1 or 2).
 
     Returns
     -------
     dict
-        ``attrs``: the root attributes; ``entries``: entry dicts in slot
-        (first-append) order, each with name, key, status, record (parsed
+        ``attrs``: the root attributes; ``entries``: the latest entry of each
+        key in first-append order, each with name, key, status, record (parsed
         JSON), arrays (flat "/"-joined name -> ndarray) and units (array name
-        -> unit, only for arrays that have one); ``summary``: column name ->
-        1-D ndarray (str columns as object arrays of str).
+        -> unit, only for arrays that have one); ``summary``: column name
+        (`TEXT_COLUMNS`, `FLOAT_COLUMNS`) -> 1-D ndarray with one row per entry
+        (str columns as object arrays of str).
 
     Raises
     ------
     ValueError
         If ``path`` is not a readable fit store.
     """
-    with _open_store(os.fspath(path)) as file:
-        attrs = {name: _plain_attr(value) for name, value in file.attrs.items()}
-        entries = [_read_entry(file["entries"][slot]) for slot in sorted(file["entries"])]
-        summary = {column: _read_column(dataset) for column, dataset in file["summary"].items()}
-    return {"attrs": attrs, "entries": entries, "summary": summary}
+    with layout.open_for_reading(os.fspath(path)) as file:
+        attrs = layout.plain_attributes(file)
+        entries = list(layout.iter_entries(file))
+    return {"attrs": attrs, "entries": entries, "summary": layout.summary_columns(entries)}
 
 
-def _open_store(path: str):
-    """Open ``path`` read-only as a checked fit store (a context manager)."""
-    import h5py
-
-    try:
-        file = h5py.File(path, "r")
-    except OSError as error:
-        raise ValueError(f"{path} is not a capsule-elastometry fit store (not a readable HDF5 file)") from error
-    try:
-        _check_store(file, path)
-    except BaseException:
-        file.close()
-        raise
-    return file
+def _needs_rewrite(path: str) -> bool:
+    """A format-1 store, or one a writer holds or left marked open."""
+    with layout.open_for_reading(path) as file:
+        old = layout.format_version(file) < FORMAT_VERSION
+    return old or layout.left_open(path)
 
 
-def _check_store(file, path: str) -> None:
-    if file.attrs.get("format") != FORMAT:
-        raise ValueError(f"{path} is not a capsule-elastometry fit store (no format attribute {FORMAT!r})")
-    version = int(file.attrs.get("format_version", 0))
-    if version > FORMAT_VERSION:
-        raise ValueError(f"{path} is fit store format version {version}; this software reads up to "
-                         f"{FORMAT_VERSION} (upgrade capsule-elastometry)")
+def _rewrite(path: str) -> None:
+    """Replace the store at ``path`` by a fresh format-2 file of the latest entry of each key (atomically).
 
+    Raises BlockingIOError if another process holds the file (a live writer is
+    not a crashed one).
+    """
+    with layout.exclusive_lock(path), layout.open_for_reading(path, locking=False) as old:
+        kept = {name: value for name, value in layout.plain_attributes(old).items()
+                if name not in ("format", "format_version", "modified")}
 
-def _write_new_header(file) -> None:
-    file.attrs["format"] = FORMAT
-    file.attrs["format_version"] = FORMAT_VERSION
-    file.attrs.update(provenance_attributes(None))
-    file.attrs["command_lines"] = "[]"
-    file.create_group("entries")
-    file.create_group("summary")
+        def write(temporary):
+            writer = layout.StoreWriter(temporary, lambda current: kept, create=True)
+            try:
+                for entry in layout.iter_entries(old):
+                    writer.append(_validated_entry(entry))
+            finally:
+                writer.close()
 
-
-def _slot_of(file, key: str) -> int:
-    """Index of the entry with ``key``, or the next free index."""
-    keys = _text_column(file, "key")
-    return keys.index(key) if key in keys else len(keys)
-
-
-def _write_entry(entries, index: int, entry: dict) -> None:
-    slot = f"{index:06d}"
-    if slot in entries:
-        del entries[slot]
-    group = entries.create_group(slot)
-    for name in ("name", "key", "status"):
-        group.attrs[name] = entry[name]
-    group.attrs["record"] = entry["record_json"]
-    for name, array in entry["arrays"].items():
-        dataset = group.create_dataset(name, data=array)
-        if name in entry["units"]:
-            dataset.attrs["units"] = entry["units"][name]
-
-
-def _write_summary_row(summary, index: int, entry: dict) -> None:
-    import h5py
-
-    row = {name: entry[name] for name in TEXT_COLUMNS} | _summary_values(entry["record"])
-    for column, value in row.items():
-        if column not in summary:
-            dtype = h5py.string_dtype() if column in TEXT_COLUMNS else np.float64
-            summary.create_dataset(column, shape=(0,), maxshape=(None,), dtype=dtype, chunks=True)
-        dataset = summary[column]
-        if index >= dataset.shape[0]:
-            dataset.resize((index + 1,))
-        dataset[index] = value
-
-
-def _summary_values(record: dict) -> dict:
-    """The float summary columns of one record (NaN where the record has no number)."""
-    values = {}
-    for quantity in SUMMARY_QUANTITIES:
-        fields = record.get(quantity)
-        fields = fields if isinstance(fields, dict) else {}
-        values[quantity] = _number_or_nan(fields.get("value"))
-        values[f"{quantity}_stderr"] = _number_or_nan(fields.get("stderr"))
-    values["residual_rms_px"] = _number_or_nan(record.get("residual_rms_px"))
-    return values
-
-
-def _number_or_nan(value) -> float:
-    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    return float(value) if is_number else math.nan
-
-
-def _text_column(file, column: str) -> list[str]:
-    summary = file["summary"]
-    return list(summary[column].asstr()[()]) if column in summary else []
-
-
-def _read_entry(group) -> dict:
-    import h5py
-
-    arrays, units = {}, {}
-
-    def collect(name, item):
-        if isinstance(item, h5py.Dataset):
-            arrays[name] = np.asarray(item[()])
-            if "units" in item.attrs:
-                units[name] = item.attrs["units"]
-
-    group.visititems(collect)
-    return {"name": group.attrs["name"], "key": group.attrs["key"], "status": group.attrs["status"],
-            "record": json.loads(group.attrs["record"]), "arrays": arrays, "units": units}
-
-
-def _read_column(dataset) -> np.ndarray:
-    return dataset.asstr()[()] if dataset.dtype.kind == "O" else dataset[()]
-
-
-def _plain_attr(value):
-    """An HDF5 attribute as a Python value (numpy scalars to Python)."""
-    return value.item() if isinstance(value, np.generic) else value
+        write_atomically(path, write)
 
 
 def _validated_entry(entry: dict) -> dict:
@@ -351,8 +361,9 @@ def _validated_arrays(arrays: dict) -> dict:
         if not isinstance(name, str) or not all(name.split("/")):
             raise ValueError(f"array name {name!r} must be a str of non-empty '/'-separated parts")
         array = np.asarray(value)
-        if array.dtype.kind not in ARRAY_KINDS:
-            raise ValueError(f"array {name!r} must be numeric, got dtype {array.dtype}")
+        if array.dtype.kind not in ARRAY_KINDS or not np.can_cast(array.dtype, layout.HEAP_DTYPES[array.dtype.kind]):
+            raise ValueError(f"array {name!r} must be numeric, of at most 64-bit numbers (128-bit complex), "
+                             f"got dtype {array.dtype}")
         checked[name] = array
     for name in checked:
         parts = name.split("/")
