@@ -249,3 +249,22 @@ def test_thick_shell_with_gamma_free_converges_within_its_errors():
         error = fit.value(name) - truth
         print(f"{name}: {fit.value(name):.5g} (truth {truth}), stderr {fit.error(name):.2g}")
         assert abs(error) < 3.0 * fit.error(name) and abs(error) < 0.02 * truth
+
+
+def test_a_poisson_ratio_other_than_one_half_is_fitted_and_matters():
+    # issue 11: --poisson in the fit. An image of a nu = 0.3 shell fitted with nu = 0.3 recovers
+    # Y_2D and E_B within 3 standard errors (the noise is the only random error, 0.3% two-sided
+    # miss rate) and 2%; fitted with nu = 1/2 instead, Y_2D moves by more than 5 of them, so the
+    # ratio is really used.
+    solution = solve_shape(ShapeParameters(model="shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
+                                           bending_modulus=BENDING, poisson=0.3))
+    contour = extract_contour(render_shape(solution, GEOMETRY, Appearance(blur=1.5, noise=0.02, seed=8)).image)
+    fit = fit_shape(contour, SIGMA, GAMMA, model="shell", poisson=0.3)
+    assert fit.success, fit.message
+    for name, truth in (("young_modulus", 1.0), ("reduced_bending", BENDING)):
+        error = fit.value(name) - truth
+        print(f"nu = 0.3: {name} {fit.value(name):.5g} (truth {truth}), stderr {fit.error(name):.2g}")
+        assert abs(error) < 3.0 * fit.error(name) and abs(error) < 0.02 * truth
+    wrong = fit_shape(contour, SIGMA, GAMMA, model="shell", poisson=0.5)
+    print(f"fitted with nu = 1/2: Y_2D {wrong.young_modulus:.5g}")
+    assert abs(wrong.young_modulus - fit.young_modulus) > 5.0 * fit.error("young_modulus")

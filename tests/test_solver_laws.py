@@ -96,10 +96,25 @@ def test_inflated_sphere_is_the_exact_equibiaxial_state(model, law, poisson, psi
         4 * math.pi * LAWS[law].energy_density(stretch, stretch, poisson, psi), rel=1e-8)
 
 
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("poisson", [0.0, 0.3])
+def test_inflated_hookean_sphere_with_any_poisson_ratio(model, poisson):
+    # closed form written here, not taken from the law object: Hooke's equibiaxial tension is
+    # tau = Y_2D (lambda - 1) / ((1 - nu) lambda) + gamma, so p R0 = 2 tau / lambda; 1e-8 as above
+    stretch, gamma = 1.2, 0.1
+    solution = solve_shape(parameters(model, 0.0, "hooke", poisson, 1.0, volume_ratio=stretch**3, gamma=gamma),
+                           TIGHT)
+    assert solution.success, solution.message
+    tau = (stretch - 1.0) / ((1.0 - poisson) * stretch) + gamma
+    assert solution.pressure == pytest.approx(2 * tau / stretch, rel=1e-8)
+    assert solution.height == pytest.approx(stretch, rel=1e-8)
+
+
 @pytest.mark.parametrize("law, poisson, psi, sigma, gamma", [
     ("neo-hookean", 0.5, 1.0, 0.5, 0.0), ("neo-hookean", 0.5, 1.0, 0.3, 0.1),
     ("mooney-rivlin", 0.5, 0.3, 0.5, 0.0), ("mooney-rivlin", 0.5, 0.3, 1.0, 0.1),
-    ("skalak", 0.4, 1.0, 0.5, 0.0), ("skalak", 0.4, 1.0, 1.0, 0.1)], ids=lambda value: str(value))
+    ("skalak", 0.4, 1.0, 0.5, 0.0), ("skalak", 0.4, 1.0, 1.0, 0.1), ("hooke", 0.3, 1.0, 0.5, 0.1)],
+    ids=lambda value: str(value))
 def test_every_law_matches_an_independent_energy_minimisation(law, poisson, psi, sigma, gamma):
     # tests/independent minimises a discretised energy with its own w, written from the laws'
     # definitions (shares no code with the solver); Richardson extrapolation over three meshes
