@@ -1,0 +1,66 @@
+"""The warnings a fit gives about itself: rank-deficient and near-singular Jacobians, large strains (issue 11)."""
+
+import numpy as np
+import pytest
+
+from capsule_elastometry.fitting import shape_fit
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solution import STRAIN_WARNING
+from capsule_elastometry.shape.solver import solve_shape
+
+LAYOUT = shape_fit._Layout(shell=True, free_bending=True, free_gamma=False, images=1)
+
+
+def _jacobian(coupling):
+    """A 5-column Jacobian of 400 residuals whose second column is (1 - coupling) x the first plus noise."""
+    rng = np.random.default_rng(7)
+    jacobian = rng.normal(size=(400, LAYOUT.size))
+    jacobian[:, 1] = jacobian[:, 0] + coupling * rng.normal(size=400)
+    return jacobian
+
+
+def _warnings_of(jacobian):
+    residuals = (np.random.default_rng(8).normal(scale=0.05, size=400),)
+    covariance, rank, condition = shape_fit._uncertainty(jacobian, residuals, LAYOUT.size)
+    values = np.full(LAYOUT.size, 10.0)
+    stderr = np.sqrt(np.abs(np.diag(covariance)))
+    return covariance, rank, condition, shape_fit._identifiability(values, stderr, rank, condition, LAYOUT)
+
+
+def test_a_rank_deficient_jacobian_gives_no_covariance_and_says_so():
+    covariance, rank, _, warnings = _warnings_of(_jacobian(0.0))  # two identical columns
+    assert rank == LAYOUT.size - 1
+    assert np.all(np.isnan(covariance))
+    assert any("rank deficient (4 of 5)" in w for w in warnings)
+
+
+def test_a_near_singular_jacobian_is_named_with_its_condition_number():
+    # columns differing by 1e-7 of their size: condition ~ 1e7 > NEAR_SINGULAR = 1e6, full rank
+    covariance, rank, condition, warnings = _warnings_of(_jacobian(1e-7))
+    assert rank == LAYOUT.size and condition > shape_fit.NEAR_SINGULAR
+    assert np.all(np.isfinite(covariance))
+    assert any("near-singular" in w for w in warnings)
+    assert not any("rank deficient" in w for w in warnings)
+
+
+def test_a_well_conditioned_jacobian_gives_no_identifiability_warning():
+    _, rank, condition, warnings = _warnings_of(_jacobian(1.0))
+    assert rank == LAYOUT.size and condition < 100
+    assert warnings == ()
+
+
+def test_the_large_strain_warning_follows_the_strain():
+    # the strain is computed here from the returned stretches; the warning must appear exactly
+    # where max |lambda - 1| > STRAIN_WARNING under Hooke's law, and never under the neo-Hookean one
+    outcomes = set()
+    for sigma in (0.05, 0.5):
+        for law in ("hooke", "neo-hookean"):
+            solution = solve_shape(ShapeParameters("shell", sigma, surface_tension=0.0, young_modulus=1.0,
+                                                   bending_modulus=1e-3, law=law))
+            assert solution.success, solution.message
+            contour = solution.contour
+            strain = max(np.abs(contour.lambda_s - 1).max(), np.abs(contour.lambda_phi - 1).max())
+            warned = any(w.startswith("large strain") for w in solution.warnings)
+            assert warned == (law == "hooke" and strain > STRAIN_WARNING), (sigma, law, strain)
+            outcomes.add(warned)
+    assert outcomes == {True, False}
