@@ -162,6 +162,19 @@ def test_completed_excludes_failed(tmp_path):
         assert len(store) == 3
 
 
+def test_one_writer_per_file_in_a_process(tmp_path):
+    path = tmp_path / "fits.h5"
+    first = FitStore(path)
+    first.append(make_entry("a"))
+    with pytest.raises(BlockingIOError, match="another FitStore of this process"):
+        FitStore(path).append(make_entry("b"))
+    first.append(make_entry("c"))
+    del first  # a store dropped without close closes its file when collected
+    with FitStore(path) as second:
+        second.append(make_entry("b"))
+    assert [entry["key"] for entry in read_fit_store(path)["entries"]] == ["a", "c", "b"]
+
+
 def test_entries_of_some_keys_with_or_without_arrays(tmp_path):
     path = tmp_path / "fits.h5"
     store = FitStore(path)

@@ -12,6 +12,8 @@ import contextlib
 import errno
 import json
 import math
+import os
+import weakref
 
 import numpy as np
 
@@ -48,6 +50,9 @@ _TEXT_CHUNK_BYTES = 1 << 12
 _HEAP_CHUNK_BYTES = 1 << 15
 _TIME_LENGTH = len(utc_now())
 
+#: real path -> the StoreWriter holding it open in this process (HDF5 would share the file with a second one)
+_WRITERS = weakref.WeakValueDictionary()
+
 
 class StoreWriter:
     """A format-2 store file held open for appending, in SWMR mode.
@@ -66,7 +71,14 @@ class StoreWriter:
     def __init__(self, path: str, attributes, create: bool):
         import h5py
 
-        self.file = h5py.File(path, "w" if create else "a", libver=LIBVER)
+        self._real_path = os.path.realpath(path)
+        if self._real_path in _WRITERS:
+            raise BlockingIOError(errno.EAGAIN, f"{path} is open for writing by another FitStore of this process; "
+                                                "close that one first")
+        try:
+            self.file = h5py.File(path, "w" if create else "a", libver=LIBVER)
+        except BlockingIOError:  # HDF5's own lock: a reader holds the file
+            raise _busy(path) from None
         try:
             if create:
                 _create_layout(self.file)
@@ -82,6 +94,7 @@ class StoreWriter:
         except BaseException:
             self.file.close()
             raise
+        _WRITERS[self._real_path] = self
 
     def append(self, entry: dict) -> None:
         """Write one validated entry (`fit_store._validated_entry`) as the next row and commit it.
@@ -111,6 +124,7 @@ class StoreWriter:
             self.file.close()
         finally:
             _unlock(self._lock)
+            _WRITERS.pop(self._real_path, None)
 
     def _append_arrays(self, arrays: dict, units: dict) -> dict:
         """Append the arrays to their heaps; their index (name -> where, dtype, shape, units)."""
@@ -416,9 +430,12 @@ def _locked(path: str, kind: str):
         fcntl.flock(handle.fileno(), getattr(fcntl, kind) | fcntl.LOCK_NB)
     except BlockingIOError:
         handle.close()
-        raise BlockingIOError(errno.EAGAIN, f"{path} is open in another process (a writer, or a reader); "
-                                            "close it first") from None
+        raise _busy(path) from None
     return handle
+
+
+def _busy(path: str) -> BlockingIOError:
+    return BlockingIOError(errno.EAGAIN, f"{path} is open in another process (a writer, or a reader); close it first")
 
 
 def _unlock(handle) -> None:

@@ -16,9 +16,12 @@ so marked (by a live writer, or by one that crashed) while a reader with
 ``swmr=True`` reads it, as `read_fit_store` does. The next `FitStore` to append
 to a file left marked by a crash copies its committed entries (the latest of
 each key) into a fresh file, written beside it and renamed over it, and goes on
-there: one O(N) copy per crash. This protects against the process dying; after
-a power cut or an operating-system crash the file is only as safe as the
-filesystem's ordering of writes (nothing is fsync'ed per entry).
+there: one O(N) copy per crash. A key's summary slot is written after its row
+is committed: the copy rebuilds the summary, and a writer opening a cleanly
+closed store rewrites any slot an interruption (Ctrl-C) left torn. This protects
+against the process dying; after a power cut or an operating-system crash the
+file is only as safe as the filesystem's ordering of writes (nothing is
+fsync'ed per entry).
 
 Reading while a batch runs: `read_fit_store` at any time, or in h5py::
 
@@ -27,10 +30,11 @@ Reading while a batch runs: `read_fit_store` at any time, or in h5py::
 
 Only readers with ``swmr=True`` can open the file while it is written (h5py
 says "file is already open for write" to the others), and a reader that stays
-open sees new rows after ``dataset.refresh()``. One writer at a time: a second
-`FitStore` appending to a file being written raises BlockingIOError (where
-``fcntl`` exists; an HDF5 reader also holds the file against this check, and a
-writer cannot open a cleanly closed store that a reader holds open either).
+open sees new rows after ``dataset.refresh()``. Start the writer first: HDF5
+readers lock the file, and while one holds it open no writer can open a closed
+store or recover a crashed one (BlockingIOError), as a second writer cannot
+open a store being written (told from a crashed one by an advisory lock, where
+``fcntl`` exists). The file needs HDF5 >= 1.10 to be read.
 
 Layout (format_version 2)::
 
@@ -172,8 +176,10 @@ class FitStore:
 
         Raises
         ------
+        ValueError
+            If the file is not a fit store (any more).
         BlockingIOError
-            If another process holds the file open.
+            If another process holds the file open (a writer, or a reader).
         OSError
             If the file cannot be written.
         """
@@ -237,8 +243,8 @@ class FitStore:
             ``record`` (JSON-serialisable dict; NaN and infinities are stored as
             null), ``arrays`` (name -> numeric array; a name is "/"-separated
             parts, none empty, and no name lies under another) and, optionally,
-            ``units`` (array name -> unit str). An entry with the key of an earlier one replaces it for
-            every reader.
+            ``units`` (array name -> unit str). An entry with the key of an
+            earlier one replaces it for every reader.
 
         Raises
         ------
