@@ -6,12 +6,12 @@ Each case appends N synthetic entries shaped like a full fit's (`_fit_arrays` in
 `fitting/pipeline.py` plus the contour, `store_entry` in `fitting/batch.py`:
 contour x and y of 3,000 points, model outline and residuals of 400, the fitted
 shape's s0, r, z, psi of 300, a 3 x 3 covariance and correlation, a record of
-~3 kB of JSON; ~75 kB of arrays) to a fresh store in a temporary folder, which is
+~3 kB of JSON; ~67 kB of arrays) to a fresh store in a temporary folder, which is
 deleted after. Printed per case: the mean time of an append over the first and
 the last 100 appends (flat if an append costs O(1)), that cost as a fraction of
 a ~1 s fit (issue 14's target: <= 5%), the file size per entry, and the time
 to read back every record for a resume (`FitStore.entries(arrays=False)`).
-The 10,000 case writes ~0.8 GB.
+The 10,000 case writes ~0.7 GB.
 """
 
 import json
@@ -75,7 +75,7 @@ def main(large: bool = False) -> None:
                   f"{result['last'] * 1e3:6.2f} ms each ({result['last'] / FIT_SECONDS:.2%} of a fit); "
                   f"{result['size'] / 1e3:.0f} kB per entry; every record read back in {result['read']:.2f} s")
     if not large:
-        print("(python benchmarks/store_speed.py --large adds 10,000 entries, ~0.8 GB in a temporary folder)")
+        print("(python benchmarks/store_speed.py --large adds 10,000 entries, ~0.7 GB in a temporary folder)")
 
 
 if __name__ == "__main__":
