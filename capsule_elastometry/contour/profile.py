@@ -238,35 +238,8 @@ EDGE_REACH = 25.0
 KINK_ANGLE = 0.35
 
 
-def _boundary_layer_curve(p, reach, shared, step=0.1):
-    """(sigma, r, z) of the model curve from -reach to reach (sigma: arc length from the contact point).
-
-    ``p`` has shape (n,) or (batch, n); r and z then have shape (M,) or (batch, M).
-    """
-    p = np.asarray(p, dtype=float)
-    if shared:
-        r0, z0, angle, peak, far_up, far_low, log_length = np.moveaxis(p, -1, 0)[..., None]
-        angle_up = angle_low = angle
-        peak_up = peak_low = peak
-    else:
-        r0, z0, angle_up, angle_low, peak_up, peak_low, far_up, far_low, log_length = np.moveaxis(p, -1, 0)[..., None]
-    length = np.exp(log_length)
-    s = np.arange(0.0, reach + step, step)
-    relaxed = length * (1.0 - np.exp(-s / length))
-
-    def cumulative(v):
-        steps = 0.5 * (v[..., 1:] + v[..., :-1]) * step
-        return np.concatenate([np.zeros(steps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)], axis=-1)
-
-    def branch(angle, peak, far, sign):
-        # tangent angle of the profile traversed upwards (increasing z); the curvature turns it towards the axis
-        theta = angle + sign * (far * s + (peak - far) * relaxed)
-        return r0 + sign * cumulative(np.cos(theta)), z0 + sign * cumulative(np.sin(theta))
-
-    r_up, z_up = branch(angle_up, peak_up, far_up, 1.0)
-    r_low, z_low = branch(angle_low, peak_low, far_low, -1.0)
-    return (np.concatenate([-s[::-1], s[1:]]), np.concatenate([r_low[..., ::-1], r_up[..., 1:]], axis=-1),
-            np.concatenate([z_low[..., ::-1], z_up[..., 1:]], axis=-1))
+#: arc-length step (px) of the boundary-layer model curve
+CURVE_STEP = 0.1
 
 
 def _interpolation(grid, at):
@@ -284,18 +257,17 @@ def _fit_boundary_layer(sigma, r, z, contact, reach, shared):
     """
     from scipy.optimize import least_squares
 
-    grid, _, _ = _boundary_layer_curve(np.zeros(7), reach + 2.0, True)
-    right, weight = _interpolation(grid, sigma)
+    from ._boundary_layer import normal_residuals
 
-    def at_sigma(values):
-        return values[..., right - 1] * (1.0 - weight) + values[..., right] * weight
+    s = np.arange(0.0, reach + 2.0 + CURVE_STEP, CURVE_STEP)
+    right, weight = _interpolation(np.concatenate([-s[::-1], s[1:]]), sigma)
+    # the shared form (one tangent, one peak) is the kinked one with equal up and low entries
+    expand = [0, 1, 2, 2, 3, 3, 4, 5, 6] if shared else list(range(9))
 
     def residual(p):
-        _, mr, mz = _boundary_layer_curve(p, reach + 2.0, shared)
-        tr, tz = np.gradient(mr, axis=-1), np.gradient(mz, axis=-1)
-        norm = np.hypot(tr, tz)
-        # only the normal part: arc length measured on a noisy outline is slightly stretched
-        return (r - at_sigma(mr)) * at_sigma(tz / norm) - (z - at_sigma(mz)) * at_sigma(tr / norm)
+        batch = np.atleast_2d(p)[:, expand]
+        values = normal_residuals(np.ascontiguousarray(batch), s, CURVE_STEP, right, weight, r, z)
+        return values if np.ndim(p) == 2 else values[0]
 
     def jacobian(p):
         steps = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(p))
