@@ -24,14 +24,30 @@ def _warnings_of(jacobian):
     covariance, rank, condition = shape_fit._uncertainty(jacobian, residuals, LAYOUT.size)
     values = np.full(LAYOUT.size, 10.0)
     stderr = np.sqrt(np.abs(np.diag(covariance)))
-    return covariance, rank, condition, shape_fit._identifiability(values, stderr, rank, condition, LAYOUT)
+    return covariance, rank, condition, shape_fit._identifiability(values, stderr, condition, LAYOUT)
 
 
-def test_a_rank_deficient_jacobian_gives_no_covariance_and_says_so():
-    covariance, rank, _, warnings = _warnings_of(_jacobian(0.0))  # two identical columns
+def test_a_rank_deficient_jacobian_has_no_covariance():
+    covariance, rank, _, _ = _warnings_of(_jacobian(0.0))  # two equal columns
     assert rank == LAYOUT.size - 1
     assert np.all(np.isnan(covariance))
-    assert any("rank deficient (4 of 5)" in w for w in warnings)
+
+
+def test_a_rank_deficient_fit_is_a_failure_that_names_it(monkeypatch):
+    # the real fit, with its Jacobian's rank reported one short: no numbers, the rank and the remedy named
+    from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+    from capsule_elastometry.contour import extract_contour
+
+    solution = solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
+    contour = extract_contour(render_shape(solution, ImageGeometry(rest_radius=100.0, width=400, height=260),
+                                           Appearance(noise=0.01, seed=2)).image)
+    monkeypatch.setattr(shape_fit, "_uncertainty", lambda j, r, p: (np.full((p, p), np.nan), p - 1, np.inf))
+    fit = shape_fit.fit_shape(contour, 0.5, 0.1, model="shell")
+    assert not fit.success
+    assert fit.message.startswith("no unique fit: the Jacobian is rank deficient (4 of 5)")
+    assert "a sharper image of the rim" in fit.message
+    assert np.all(np.isnan(fit.values))
 
 
 def test_a_near_singular_jacobian_is_named_with_its_condition_number():
@@ -40,7 +56,6 @@ def test_a_near_singular_jacobian_is_named_with_its_condition_number():
     assert rank == LAYOUT.size and condition > shape_fit.NEAR_SINGULAR
     assert np.all(np.isfinite(covariance))
     assert any("near-singular" in w for w in warnings)
-    assert not any("rank deficient" in w for w in warnings)
 
 
 def test_a_well_conditioned_jacobian_gives_no_identifiability_warning():

@@ -29,7 +29,8 @@ blur 1.5 px), measured on the fit's own residuals (`correlation_time`).
 
 Identifiability is reported, not hidden: a free modulus whose relative standard
 error exceeds `UNDETERMINED` or a near-singular Jacobian (column-scaled condition
-number above `NEAR_SINGULAR`) adds a warning that says what would fix it.
+number above `NEAR_SINGULAR`) adds a warning that says what would fix it; a
+rank-deficient Jacobian makes the fit a failure (no unique answer, no error bars).
 """
 
 from __future__ import annotations
@@ -673,6 +674,10 @@ def _package(fit, problem, layout, common):
         return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
     residuals = tuple(part[0] for part in parts)
     covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size)
+    if rank < layout.size:
+        return _failure(f"no unique fit: the Jacobian is rank deficient ({rank} of {layout.size}), so some "
+                        f"parameters are not determined and have no error bars; {_remedy(layout)}",
+                        **counters, **common, gamma=gamma)
     covariance = derivative @ covariance_fit @ derivative.T
     stderr = np.sqrt(np.diag(covariance))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -681,7 +686,7 @@ def _package(fit, problem, layout, common):
                      for i in range(layout.images))
     everything = np.concatenate(residuals)
     bias = _edge_bias_shift(fit, problem, derivative)
-    warnings = (_identifiability(values, stderr, rank, condition, layout) + _misfit(residuals)
+    warnings = (_identifiability(values, stderr, condition, layout) + _misfit(residuals)
                 + _bias_warnings(values, stderr, bias, layout))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
@@ -745,16 +750,19 @@ def _misfit(residuals):
     return tuple(notes)
 
 
-def _identifiability(values, stderr, rank, condition, layout):
-    """Plain warnings for parameters the data do not determine, with what would fix it."""
-    remedy = ("give gamma if it is known (--gamma), or fit several images of the same capsule at different "
-              "sigma jointly (one --sigma per image)") if layout.free_gamma else \
-        "more images of the same capsule, fitted jointly, or a sharper image of the rim"
+def _remedy(layout):
+    """What would determine the moduli better."""
+    if layout.free_gamma:
+        return ("give gamma if it is known (--gamma), or fit several images of the same capsule at different "
+                "sigma jointly (one --sigma per image)")
+    return "more images of the same capsule, fitted jointly, or a sharper image of the rim"
+
+
+def _identifiability(values, stderr, condition, layout):
+    """Plain warnings for parameters the data determine poorly (a full-rank fit), with what would fix it."""
+    remedy = _remedy(layout)
     notes = []
-    if rank < layout.size:
-        notes.append(f"the Jacobian is rank deficient ({rank} of {layout.size}): some parameters are not "
-                     f"determined; {remedy}")
-    elif condition > NEAR_SINGULAR:
+    if condition > NEAR_SINGULAR:
         notes.append(f"the Jacobian is near-singular (condition number {condition:.2g}): the parameters are "
                      f"strongly correlated; {remedy}")
     for index, name in enumerate(layout.names()[:layout.moduli]):
