@@ -268,3 +268,28 @@ def test_a_poisson_ratio_other_than_one_half_is_fitted_and_matters():
     wrong = fit_shape(contour, SIGMA, GAMMA, model="shell", poisson=0.5)
     print(f"fitted with nu = 1/2: Y_2D {wrong.young_modulus:.5g}")
     assert abs(wrong.young_modulus - fit.young_modulus) > 5.0 * fit.error("young_modulus")
+
+
+def test_cramer_rao_bound_at_the_truth_matches_the_fits_own_errors():
+    # the bound is (J^T J)^-1 sigma_e^2 tau at the truth, the fit's standard errors the same at the
+    # fitted point: on a clean rendering (fit within ~1 SE of the truth) the two agree to ~10%;
+    # and the bound scales with the edge noise: four times the image noise, ~four times the bound
+    # (2.5-5.5: the edge noise is not exactly proportional, 8-bit quantisation adds a floor)
+    solution = solve_shape(ShapeParameters(model="shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
+                                           bending_modulus=BENDING))
+    bounds = []
+    for noise in (0.01, 0.04):
+        rendered = render_shape(solution, GEOMETRY, Appearance(blur=1.5, noise=noise, seed=5))
+        contour = extract_contour(rendered.image)
+        truth = {"young_modulus": 1.0, "reduced_bending": BENDING, "surface_tension": GAMMA,
+                 "axis_x": rendered.axis_x, "interface_y": rendered.interface_y, "rest_radius": rendered.rest_radius}
+        names, covariance = shape_fit.cramer_rao_covariance(contour, SIGMA, truth, model="shell")
+        bound = np.sqrt(np.diag(covariance))
+        bounds.append(bound)
+        if noise == 0.01:
+            fit = fit_shape(contour, SIGMA, GAMMA, model="shell")
+            assert names == fit.names
+            np.testing.assert_allclose(bound[:2], fit.stderr[:2], rtol=0.1)
+    ratio = bounds[1][:2] / bounds[0][:2]
+    print("bound ratio for 4x the noise:", ratio)
+    assert np.all((ratio > 2.5) & (ratio < 5.5))

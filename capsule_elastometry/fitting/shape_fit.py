@@ -43,7 +43,7 @@ import numpy as np
 
 from .outline_model import ImageModel
 
-__all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time"]
+__all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time", "cramer_rao_covariance"]
 
 #: relative forward-difference step of the log moduli (absolute step of gamma / Y_2D)
 MODULUS_STEP = 1e-5
@@ -693,6 +693,54 @@ def _package(fit, problem, layout, common):
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
                     edge_bias_shift=bias, warnings=warnings, **counters, **common)
+
+
+def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model="shell", poisson=0.5,
+                          law="hooke", mooney_rivlin_psi=1.0, settings=None):
+    """Covariance an efficient fit of this contour would reach at the true parameters.
+
+    The Cramer-Rao bound of the outline model: (J^T J)^-1 times the edge noise
+    variance, with J the Jacobian of the distances of the extracted points at
+    the truth and the noise taken from those distances themselves (their
+    variance times their correlation time, as the fit's own standard errors).
+    It is the floor the fit's errors are compared with (benchmarks/fit_grid.py).
+
+    Parameters
+    ----------
+    contour_result : ContourResult
+    sigma : float
+        Interface tension (unit of the moduli).
+    truth : dict
+        ``young_modulus``, ``reduced_bending`` (shells), ``surface_tension``,
+        and the image geometry ``axis_x``, ``interface_y``, ``rest_radius`` (px).
+    gamma_free : bool
+        Whether gamma is a fitted parameter (else it is given at its true value).
+    model, poisson, law, mooney_rivlin_psi, settings
+        As in `fit_shape`; a shell's E_B is fitted.
+
+    Returns
+    -------
+    names : tuple of str
+        The fit's parameter names (`ShapeFit.names`).
+    covariance : ndarray of shape (P, P)
+        In the reported units (Y_2D and gamma in the unit of sigma, E_B / (Y_2D R0^2), px);
+        NaN if the Jacobian at the truth is rank deficient or a solve fails.
+    """
+    material = _material(law, mooney_rivlin_psi, poisson)
+    layout = _Layout(shell=model == "shell", free_bending=model == "shell", free_gamma=gamma_free, images=1)
+    given_gamma = None if gamma_free else float(truth["surface_tension"])
+    problem = _JointProblem([contour_result], [sigma], given_gamma, None, layout, model, poisson, settings, material)
+    problem.geometry = np.array([[truth["axis_x"], truth["interface_y"], truth["rest_radius"]]], dtype=float)
+    x = problem.origin(truth["young_modulus"], truth.get("reduced_bending", 0.0), truth["surface_tension"])
+    nan = np.full((layout.size, layout.size), np.nan)
+    parts = problem.image_distances(x, 0)
+    if parts is None:
+        return layout.names(), nan
+    covariance_fit, rank, _ = _uncertainty(problem.jacobian(x), (parts[0],), layout.size)
+    if rank < layout.size:
+        return layout.names(), nan
+    _, derivative, _, _ = _transform(x, problem)
+    return layout.names(), derivative @ covariance_fit @ derivative.T
 
 
 def bias_patterns(problem, x):
