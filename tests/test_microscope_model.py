@@ -84,10 +84,10 @@ PROFILES = {
 
 @pytest.mark.parametrize("name", PROFILES)
 def test_edge_profiles_without_blur_are_their_pixel_averages(name):
-    # no PSF: a pixel is the mean of T(d) over its width, d = x - x_edge. The model's cells are exact box means
-    # of T (tables on a 1/64 px grid, 8 midpoints per cell: a step is placed to 1/512 px, its pixel mean to
-    # 1/512 of its jump in the worst case); tolerance 1e-3 of the contrast, adaptive quadrature of the closed
-    # forms for the expected values
+    # no PSF: a pixel is the mean of T(d) over its width, d = x - x_edge. The model's cells are box means of T
+    # from tables on a 1/64 px grid, linearly interpolated (error T'' (1/64)^2 / 8 <= 1e-5 for these profiles;
+    # the step at d = 0 lies on a node and is exact); measured <= 6e-6, tolerance 5e-5 of the contrast, adaptive
+    # quadrature of the closed forms for the expected values
     edge, profile, breaks = PROFILES[name]
     x_edge = 60.37
     image, _ = render(vertical_edge(x_edge), size=(120, 40), psf=None, edge=edge, **FLAT)
@@ -96,7 +96,28 @@ def test_edge_profiles_without_blur_are_their_pixel_averages(name):
                                points=None if breaks is None else [x_edge + b for b in [0.0] + breaks
                                                                    if xi - 0.5 < x_edge + b < xi + 0.5] or None,
                                epsabs=1e-11)[0] for xi in x]
-    assert np.abs(image[20, 40:90] - expected).max() < 1e-3
+    assert np.abs(image[20, 40:90] - expected).max() < 5e-5
+
+
+@pytest.mark.parametrize("name", ["rim", "band", "gaussian_band", "halo and ring"])
+def test_blurred_edge_profiles_are_their_convolution_with_the_psf(name):
+    # a straight edge: pixel value = integral of T(y - x_edge) (box * Gaussian)(x - y) dy, the box * Gaussian
+    # being Phi((t + 1/2) / s) - Phi((t - 1/2) / s); adaptive quadrature with the profile's steps as break
+    # points. Tolerance 5e-5 of the contrast (measured <= 1e-5): the model's sub-pixel quadrature residual at
+    # sd 1.5 px (~1e-5 for an edge inside a cell, see the erf test) plus the tables' interpolation error
+    edge, profile, breaks = PROFILES[name]
+    x_edge, sigma = 60.37, 1.5
+    image, _ = render(vertical_edge(x_edge), size=(120, 40), psf=("gaussian", sigma), edge=edge, **FLAT)
+
+    def weight(t):
+        return special.ndtr((t + 0.5) / sigma) - special.ndtr((t - 0.5) / sigma)
+
+    x = np.arange(40.0, 90.0)
+    points = [x_edge + b for b in [0.0] + (breaks or [])]
+    expected = [integrate.quad(lambda y: float(profile(np.array(y - x_edge))) * weight(xi - y), xi - 12, xi + 12,
+                               points=[p for p in points if xi - 12 < p < xi + 12] or None, epsabs=1e-11,
+                               limit=200)[0] for xi in x]
+    assert np.abs(image[20, 40:90] - expected).max() < 5e-5
 
 
 @pytest.mark.parametrize("psf", [None, ("gaussian", 0.3), ("gaussian", 2.0), ("disk", 3.5), ("airy", 2.5)])

@@ -78,7 +78,7 @@ from scipy import special
 from scipy.spatial import cKDTree
 
 __all__ = ["EDGE_DEFAULTS", "PSF_KINDS", "airy_first_zero_px", "densify_meridian", "microscope_image", "outline_polygon",
-           "polygon_area", "psf_kernel", "render"]
+           "polygon_area", "psf_kernel", "render", "signed_distance"]
 
 #: point-spread functions: kind -> meaning of its size (px)
 PSF_KINDS = {"none": "ignored", "gaussian": "standard deviation", "disk": "radius of the defocus disk",
@@ -216,6 +216,14 @@ def _subdivide(polygon, max_chord):
     k = np.repeat(np.arange(len(polygon)), counts)
     s = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)) / np.repeat(counts, counts)
     return polygon[k] + s[:, None] * (nxt[k] - polygon[k])
+
+
+def signed_distance(polygon, points):
+    """Exact signed distance (px, > 0 inside) of ``points`` (M, 2) from the closed ``polygon`` (N, 2), and its gradient.
+
+    Edges longer than 0.25 px are subdivided first (the nearest-vertex search needs dense vertices).
+    """
+    return _Outline(_subdivide(np.asarray(polygon, float), _MAX_CHORD)).signed_distance(points)
 
 
 def polygon_area(polygon):
@@ -881,7 +889,7 @@ def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=(
         (width, height), px.
     interface_point : tuple of float, optional
         A point (x, y) of the interface line, px; default the image centre.
-    Other parameters
+    interface_tilt_deg, psf, edge, liquids, interface_line, illumination, camera, dust, supersample, seed
         As in `microscope_image`.
 
     Returns
@@ -889,6 +897,8 @@ def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=(
     (ndarray, dict)
         The image and ``{'dust': specks}``.
     """
+    if supersample not in (2, 4, 8, 16, 32):
+        raise ValueError(f"supersample must be 2, 4, 8, 16 or 32 (even, dividing 32), got {supersample!r}")
     width, height = size
     shape = (int(height), int(width))
     interface_point = ((width - 1) / 2, (height - 1) / 2) if interface_point is None else interface_point
@@ -950,7 +960,8 @@ def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, 
         kind: ``halo`` (amplitude of a bright halo 1 + halo exp(d/halo_width) outside),
         ``ring_depth``/``ring_position``/``ring_width`` (a dark Gaussian ring inside at
         d = ring_position), ``spot``/``spot_radius``/``spot_offset`` (a bright Gaussian
-        lensing spot at the outline's centroid + offset).
+        lensing spot, amplitude relative, sd px, at the mean of the outline's vertices
+        + offset px; applied after the blur as a smooth factor).
     liquids : tuple of float
         Grey levels (fraction of full scale) of the lower and the upper liquid.
     interface_line : dict, optional
@@ -997,19 +1008,19 @@ def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, 
 
 def _truth(r, z, rest_radius_px, centre, tilt_deg, polygon, extra):
     """The truth dictionary of `microscope_image`."""
-    c, along, up = _frame(centre, tilt_deg)
-    crossing = np.nonzero(np.diff(np.sign(z)) != 0)[0]
-    i = crossing[0] if crossing.size else int(np.argmin(np.abs(z)))
-    if crossing.size and z[i + 1] != z[i]:
-        contact = r[i] + (r[i + 1] - r[i]) * (0 - z[i]) / (z[i + 1] - z[i])
-    else:
-        contact = r[i]
-    exact = np.nonzero(z == 0)[0]
-    if exact.size:
-        contact = r[exact[0]]
-    contact_px = contact * rest_radius_px
-    points = tuple(tuple(map(float, c + sign * contact_px * along)) for sign in (-1, 1))
+    c, along, _ = _frame(centre, tilt_deg)
+    contact = _contact_radius(r, z) * rest_radius_px
+    points = tuple(tuple(map(float, c + sign * contact * along)) for sign in (-1, 1))
     return dict(outline=polygon, centre=tuple(map(float, c)), interface_y=float(c[1]),
                 interface_slope=math.tan(math.radians(tilt_deg)), contact_points=points,
                 rest_radius=float(rest_radius_px), height_upper=float(z.max() * rest_radius_px),
-                height_lower=float(-z.min() * rest_radius_px), contact_radius=float(contact_px), dust=extra["dust"])
+                height_lower=float(-z.min() * rest_radius_px), contact_radius=float(contact), dust=extra["dust"])
+
+
+def _contact_radius(r, z):
+    """r where the meridian meets z = 0 (the solver's contour has a point there; else linear interpolation)."""
+    exact = np.nonzero(z == 0)[0]
+    if exact.size:
+        return float(r[exact[0]])
+    i = np.nonzero(np.diff(np.sign(z)) != 0)[0][0]
+    return float(r[i] + (r[i + 1] - r[i]) * (0 - z[i]) / (z[i + 1] - z[i]))
