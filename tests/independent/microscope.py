@@ -77,8 +77,8 @@ import numpy as np
 from scipy import special
 from scipy.spatial import cKDTree
 
-__all__ = ["EDGE_DEFAULTS", "PSF_KINDS", "airy_first_zero_px", "densify_meridian", "microscope_image", "outline_polygon",
-           "polygon_area", "psf_kernel", "render", "signed_distance"]
+__all__ = ["EDGE_DEFAULTS", "PSF_KINDS", "airy_first_zero_px", "densify_meridian", "microscope_image",
+           "outline_polygon", "polygon_area", "psf_kernel", "render", "signed_distance"]
 
 #: point-spread functions: kind -> meaning of its size (px)
 PSF_KINDS = {"none": "ignored", "gaussian": "standard deviation", "disk": "radius of the defocus disk",
@@ -491,7 +491,8 @@ def _pixel_kernel(kind, size, supersample):
         return True, taps / taps.sum()
     fine = h / 8
     kernel = psf_kernel((kind, size), fine)
-    pad = int(math.ceil(reach / fine)) + 8 * supersample + 8 - kernel.shape[0] // 2
+    # half-size: the taps reach 8 n + 4 <= reach / fine + 20 fine cells, the two windows eat 4 s + 3 on each side
+    pad = int(math.ceil(reach / fine)) + 4 * supersample + 32 - kernel.shape[0] // 2
     kernel = np.pad(kernel, pad)
     positions = np.arange(kernel.shape[0]) - kernel.shape[0] // 2  # in fine units
     for window in (8 * supersample, 8):  # the pixel box, then the cell box
@@ -575,20 +576,22 @@ class _Scene:
         self.liquid = lambda u: np.where(u > 0, upper, lower)
         self.profile, self.inner, self.outer = _edge_profile(edge)
         self.line_profile, self.line_extent = _line_profile(line)
-        self._tables()
-
-    def _tables(self):
-        """Tables of T(d), W(d) (cells as boxes of width h across the outline) and B(u), B(u) l(u) (cells projected on
-        the interface's normal: boxes of widths h |sin a| and h |cos a|) for the tiles."""
-        h = 1.0 / self.supersample
-        self.t_table = _box_filtered(self.profile, -self.outer - 1, self.inner + 1, (h,))
-        inside = self.line["inside"]
-        self.w_table = _box_filtered(lambda d: np.where(d > 0, inside, 1.0), -1, 1, (h,))
-        extent = self.line_extent + 1
-        cell = (h * abs(math.cos(self.tilt)), h * abs(math.sin(self.tilt)))
-        self.b_table = _box_filtered(self.liquid, -extent, extent, cell)
-        self.bl_table = _box_filtered(lambda u: self.liquid(u) * self.line_profile(u), -extent, extent, cell)
+        self._tables = {}
         self.asymptotes = (float(self.profile(np.array(-1e9))), float(self.profile(np.array(1e9))))
+
+    def tables(self, s):
+        """Tables for cells of side 1/s px (cached): T(d) and W(d) with the cells as boxes of width h across the
+        outline, B(u) and B(u) l(u) with the cells projected on the interface's normal (boxes h |sin a|, h |cos a|)."""
+        if s not in self._tables:
+            h = 1.0 / s
+            inside, extent = self.line["inside"], self.line_extent + 1
+            cell = (h * abs(math.cos(self.tilt)), h * abs(math.sin(self.tilt)))
+            self._tables[s] = dict(
+                t=_box_filtered(self.profile, -self.outer - 1, self.inner + 1, (h,)),
+                w=_box_filtered(lambda d: np.where(d > 0, inside, 1.0), -1, 1, (h,)),
+                b=_box_filtered(self.liquid, -extent, extent, cell),
+                bl=_box_filtered(lambda u: self.liquid(u) * self.line_profile(u), -extent, extent, cell))
+        return self._tables[s]
 
     def translated(self, offset):
         """A copy with the outline and the interface moved by (offset, offset) px."""
@@ -685,10 +688,9 @@ def _tiles(band_mask, margin, tile):
     return [(i * tile, j * tile) for i, j in zip(*np.nonzero(hit))]
 
 
-def _tile_distance(scene, band, rows, cols):
-    """Signed distance and its gradient at the sub-pixels of the block rows x cols (exact near the outline, Taylor
-    beyond), shapes (ny s, nx s) and (ny s, nx s, 2)."""
-    s = scene.supersample
+def _tile_distance(s, band, rows, cols):
+    """Signed distance and its gradient at the s x s cells of the pixel block rows x cols (exact near the outline,
+    Taylor beyond), shapes (ny s, nx s) and (ny s, nx s, 2)."""
     delta = (np.arange(s) + 0.5) / s - 0.5
     d_pix = band.distance[np.ix_(rows, cols)]
     g_pix = band.gradient[np.ix_(rows, cols)]
@@ -710,58 +712,74 @@ def _lookup(table, x, outside):
     return np.interp(x, grid, mean, left=outside[0], right=outside[1]), np.interp(x, grid, moment, left=0, right=0)
 
 
-def _cell_scene(scene, d, g, u):
-    """Cell means c of the scene at the sub-pixels and their first moments m (px, shape + (2,))."""
-    t, t1 = _lookup(scene.t_table, d, scene.asymptotes)
-    lower, upper = scene.b_table[1][0], scene.b_table[1][-1]
-    if u.min() > scene.b_table[0][-1] or u.max() < scene.b_table[0][0]:  # away from the interface: B constant
+def _cell_scene(scene, tables, d, g, u):
+    """Cell means c of the scene and their first moments m (px, shape + (2,))."""
+    t, t1 = _lookup(tables["t"], d, scene.asymptotes)
+    b_grid, b_mean, _ = tables["b"]
+    lower, upper = b_mean[0], b_mean[-1]
+    if u.min() > b_grid[-1] or u.max() < b_grid[0]:  # away from the interface: B constant
         b = upper if u.min() > 0 else lower
         return t * b, g * (t1 * b)[..., None]
-    w, w1 = _lookup(scene.w_table, d, (1.0, scene.line["inside"]))
-    b, b1 = _lookup(scene.b_table, u, (lower, upper))
-    bl, bl1 = _lookup(scene.bl_table, u, (0.0, 0.0))
+    w, w1 = _lookup(tables["w"], d, (1.0, scene.line["inside"]))
+    b, b1 = _lookup(tables["b"], u, (lower, upper))
+    bl, bl1 = _lookup(tables["bl"], u, (0.0, 0.0))
     background = b + w * bl
     along_d = t1 * background + t * w1 * bl
     along_u = t * (b1 + w * bl1)
     return t * background, g * along_d[..., None] + scene.up * along_u[..., None]
 
 
-def _render_tile(scene, band, kernel, origin, margin, tile, canvas_shape):
-    """One tile's pixels: the sub-pixel cells' scene with its first-moment correction, convolved with the pixel
-    kernel and read at the pixel centres."""
-    s = scene.supersample
-    r0, c0 = origin
-    r1, c1 = min(r0 + tile, canvas_shape[0]), min(c0 + tile, canvas_shape[1])
-    rows = np.arange(max(r0 - margin, 0), min(r1 + margin, canvas_shape[0]))
-    cols = np.arange(max(c0 - margin, 0), min(c1 + margin, canvas_shape[1]))
-    d, g = _tile_distance(scene, band, rows, cols)
-    sub = (np.arange(s) + 0.5) / s - 0.5
-    y = (rows[:, None] + sub[None, :]).ravel()
-    x = (cols[:, None] + sub[None, :]).ravel()
-    c, m = _cell_scene(scene, d, g, scene.u_of(x[None, :], y[:, None]))
-    if scene.moments:
-        h = 1.0 / s
-        c = c - np.gradient(m[..., 0], h, axis=1) - np.gradient(m[..., 1], h, axis=0)
-    return _pixel_values(c, kernel, s, slice(r0 - rows[0], r1 - rows[0]), slice(c0 - cols[0], c1 - cols[0]))
+class _Tiler:
+    """Renders the tiles of the edge band."""
+
+    def __init__(self, scene, band, canvas_shape):
+        self.scene, self.band, self.canvas_shape = scene, band, canvas_shape
+        self.margin = int(math.ceil(scene.psf_radius)) + 2  # >= the pixel kernel's reach + one cell
+        self.tile = _TILES[0] if self.margin <= 8 else _TILES[1]
+        self.kernels = {}
+
+    def kernel(self, s):
+        """The pixel kernel for s x s cells per pixel (cached)."""
+        if s not in self.kernels:
+            self.kernels[s] = _pixel_kernel(self.scene.psf_kind, self.scene.psf_size, s)
+        return self.kernels[s]
+
+    def block(self, origin):
+        """(rows, cols) of the tile at ``origin`` with its margin, and the tile's local slices."""
+        r0, c0 = origin
+        r1, c1 = min(r0 + self.tile, self.canvas_shape[0]), min(c0 + self.tile, self.canvas_shape[1])
+        rows = np.arange(max(r0 - self.margin, 0), min(r1 + self.margin, self.canvas_shape[0]))
+        cols = np.arange(max(c0 - self.margin, 0), min(c1 + self.margin, self.canvas_shape[1]))
+        return rows, cols, slice(r0 - rows[0], r1 - rows[0]), slice(c0 - cols[0], c1 - cols[0])
+
+    def render(self, origin):
+        """One tile's pixels: the cells' scene with its first-moment correction, convolved with the pixel kernel
+        and read at the pixel centres."""
+        rows, cols, tile_rows, tile_cols = self.block(origin)
+        s = self.scene.supersample
+        d, g = _tile_distance(s, self.band, rows, cols)
+        sub = (np.arange(s) + 0.5) / s - 0.5
+        y = (rows[:, None] + sub[None, :]).ravel()
+        x = (cols[:, None] + sub[None, :]).ravel()
+        c, m = _cell_scene(self.scene, self.scene.tables(s), d, g, self.scene.u_of(x[None, :], y[:, None]))
+        if self.scene.moments:
+            c = c - np.gradient(m[..., 0], 1.0 / s, axis=1) - np.gradient(m[..., 1], 1.0 / s, axis=0)
+        return _pixel_values(c, self.kernel(s), s, tile_rows, tile_cols)
 
 
 def _optical_image(scene, shape):
     """The noiseless, unilluminated image (transmission after blur and pixel integration) on ``shape``."""
     if scene.outline is None:
-        coarse = np.full(shape, -1e6, np.float32)
-        return _far_field(scene, coarse, shape)
-    margin = int(math.ceil(scene.psf_radius)) + 2  # >= the pixel kernel's reach + one cell
-    pad = margin + 1
+        return _far_field(scene, np.full(shape, -1e6, np.float32), shape)
+    pad = int(math.ceil(scene.psf_radius)) + 3  # > the tiles' margin: the canvas edge never reaches the image
     canvas = (shape[0] + 2 * pad, shape[1] + 2 * pad)
     shifted = scene.translated(pad)
     coarse = _coarse_distance(shifted.outline, canvas)
     image = _far_field(shifted, coarse, canvas)
     band = _Band(shifted, coarse)
-    kernel = _pixel_kernel(scene.psf_kind, scene.psf_size, scene.supersample)
-    tile = _TILES[0] if margin <= 8 else _TILES[1]
-    for origin in _tiles(band.mask, margin, tile):
-        r0, c0 = origin
-        values = _render_tile(shifted, band, kernel, origin, margin, tile, canvas)
+    tiler = _Tiler(shifted, band, canvas)
+    for r0, c0 in _tiles(band.mask, tiler.margin, tiler.tile):
+        values = tiler.render((r0, c0))
         image[r0:r0 + values.shape[0], c0:c0 + values.shape[1]] = values
     return image[pad:pad + shape[0], pad:pad + shape[1]]
 
