@@ -8,6 +8,10 @@ dG/dl ~ (G(l + h) - G(l - h)) / 2h and d2G/dl2, each G a converged shooting solv
 transversality residual (eq. transversality2) is not used to find l, so it
 remains an independent check of the optimum. The liquid has no rest shape: its
 contact line is part of the shooting solution and needs no minimisation.
+
+Gravity is walked in along the same path: the hydrostatic gradients grow with
+gamma_B from 0 (the symmetric start has none) to their targets, and G then
+includes the meniscus and the hydrostatic energies.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from dataclasses import dataclass
 
 
 from ._asymmetric import AsymmetricShooting
+from ._gravity import equilibrium_failure
 from ._continuation import solve_by_continuation
 from .parameters import DimensionlessParameters
 from ._shooting import NewtonOutcome, SolverSettings, newton
@@ -68,16 +73,17 @@ def adsorption_failure(params: DimensionlessParameters) -> str | None:
 
 def solve_asymmetric_dimensionless(target: DimensionlessParameters, settings: SolverSettings,
                                    n_segments: int) -> AsymmetricSolution:
-    """Solve the two-branch problem for ``target``, walking gamma_B from gamma_A."""
-    reason = adsorption_failure(target)
+    """Solve the two-branch problem for ``target``, walking gamma_B from gamma_A (and gravity from 0)."""
+    reason = adsorption_failure(target) or equilibrium_failure(target)
     if reason is not None:
         return AsymmetricSolution(None, None, False, reason)
-    symmetric = solve_by_continuation(target.replace(gamma_b=None), settings, n_segments)
+    weightless = target.replace(hydrostatic_lower=0.0, hydrostatic_upper=0.0)
+    symmetric = solve_by_continuation(weightless.replace(gamma_b=None), settings, n_segments)
     if not symmetric.success:
         return AsymmetricSolution(None, symmetric.outcome, False,
                                   f"the symmetric start (gamma_B = gamma_A) failed: {symmetric.outcome.message}")
     x_sym = symmetric.outcome.x
-    start = target.replace(gamma_b=target.gamma)
+    start = weightless.replace(gamma_b=target.gamma)
     problem = AsymmetricShooting(start, settings, n_segments)
     state = _solve_at(problem, problem.global_unknowns(x_sym, x_sym))
     return _walk_upper_gamma(start, target, state, settings, n_segments)
@@ -97,12 +103,12 @@ def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State 
     if not outcome.success:
         return None
     ends = problem.evaluate(outcome.x, outcome.meshes)[1]
-    return _State(problem, outcome, problem.free_energy(ends))
+    return _State(problem, outcome, problem.free_energy(ends, outcome.x))
 
 
 def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricSolution:
-    """Continuation in gamma_B; the contact line follows with one Newton step in l
-    per intermediate step and is minimised fully at the target."""
+    """Continuation in gamma_B (and gravity); the contact line follows with one Newton
+    step in l per intermediate step and is minimised fully at the target."""
     if state is None:
         return AsymmetricSolution(None, None, False, "the asymmetric start at gamma_B = gamma_A did not converge")
     change = abs(target.upper_gamma - start.gamma)
@@ -111,7 +117,7 @@ def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricS
     history = [(0.0, state)]
     while True:
         t_new = min(1.0, t + dt)
-        params = start.replace(gamma_b=start.gamma + t_new * (target.upper_gamma - start.gamma))
+        params = _along(start, target, t_new)
         minimiser = _minimise_energy if t_new == 1.0 else _follow_minimum
         trial, derivative, used, curvature_new = minimiser(params, settings, n_segments,
                                                            _predicted(history, t_new), curvature)
@@ -125,10 +131,31 @@ def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricS
             continue
         dt *= 0.25
         if dt < MIN_GAMMA_STEP:
-            gamma_b = start.gamma + t * (target.upper_gamma - start.gamma)
-            return AsymmetricSolution(None, None, False, f"continuation in gamma_B stalled after gamma_B/T = "
-                                      f"{gamma_b:.6g}: no equilibrium contact line found beyond it",
+            return AsymmetricSolution(None, None, False, _stalled(start, target, t, state),
                                       continuation_steps=steps, solves=solves)
+
+
+def _along(start: DimensionlessParameters, target: DimensionlessParameters, t: float) -> DimensionlessParameters:
+    """The point at fraction t of the walk: gamma_B and the hydrostatic gradients linear in t."""
+    params = start.replace(gamma_b=start.gamma + t * (target.upper_gamma - start.gamma))
+    if not target.gravity:
+        return params
+    return params.replace(hydrostatic_lower=t * target.hydrostatic_lower, hydrostatic_upper=t * target.hydrostatic_upper)
+
+
+def _stalled(start, target, t, state: _State) -> str:
+    """Why the walk stopped at fraction t: no contact line, or under gravity no equilibrium at all."""
+    gamma_b = start.gamma + t * (target.upper_gamma - start.gamma)
+    if not target.gravity:
+        return (f"continuation in gamma_B stalled after gamma_B/T = {gamma_b:.6g}: no equilibrium contact line "
+                "found beyond it")
+    reached = state.problem.hydrostatics(state.outcome.x, state.problem.evaluate(state.outcome.x,
+                                                                                 state.outcome.meshes)[1])
+    heavy = reached.body_force < 0 if reached is not None else target.hydrostatic_lower + target.hydrostatic_upper < 0
+    fate = ("sink through the interface (the meniscus cannot carry its net weight)" if heavy else
+            "rise through the interface into liquid B (the meniscus cannot hold its net buoyancy down)")
+    return (f"no equilibrium: the solution could be followed only to {t:.3g} of the gravity (gamma_B/T = "
+            f"{gamma_b:.6g}); beyond it the capsule would {fate}, or the solver lost the branch")
 
 
 def _predicted(history, t_new) -> _State:
@@ -138,9 +165,9 @@ def _predicted(history, t_new) -> _State:
     gamma_A/gamma_B = 10 and raises it at 5; extrapolating l alone was worse.
     """
     t1, last = history[-1]
-    if len(history) < 2:
-        return last
     t0, before = history[0]
+    if len(history) < 2 or before.outcome.x.shape != last.outcome.x.shape:  # gravity switched on in between
+        return last
     weight = (t_new - t1) / (t1 - t0)
     x = last.outcome.x + weight * (last.outcome.x - before.outcome.x)
     arc = last.problem.contact_arc + weight * (last.problem.contact_arc - before.problem.contact_arc)
@@ -157,7 +184,8 @@ class _EnergyProbe:
     def solve(self, arc, guess: _State) -> _State | None:
         self.solves += 1
         problem = guess.problem.moved_to(arc, self.params)
-        return _solve_at(problem, guess.outcome.x, guess.outcome.inverse_jacobian)
+        x0 = problem.unknowns_from(guess.problem, guess.outcome.x, guess.outcome.meshes)
+        return _solve_at(problem, x0, guess.outcome.inverse_jacobian)
 
     def local_quadratic(self, arc, guess: _State):
         """G solved at arc and at arc +- h: (state at arc, dG/dl, d2G/dl2), or (None, nan, nan).
@@ -209,7 +237,8 @@ def _minimise_energy(params, settings, n_segments, previous: _State, curvature: 
     """
     if not MODELS[params.model].elastic:  # the liquid's contact line is part of its shooting
         problem = AsymmetricShooting(params, settings, n_segments)
-        state = _solve_at(problem, previous.outcome.x, previous.outcome.inverse_jacobian)
+        x0 = problem.unknowns_from(previous.problem, previous.outcome.x, previous.outcome.meshes)
+        state = _solve_at(problem, x0, previous.outcome.inverse_jacobian)
         return state, 0.0, 1, curvature
     probe = _EnergyProbe(params, settings, n_segments)
     arc, guess = previous.problem.contact_arc, previous

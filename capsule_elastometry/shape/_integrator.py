@@ -21,6 +21,7 @@ from numba import njit
 
 from ._dop853 import A, B, C, E3, E5, N_STAGES
 from ._equations import N_STATE, rhs
+from ._state import N_CONTROLLED
 
 ERROR_EXPONENT = -1.0 / 8.0
 
@@ -50,10 +51,13 @@ def _stages(model, par, s, y, h, k, y_new):
 
 @njit(cache=True, error_model="numpy")
 def _error_norm(y, y_new, k, h, rtol, atol):
-    """DOP853's error measure: |h| e5^2 / sqrt(n (e5^2 + 0.01 e3^2)) in scaled norms."""
+    """DOP853's error measure: |h| e5^2 / sqrt(n (e5^2 + 0.01 e3^2)) in scaled norms.
+
+    Over the first N_CONTROLLED entries of the state (the volume moment is left out).
+    """
     e5_squared = 0.0
     e3_squared = 0.0
-    n = y.size
+    n = N_CONTROLLED
     for i in range(n):
         err5 = 0.0
         err3 = 0.0
@@ -184,7 +188,7 @@ def integrate_batch_on_mesh(model, pars, starts, mesh):
 
     Parameters
     ----------
-    pars : ndarray of shape (T, 4)
+    pars : ndarray of shape (T, len(par))
         Right-hand-side parameters of each trajectory.
     starts : ndarray of shape (T, N_STATE)
         Initial states.

@@ -23,7 +23,7 @@ import numpy as np
 from . import _integrator as integ
 from . import _segments as kernels
 from .parameters import DimensionlessParameters
-from ._state import INTEGRALS, MOMENT, N_STATE, SHEAR, TAU, VOLUME
+from ._state import INTEGRALS, MOMENT, N_STATE, SHEAR, TAU, VOLUME, Z
 from .models import HALF_ARC, MODELS
 
 HALF_VOLUME = 2.0 * math.pi / 3.0
@@ -76,7 +76,9 @@ class SymmetricShooting:
 
     The same object integrates one branch (apex to contact line) of an
     asymmetric capsule: then ``end_arc`` is the branch's rest arc length and
-    only `integrate`, `mismatches` and `perturbed_ends` are used.
+    only `integrate`, `mismatches` and `perturbed_ends` are used. Under gravity
+    the branch's pressure grows with its height by ``params.hydrostatic_lower``
+    per unit z from its apex, and z is carried across the nodes.
 
     Parameters
     ----------
@@ -98,8 +100,10 @@ class SymmetricShooting:
         self.model = self.spec.code
         # the liquid's single segment ends at its unknown contact arc
         self.n_segments = n_segments if self.spec.elastic else 1
-        self.coupled = np.array(self.spec.coupled)
-        self.integrals = np.array(INTEGRALS)
+        # a hydrostatic pressure needs the height itself: then z is carried across the nodes
+        carried = self.spec.coupled + ((Z,) if params.gravity else ())
+        self.coupled = np.array(carried)
+        self.integrals = np.array([entry for entry in INTEGRALS if entry not in carried])
         self.n_apex = self.spec.n_apex
         self.n_unknowns = self.n_apex + len(self.coupled) * (self.n_segments - 1)
         eps = settings.apex_offset
@@ -110,7 +114,7 @@ class SymmetricShooting:
         self.node_bounds = np.column_stack([self.nodes[:-1], self.nodes[1:]])
         # tension-like residuals are measured relative to the largest tension in play
         self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
-        node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.spec.coupled]
+        node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in carried]
         end_scales = [self.tension_ref if tension else 1.0 for tension in self.spec.tension_like_ends] + [1.0]
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
         self.law_constants = params.law_constants()
@@ -123,9 +127,10 @@ class SymmetricShooting:
         return self.spec.pressure_index
 
     def par(self, x: np.ndarray) -> np.ndarray:
-        """Right-hand-side parameter array (p0, gamma, E_B, nu, law code, psi)."""
+        """Right-hand-side parameter array (p0, gamma, E_B, nu, law code, psi, hydrostatic gradient)."""
         p = self.params
-        return np.array([x[self.pressure_index()], p.gamma, p.reduced_bending, p.poisson, *self.law_constants])
+        return np.array([x[self.pressure_index()], p.gamma, p.reduced_bending, p.poisson, *self.law_constants,
+                         p.hydrostatic_lower])
 
     def bounds(self, x: np.ndarray) -> np.ndarray:
         """Rest arc-length interval of every segment, shape (n_segments, 2).
@@ -294,7 +299,7 @@ class SymmetricShooting:
     def _typical_magnitudes(self) -> np.ndarray:
         """Typical magnitude of every unknown, setting its finite-difference step."""
         node = [max(self.params.reduced_bending, 1e-6) if entry == MOMENT else
-                self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.spec.coupled]
+                self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in self.coupled]
         return np.array([1.0] * self.n_apex + node * (self.n_segments - 1))
 
     # ---- profile -----------------------------------------------------------

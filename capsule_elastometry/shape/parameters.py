@@ -26,6 +26,9 @@ DIMENSIONLESS_GROUPS = {
     "reduced_bending": ("E_B/(T R0^2)", "reduced_bending"),
 }
 
+#: the parameters of gravity, in `ShapeParameters` and in its dictionary only when gravity is on
+GRAVITY_PARAMETERS = ("gravity", "density_lower", "density_upper", "density_inside")
+
 #: names of one release ago -> their names now (accepted with a DeprecationWarning)
 DEPRECATED_NAMES = {"gamma": "surface_tension", "young": "young_modulus", "bending": "bending_modulus",
                     "gamma_b": "surface_tension_b"}
@@ -66,6 +69,14 @@ class ShapeParameters:
     volume_ratio : float
         Enclosed volume over the rest volume 4 pi R0^3 / 3, > 0 (1: the capsule
         keeps its volume; above 1 it is inflated, as by an osmotic pressure).
+    gravity : float
+        Gravitational acceleration g, m/s^2 (0: no gravity; then the densities
+        must be left at 0). With gravity the physical ``radius`` matters
+        (docs/gravity.md).
+    density_lower, density_upper, density_inside : float
+        Densities rho_A of the lower liquid, rho_B of the upper liquid and rho_C
+        of the capsule's content, kg/m^3 (the thin shell's own mass is neglected).
+        rho_A >= rho_B (a heavier upper liquid would not stay on top).
 
     The names of one release ago (``gamma``, ``young``, ``bending``,
     ``gamma_b``) are still accepted, and still readable as attributes, with a
@@ -83,13 +94,18 @@ class ShapeParameters:
     law: str
     mooney_rivlin_psi: float
     volume_ratio: float
+    gravity: float
+    density_lower: float
+    density_upper: float
+    density_inside: float
 
     def __init__(self, model, sigma, surface_tension=0.0, young_modulus=0.0, bending_modulus=0.0, poisson=0.5,
                  radius=1.0, surface_tension_b=None, law="hooke", mooney_rivlin_psi=1.0, volume_ratio=1.0,
-                 **deprecated):
+                 gravity=0.0, density_lower=0.0, density_upper=0.0, density_inside=0.0, **deprecated):
         values = dict(surface_tension=surface_tension, young_modulus=young_modulus,
                       bending_modulus=bending_modulus, surface_tension_b=surface_tension_b, law=law,
-                      mooney_rivlin_psi=mooney_rivlin_psi, volume_ratio=volume_ratio)
+                      mooney_rivlin_psi=mooney_rivlin_psi, volume_ratio=volume_ratio, gravity=gravity,
+                      density_lower=density_lower, density_upper=density_upper, density_inside=density_inside)
         for old, value in deprecated.items():
             if old not in DEPRECATED_NAMES:
                 raise TypeError(f"ShapeParameters() got an unexpected keyword argument {old!r}")
@@ -111,8 +127,30 @@ class ShapeParameters:
 
     @property
     def symmetric(self) -> bool:
-        """True when both liquids wet the capsule alike (gamma_A = gamma_B)."""
-        return self.surface_tension_upper == self.surface_tension
+        """True when the problem is mirror-symmetric: gamma_A = gamma_B and no density contrast under gravity."""
+        return self.surface_tension_upper == self.surface_tension and not self.dimensionless().gravity
+
+    @property
+    def has_gravity(self) -> bool:
+        """True when gravity is on (g > 0), even if no density differs (then it has no effect)."""
+        return self.gravity != 0
+
+    @property
+    def bond_number_capillary(self) -> float:
+        """(R0 / L_c)^2 = (rho_A - rho_B) g R0^2 / sigma, L_c the capillary length of the interface."""
+        return (self.density_lower - self.density_upper) * self.gravity * self.radius**2 / self.sigma
+
+    @property
+    def bond_number_elastic(self) -> float | None:
+        """(R0 / L_g)^2 = Delta rho g R0^2 / Y_2D, Delta rho = max(|rho_A - rho_C|, |rho_B - rho_C|); None for a liquid."""
+        if not MODELS[self.model].elastic:
+            return None
+        return self.density_contrast * self.gravity * self.radius**2 / self.young_modulus
+
+    @property
+    def density_contrast(self) -> float:
+        """max(|rho_A - rho_C|, |rho_B - rho_C|), the larger density difference across the capsule's wall."""
+        return max(abs(self.density_lower - self.density_inside), abs(self.density_upper - self.density_inside))
 
     @property
     def tension_scale(self) -> float:
@@ -122,6 +160,7 @@ class ShapeParameters:
     def dimensionless(self) -> "DimensionlessParameters":
         """The same problem in units of R0 and the tension scale."""
         scale = self.tension_scale
+        weight = self.gravity * self.radius**2 / scale  # g R0^2 / T: a density times it is a pressure gradient
         return DimensionlessParameters(
             model=self.model,
             sigma=self.sigma / scale,
@@ -132,11 +171,20 @@ class ShapeParameters:
             law=self.law,
             mooney_rivlin_psi=self.mooney_rivlin_psi,
             volume_ratio=self.volume_ratio,
+            hydrostatic_lower=(self.density_lower - self.density_inside) * weight if self.has_gravity else 0.0,
+            hydrostatic_upper=(self.density_upper - self.density_inside) * weight if self.has_gravity else 0.0,
         )
 
     def as_dict(self) -> dict:
-        """Plain dictionary of the parameters (JSON and HDF5 metadata); surface_tension_b resolved."""
-        return dict(asdict(self), surface_tension_b=self.surface_tension_upper)
+        """Plain dictionary of the parameters (JSON and HDF5 metadata); surface_tension_b resolved.
+
+        Gravity and the densities are included only when gravity is on.
+        """
+        values = dict(asdict(self), surface_tension_b=self.surface_tension_upper)
+        if not self.has_gravity:
+            for name in GRAVITY_PARAMETERS:
+                del values[name]
+        return values
 
     @property
     def gamma(self) -> float:
@@ -189,6 +237,10 @@ class DimensionlessParameters:
     mooney_rivlin_psi : float
     volume_ratio : float
         V / V0.
+    hydrostatic_lower, hydrostatic_upper : float
+        (rho_A - rho_C) g R0^2 / T and (rho_B - rho_C) g R0^2 / T: the gradients
+        dp/dz of the pressure across the wall below and above the contact line,
+        in units of T / R0^2 (0 without gravity).
     """
 
     model: str
@@ -200,6 +252,18 @@ class DimensionlessParameters:
     law: str = "hooke"
     mooney_rivlin_psi: float = 1.0
     volume_ratio: float = 1.0
+    hydrostatic_lower: float = 0.0
+    hydrostatic_upper: float = 0.0
+
+    @property
+    def gravity(self) -> bool:
+        """True when a density differs across the wall under gravity (the problem has hydrostatic terms)."""
+        return self.hydrostatic_lower != 0.0 or self.hydrostatic_upper != 0.0
+
+    @property
+    def capillary_gradient(self) -> float:
+        """(rho_A - rho_B) g R0^2 / T, the hydrostatic gradient across the liquid-liquid interface."""
+        return self.hydrostatic_lower - self.hydrostatic_upper
 
     def law_constants(self) -> tuple:
         """(law code, psi) as the compiled equations read them from ``par``."""
@@ -243,6 +307,7 @@ def _validate(p: ShapeParameters) -> None:
         raise ValueError(f"`poisson` must lie in (-1, 1), got {p.poisson!r}")
     _validate_model_moduli(p)
     _validate_law(p)
+    _validate_gravity(p)
 
 
 def _validate_model_moduli(p: ShapeParameters) -> None:
@@ -269,3 +334,19 @@ def _validate_law(p: ShapeParameters) -> None:
     if not MODELS[p.model].elastic and p.law != "hooke":
         raise ValueError(f"model {p.model!r} has no stretching law: leave `law` at 'hooke'")
     LAWS[p.law].check(p.poisson, p.mooney_rivlin_psi)
+
+
+def _validate_gravity(p: ShapeParameters) -> None:
+    for name in GRAVITY_PARAMETERS:
+        _require_finite(name, getattr(p, name))
+        if getattr(p, name) < 0:
+            raise ValueError(f"`{name}` must be non-negative, got {getattr(p, name)!r}")
+    if not p.has_gravity:
+        if any(getattr(p, name) != 0 for name in GRAVITY_PARAMETERS[1:]):
+            raise ValueError("densities act only under gravity: give `gravity` > 0 (or leave the densities at 0)")
+        return
+    if p.sigma <= 0:
+        raise ValueError(f"gravity needs a positive `sigma` (a meniscus under tension), got {p.sigma!r}")
+    if p.density_lower < p.density_upper:
+        raise ValueError(f"the lower liquid must not be lighter than the upper one: `density_lower` "
+                         f"{p.density_lower!r} < `density_upper` {p.density_upper!r} (the interface would overturn)")

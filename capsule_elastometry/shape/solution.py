@@ -2,7 +2,8 @@
 
 A `ShapeSolution` carries the whole closed contour, the scalar observables of
 the paper (height, contact radius and angle, edge curvature, pressure, volume,
-energies, adsorption energies), the validity warnings of docs/model.md section 11,
+energies, adsorption energies), under gravity the meniscus and the forces on the
+capsule, the validity warnings of docs/model.md section 11 and docs/gravity.md,
 and the solver's verdict. Non-convergence is a value (``success`` False with a
 message and NaN observables), never an exception.
 """
@@ -16,6 +17,8 @@ import numpy as np
 
 from .parameters import ShapeParameters
 from .theory import cap_contact_angle
+from ._gravity import Hydrostatics
+from ._meniscus import FAR_FIELD, meniscus_profile
 from ._state import (
     AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI, VOLUME, Z,
 )
@@ -25,6 +28,8 @@ from .models import MODELS
 STRAIN_WARNING = 0.3
 #: tensions below -this * T count as compressive (rounding of the sphere's 0 does not)
 COMPRESSION_THRESHOLD = 1e-9
+#: below this every gravity group (Bond numbers) makes gravity negligible
+NEGLIGIBLE_BOND = 1e-4
 
 #: dimension of every contour field: (power of the length unit, power of the tension unit)
 CONTOUR_DIMENSIONS = {
@@ -70,6 +75,20 @@ class Contour:
     def as_dict(self) -> dict:
         """Field name -> array."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Meniscus:
+    """The liquid-liquid interface outside the capsule under gravity, z(r) for r >= r(l).
+
+    In the units of the input (m); z = 0 is the far-field interface, which the
+    meniscus approaches within ~1e-7 of its depth at the last point,
+    r(l) + 16 L_c. A flat meniscus (no density contrast) is its two end points,
+    out to r(l) + 16 R0.
+    """
+
+    r: np.ndarray
+    z: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -124,6 +143,23 @@ class ShapeSolution:
         (min, max) stretches along the contour.
     min_tension : float
         Smallest of tau_s and tau_phi along the contour.
+    meniscus_depth, meniscus_angle : float or None
+        Under gravity (else None): h_m, the depth of the contact line below the
+        far-field interface, and theta, the meniscus' slope angle there (rad,
+        positive when it descends towards the capsule).
+    body_force : float or None
+        Buoyancy minus weight of the capsule, positive upwards (N); it balances
+        the meniscus' pull 2 pi r(l) sigma sin(theta).
+    gravitational_energy : float or None
+        What gravity adds to the free energy G (J): the meniscus' excess area
+        energy and the hydrostatic energies against the flat interface.
+    meniscus : Meniscus or None
+        The meniscus profile.
+
+    Under gravity z = 0 is the far-field interface (in the contour too): height
+    and height_lower are measured from it, pressure is the pressure across the
+    wall at z = 0, and the effective contact angle is that of the cap above the
+    contact-line plane.
     """
 
     parameters: ShapeParameters
@@ -150,6 +186,11 @@ class ShapeSolution:
     lambda_s_range: tuple = (math.nan, math.nan)
     lambda_phi_range: tuple = (math.nan, math.nan)
     min_tension: float = math.nan
+    meniscus_depth: float | None = None
+    meniscus_angle: float | None = None
+    body_force: float | None = None
+    gravitational_energy: float | None = None
+    meniscus: Meniscus | None = None
     residual_norm: float = math.nan
     iterations: int = 0
     continuation_steps: int = 0
@@ -159,6 +200,16 @@ class ShapeSolution:
 
     def __bool__(self) -> bool:
         return self.success
+
+    @property
+    def bond_number_capillary(self) -> float | None:
+        """(R0 / L_c)^2 under gravity (`ShapeParameters.bond_number_capillary`), else None."""
+        return self.parameters.bond_number_capillary if self.parameters.has_gravity else None
+
+    @property
+    def bond_number_elastic(self) -> float | None:
+        """(R0 / L_g)^2 under gravity (`ShapeParameters.bond_number_elastic`; None for a liquid), else None."""
+        return self.parameters.bond_number_elastic if self.parameters.has_gravity else None
 
 
 def effective_contact_angle(reduced_height: float) -> float:
@@ -176,7 +227,8 @@ def failed_solution(parameters: ShapeParameters, message: str, **counters) -> Sh
 
 
 def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pressure: float,
-                     contact_arc: float = 0.5 * math.pi, **counters) -> ShapeSolution:
+                     contact_arc: float = 0.5 * math.pi, hydrostatics: Hydrostatics | None = None,
+                     **counters) -> ShapeSolution:
     """Build the result from the converged dimensionless branch profiles.
 
     Parameters
@@ -192,6 +244,9 @@ def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pr
     contact_arc : float
         Rest arc length l of the contact line from the lower apex (units of R0;
         the liquid has no rest contour and reports NaN).
+    hydrostatics : Hydrostatics, optional
+        Gravity's part of the solution (each branch's pressure, the meniscus);
+        None without a density contrast.
     counters
         residual_norm, iterations, continuation_steps, n_segments.
     """
@@ -199,14 +254,21 @@ def package_solution(parameters: ShapeParameters, lower: tuple, upper: tuple, pr
 
     dimless = parameters.dimensionless()
     model = MODELS[parameters.model].code
+    pressures, gradients = ((pressure, pressure), (0.0, 0.0)) if hydrostatics is None else \
+        (hydrostatics.branch_pressures, hydrostatics.branch_gradients)
     branches = []
-    for (s0, states), gamma in ((lower, dimless.gamma), (upper, dimless.upper_gamma)):
-        par = np.array([pressure, gamma, dimless.reduced_bending, dimless.poisson, *dimless.law_constants()])
+    for (s0, states), gamma, p0, gradient in zip((lower, upper), (dimless.gamma, dimless.upper_gamma), pressures,
+                                                gradients):
+        par = np.array([p0, gamma, dimless.reduced_bending, dimless.poisson, *dimless.law_constants(), gradient])
         branches.append((s0, states, profile_closure(model, s0, states, par)))
-    contour = _whole_contour(branches, parameters)
-    scalars = _scalars(parameters, branches, pressure, contact_arc)
+    contour = _whole_contour(branches, parameters, hydrostatics)
+    scalars = _scalars(parameters, branches, pressure, contact_arc, hydrostatics)
+    warnings = _warnings(parameters, contour)
+    if parameters.has_gravity:
+        scalars.update(_gravity_outputs(parameters, hydrostatics, lower[1][-1, R]))
+        warnings += _gravity_warnings(parameters)
     return ShapeSolution(parameters=parameters, success=True, message="converged",
-                         warnings=_warnings(parameters, contour), contour=contour, **scalars, **counters)
+                         warnings=warnings, contour=contour, **scalars, **counters)
 
 
 #: contour fields in order, with the column they come from: ("state", index) or ("closure", index)
@@ -232,11 +294,12 @@ def _half_array(s0, states, closure) -> np.ndarray:
     return half
 
 
-def _whole_contour(branches, parameters: ShapeParameters) -> Contour:
+def _whole_contour(branches, parameters: ShapeParameters, hydrostatics: Hydrostatics | None) -> Contour:
     """Closed contour in physical units from the lower and the mirrored upper branch.
 
     The upper branch is mirrored back (z -> -z) with its traversal reversed:
-    s0 -> pi - s0, psi -> pi - psi, q -> -q. The contact line appears twice.
+    s0 -> pi - s0, psi -> pi - psi, q -> -q. The contact line appears twice, at
+    z = 0 or, under gravity, at z = -h_m below the far-field interface.
     """
     lower, upper = (_half_array(*branch) for branch in branches)
     upper = upper[::-1].copy()
@@ -244,6 +307,9 @@ def _whole_contour(branches, parameters: ShapeParameters) -> Contour:
     upper[:, _FIELD["psi"]] = math.pi - upper[:, _FIELD["psi"]]
     upper[:, _FIELD["z"]] *= -1.0
     upper[:, _FIELD["q"]] *= -1.0
+    if hydrostatics is not None:
+        for half in (lower, upper):
+            half[:, _FIELD["z"]] += hydrostatics.contact_height
     length, tension = parameters.radius, parameters.tension_scale
     units = np.array([length**CONTOUR_DIMENSIONS[name][0] * tension**CONTOUR_DIMENSIONS[name][1]
                       for name, _, _ in _CONTOUR_SOURCES])
@@ -261,7 +327,7 @@ def hard_adsorption_energy(sigma: float, gamma_a: float, gamma_b: float) -> floa
     return -math.pi * sigma * (1.0 - abs(cosine)) ** 2
 
 
-def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> dict:
+def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc, hydrostatics) -> dict:
     """Scalar observables in physical units from the dimensionless branch profiles."""
     dimless = parameters.dimensionless()
     model = MODELS[parameters.model]
@@ -279,6 +345,12 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
         rest_lower, rest_upper = 2 * math.pi * (1 - math.cos(contact_arc)), 2 * math.pi * (1 + math.cos(contact_arc))
         surface = surface_energy - gamma_a * rest_lower - gamma_b * rest_upper
     free_energy = stretching + bending + surface_energy - dimless.sigma * math.pi * contact_radius**2
+    cap_height = upper[-1, Z]  # each branch's series starts at its apex with z = 0
+    height, depth_lower = cap_height, lower[-1, Z]
+    if hydrostatics is not None:
+        free_energy += hydrostatics.energy
+        height, depth_lower = height + hydrostatics.contact_height, depth_lower - hydrostatics.contact_height
+        pressure = hydrostatics.reference_pressure
     from_lower, from_upper = free_energy - 4 * math.pi * gamma_a, free_energy - 4 * math.pi * gamma_b
     adsorption = from_lower if gamma_a <= gamma_b else from_upper
     hard = hard_adsorption_energy(dimless.sigma, gamma_a, gamma_b)
@@ -287,14 +359,13 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
                               + [closure[:, TAU_PHI] for closure in (lower_closure, upper_closure)])
     stretches = {name: np.concatenate([lower_closure[:, column], upper_closure[:, column]])
                  for name, column in (("lambda_s", LAMBDA_S), ("lambda_phi", LAMBDA_PHI))}
-    height = upper[-1, Z]  # each branch's series starts at its apex with z = 0
     transversality = (upper[-1, TAU] - gamma_b) - (lower[-1, TAU] - gamma_a)
     return {
         "height": height * length,
-        "height_lower": lower[-1, Z] * length,
+        "height_lower": depth_lower * length,
         "contact_radius": contact_radius * length,
         "contact_angle": float(lower[-1, PSI]) if kinked else None,
-        "effective_contact_angle": effective_contact_angle(height),
+        "effective_contact_angle": effective_contact_angle(cap_height),
         "edge_curvature": None if kinked else float(lower_closure[-1, KAPPA_S]) / length,
         "pressure": pressure * tension / length,
         "volume": (lower[-1, VOLUME] + upper[-1, VOLUME]) * length**3,
@@ -310,6 +381,34 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc) -> di
         "contact_arclength": contact_arc * length if model.elastic else math.nan,
         "transversality_residual": float(transversality) * tension,
     }
+
+
+def _gravity_outputs(parameters: ShapeParameters, hydrostatics: Hydrostatics | None, contact_radius: float) -> dict:
+    """The gravity fields of a solution in physical units (zeros and a flat meniscus without a density contrast)."""
+    length, tension = parameters.radius, parameters.tension_scale
+    if hydrostatics is None:
+        depth = angle = force = energy = 0.0
+        r, z = np.array([contact_radius, contact_radius + FAR_FIELD]), np.zeros(2)
+    else:
+        depth, angle, force, energy = (hydrostatics.depth, hydrostatics.angle, hydrostatics.body_force,
+                                       hydrostatics.energy)
+        r, z = meniscus_profile(contact_radius, hydrostatics.amplitude, hydrostatics.inverse_length_squared)
+    return {"meniscus_depth": depth * length, "meniscus_angle": angle, "body_force": force * tension * length,
+            "gravitational_energy": energy * tension * length**2, "meniscus": Meniscus(r * length, z * length)}
+
+
+def _gravity_warnings(parameters: ShapeParameters) -> tuple:
+    """Say where gravity is negligible: every gravity group below NEGLIGIBLE_BOND."""
+    groups = {"(R0/L_c)^2": parameters.bond_number_capillary,
+              "Delta rho g R0^2/sigma": parameters.density_contrast * parameters.gravity * parameters.radius**2
+              / parameters.sigma}
+    if parameters.bond_number_elastic is not None:
+        groups["(R0/L_g)^2"] = parameters.bond_number_elastic
+    if max(groups.values()) >= NEGLIGIBLE_BOND:
+        return ()
+    listed = ", ".join(f"{name} = {value:.3g}" for name, value in groups.items())
+    return (f"gravity is negligible here: {listed}, all below {NEGLIGIBLE_BOND:g}; the shape is that without "
+            "gravity to about that fraction",)
 
 
 def _warnings(parameters: ShapeParameters, contour: Contour) -> tuple:

@@ -57,11 +57,16 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
     solution (a test of both paths). The contact line of an elastic capsule is
     placed at the minimum of the total free energy.
 
+    Under gravity (`ShapeParameters.gravity` with a density contrast) this is the
+    path taken: the meniscus, the hydrostatic pressures and the vertical force
+    balance are part of the two-branch problem (docs/gravity.md).
+
     Returns
     -------
     ShapeSolution
         ``success`` False with the reason if the capsule does not adsorb
-        (sigma <= |gamma_A - gamma_B|) or the solve did not converge.
+        (sigma <= |gamma_A - gamma_B|), has no equilibrium under gravity (it
+        would sink or rise through the interface), or the solve did not converge.
     """
     settings = settings or SolverSettings()
     target = parameters.dimensionless()
@@ -73,8 +78,11 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
         return failed_solution(parameters, result.message, **counters)
     problem, outcome = result.problem, result.outcome
     lower, upper = problem.profiles(outcome.x, outcome.meshes)
+    hydrostatics = problem.hydrostatics(outcome.x, problem.evaluate(outcome.x, outcome.meshes)[1]) \
+        if problem.gravity else None
     return package_solution(parameters, lower, upper, outcome.x[problem.pressure], problem.contact_arc,
-                            residual_norm=outcome.residual_norm, iterations=outcome.iterations, **counters)
+                            hydrostatics=hydrostatics, residual_norm=outcome.residual_norm,
+                            iterations=outcome.iterations, **counters)
 
 
 def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: SolverSettings | None = None,
