@@ -87,7 +87,14 @@ class SigmaValues(click.ParamType):
                    "mooney-rivlin need --poisson 0.5, skalak 0 < nu < 1.")
 @click.option("--mooney-rivlin-psi", type=float, default=1.0, show_default=True,
               help="Mooney-Rivlin fraction psi of the neo-Hookean term, in [0, 1] (1: neo-Hookean).")
-@click.option("--radius", type=float, default=1.0, show_default=True, help="Rest radius R0, m.")
+@click.option("--radius", type=float, default=1.0, show_default=True,
+              help="Rest radius R0, m (it matters under gravity).")
+@click.option("--gravity", type=float, default=None,
+              help="Gravitational acceleration g, m/s^2 (e.g. 9.81): hydrostatic pressures, the meniscus and the "
+                   "force balance; needs the three densities.")
+@click.option("--density-lower", type=float, default=None, help="Density rho_A of the lower liquid A, kg/m^3.")
+@click.option("--density-upper", type=float, default=None, help="Density rho_B of the upper liquid B, kg/m^3.")
+@click.option("--density-inside", type=float, default=None, help="Density rho_C of the capsule's content, kg/m^3.")
 @json_option()
 @hdf5_option("the contours and scalars")
 @plot_option(PLOT_SUFFIXES, "the profiles")
@@ -110,8 +117,8 @@ class SigmaValues(click.ParamType):
 @click.option("--render-seed", type=int, default=0, show_default=True, help="Seed of noise and specks.")
 @quiet_option()
 @click.pass_context
-def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, law, mooney_rivlin_psi, radius, json_path,
-         hdf5_path, plot_path, render_path,
+def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, law, mooney_rivlin_psi, radius, gravity,
+         density_lower, density_upper, density_inside, json_path, hdf5_path, plot_path, render_path,
          render_radius, render_size, render_appearance, render_rim_width, render_blur, render_noise, render_tilt,
          render_line_width, render_illumination, render_specks, render_bit_depth, render_seed, quiet):
     """Solve the shape of a capsule adsorbed at a liquid-liquid interface.
@@ -124,6 +131,11 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
     Asymmetric interface (the contact line sits at the free-energy minimum):
 
         capsule-solve --model shell --sigma 1 --gamma-a 0.5 --gamma-b 0.1 --young 1 --bending 1e-3
+
+    Under gravity, SI units (a 1 mm capsule, water below, oil above):
+
+        capsule-solve --model shell --sigma 0.03 --gamma 0.005 --young 0.05 --bending 5e-11 --radius 1e-3
+        --gravity 9.81 --density-lower 1000 --density-upper 800 --density-inside 1100
     """
     from capsule_elastometry.shape_output import records as export
     from capsule_elastometry.shape.parameters import ShapeParameters
@@ -133,10 +145,11 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
     if gamma is not None and (gamma_a is not None or gamma_b is not None):
         raise InputError("--gamma is the symmetric shorthand: give either --gamma or --gamma-a/--gamma-b")
     lower = gamma if gamma is not None else (gamma_a if gamma_a is not None else 0.0)
+    weight = _gravity_parameters(gravity, density_lower, density_upper, density_inside)
     try:
         points = [ShapeParameters(model, value, surface_tension=lower, young_modulus=young, bending_modulus=bending,
                                   poisson=poisson, radius=radius, surface_tension_b=gamma_b, law=law,
-                                  mooney_rivlin_psi=mooney_rivlin_psi) for value in sigmas]
+                                  mooney_rivlin_psi=mooney_rivlin_psi, **weight) for value in sigmas]
     except ValueError as error:
         raise InputError(option_names(str(error))) from None
     if not points:
@@ -145,6 +158,8 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
     if render_path:
         if sweep:
             raise InputError("--render needs a single --sigma value, not a sweep")
+        if weight:
+            raise InputError("--render draws a flat interface line, not a meniscus: not with --gravity")
         render_settings = _render_settings(render_radius, render_size, render_appearance, render_rim_width,
                                            render_blur, render_noise, render_tilt, render_line_width,
                                            render_illumination, render_specks, render_bit_depth, render_seed)
@@ -172,6 +187,21 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
         click.echo(not_converged(f"sigma = {solution.parameters.sigma:g}", solution.message), err=True)
     if failed:
         ctx.exit(EXIT_NOT_CONVERGED)
+
+
+def _gravity_parameters(gravity, density_lower, density_upper, density_inside) -> dict:
+    """The gravity keywords of `ShapeParameters` from the options ({} without --gravity)."""
+    densities = dict(density_lower=density_lower, density_upper=density_upper, density_inside=density_inside)
+    if gravity is None:
+        given = [name for name, value in densities.items() if value is not None]
+        if given:
+            raise InputError(f"--{given[0].replace('_', '-')} acts only under gravity: add --gravity G")
+        return {}
+    missing = [name for name, value in densities.items() if value is None]
+    if missing:
+        raise InputError("--gravity needs --density-lower, --density-upper and --density-inside "
+                         f"(missing --{missing[0].replace('_', '-')})")
+    return dict(gravity=gravity, **densities)
 
 
 def _sweep(parameters, sigmas, settings, solve_sweep, quiet):

@@ -20,6 +20,11 @@ see `export`)::
                                   shape (N,), lower apex to upper apex
     /solution_001 ...
 
+Under gravity a solution group also has the attributes gravity, density_lower,
+density_upper, density_inside, the scalars meniscus_depth, meniscus_angle,
+bond_number_capillary, bond_number_elastic, body_force, gravitational_energy,
+and the meniscus profile meniscus/{r, z} (m), outwards from the contact line.
+
 A quantity the model does not have (contact_angle of a shell, edge_curvature
 of a kinked model) has no dataset. A failed solution has NaN scalars and no
 contour group; its ``converged`` attribute is False and ``message`` says why.
@@ -33,12 +38,15 @@ from typing import Iterable
 
 import numpy as np
 
-from .records import TEXT_PARAMETERS, SCALARS, contour_units, parameter_units, scalar_quantities, tension_scale_name
+from .records import (GRAVITY_SCALARS, SCALARS, TEXT_PARAMETERS, contour_units, parameter_units, scalar_quantities,
+                      tension_scale_name, unit_name)
 from capsule_elastometry.io.atomic import write_atomically
 from capsule_elastometry.io.provenance import provenance_attributes
 from capsule_elastometry.shape.solution import ShapeSolution
 
 GROUP_PREFIX = "solution_"
+#: groups of arrays along a profile (read as arrays, not as scalars)
+PROFILES = ("contour/", "meniscus/")
 
 
 def write_solutions_hdf5(path, solutions: Iterable[ShapeSolution], command_line: str | None = None,
@@ -80,7 +88,8 @@ def read_solutions_hdf5(path) -> list[dict]:
     Each dict has the keys model, parameters, converged, message, warnings, the
     scalars (absent ones None, energy/dimensionless/solver as dicts, the stretch
     ranges as (min, max) tuples), contour (field -> ndarray, or None after a
-    failure) and units (dataset name -> unit, with the same nesting).
+    failure), under gravity meniscus (r, z -> ndarray, or None), and units
+    (dataset name -> unit, with the same nesting).
     """
     import h5py
 
@@ -96,7 +105,7 @@ def _write_solution(group, solution: ShapeSolution) -> None:
     parameters = solution.parameters
     for name, value in parameters.as_dict().items():
         group.attrs[name] = value if name in TEXT_PARAMETERS else float(value)
-    group.attrs["parameter_units"] = json.dumps(parameter_units())
+    group.attrs["parameter_units"] = json.dumps(parameter_units(parameters.has_gravity))
     group.attrs["tension_scale"] = tension_scale_name(parameters.model)
     group.attrs["converged"] = bool(solution.success)
     group.attrs["message"] = str(solution.message)
@@ -108,11 +117,16 @@ def _write_solution(group, solution: ShapeSolution) -> None:
         units = contour_units()
         for name, values in solution.contour.as_dict().items():
             group.create_dataset(f"contour/{name}", data=np.asarray(values, dtype=float)).attrs["units"] = units[name]
+    if solution.meniscus is not None:
+        for name in ("r", "z"):
+            data = np.asarray(getattr(solution.meniscus, name), dtype=float)
+            group.create_dataset(f"meniscus/{name}", data=data).attrs["units"] = unit_name((1, 0))
 
 
 def _read_solution(group) -> dict:
     parameters = {name: _text(group.attrs[name]) for name in TEXT_PARAMETERS if name in group.attrs}
-    parameters.update({name: float(group.attrs[name]) for name in parameter_units() if name in group.attrs})
+    parameters.update({name: float(group.attrs[name]) for name in parameter_units(gravity=True)
+                       if name in group.attrs})
     record = {
         "model": parameters["model"],
         "parameters": parameters,
@@ -120,18 +134,19 @@ def _read_solution(group) -> dict:
         "message": str(group.attrs["message"]),
         "warnings": [_text(warning) for warning in group.attrs["warnings"]],
     }
-    record.update({name.split("/")[0]: None for name, _, _ in SCALARS if "/" not in name})
+    scalars = SCALARS + GRAVITY_SCALARS if "gravity" in group.attrs else SCALARS
+    record.update({name.split("/")[0]: None for name, _, _ in scalars if "/" not in name})
     units = {}
     for name, dataset in _datasets(group):
-        if name.startswith("contour/"):
+        if name.startswith(PROFILES):
             continue
         _set(record, name, _value(dataset[()]))
         _set(units, name, _text(dataset.attrs["units"]))
-    if "contour" in group:
-        record["contour"] = {name: group["contour"][name][()] for name in group["contour"]}
-        units["contour"] = {name: _text(group["contour"][name].attrs["units"]) for name in group["contour"]}
-    else:
-        record["contour"] = None
+    for profile in ("contour", "meniscus") if "gravity" in group.attrs else ("contour",):
+        record[profile] = None
+        if profile in group:
+            record[profile] = {name: group[profile][name][()] for name in group[profile]}
+            units[profile] = {name: _text(group[profile][name].attrs["units"]) for name in group[profile]}
     record["units"] = units
     return record
 

@@ -53,6 +53,16 @@ SCALARS = (
     ("transversality_residual", (0, 1), "(tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line"),
 )
 
+#: the scalar outputs of gravity, in the records only of solutions with gravity
+GRAVITY_SCALARS = (
+    ("meniscus_depth", (1, 0), "depth h_m of the contact line below the far-field interface"),
+    ("meniscus_angle", ANGLE, "meniscus slope theta at the contact line (> 0: descends to the capsule)"),
+    ("bond_number_capillary", (0, 0), "(R0/L_c)^2 = (rho_A - rho_B) g R0^2 / sigma"),
+    ("bond_number_elastic", (0, 0), "(R0/L_g)^2 = Delta rho g R0^2 / Y_2D"),
+    ("body_force", (1, 1), "buoyancy minus weight, positive upwards"),
+    ("gravitational_energy", (2, 1), "meniscus area and hydrostatic energies in G"),
+)
+
 #: solver counters: (name, description); all dimensionless
 SOLVER_COUNTERS = (
     ("residual_norm", "largest residual of the shooting conditions (dimensionless)"),
@@ -67,6 +77,9 @@ PARAMETER_DIMENSIONS = {
     "poisson": (0, 0), "radius": (1, 0), "surface_tension_b": (0, 1), "mooney_rivlin_psi": (0, 0),
     "volume_ratio": (0, 0),
 }
+#: units of the gravity parameters, which are not powers of m and N/m
+GRAVITY_PARAMETER_UNITS = {"gravity": "m s^-2", "density_lower": "kg m^-3", "density_upper": "kg m^-3",
+                           "density_inside": "kg m^-3"}
 #: input parameters that are names, not numbers
 TEXT_PARAMETERS = ("model", "law")
 
@@ -82,9 +95,15 @@ def contour_units() -> dict:
             for name, dimension in CONTOUR_DIMENSIONS.items()}
 
 
-def parameter_units() -> dict:
-    """Input parameter -> unit name."""
-    return {name: unit_name(dimension) for name, dimension in PARAMETER_DIMENSIONS.items()}
+def parameter_units(gravity: bool = False) -> dict:
+    """Input parameter -> unit name (with the gravity parameters if ``gravity``)."""
+    units = {name: unit_name(dimension) for name, dimension in PARAMETER_DIMENSIONS.items()}
+    return {**units, **GRAVITY_PARAMETER_UNITS} if gravity else units
+
+
+def scalar_table(solution: ShapeSolution) -> tuple:
+    """The (name, dimension, description) rows of a solution: `SCALARS`, and `GRAVITY_SCALARS` under gravity."""
+    return SCALARS + GRAVITY_SCALARS if solution.parameters.has_gravity else SCALARS
 
 
 def tension_scale_name(model: str) -> str:
@@ -101,13 +120,13 @@ def dimensionless_groups(parameters) -> dict:
 def scalar_quantities(solution: ShapeSolution) -> dict:
     """Flat name -> (value, unit) of every scalar output, solver counters included.
 
-    Names are those of `SCALARS`, ``dimensionless/<key>`` and ``solver/<name>``.
+    Names are those of `scalar_table`, ``dimensionless/<key>`` and ``solver/<name>``.
     Values are as the solution holds them: NaN after a failure, None for a
     quantity the model does not have (contact angle of a shell, edge curvature
     of a kinked model), a (min, max) pair for the stretch ranges.
     """
     quantities = {}
-    for name, dimension, _ in SCALARS:
+    for name, dimension, _ in scalar_table(solution):
         value = solution
         for part in name.split("/"):
             value = getattr(value, part)
@@ -123,7 +142,7 @@ def solution_record(solution: ShapeSolution) -> dict:
     """JSON-ready description of one solution (plain floats; NaN and absent -> None).
 
     Keys: model, parameters, converged, message, warnings, the scalars of
-    `SCALARS` (energy as an object with stretching, bending, surface),
+    `scalar_table` (energy as an object with stretching, bending, surface),
     dimensionless (sigma/T, gamma/T, E_B/(T R0^2) and which input is T),
     solver (counters), software_version and units (the unit of every number,
     with the same nesting). The contour is not included (see `hdf5_io`).
@@ -138,7 +157,8 @@ def solution_record(solution: ShapeSolution) -> dict:
         "warnings": list(solution.warnings),
         **_nest({name: value for name, (value, _) in quantities.items()}),
         "software_version": __version__,
-        "units": {"parameters": parameter_units(), **_nest({name: unit for name, (_, unit) in quantities.items()})},
+        "units": {"parameters": parameter_units(parameters.has_gravity),
+                  **_nest({name: unit for name, (_, unit) in quantities.items()})},
     }
     record["dimensionless"] = {"tension_scale": tension_scale_name(parameters.model), **record["dimensionless"]}
     return json_ready(record)
@@ -151,7 +171,7 @@ def solution_record(solution: ShapeSolution) -> dict:
 def format_summary(solution: ShapeSolution) -> str:
     """Readable report of one solution: parameters, dimensionless groups, verdict, scalars, warnings."""
     parameters = solution.parameters
-    units = parameter_units()
+    units = parameter_units(parameters.has_gravity)
     lines = [f"capsule-elastometry {__version__}: model {parameters.model}", "Parameters"]
     for name, value in parameters.as_dict().items():
         if name != "model":
@@ -163,7 +183,7 @@ def format_summary(solution: ShapeSolution) -> str:
     if solution.success:
         lines.append("Results")
         quantities = scalar_quantities(solution)
-        for name, _, description in SCALARS:
+        for name, _, description in scalar_table(solution):
             value, unit = quantities[name]
             if value is not None:
                 lines.append(f"  {name.replace('/', ' '):<24} {_number(value):>28}  {unit:<7} {description}")
@@ -181,7 +201,9 @@ def format_table(solutions: Iterable[ShapeSolution]) -> str:
     model = solutions[0].parameters.model
     angle = "edge_curvature" if model == "shell" else "contact_angle"
     columns = ["height", "contact_radius", angle, "pressure", "adsorption_energy", "adsorption_ratio"]
-    units = {name: unit_name(dimension) for name, dimension, _ in SCALARS}
+    if solutions[0].parameters.has_gravity:
+        columns += ["meniscus_depth", "meniscus_angle"]
+    units = {name: unit_name(dimension) for name, dimension, _ in SCALARS + GRAVITY_SCALARS}
     header = [f"sigma [{parameter_units()['sigma']}]", "converged"] + [f"{name} [{units[name]}]" for name in columns]
     rows = [[_number(s.parameters.sigma), "yes" if s.success else "NO"]
             + [_number(getattr(s, name)) if s.success else "-" for name in columns] for s in solutions]
