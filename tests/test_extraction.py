@@ -206,12 +206,22 @@ def sphere_image(**options):
 
 
 def test_no_interface_line():
-    result = extract_contour(sphere_image(line_width=0.0).image)
+    # no line and the same grey level in both liquids: nothing marks the interface
+    result = extract_contour(sphere_image(line_width=0.0, background_lower=0.80).image)
     assert not result.success and "no interface line" in result.message
 
 
+def test_the_step_between_two_liquids_is_an_interface_without_a_line():
+    # no line drawn, but the liquids differ (0.80 above, 0.74 below): the step is the interface
+    image = sphere_image(line_width=0.0)
+    result = extract_contour(image.image)
+    assert result.success, result.message
+    assert result.interface.kind == "step"
+    assert abs(result.interface.y_at(image.axis_x) - image.interface_y) < 0.5
+
+
 def test_no_capsule_crossing_the_line():
-    image = sphere_image(line_width=0.0).image.astype(float)
+    image = sphere_image(line_width=0.0, background_lower=0.80).image.astype(float)
     image[185:187] *= 0.5  # a line far below the capsule
     result = extract_contour(image)
     assert not result.success and "no capsule crossing" in result.message

@@ -119,7 +119,7 @@ def _refit_without_capsule(image, line, mask):
     import cv2
 
     surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
-    refit = interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0))
+    refit = interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0), near=line)
     line = refit if refit is not None else line
     _, upper, lower = background_module.fit_background(image, line, surroundings)
     return line, upper, lower, surroundings
@@ -153,8 +153,15 @@ def _fixed_level_crossing(profiles, offsets, level):
 
 
 def _line_model(relative, line, mask, model):
-    """Fit the line's band on ``relative`` (image / upper liquid's background) outside the capsule."""
+    """Fit the line's band on ``relative`` (image / upper liquid's background) outside the capsule.
+
+    Only a dark line is modelled as a band (the forward model of the edges
+    draws it); a bright line or a plain step is left as found.
+    """
     import cv2
+
+    if line.kind != "dark":
+        return line
 
     surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)
     columns = np.flatnonzero(~surroundings.any(axis=0))
@@ -199,7 +206,6 @@ def _shift(result, offset):
 
     dx, dy = offset
     line = result.interface
-    moved = interface.InterfaceLine(line.intercept + dy - line.slope * dx, line.slope, line.columns, line.residual,
-                                    line.width, line.darkness)
+    moved = replace(line, intercept=line.intercept + dy - line.slope * dx)
     return replace(result, outline_x=result.outline_x + dx, outline_y=result.outline_y + dy,
                    axis_x=result.axis_x + dx, interface_y=result.interface_y + dy, interface=moved)

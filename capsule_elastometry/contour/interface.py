@@ -8,7 +8,7 @@ a vote over slopes and intercepts followed by trimmed least squares.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -18,8 +18,6 @@ from .spline_sampling import sample_spline, spline_coefficients
 DETECTOR_REACH = 4
 #: slopes tried by the vote (|tilt| up to ~11 degrees)
 MAX_SLOPE = 0.2
-#: fewest columns showing the line, as a fraction of the columns searched
-MIN_COLUMN_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -33,13 +31,16 @@ class InterfaceLine:
     slope : float
         dy/dx; the tilt is atan(slope), positive clockwise on screen.
     columns : int
-        Number of image columns the line was fitted to.
+        Number of image columns searched for the line.
     residual : float
         RMS of the per-column line positions about the fit, px.
     width, darkness : float
         Width (px) and absorbed fraction of a sharp dark band that, blurred
         like the capsule's edges, reproduces the line's profile (NaN until
         `fit_line_profile`).
+    kind : {'dark', 'bright', 'step'}
+        Whether the line is darker or brighter than the liquids around it, or
+        only the step between them.
     """
 
     intercept: float
@@ -48,6 +49,7 @@ class InterfaceLine:
     residual: float
     width: float = math.nan
     darkness: float = math.nan
+    kind: str = "dark"
 
     @property
     def tilt(self) -> float:
@@ -63,8 +65,22 @@ class InterfaceLine:
         return (np.asarray(y, float) - self.y_at(x)) / math.hypot(1.0, self.slope)
 
 
-def find_interface_line(image, excluded_columns=None):
+def find_interface_line(image, excluded_columns=None, near=None):
     """Fit the interface line; None if no line crosses enough of the image.
+
+    Two stages, both on the image smoothed by 1 px and averaged over blocks of
+    columns, which lowers the noise before anything is detected (a line of a
+    few percent contrast is found under noise of ~10 grey levels):
+
+    - coarse: for each trial slope, blocks of `COARSE_BLOCK` columns are
+      averaged along that slope, and each block's strongest thin dark (or
+      bright) line is taken, in units of the block's own noise; the lines on
+      which the most evidence lines up are the candidates (a plain step is
+      looked for only if no line is found);
+    - fine: blocks of `BLOCK` columns, averaged along each candidate, locate
+      the line near it to a fraction of a px; the candidate with the most
+      evidence over the widest span wins (`_evidence`), and a vote and trimmed
+      least squares (`_robust_line`) give the line.
 
     Parameters
     ----------
@@ -72,32 +88,243 @@ def find_interface_line(image, excluded_columns=None):
         Gray levels (any units; bright background).
     excluded_columns : ndarray of bool, shape (width,), optional
         Columns not to use (those of the capsule, once known).
+    near : InterfaceLine, optional
+        A line found before: the coarse search is skipped and the line located near it.
 
     Returns
     -------
     InterfaceLine or None
+        With ``kind`` 'dark', 'bright' or 'step': how the line differs from the liquids.
     """
     import cv2
 
-    smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
+    smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0).astype(np.float64)
     rows, columns = smooth.shape
-    if rows < 2 * DETECTOR_REACH + 3:
+    if rows < 2 * (DETECTOR_REACH + FINE_WINDOW) + 3 or columns < COARSE_BLOCK:
         return None
-    centre = smooth[DETECTOR_REACH:-DETECTOR_REACH]
-    response = np.minimum(smooth[:-2 * DETECTOR_REACH], smooth[2 * DETECTOR_REACH:]) - centre
-    best = np.argmax(response, axis=0)
-    strength = response[best, np.arange(columns)]
-    sample = response[::2, ::2]  # a quarter of the pixels is plenty for a robust noise level
-    noise = 1.4826 * np.median(np.abs(sample - np.median(sample)))
-    usable = strength > max(8.0 * noise, 1e-9 * float(np.ptp(image)))
-    if excluded_columns is not None:
-        usable &= ~np.asarray(excluded_columns, bool)
-    y = best + DETECTOR_REACH + _parabola_peak(response, best)
-    x = np.arange(columns, dtype=float)
-    searched = columns if excluded_columns is None else int(np.sum(~np.asarray(excluded_columns, bool)))
-    if np.sum(usable) < max(10, MIN_COLUMN_FRACTION * searched):
+    usable = np.ones(columns, bool) if excluded_columns is None else ~np.asarray(excluded_columns, bool)
+    searched = int(np.sum(usable))
+    smooth, usable = _narrowed(smooth, usable)
+    for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
+        candidates = _coarse_lines(smooth, usable, kinds) if near is None else [(near.slope, near.intercept)]
+        located = [_relocated(smooth, usable, candidate, kinds) for candidate in candidates]
+        located = [found for found in located if found is not None]
+        if located:
+            break
+    else:
         return None
-    return _robust_line(x[usable], y[usable], strength[usable])
+    x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
+    line = _robust_line(x, y, strength)
+    # the interface is straight and crosses the image, whatever the capsule hides of it: its points
+    # lie within MAX_RESIDUAL of a line and span MIN_SPAN of the width (the capsule's own edges,
+    # lined up by chance, are curved and short)
+    if line is None or line.residual > MAX_RESIDUAL:
+        return None
+    on_line = np.abs(y - line.y_at(x)) <= max(4.0 * line.residual, 1.0)
+    if np.ptp(x[on_line]) + BLOCK < MIN_SPAN * columns:
+        return None
+    return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
+
+
+#: columns averaged into one group before the line is searched (blocks are made of groups), and the
+#: rows the groups are padded with for shearing (slope 0.2 over half a coarse block, 6.4 rows)
+GROUP, PAD = 4, 8
+#: columns per block of the coarse search (averaged along each trial slope)
+COARSE_BLOCK = 64
+#: trial slopes of the coarse search: along a block they are at most 0.6 px apart
+COARSE_SLOPES = np.linspace(-MAX_SLOPE, MAX_SLOPE, 21)
+#: block response (noise units) that counts in the coarse search, and the most one block adds
+COARSE_THRESHOLD, COARSE_CLIP = 5.0, 12.0
+#: coarse candidates located by the fine stage (the one seen in most fine blocks wins)
+CANDIDATES = 6
+#: columns per block of the fine stage
+BLOCK = 16
+#: rows searched either side of the coarse line by the fine stage, and the rows beyond the line's
+#: band on which the fine stage measures the noise
+FINE_WINDOW, NOISE_ROWS = 8, 64
+#: fine block response (noise units) that counts as a detection, and the fewest detections of a line
+FINE_THRESHOLD, MIN_DETECTIONS = 4.0, 3
+#: least fraction of the image's width from the first to the last detection of a line, and the
+#: largest RMS distance (px) of its detections from it
+MIN_SPAN, MAX_RESIDUAL = 0.5, 1.0
+#: how a line differs from the liquids around it; a step alone is looked for only if no line is found
+KINDS = ("dark", "bright")
+STEP = "step"
+#: least noise unit of a block response, as a fraction of the image's range
+NOISE_FLOOR = 1e-3
+
+
+def _narrowed(smooth, usable):
+    """The smoothed image averaged over groups of `GROUP` columns, edge-padded by `PAD` rows, and usable groups.
+
+    Everything after works on these groups: a block of 64 columns is 16 of
+    them, so shearing it along a slope moves 16 columns, not 64. Within a group
+    a line of slope <= 0.2 moves <= 0.8 px, less than the smoothing.
+    """
+    count = smooth.shape[1] // GROUP
+    groups = smooth[:, :count * GROUP].reshape(smooth.shape[0], count, GROUP).mean(axis=2)
+    return np.pad(groups, ((PAD, PAD), (0, 0)), mode="edge"), usable[:count * GROUP].reshape(count, GROUP).all(axis=1)
+
+
+def _sheared_profiles(groups, usable, slope, width, rows=None):
+    """Row profiles, shape (rows, blocks), of blocks of ``width`` usable columns averaged along ``slope``.
+
+    ``groups`` and ``usable`` are from `_narrowed`. Within a block, the group
+    at x is read shifted by round(slope (x - block centre)) rows, so a line of
+    that slope lies on one row of its block's profile. ``rows`` (top, bottom)
+    limits the profiles to those image rows (default: all). Returns the block
+    centres (px, in image columns) and the profiles.
+    """
+    top, bottom = (0, groups.shape[0] - 2 * PAD) if rows is None else rows
+    count, per_block = groups.shape[1], width // GROUP
+    starts = np.arange(0, count - per_block + 1, per_block)
+    starts = starts[[bool(np.all(usable[s:s + per_block])) for s in starts]]
+    profiles = np.zeros((bottom - top, starts.size))
+    for j in range(per_block):
+        shift = PAD + top + int(np.round(slope * GROUP * (j - 0.5 * (per_block - 1))))
+        profiles += groups[shift:shift + bottom - top, starts + j]
+    return starts * GROUP + 0.5 * (width - 1), profiles / per_block
+
+
+def _response(profiles, kind):
+    """Thin-line response of row profiles (rows - 2 reach, blocks), in units of each block's robust noise.
+
+    A dark line is a minimum below the rows `DETECTOR_REACH` px above and below
+    it, a bright one a maximum above them (both blind to steps), a step the
+    difference between those rows. The unit is the robust sd of the
+    response over the block's rows (the line and the capsule hold few of them):
+    on images of noise alone the largest response of a block is ~3 of these.
+    """
+    k = DETECTOR_REACH
+    centre, up, down = profiles[k:-k], profiles[:-2 * k], profiles[2 * k:]
+    if kind == "dark":
+        response = np.minimum(up, down) - centre
+    elif kind == "bright":
+        response = centre - np.maximum(up, down)
+    else:  # a step between the liquids: its centre is where the two sides differ most
+        response = np.abs(down - up)
+    centred = response - np.median(response, axis=0)
+    noise = 1.4826 * np.median(np.abs(centred), axis=0)
+    # noise-free images: a floor of NOISE_FLOOR of the image's range (1/4 grey level of 255)
+    floor = NOISE_FLOOR * max(float(np.ptp(profiles)), 1e-12)
+    return centred / np.maximum(noise, floor)
+
+
+def _coarse_lines(smooth, usable, kinds=KINDS):
+    """Up to `CANDIDATES` distinct (slope, intercept) on which clipped block evidence lines up, best first.
+
+    For each trial slope and kind, every block's strongest response above
+    `COARSE_THRESHOLD` is a point; points line up with one of them if their
+    intercepts differ by at most 2 px plus half the slope spacing times their
+    distance (the trial slope may be that far from the true one). Each
+    candidate's points, fitted by weighted least squares, give its line.
+    """
+    spacing = float(COARSE_SLOPES[1] - COARSE_SLOPES[0])
+    middle = 0.5 * (smooth.shape[1] * GROUP - 1)
+    found = []
+    for slope in COARSE_SLOPES:
+        centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK)
+        if centres.size < 2:
+            return []
+        for kind in kinds:
+            response = _response(profiles, kind)
+            rows = np.argmax(response, axis=0)
+            strength = response[rows, np.arange(centres.size)]
+            chosen = strength > COARSE_THRESHOLD
+            x, y = centres[chosen], rows[chosen] + DETECTOR_REACH + 0.0
+            weights = np.minimum(strength[chosen], COARSE_CLIP)
+            for anchor in range(x.size):
+                tolerance = 2.0 + 0.5 * spacing * np.abs(x - x[anchor])
+                inliers = np.abs((y - slope * x) - (y[anchor] - slope * x[anchor])) <= tolerance
+                score = float(np.sum(weights[inliers]))
+                if score >= 2 * COARSE_THRESHOLD:  # at least two blocks
+                    found.append((score, *_line_through(x[inliers], y[inliers], weights[inliers], slope)))
+    distinct = []
+    for score, slope, intercept in sorted(found, key=lambda item: -item[0]):
+        if all(abs(intercept + slope * middle - (b + s * middle)) > 3.0 or abs(slope - s) > spacing
+               for s, b in distinct):
+            distinct.append((slope, intercept))
+        if len(distinct) == CANDIDATES:
+            break
+    return distinct
+
+
+def _evidence(found, width):
+    """How well fine detections (x, y, strength, kind) make an interface: clipped strength times span.
+
+    The interface crosses the image, the capsule between its visible parts; a
+    chance alignment of the capsule's own features (the flat bottom of its rim)
+    spans at most the capsule's width.
+    """
+    x, _, strength, _ = found
+    return float(np.sum(np.minimum(strength, COARSE_CLIP))) * float(np.ptp(x) + BLOCK) / width
+
+
+def _line_through(x, y, weights, slope):
+    """(slope, intercept) of weighted least squares through the points (the given slope for one point)."""
+    if np.ptp(x) > 0:
+        slope, intercept = np.polyfit(x, y, 1, w=np.sqrt(weights))
+        return float(slope), float(intercept)
+    return float(slope), float(np.mean(y - slope * x))
+
+
+def _relocated(smooth, usable, candidate, kinds):
+    """Fine detections near a coarse candidate, then once more near the line they fit.
+
+    A candidate may be the interface on one side of the capsule tilted onto the
+    capsule's edge on the other; the line through its fine detections is then
+    the interface alone, and the second search finds it on both sides.
+    """
+    found = _fine_detections(smooth, usable, *candidate, kinds)
+    line = None if found is None else _robust_line(*found[:3])
+    if line is None:
+        return found
+    return _fine_detections(smooth, usable, line.slope, line.intercept, kinds) or found
+
+
+def _fine_detections(smooth, usable, slope, intercept, kinds):
+    """Sub-px points (x, y), strengths and kind of the line near the coarse line; None if too few.
+
+    Each of ``kinds`` is located in blocks of `BLOCK` columns, then (a faint
+    line) of `COARSE_BLOCK`; the kind seen in most blocks of the first width
+    with `MIN_DETECTIONS` of them wins.
+    """
+    for width in (BLOCK, COARSE_BLOCK):
+        found = {kind: _located(smooth, usable, slope, intercept, kind, width) for kind in kinds}
+        kind = max(kinds, key=lambda k: found[k][0].size)
+        if found[kind][0].size >= MIN_DETECTIONS:
+            return (*found[kind], kind)
+    return None
+
+
+def _located(smooth, usable, slope, intercept, kind, width):
+    """(x, y, strength) of ``kind`` in blocks of ``width`` columns within `FINE_WINDOW` rows of the coarse line.
+
+    The blocks are averaged along the coarse slope over the band of rows the
+    line crosses plus `NOISE_ROWS` above and below (where each block's noise
+    unit is measured, as in the coarse search); the line is then searched only
+    near the coarse line.
+    """
+    image_rows = smooth.shape[0] - 2 * PAD
+    ends = intercept + slope * np.array([0.0, smooth.shape[1] * GROUP])
+    top = int(max(np.floor(ends.min()) - NOISE_ROWS, 0))
+    bottom = int(min(np.ceil(ends.max()) + NOISE_ROWS, image_rows))
+    if bottom - top < 2 * (DETECTOR_REACH + FINE_WINDOW) + 3:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    centres, profiles = _sheared_profiles(smooth, usable, slope, width, (top, bottom))
+    if centres.size == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    response = _response(profiles, kind)
+    expected = np.round(intercept + slope * centres).astype(int) - DETECTOR_REACH - top
+    window = expected[None, :] + np.arange(-FINE_WINDOW, FINE_WINDOW + 1)[:, None]
+    valid = (window >= 0) & (window < response.shape[0])
+    local = np.where(valid, response[np.clip(window, 0, response.shape[0] - 1), np.arange(centres.size)], -np.inf)
+    best = np.argmax(local, axis=0)
+    rows = np.clip(window[best, np.arange(centres.size)], 0, response.shape[0] - 1)
+    strength = local[best, np.arange(centres.size)]
+    inside = (best > 0) & (best < 2 * FINE_WINDOW) & (strength > FINE_THRESHOLD)
+    y = top + rows + DETECTOR_REACH + _parabola_peak(response, rows)
+    return centres[inside], y[inside], strength[inside]
 
 
 def _parabola_peak(response, best):
@@ -112,19 +339,24 @@ def _parabola_peak(response, best):
 
 
 def _robust_line(x, y, weight):
-    """Vote for (slope, intercept), then least squares trimmed to the inliers."""
-    best = (0, 0.0, 0.0)
-    for slope in np.linspace(-MAX_SLOPE, MAX_SLOPE, 161):
-        intercepts = y - slope * x
-        histogram, edges = np.histogram(intercepts, bins=np.arange(intercepts.min() - 1, intercepts.max() + 2, 1.0))
-        votes = histogram[:-1] + histogram[1:]
-        peak = int(np.argmax(votes))
-        if votes[peak] > best[0]:
-            best = (int(votes[peak]), slope, edges[peak + 1])
-    _, slope, intercept = best
+    """Vote for (slope, intercept), then least squares trimmed to the inliers.
+
+    The vote counts, for each of 161 slopes, the points in every 2 px window
+    of intercepts (1 px bins from each slope's lowest intercept, pairs of
+    neighbours); the first slope with the most votes wins.
+    """
+    slopes = np.linspace(-MAX_SLOPE, MAX_SLOPE, 161)
+    intercepts = y[None, :] - slopes[:, None] * x[None, :]
+    lowest = intercepts.min(axis=1, keepdims=True)
+    bins = np.floor(intercepts - lowest + 1.0).astype(int)
+    histogram = np.zeros((slopes.size, int(bins.max()) + 2))
+    np.add.at(histogram, (np.repeat(np.arange(slopes.size), x.size), bins.ravel()), 1.0)
+    votes = histogram[:, :-1] + histogram[:, 1:]
+    best_slope, peak = np.unravel_index(int(np.argmax(votes)), votes.shape)
+    slope, intercept = float(slopes[best_slope]), float(lowest[best_slope, 0] + peak)
     inliers = np.abs(y - (intercept + slope * x)) < 2.0
     for _ in range(5):
-        if np.sum(inliers) < 5:
+        if np.sum(inliers) < MIN_DETECTIONS:
             return None
         slope, intercept = np.polyfit(x[inliers], y[inliers], 1)
         residual = y - (intercept + slope * x)
@@ -201,5 +433,4 @@ def fit_line_profile(line, offsets, profile, blur):
         return line
     centre, width, darkness, _, _ = fit.x
     norm = math.hypot(1.0, line.slope)
-    return InterfaceLine(line.intercept + centre * norm, line.slope, line.columns, line.residual,
-                         float(width), float(darkness))
+    return replace(line, intercept=line.intercept + centre * norm, width=float(width), darkness=float(darkness))
