@@ -99,7 +99,7 @@ def test_bad_inputs_get_one_line_errors(tmp_path):
     one_line_error(run(empty, "--stage", "contour"), 2, "empty")
     flat = image_file(tmp_path, "flat.png", np.full((40, 50), 90, np.uint8))
     one_line_error(run(flat, "--stage", "contour"), 2, "constant")
-    one_line_error(run(image_file(tmp_path, "noline.png", sphere(line_width=0.0)), "--stage", "contour"), 1,
+    one_line_error(run(image_file(tmp_path, "noline.png", sphere(line_width=0.0, background_lower=0.80)), "--stage", "contour"), 1,
                    "no interface line")
     line_only = np.full((120, 200), 200, np.uint8)
     line_only[60:62] = 90
