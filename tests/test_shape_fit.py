@@ -293,3 +293,42 @@ def test_cramer_rao_bound_at_the_truth_matches_the_fits_own_errors():
     ratio = bounds[1][:2] / bounds[0][:2]
     print("bound ratio for 4x the noise:", ratio)
     assert np.all((ratio > 2.5) & (ratio < 5.5))
+
+
+def test_the_model_outline_has_no_zero_length_edge_at_either_apex():
+    # a degenerate edge (the closing one at the lower apex, or where the halves meet at the upper)
+    # has no normal: points whose nearest vertex is an apex then jumped between 0 and their real
+    # distance, which wrecked the Jacobian of a half-profile contour's fit (it stopped far from the truth)
+    from capsule_elastometry.fitting.outline_model import _outline
+
+    solution = solve_shape(ShapeParameters(model="shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
+                                           bending_modulus=BENDING))
+    contour = solution.contour
+    x, y = _outline(contour.r, contour.z, (100.0, 80.0), 50.0, 0.02)
+    edges = np.hypot(np.diff(np.append(x, x[0])), np.diff(np.append(y, y[0])))
+    assert edges.min() > 1e-9
+
+
+def test_the_jacobian_matches_central_differences_on_a_half_profile():
+    # the shipped exact half profile of shell_clean: the analytic geometric columns and the
+    # forward-difference moduli columns must match central differences of the residuals (1e-2:
+    # the forward difference's truncation and the solver's tolerance)
+    import json
+    from pathlib import Path
+
+    from capsule_elastometry.fitting.pipeline import FitTask, extract
+
+    samples = Path(__file__).resolve().parent.parent / "sample_contours"
+    truth = json.loads((samples / "shell_clean.json").read_text())["physical"]
+    task = FitTask(str(samples / "shell_clean_profile.csv"), truth["sigma_N_per_m"], gamma=truth["gamma_N_per_m"])
+    contour = extract(task)
+    layout = shape_fit._Layout(shell=True, free_bending=True, free_gamma=False, images=1)
+    problem = shape_fit._JointProblem([contour], [truth["sigma_N_per_m"]], truth["gamma_N_per_m"], None, layout,
+                                      "shell", 0.5, None, shape_fit._material("hooke", 1.0, 0.5))
+    x = problem.origin(truth["young_2d_N_per_m"] * 1.01, 1.1e-3, 0.0)
+    jacobian = problem.jacobian(x)
+    for column in range(x.size):
+        step = np.zeros_like(x)
+        step[column] = 1e-4 if column < layout.moduli else 1e-3
+        central = (problem.residuals(x + step) - problem.residuals(x - step)) / (2 * step[column])
+        assert np.linalg.norm(jacobian[:, column] - central) < 1e-2 * np.linalg.norm(central), column

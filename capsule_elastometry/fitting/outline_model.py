@@ -60,8 +60,14 @@ def _outline(r, z, centre, scale, tilt):
     v = np.concatenate([z, z[::-1]])
     cos_t, sin_t = math.cos(tilt), math.sin(tilt)
     du, dv = u * cos_t + v * sin_t, u * sin_t - v * cos_t
+    # no zero-length edges: not between neighbours (the upper apex, where the halves meet) nor the
+    # closing one (the lower apex): a point whose nearest vertex is an apex would get its distance
+    # from a degenerate edge, with no normal, and jump between it and the real one
     keep = np.concatenate([[True], np.hypot(np.diff(du), np.diff(dv)) > 1e-12])
-    return centre[0] + scale * du[keep], centre[1] + scale * dv[keep]
+    du, dv = du[keep], dv[keep]
+    if math.hypot(du[-1] - du[0], dv[-1] - dv[0]) <= 1e-12:
+        du, dv = du[:-1], dv[:-1]
+    return centre[0] + scale * du, centre[1] + scale * dv
 
 
 def signed_distances(points_x, points_y, model_x, model_y):
