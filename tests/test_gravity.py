@@ -202,27 +202,30 @@ def heavy_shell_optimum():
 
 
 def energy_at(params, settings, result, arc):
-    problem = result.problem.moved_to(arc, params)
-    outcome = newton(problem, result.outcome.x, inverse_jacobian=result.outcome.inverse_jacobian)
+    """G and the transversality residual solved with the contact line held at ``arc``."""
+    problem = result.problem.moved_to(arc, params, free_arc=False)
+    outcome = newton(problem, result.outcome.x[:problem.n_unknowns])
     assert outcome.success, outcome.message
     ends = problem.evaluate(outcome.x, outcome.meshes)[1]
-    return problem.free_energy(ends, outcome.x), problem.transversality_residual(ends)
+    return problem.free_energy(ends), problem.transversality_residual(ends)
 
 
 def test_contact_line_minimises_the_free_energy_with_gravity(heavy_shell_optimum):
-    # G now includes the meniscus' area and the hydrostatic energies; moving l by
-    # 1e-3 either way must raise it, by ~G'' 1e-6 / 2 ~ 5e-6 (observed), far above
-    # the ~1e-11 accuracy of G. The transversality condition (tau_s - gamma)
-    # continuous, derived to hold under gravity too (docs/gravity.md), is not used
-    # to find l: ~1e-8 at the optimum (the noise of dG/dl), ~1e-2 a step away.
+    # Under gravity the solver places l where the transversality condition holds
+    # ((tau_s - gamma) continuous, derived to be dG/dl = 0 under gravity too,
+    # docs/gravity.md section 6). G, with the meniscus' area and the hydrostatic
+    # energies, must be minimal there: solved with l held 1e-3 away on either side
+    # it is higher, by ~G'' 1e-6 / 2 ~ 5e-6 (observed), far above the ~1e-11
+    # accuracy of G, and the transversality residual is ~1e-2 there against
+    # ~1e-12 at the solution.
     params, settings, result = heavy_shell_optimum
-    arc = result.problem.contact_arc
+    arc = result.problem.arc_of(result.outcome.x)
     centre, residual = energy_at(params, settings, result, arc)
+    assert abs(residual) < 1e-9 and abs(result.transversality_residual) < 1e-9
     for step in (-1e-3, 1e-3):
         shifted, shifted_residual = energy_at(params, settings, result, arc + step)
         assert shifted - centre > 1e-7
         assert abs(shifted_residual) > 1e-4
-    assert abs(result.transversality_residual) < 1e-7
 
 
 def test_energy_changes_with_gravity_as_its_hydrostatic_part(heavy_shell_optimum):
@@ -234,7 +237,7 @@ def test_energy_changes_with_gravity_as_its_hydrostatic_part(heavy_shell_optimum
     params, settings, result = heavy_shell_optimum
     problem, x = result.problem, result.outcome.x
     ends = problem.evaluate(x, result.outcome.meshes)[1]
-    line = problem.contact_line(x[None], (ends[0][None], ends[1][None]))
+    line = _gravity.contact_line(*(part[None] for part in ends))
     hydrostatic = float(_gravity.gravitational_energy(params, line)[0] - params.sigma * line.excess_area[0])
     energies = []
     for factor in (1 - 1e-3, 1 + 1e-3):

@@ -1,4 +1,4 @@
-"""Shooting for the asymmetric capsule (gamma_A below != gamma_B above).
+"""Shooting for the asymmetric capsule (gamma_A below != gamma_B above, or gravity).
 
 Both branches start at their apices and meet at the contact line, rest arc
 length l from the lower apex (Appendix A/B of the paper). The upper branch is
@@ -24,7 +24,11 @@ Under gravity (`_gravity`, docs/gravity.md) each branch has its own apex
 pressure, and the meniscus amplitude is one more unknown; the contact line then
 sits at z = -h_m on the meniscus, the radial balance has sigma cos theta, and two
 conditions are added: one inside pressure for both branches, and the vertical
-force balance (paper eq. theta) with the body force.
+force balance (paper eq. theta) with the body force. The meniscus is integrated
+like a third branch, on a mesh frozen with the others' (`_meniscus`). For
+elastic capsules l is then an unknown too, fixed by the transversality condition
+(tau_s - gamma continuous: dG/dl = 0, docs/gravity.md section 6), with the inner
+nodes at fixed fractions of each branch's arc.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import math
 
 import numpy as np
 
-from . import _gravity
+from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
 from ._shooting import SolverSettings, SymmetricShooting
@@ -43,6 +47,8 @@ TOTAL_VOLUME = 4.0 * math.pi / 3.0
 KEEP_NODES_MOVE = 0.01
 #: typical magnitude of the meniscus amplitude (a depth, units of R0), for its finite-difference step
 TYPICAL_DEPTH = 1e-3
+#: finite-difference step of the contact line's rest arc length l (units of R0)
+ARC_STEP = 1e-7
 
 
 class AsymmetricShooting:
@@ -60,10 +66,14 @@ class AsymmetricShooting:
     inner_nodes : (sequence, sequence), optional
         Inner shooting nodes of the lower and of the mirrored upper branch
         (default: equally spaced).
+    free_arc : bool, optional
+        Whether l is an unknown (then ``contact_arc`` is its start); by default
+        it is for elastic capsules under gravity. False keeps l at ``contact_arc``
+        (to probe G(l)).
     """
 
     def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
-                 contact_arc: float = 0.5 * math.pi, inner_nodes=(None, None)):
+                 contact_arc: float = 0.5 * math.pi, inner_nodes=(None, None), free_arc: bool | None = None):
         self.params = params
         self.settings = settings
         self.contact_arc = contact_arc
@@ -77,14 +87,19 @@ class AsymmetricShooting:
         self.n_branch_apex = self.lower.n_apex - 1  # apex unknowns of a branch besides p0
         self.pressure = 2 * self.n_branch_apex
         n_shared = 1 + sum(branch.n_unknowns - 1 for branch in self.branches)
-        # under gravity: the upper branch's own apex pressure and the meniscus amplitude, last
+        # under gravity: the upper branch's own apex pressure, the meniscus amplitude and
+        # (elastic models) the contact line's rest arc, last
+        self.free_arc = (self.gravity and self.lower.spec.elastic) if free_arc is None else free_arc
         self.upper_pressure, self.amplitude = (n_shared, n_shared + 1) if self.gravity else (self.pressure, None)
-        self.n_unknowns = n_shared + (2 if self.gravity else 0)
+        self.arc = n_shared + 2 if self.free_arc else None
+        self.n_unknowns = n_shared + (2 if self.gravity else 0) + (1 if self.free_arc else 0)
         self.maps = self._maps()
         self.tension_ref = max(self.lower.tension_ref, self.upper.tension_ref)
+        self.inverse_length_squared = params.capillary_gradient / params.sigma if self.gravity else None
 
-    def moved_to(self, contact_arc: float, params: DimensionlessParameters | None = None) -> "AsymmetricShooting":
-        """The same problem (or ``params``) with the contact line at ``contact_arc``.
+    def moved_to(self, contact_arc: float, params: DimensionlessParameters | None = None,
+                 free_arc: bool | None = None) -> "AsymmetricShooting":
+        """The same problem (or ``params``; ``free_arc`` as in the constructor) with the contact line at ``contact_arc``.
 
         For a small move (the probes of dG/dl, the last secant steps) the inner
         nodes stay where they are, so this problem's unknowns remain a close
@@ -94,8 +109,22 @@ class AsymmetricShooting:
         """
         keep = abs(contact_arc - self.contact_arc) <= KEEP_NODES_MOVE
         inner = [branch.nodes[1:-1] if keep and branch.n_segments > 1 else None for branch in self.branches]
+        if self.free_arc:  # the nodes follow the arc at fixed fractions
+            inner = [branch.moved_end(end).nodes[1:-1] if branch.n_segments > 1 else None
+                     for branch, end in zip(self.branches, (contact_arc, math.pi - contact_arc))]
         return AsymmetricShooting(params or self.params, self.settings, self.lower.n_segments, contact_arc,
-                                  tuple(inner))
+                                  tuple(inner), free_arc)
+
+    def arc_of(self, x: np.ndarray) -> float:
+        """The contact line's rest arc l at the unknowns x (an unknown itself under gravity)."""
+        return float(x[self.arc]) if self.free_arc else self.contact_arc
+
+    def branches_at(self, x: np.ndarray) -> tuple:
+        """The two branches with the contact line at x's arc (the problem's own without gravity)."""
+        if not self.free_arc:
+            return self.branches
+        arc = x[self.arc]
+        return self.lower.moved_end(arc), self.upper.moved_end(math.pi - arc)
 
     def _maps(self) -> tuple:
         """For each branch, the global index of each of its local unknowns."""
@@ -119,6 +148,8 @@ class AsymmetricShooting:
         x[self.maps[0]] = lower
         if self.gravity:
             x[self.amplitude] = amplitude
+        if self.free_arc:
+            x[self.arc] = self.contact_arc
         return x
 
     def unknowns_from(self, problem: "AsymmetricShooting", x: np.ndarray, meshes) -> np.ndarray:
@@ -130,7 +161,7 @@ class AsymmetricShooting:
         if problem.n_unknowns == self.n_unknowns and problem.gravity == self.gravity:
             return x
         local = []
-        for b, (own, other) in enumerate(zip(self.branches, problem.branches)):
+        for b, (own, other) in enumerate(zip(self.branches, problem.branches_at(x))):
             s0, states = other.profile(problem.local(x, b), meshes[b])
             local.append(own.unknowns_from_profile(s0, states, problem.local(x, b)[: other.n_apex]))
         amplitude = x[problem.amplitude] if problem.gravity else 0.0
@@ -138,36 +169,53 @@ class AsymmetricShooting:
 
     # ---- residuals ---------------------------------------------------------
     def evaluate(self, x, meshes=None, rtol=None):
-        """Residuals at x (see `SymmetricShooting.evaluate`); ends and meshes are per-branch pairs."""
+        """Residuals at x (see `SymmetricShooting.evaluate`).
+
+        ends and meshes are per-branch pairs; under gravity a third entry is the
+        meniscus' end state and its mesh.
+        """
         results = [branch.integrate(self.local(x, b), None if meshes is None else meshes[b], rtol)
-                   for b, branch in enumerate(self.branches)]
+                   for b, branch in enumerate(self.branches_at(x))]
         if any(ends is None for ends, _ in results):
             return None, None, None
+        if self.gravity:
+            meniscus = self._meniscus(x, results[0][0], None if meshes is None else meshes[2], rtol)
+            if meniscus is None:
+                return None, None, None  # the meniscus turned vertical: no such contact line
+            results.append(meniscus)
         ends = tuple(ends for ends, _ in results)
-        residual = self.residual(x, ends)
-        if self.gravity and not np.all(np.isfinite(residual)):
-            return None, None, None  # the meniscus turned vertical: no such contact line
-        return residual, ends, tuple(mesh for _, mesh in results)
+        return self.residual(x, ends), ends, tuple(mesh for _, mesh in results)
+
+    def _meniscus(self, x, lower_ends, mesh, rtol):
+        """(end state, mesh) of the meniscus at x's contact line: adaptive, or replayed on ``mesh``."""
+        radius, amplitude = lower_ends[-1, R], x[self.amplitude]
+        if mesh is None:
+            end, mesh = _meniscus.integrate(radius, amplitude, self.inverse_length_squared,
+                                            self.settings.rtol if rtol is None else rtol)
+        else:
+            end = _meniscus.replay(radius, amplitude, self.inverse_length_squared, mesh)[0]
+        return None if mesh is None or not np.all(np.isfinite(end)) else (end, mesh)
 
     def residual(self, x, ends) -> np.ndarray:
         """Node mismatches of both branches, then the contact-line conditions."""
-        return self.residuals(x[None], (ends[0][None], ends[1][None]))[0]
+        return self.residuals(x[None], _batch(ends))[0]
 
     def residuals(self, xs, ends) -> np.ndarray:
-        """Batch version: xs of shape (B, n), ends a pair of (B, n_segments, N_STATE) arrays."""
+        """Batch version: xs of shape (B, n), ends a pair of (B, n_segments, N_STATE) arrays
+        (under gravity with the (B, N_STATE) meniscus end states third)."""
         mismatches = [branch.mismatches(self.local(xs, b), ends[b]) for b, branch in enumerate(self.branches)]
         lower, upper = ends[0][:, -1], ends[1][:, -1]
         volume = (ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1)
                   - TOTAL_VOLUME * self.params.volume_ratio)
         radial_load, hydrostatic = self.params.sigma, []
         if self.gravity:
-            line = self.contact_line(xs, ends)
-            if line is None:
-                return np.full((xs.shape[0], self.n_unknowns), np.nan)
+            line = _gravity.contact_line(*ends)
             radial_load = _gravity.interface_load(self.params, line)[0]
             hydrostatic = [_gravity.pressure_mismatch(self.params, line, xs[:, self.pressure],
                                                      xs[:, self.upper_pressure]) / self.tension_ref,
                            _gravity.vertical_balance(self.params, line) / self.tension_ref]
+            if self.free_arc:
+                hydrostatic.append(self._transversality(lower, upper) / self.tension_ref)
         radial = (-upper[:, SHEAR] * np.sin(upper[:, PSI]) + upper[:, TAU] * np.cos(upper[:, PSI])
                   - lower[:, SHEAR] * np.sin(lower[:, PSI]) + lower[:, TAU] * np.cos(lower[:, PSI])
                   - radial_load) / self.tension_ref
@@ -175,36 +223,54 @@ class AsymmetricShooting:
                       *hydrostatic]
         return np.concatenate(mismatches + [np.column_stack(conditions)], axis=1)
 
-    def contact_line(self, xs, ends) -> "_gravity.ContactLine | None":
-        """The contact line and its meniscus for a batch (gravity only); None if the meniscus turns vertical."""
-        return _gravity.contact_line(self.params, xs[:, self.amplitude], ends[0], ends[1], self.settings.rtol)
-
     def jacobian(self, x, ends, meshes) -> np.ndarray:
-        """Forward differences; each branch replays its own perturbed trajectories."""
+        """Forward differences; each branch replays its own perturbed trajectories (the meniscus too)."""
         steps = np.empty(self.n_unknowns)
-        for b, branch in enumerate(self.branches):
+        branches = self.branches_at(x)
+        for b, branch in enumerate(branches):
             steps[self.maps[b]] = branch.steps(self.local(x, b))
         if self.gravity:
             steps[self.amplitude] = 1e-7 * max(abs(x[self.amplitude]), TYPICAL_DEPTH)
+        if self.free_arc:
+            steps[self.arc] = ARC_STEP
         perturbed = x + np.diag(steps)
         batches = []
-        for b, branch in enumerate(self.branches):
+        for b, branch in enumerate(branches):
             local_ends = branch.perturbed_ends(self.local(x, b), ends[b], meshes[b], steps[self.maps[b]])
             batch = np.repeat(ends[b][None], self.n_unknowns, axis=0)
             batch[self.maps[b]] = local_ends
             batches.append(batch)
+        if self.free_arc:  # moving l moves every segment of both branches
+            for b, branch in enumerate(self.branches_at(perturbed[self.arc])):
+                moved = branch.integrate(self.local(x, b), meshes[b])[0]
+                batches[b][self.arc] = np.nan if moved is None else moved
+        if self.gravity:
+            batches.append(self._meniscus_batch(x, perturbed, batches[0], ends[0], ends[2], meshes[2]))
         return ((self.residuals(perturbed, tuple(batches)) - self.residual(x, ends)) / steps[:, None]).T
+
+    def _meniscus_batch(self, x, xs, lower_ends, base_lower_ends, base_end, mesh) -> np.ndarray:
+        """Meniscus end states of a batch of unknowns ``xs`` about x: replayed on ``mesh`` for
+        the rows whose contact radius or amplitude moved, the base end state for the others."""
+        radii, amplitudes = lower_ends[:, -1, R], xs[:, self.amplitude]
+        moved = (radii != base_lower_ends[-1, R]) | (amplitudes != x[self.amplitude])
+        batch = np.repeat(base_end[None], len(xs), axis=0)
+        if moved.any():
+            pairs, inverse = np.unique(np.column_stack([radii[moved], amplitudes[moved]]), axis=0,
+                                       return_inverse=True)
+            batch[moved] = _meniscus.replay(pairs[:, 0], pairs[:, 1], self.inverse_length_squared,
+                                            mesh)[inverse.ravel()]
+        return batch
 
     # ---- results -------------------------------------------------------------
     def profiles(self, x, meshes) -> tuple:
         """(s0, states) of the lower branch and of the mirrored upper branch."""
-        return tuple(branch.profile(self.local(x, b), meshes[b]) for b, branch in enumerate(self.branches))
+        return tuple(branch.profile(self.local(x, b), meshes[b]) for b, branch in enumerate(self.branches_at(x)))
 
-    def free_energy(self, ends, x=None) -> float:
+    def free_energy(self, ends) -> float:
         """Total free energy G = elastic + gamma_A A_A + gamma_B A_B - sigma pi r(l)^2 (units T R0^2).
 
-        Under gravity (which needs the unknowns ``x``) G also holds the meniscus'
-        excess area and the hydrostatic energies (`_gravity.gravitational_energy`).
+        Under gravity G also holds the meniscus' excess area and the hydrostatic
+        energies (`_gravity.gravitational_energy`).
         """
         total = 0.0
         for branch, branch_ends in zip(self.branches, ends):
@@ -212,19 +278,23 @@ class AsymmetricShooting:
             total += final[STRETCHING] + final[BENDING] + branch.params.gamma * final[AREA]
         total -= self.params.sigma * math.pi * ends[0][-1, R] ** 2
         if self.gravity:
-            total += float(_gravity.gravitational_energy(self.params, self.contact_line(x[None], _batch(ends)))[0])
+            total += float(_gravity.gravitational_energy(self.params, _gravity.contact_line(*_batch(ends)))[0])
         return total
 
     def hydrostatics(self, x, ends) -> "_gravity.Hydrostatics | None":
         """Gravity's part of the solution at x (None without gravity)."""
         if not self.gravity:
             return None
-        line = self.contact_line(x[None], _batch(ends))
+        line = _gravity.contact_line(*_batch(ends))
         return _gravity.hydrostatics(self.params, line, x[self.pressure], x[self.upper_pressure], x[self.amplitude])
 
     def transversality_residual(self, ends) -> float:
         """(tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line: 0 where dG/dl = 0."""
-        return (ends[1][-1, TAU] - self.upper.params.gamma) - (ends[0][-1, TAU] - self.lower.params.gamma)
+        return self._transversality(ends[0][-1], ends[1][-1])
+
+    def _transversality(self, lower, upper):
+        """(tau_s+ - gamma_B) - (tau_s- - gamma_A) from the contact-line states (batches or single)."""
+        return (upper[..., TAU] - self.upper.params.gamma) - (lower[..., TAU] - self.lower.params.gamma)
 
 
 def _mirrored(params: DimensionlessParameters) -> DimensionlessParameters:
@@ -239,5 +309,5 @@ def _mirrored(params: DimensionlessParameters) -> DimensionlessParameters:
 
 
 def _batch(ends) -> tuple:
-    """A pair of segment-end arrays as a batch of one."""
-    return ends[0][None], ends[1][None]
+    """The ends of one evaluation (two segment-end arrays, under gravity the meniscus end) as a batch of one."""
+    return tuple(part[None] for part in ends)

@@ -10,8 +10,12 @@ remains an independent check of the optimum. The liquid has no rest shape: its
 contact line is part of the shooting solution and needs no minimisation.
 
 Gravity is walked in along the same path: the hydrostatic gradients grow with
-gamma_B from 0 (the symmetric start has none) to their targets, and G then
-includes the meniscus and the hydrostatic energies.
+gamma_B from 0 (the symmetric start has none) to their targets. G then includes
+the meniscus and the hydrostatic energies, and its minimum in l is where the
+transversality condition holds (docs/gravity.md section 6): under gravity l is
+an unknown of the shooting fixed by that condition, one solve per step of the
+walk instead of the probes of G (the minimum is checked by perturbation in the
+tests).
 """
 
 from __future__ import annotations
@@ -103,7 +107,7 @@ def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State 
     if not outcome.success:
         return None
     ends = problem.evaluate(outcome.x, outcome.meshes)[1]
-    return _State(problem, outcome, problem.free_energy(ends, outcome.x))
+    return _State(problem, outcome, problem.free_energy(ends))
 
 
 def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricSolution:
@@ -170,7 +174,8 @@ def _predicted(history, t_new) -> _State:
         return last
     weight = (t_new - t1) / (t1 - t0)
     x = last.outcome.x + weight * (last.outcome.x - before.outcome.x)
-    arc = last.problem.contact_arc + weight * (last.problem.contact_arc - before.problem.contact_arc)
+    arcs = last.problem.arc_of(last.outcome.x), before.problem.arc_of(before.outcome.x)
+    arc = arcs[0] + weight * (arcs[0] - arcs[1])
     return _State(last.problem.moved_to(arc), dataclasses.replace(last.outcome, x=x), last.free_energy)
 
 
@@ -214,8 +219,8 @@ def _follow_minimum(params, settings, n_segments, previous: _State, curvature: f
 
     Returns (state or None, dG/dl before the step, solves, curvature).
     """
-    if not MODELS[params.model].elastic:  # the liquid's contact line is part of its shooting
-        return _minimise_energy(params, settings, n_segments, previous, curvature)
+    if _solved_contact_line(params):
+        return _solve_with_contact_line(params, settings, n_segments, previous, curvature)
     probe = _EnergyProbe(params, settings, n_segments)
     arc = previous.problem.contact_arc
     centre, g, second = probe.local_quadratic(arc, previous)
@@ -235,11 +240,8 @@ def _minimise_energy(params, settings, n_segments, previous: _State, curvature: 
 
     Returns (state or None, dG/dl at the answer, number of shooting solves, G'' estimate).
     """
-    if not MODELS[params.model].elastic:  # the liquid's contact line is part of its shooting
-        problem = AsymmetricShooting(params, settings, n_segments)
-        x0 = problem.unknowns_from(previous.problem, previous.outcome.x, previous.outcome.meshes)
-        state = _solve_at(problem, x0, previous.outcome.inverse_jacobian)
-        return state, 0.0, 1, curvature
+    if _solved_contact_line(params):
+        return _solve_with_contact_line(params, settings, n_segments, previous, curvature)
     probe = _EnergyProbe(params, settings, n_segments)
     arc, guess = previous.problem.contact_arc, previous
     for _ in range(MAX_NEWTON_STEPS):
@@ -252,6 +254,28 @@ def _minimise_energy(params, settings, n_segments, previous: _State, curvature: 
             return centre, g, probe.solves, curvature
         arc, guess = arc_new, centre
     return None, g, probe.solves, curvature
+
+
+def _solved_contact_line(params: DimensionlessParameters) -> bool:
+    """Whether the contact line is an unknown of the shooting: the liquid's, and any under gravity."""
+    return not MODELS[params.model].elastic or params.gravity
+
+
+def _solve_with_contact_line(params, settings, n_segments, previous: _State, curvature: float):
+    """One shooting solve that places the contact line itself.
+
+    The liquid's branch arcs are its unknowns; under gravity l is one, fixed by the
+    transversality condition (dG/dl = 0; docs/gravity.md section 6), so that no
+    probing of G is needed. Returns (state or None, dG/dl (0 for the liquid, not
+    measured under gravity), 1 solve, curvature).
+    """
+    if not MODELS[params.model].elastic:
+        problem = AsymmetricShooting(params, settings, n_segments)
+    else:
+        problem = previous.problem.moved_to(previous.problem.arc_of(previous.outcome.x), params)
+    x0 = problem.unknowns_from(previous.problem, previous.outcome.x, previous.outcome.meshes)
+    state = _solve_at(problem, x0, previous.outcome.inverse_jacobian)
+    return state, (0.0 if not MODELS[params.model].elastic else math.nan), 1, curvature
 
 
 def _finish(state: _State, derivative: float, steps: int, solves: int) -> AsymmetricSolution:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._meniscus import meniscus_ends
+from ._meniscus import end_values
 from ._state import R, VOLUME, VOLUME_MOMENT, Z
 from .parameters import DimensionlessParameters
 
@@ -71,28 +71,18 @@ class ContactLine:
         return self.height + self.rise_upper
 
 
-def contact_line(params: DimensionlessParameters, amplitude, lower_ends, upper_ends, rtol) -> ContactLine | None:
-    """The contact line of a batch from the branches' segment ends and the meniscus amplitudes.
+def contact_line(lower_ends, upper_ends, meniscus_ends) -> ContactLine:
+    """The contact line of a batch from the branches' segment ends and the meniscus' end states.
 
     Parameters
     ----------
-    amplitude : ndarray of shape (B,)
-        The meniscus unknown, its small-slope depth (`_meniscus`).
     lower_ends, upper_ends : ndarray of shape (B, n_segments, N_STATE)
         Segment end states of the lower and of the mirrored upper branch (z carried across nodes).
-    rtol : float
-        Integration tolerance of the meniscus.
-
-    Returns
-    -------
-    ContactLine or None
-        None when the meniscus turns vertical before it reaches the contact line.
+    meniscus_ends : ndarray of shape (B, N_STATE)
+        End states of the menisci at the contact line (`_meniscus`).
     """
-    radius = lower_ends[:, -1, R]
-    meniscus = meniscus_ends(radius, amplitude, params.capillary_gradient / params.sigma, rtol)
-    if meniscus is None:
-        return None
-    return ContactLine(radius, meniscus.depth, meniscus.angle, meniscus.excess_area, meniscus.potential,
+    meniscus = end_values(meniscus_ends)
+    return ContactLine(lower_ends[:, -1, R], meniscus.depth, meniscus.angle, meniscus.excess_area, meniscus.potential,
                        lower_ends[:, -1, Z], upper_ends[:, -1, Z],
                        lower_ends[:, :, VOLUME].sum(axis=1), upper_ends[:, :, VOLUME].sum(axis=1),
                        lower_ends[:, :, VOLUME_MOMENT].sum(axis=1), upper_ends[:, :, VOLUME_MOMENT].sum(axis=1))

@@ -15,6 +15,7 @@ replayed for the finite-difference Jacobian), with a backtracking line search.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -120,6 +121,16 @@ class SymmetricShooting:
         self.law_constants = params.law_constants()
         self.columns_moving = self._moving_columns()
         self.typical = self._typical_magnitudes()
+
+    def moved_end(self, end_arc: float) -> "SymmetricShooting":
+        """The same branch ending at ``end_arc`` (elastic models), its inner nodes at the same fractions of its arc."""
+        moved = copy.copy(self)
+        eps = self.settings.apex_offset
+        nodes = eps + (self.nodes - eps) * ((end_arc - eps) / (self.nodes[-1] - eps))
+        nodes[0], nodes[-1] = eps, end_arc
+        moved.nodes = nodes
+        moved.node_bounds = np.column_stack([nodes[:-1], nodes[1:]])
+        return moved
 
     # ---- unpacking -------------------------------------------------------
     def pressure_index(self) -> int:

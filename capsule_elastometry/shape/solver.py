@@ -80,7 +80,7 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
     lower, upper = problem.profiles(outcome.x, outcome.meshes)
     hydrostatics = problem.hydrostatics(outcome.x, problem.evaluate(outcome.x, outcome.meshes)[1]) \
         if problem.gravity else None
-    return package_solution(parameters, lower, upper, outcome.x[problem.pressure], problem.contact_arc,
+    return package_solution(parameters, lower, upper, outcome.x[problem.pressure], problem.arc_of(outcome.x),
                             hydrostatics=hydrostatics, residual_norm=outcome.residual_norm,
                             iterations=outcome.iterations, **counters)
 

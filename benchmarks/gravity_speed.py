@@ -1,0 +1,105 @@
+"""Timings of solves with gravity and of asymmetric solves without it (issue 13, part 5), printed; not a test.
+
+    python benchmarks/gravity_speed.py            # the timings (~30 s)
+    python benchmarks/gravity_speed.py --checks   # also the slow checks of docs/gravity.md (~1 min)
+
+Targets of the issue: a shell solve with gravity <= 30 ms, an asymmetric solve
+without gravity <= 20 ms. The cases are dimensionless (R0 = Y_2D = 1, g = 1); the
+gravity case has the groups of a 1 mm shell with Y_2D = sigma = 0.05 N/m,
+gamma = 0.005 N/m, E_B = 5e-11 N m, water (1000 kg/m^3) below an oil of 745 kg/m^3
+and a content of 1255 kg/m^3 under g = 9.81 m/s^2: (R0/L_c)^2 = 0.05, (R0/L_g)^2 = 0.1.
+
+The checks: the approach to the weightless solution over four decades of g, and
+the floating rigid sphere against a stiff shell over five densities of its content.
+"""
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_shape
+
+SHELL = dict(model="shell", sigma=1.0, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3)
+MEMBRANE = dict(model="membrane", sigma=1.0, surface_tension=0.1, young_modulus=1.0)
+#: a capsule heavier than the lower liquid, under g = 1: (R0/L_c)^2 = 0.05, (R0/L_g)^2 = 0.1
+HEAVY = dict(gravity=1.0, density_lower=0.1, density_upper=0.05, density_inside=0.15)
+REPEATS = 11
+
+
+def median_ms(parameters, repeats=REPEATS):
+    solution = solve_shape(parameters)
+    assert solution.success, solution.message
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        solve_shape(parameters)
+        times.append(time.perf_counter() - start)
+    return 1e3 * float(np.median(times)), solution
+
+
+def timings():
+    for name, kwargs in (("shell E_B=1e-3", SHELL), ("membrane", MEMBRANE)):
+        weightless, _ = median_ms(ShapeParameters(**kwargs))
+        heavy, solution = median_ms(ShapeParameters(**kwargs, **HEAVY))
+        print(f"{name:15s} sigma=1 gamma=0.1 with gravity ((R0/L_c)^2 = 0.05, h_m = {solution.meniscus_depth:.4f} R0):"
+              f" median {heavy:7.1f} ms (without gravity {weightless:.1f} ms)")
+        for ratio in (2.0, 5.0, 10.0):
+            elapsed, _ = median_ms(ShapeParameters(**dict(kwargs, surface_tension=0.1 * ratio), surface_tension_b=0.1),
+                                   repeats=5)
+            print(f"{'':15s} asymmetric without gravity, gamma_A/gamma_B = {ratio:g}: median {elapsed:7.1f} ms")
+
+
+def bond_convergence():
+    """Changes from the weightless shape against g: slope 1 in log-log (docs/gravity.md section 10)."""
+    weightless = solve_shape(ShapeParameters(**MEMBRANE))
+    print("approach to the weightless membrane (rho 1, 0.5, 1.5): t, change of cap height above the contact line, "
+          "local log-log slope")
+    previous = None
+    for t in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6):
+        s = solve_shape(ShapeParameters(**MEMBRANE, gravity=t, density_lower=1.0, density_upper=0.5,
+                                        density_inside=1.5))
+        change = abs(s.height + s.meniscus_depth - weightless.height)
+        slope = "" if previous is None else f"{math.log10(previous / change):.4f}"
+        print(f"  {t:8.0e} {change:.4e} {slope}")
+        previous = change
+
+
+def floating_spheres():
+    """A stiff shell (sigma/Y = 1e-3) against the independent rigid sphere, over the content's density."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from independent.floating_sphere import float_sphere
+
+    ratio = 1e-3
+    print("floating sphere (sigma 1, gamma_A 0.6, gamma_B 0.4, rho_A 1, rho_B 0.2, g 1): rho_C, force on the "
+          "sphere F/(sigma R0), immersion alpha, differences capsule - sphere in (r_c, h_m, theta, top) / (sigma/Y)")
+    for rho_c in (0.0, 0.3, 0.6, 1.1, 1.6):
+        sphere = float_sphere(1.0, 1.0, 0.6, 0.4, (1.0, 0.2, rho_c), 1.0)
+        s = solve_shape(ShapeParameters("shell", ratio, surface_tension=0.6 * ratio, surface_tension_b=0.4 * ratio,
+                                        young_modulus=1.0, bending_modulus=1e-2, gravity=ratio, density_lower=1.0,
+                                        density_upper=0.2, density_inside=rho_c))
+        if not s.success:
+            print(f"  {rho_c:4.1f}: capsule did not converge: {s.message}")
+            continue
+        force = -2 * math.pi * sphere["contact_radius"] * math.sin(sphere["meniscus_angle"])
+        differences = np.array([s.contact_radius - sphere["contact_radius"], s.meniscus_depth - sphere["meniscus_depth"],
+                                s.meniscus_angle - sphere["meniscus_angle"], s.height - sphere["top"]]) / ratio
+        print(f"  {rho_c:4.1f} {force:+.5f} {sphere['alpha']:.5f} {np.array2string(differences, precision=3)}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checks", action="store_true", help="also run the slow checks")
+    arguments = parser.parse_args()
+    timings()
+    if arguments.checks:
+        bond_convergence()
+        floating_spheres()
+
+
+if __name__ == "__main__":
+    main()
