@@ -134,8 +134,10 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
 
     Under gravity, SI units (a 1 mm capsule, water below, oil above):
 
-        capsule-solve --model shell --sigma 0.03 --gamma 0.005 --young 0.05 --bending 5e-11 --radius 1e-3
-        --gravity 9.81 --density-lower 1000 --density-upper 800 --density-inside 1100
+    \b
+        capsule-solve --model shell --sigma 0.03 --gamma 0.005 --young 0.05
+          --bending 5e-11 --radius 1e-3 --gravity 9.81 --density-lower 1000
+          --density-upper 800 --density-inside 1100
     """
     from capsule_elastometry.shape_output import records as export
     from capsule_elastometry.shape.parameters import ShapeParameters
