@@ -12,17 +12,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .parameters import ShapeParameters
 from .theory import cap_contact_angle
-from ._gravity import Hydrostatics
-from ._meniscus import FAR_FIELD, meniscus_profile
 from ._state import (
     AREA, BENDING, KAPPA_S, LAMBDA_PHI, LAMBDA_S, MOMENT, PSI, R, SHEAR, STRETCHING, TAU, TAU_PHI, VOLUME, Z,
 )
 from .models import MODELS
+
+if TYPE_CHECKING:  # the compiled modules load only when a solution is packaged
+    from ._gravity import Hydrostatics
 
 #: |lambda - 1| beyond which the linearised Hookean law is outside its regime
 STRAIN_WARNING = 0.3
@@ -385,6 +387,8 @@ def _scalars(parameters: ShapeParameters, branches, pressure, contact_arc, hydro
 
 def _gravity_outputs(parameters: ShapeParameters, hydrostatics: Hydrostatics | None, contact_radius: float) -> dict:
     """The gravity fields of a solution in physical units (zeros and a flat meniscus without a density contrast)."""
+    from ._meniscus import FAR_FIELD, meniscus_profile
+
     length, tension = parameters.radius, parameters.tension_scale
     if hydrostatics is None:
         depth = angle = force = energy = 0.0
