@@ -98,6 +98,13 @@ class Region(click.ParamType):
               help="Stop after 'contour' (geometry) or 'estimate' (closed-form moduli); 'full' fits the shape.")
 @click.option("--pixel-size", type=float, help="Pixel size in m: lengths in m and E_B in N m instead of px.")
 @click.option("--roi", type=Region(), help="Region of interest x,y,width,height in px.")
+@click.option("--interface-y", type=float, metavar="Y",
+              help="Hint: y (px) of the interface line at the middle column of the image (or --roi); the line is "
+                   "looked for within a few px of it.")
+@click.option("--interface-tilt", type=float, metavar="DEG",
+              help="Hint: the interface's tilt in degrees (positive clockwise on screen); default 0 with "
+                   "--interface-y, else searched.")
+@click.option("--invert", is_flag=True, help="A bright capsule on a dark background: invert the image first.")
 @click.option("--frames", type=FrameRange(), help="Frames of video inputs to fit, START:STOP:STEP (default: all).")
 @click.option("--joint", is_flag=True, help="Also fit all images jointly with shared moduli (same capsule).")
 @json_option()
@@ -111,7 +118,8 @@ class Region(click.ParamType):
 @quiet_option()
 @click.pass_context
 def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mooney_rivlin_psi, stage, pixel_size,
-         roi, frames, joint, json_path, hdf5_path, resume, plot_path, jobs, dask_address, quiet):
+         roi, interface_y, interface_tilt, invert, frames, joint, json_path, hdf5_path, resume, plot_path, jobs,
+         dask_address, quiet):
     """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
@@ -123,8 +131,9 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     paths, sigmas = _inputs(inputs, manifest, sigma, stage)
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
+    hints = _extraction_hints(interface_y, interface_tilt, invert)
     tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path,
-                   dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi), frames)
+                   dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints), frames)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     if joint_wanted and law == COMPARE:
         raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
@@ -163,6 +172,17 @@ def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, m
         raise InputError(f"--poisson must lie in (-1, 1), got {poisson!r}")
     if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
+
+
+def _extraction_hints(interface_y, interface_tilt, invert):
+    """The extractor's hints as `FitTask` fields (the tilt in rad)."""
+    for name, value in (("--interface-y", interface_y), ("--interface-tilt", interface_tilt)):
+        if value is not None and not math.isfinite(value):
+            raise InputError(f"{name} must be a finite number, got {value!r}")
+    if interface_tilt is not None and abs(interface_tilt) > 11.0:
+        raise InputError(f"--interface-tilt must lie within +-11 degrees (the line search's range), got {interface_tilt!r}")
+    tilt = None if interface_tilt is None else math.radians(interface_tilt)
+    return {"interface_y": interface_y, "interface_tilt": tilt, "invert": bool(invert)}
 
 
 def _expand(item):
@@ -238,14 +258,14 @@ def _plot_names(plot_path, paths):
             for index, name in enumerate(stems)]
 
 
-def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path, material, frames):
+def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path, options, frames):
     from capsule_elastometry.fitting.pipeline import FitTask
 
     inputs = _frames_of(paths, sigmas, frames)
     labels = [path if frame is None else "{0}_frame{2:06d}{1}".format(*os.path.splitext(path), frame)
               for path, frame, _ in inputs]
     return [FitTask(path=path, sigma=value, gamma=gamma, model=model, stage=stage, thickness=thickness,
-                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, frame=frame, **material)
+                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, frame=frame, **options)
             for (path, frame, value), plot in zip(inputs, _plot_names(plot_path, labels))]
 
 

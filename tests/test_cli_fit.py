@@ -162,3 +162,18 @@ def test_estimate_stage_json_and_table(capsule_png, tmp_path):
                "--thickness", "1e-6", "--json", metric, "-q").exit_code == 0
     record = json.loads(metric.read_text())
     assert record["bending_modulus"]["unit"] == "N m" and "EBkappa" in record["young_modulus"]["method"]
+
+
+def test_extraction_hints_reach_the_extractor(capsule_png, tmp_path):
+    path, rendered = capsule_png
+    out = tmp_path / "hinted.json"
+    result = run(path, "--stage", "contour", "--interface-y", rendered.interface_y + 2, "--interface-tilt", "0",
+                 "--json", out, "-q")
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["rest_radius"] == pytest.approx(100.0, rel=1e-3)
+    # inverted, the dark capsule is a bright one: the capsule stage says so and what to try
+    one_line_error(run(path, "--stage", "contour", "--invert"), 1, "capsule region: ")
+    one_line_error(run(path, "--stage", "contour", "--interface-tilt", "20"), 2, "--interface-tilt")
+    csv = tmp_path / "outline.csv"
+    csv.write_text("x,y\n0,0\n1,0\n1,1\n")
+    one_line_error(run(csv, "--stage", "contour", "--invert"), 2, "apply to images")

@@ -62,3 +62,46 @@ def test_noise_alone_shows_no_line():
     for seed in range(100):
         noise = np.random.default_rng(seed).normal(180.0, 6.0, (300, 400))
         assert find_interface_line(np.clip(noise, 0, 255).astype(np.uint8)) is None, seed
+
+
+def _image(shell, **options):
+    contour = shell.contour
+    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=150.0, size=(600, 400),
+                            seed=4, **options)
+
+
+def test_a_hint_finds_a_line_too_faint_to_search_for(shell):
+    # 2.5% contrast under noise 5: the blind search finds nothing, the line within 8 px of the hint is found
+    image, truth = _image(shell, interface_line=LINE | {"contrast": 0.025}, camera={"bits": 8, "read_noise": 5.0})
+    blind = extract_contour(image)
+    assert not blind.success and blind.message.startswith("interface line: ") and "--interface-y" in blind.message
+    hinted = extract_contour(image, interface_y=truth["interface_y"] + 3.0)
+    assert hinted.success, hinted.message
+    assert abs(hinted.interface.y_at(truth["centre"][0]) - truth["interface_y"]) < 2.0
+    assert hinted.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=1e-3)
+
+
+def test_a_tilt_hint_alone_restricts_the_search_to_that_slope(shell):
+    image, truth = _image(shell, interface_tilt_deg=3.0)
+    result = extract_contour(image, interface_tilt=math.radians(3.0))
+    assert result.success, result.message
+    assert abs(result.interface.slope - truth["interface_slope"]) < 1e-3
+
+
+def test_invert_reads_a_bright_capsule_on_a_dark_background(shell):
+    image, truth = _image(shell)
+    normal = extract_contour(image)
+    inverted = extract_contour(255 - image, invert=True)
+    assert normal.success and inverted.success, inverted.message
+    # inverted back, the image is the original plus a constant (255 - max - min): the same capsule
+    assert inverted.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=1e-3)
+    assert inverted.profile.rest_radius == pytest.approx(normal.profile.rest_radius, rel=1e-4)
+    assert not extract_contour(255 - image).success
+
+
+def test_a_failure_names_the_capsule_stage_and_what_to_try():
+    noise = np.random.default_rng(3).normal(180.0, 2.0, (300, 400))
+    noise[150:152] -= 40.0  # a line, no capsule
+    result = extract_contour(np.clip(noise, 0, 255).astype(np.uint8))
+    assert not result.success
+    assert result.message.startswith("capsule region: no capsule") and "--invert" in result.message

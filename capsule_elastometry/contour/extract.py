@@ -24,22 +24,32 @@ from .result import ContourResult
 MISSING_WARNING = 0.01
 
 
-def extract_contour(source, roi=None) -> ContourResult:
+def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, invert=False) -> ContourResult:
     """Extract the capsule's outline and profile from a side-view image.
 
     Parameters
     ----------
     source : str, path-like or ndarray
-        Image file or array (see `load_image`): bright background, dark
-        interface line, dark capsule or dark-rimmed capsule across it.
+        Image file or array (see `load_image`): bright background, an interface
+        (a thin dark or bright line, or the step between the liquids), a dark
+        capsule or a dark-rimmed one across it.
     roi : tuple of 4 int, optional
         ``(x, y, width, height)`` region of interest, px.
+    interface_y : float, optional
+        A hint: y (px, of the whole image) of the interface line at the middle
+        column of the image (or of the region); the line is then looked for
+        within `interface.FINE_WINDOW` px of it instead of over the whole image.
+    interface_tilt : float, optional
+        A hint: the line's tilt, rad (positive clockwise on screen); default 0
+        when ``interface_y`` is given, else searched.
+    invert : bool
+        A bright capsule on a dark background: the image is inverted first.
 
     Returns
     -------
     ContourResult
-        ``success`` False with a message if the image holds no interface line,
-        no capsule crossing it, several candidates, or a capsule cut by the border.
+        ``success`` False with a message naming the stage that failed
+        (interface line, capsule region) and what to try.
 
     Raises
     ------
@@ -49,18 +59,45 @@ def extract_contour(source, roi=None) -> ContourResult:
         Malformed ``roi``.
     """
     image, offset = load_image(source, roi)
-    result = _extract(image)
+    if invert:
+        image = float(np.max(image)) + float(np.min(image)) - image
+    result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt))
     return _shift(result, offset) if result.success and offset != (0.0, 0.0) else result
 
 
-def _extract(image):
-    line = interface.find_interface_line(image)
+#: what to try when a stage fails, by stage
+ADVICE = {
+    "interface line": "give --interface-y Y (px, where the line crosses the capsule's axis) and --interface-tilt DEG, "
+                      "or a --roi that holds a stretch of the interface on both sides of the capsule",
+    "capsule region": "for a bright capsule on a dark background give --invert; select the capsule with --roi",
+}
+
+
+def _failure(stage, problem, **fields):
+    return ContourResult(False, f"{stage}: {problem}; {ADVICE[stage]}", **fields)
+
+
+def _hint(shape, offset, interface_y, interface_tilt):
+    """The hinted interface as keyword arguments of `find_interface_line` (region px): {} without hints."""
+    if interface_y is None and interface_tilt is None:
+        return {}
+    slope = math.tan(interface_tilt or 0.0)
+    if interface_y is None:
+        return {"slopes": (slope,)}
+    middle = 0.5 * (shape[1] - 1)
+    y = interface_y - offset[1]
+    return {"near": interface.InterfaceLine(y - slope * middle, slope, 0, math.nan)}
+
+
+def _extract(image, hint=None):
+    line = interface.find_interface_line(image, **(hint or {}))
     if line is None:
-        return ContourResult(False, "no interface line: no thin dark line crosses the image")
+        return _failure("interface line", "no interface line (a thin line or the step between the liquids) "
+                                          "crosses the image")
     field, _, _ = background_module.fit_background(image, line)
     seg = segmentation.segment_capsule(_divide_line(image / field, line), line, _noise(image / field, line, None))
     if not seg.success:
-        return ContourResult(False, seg.message, interface=line, interface_tilt=line.tilt)
+        return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask)
     normalized = image / _join(upper, lower, line)
     removed = _divide_line(normalized, line)

@@ -65,7 +65,7 @@ class InterfaceLine:
         return (np.asarray(y, float) - self.y_at(x)) / math.hypot(1.0, self.slope)
 
 
-def find_interface_line(image, excluded_columns=None, near=None):
+def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     """Fit the interface line; None if no line crosses enough of the image.
 
     Two stages, both on the image smoothed by 1 px and averaged over blocks of
@@ -89,7 +89,10 @@ def find_interface_line(image, excluded_columns=None, near=None):
     excluded_columns : ndarray of bool, shape (width,), optional
         Columns not to use (those of the capsule, once known).
     near : InterfaceLine, optional
-        A line found before: the coarse search is skipped and the line located near it.
+        A line found before (or given): the coarse search is skipped and the
+        line located near it.
+    slopes : sequence of float, optional
+        The trial slopes of the coarse search (default `COARSE_SLOPES`).
 
     Returns
     -------
@@ -106,8 +109,10 @@ def find_interface_line(image, excluded_columns=None, near=None):
     searched = int(np.sum(usable))
     smooth, usable = _narrowed(smooth, usable)
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
-        candidates = _coarse_lines(smooth, usable, kinds) if near is None else [(near.slope, near.intercept)]
-        located = [_relocated(smooth, usable, candidate, kinds) for candidate in candidates]
+        candidates = (_coarse_lines(smooth, usable, kinds, COARSE_SLOPES if slopes is None else slopes)
+                      if near is None else [(near.slope, near.intercept)])
+        threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
+        located = [_relocated(smooth, usable, candidate, kinds, threshold) for candidate in candidates]
         located = [found for found in located if found is not None]
         if located:
             break
@@ -144,6 +149,9 @@ BLOCK = 16
 FINE_WINDOW, NOISE_ROWS = 8, 64
 #: fine block response (noise units) that counts as a detection, and the fewest detections of a line
 FINE_THRESHOLD, MIN_DETECTIONS = 4.0, 3
+#: the same near a given line: 17 rows searched, not the image (noise alone peaks at ~2.3 there,
+#: and a chance set of such detections is neither straight nor long: `MAX_RESIDUAL`, `MIN_SPAN`)
+NEAR_THRESHOLD = 3.0
 #: least fraction of the image's width from the first to the last detection of a line, and the
 #: largest RMS distance (px) of its detections from it
 MIN_SPAN, MAX_RESIDUAL = 0.5, 1.0
@@ -210,7 +218,7 @@ def _response(profiles, kind):
     return centred / np.maximum(noise, floor)
 
 
-def _coarse_lines(smooth, usable, kinds=KINDS):
+def _coarse_lines(smooth, usable, kinds, slopes):
     """Up to `CANDIDATES` distinct (slope, intercept) on which clipped block evidence lines up, best first.
 
     For each trial slope and kind, every block's strongest response above
@@ -222,7 +230,7 @@ def _coarse_lines(smooth, usable, kinds=KINDS):
     spacing = float(COARSE_SLOPES[1] - COARSE_SLOPES[0])
     middle = 0.5 * (smooth.shape[1] * GROUP - 1)
     found = []
-    for slope in COARSE_SLOPES:
+    for slope in slopes:
         centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK)
         if centres.size < 2:
             return []
@@ -268,21 +276,21 @@ def _line_through(x, y, weights, slope):
     return float(slope), float(np.mean(y - slope * x))
 
 
-def _relocated(smooth, usable, candidate, kinds):
+def _relocated(smooth, usable, candidate, kinds, threshold):
     """Fine detections near a coarse candidate, then once more near the line they fit.
 
     A candidate may be the interface on one side of the capsule tilted onto the
     capsule's edge on the other; the line through its fine detections is then
     the interface alone, and the second search finds it on both sides.
     """
-    found = _fine_detections(smooth, usable, *candidate, kinds)
+    found = _fine_detections(smooth, usable, *candidate, kinds, threshold)
     line = None if found is None else _robust_line(*found[:3])
     if line is None:
         return found
-    return _fine_detections(smooth, usable, line.slope, line.intercept, kinds) or found
+    return _fine_detections(smooth, usable, line.slope, line.intercept, kinds, threshold) or found
 
 
-def _fine_detections(smooth, usable, slope, intercept, kinds):
+def _fine_detections(smooth, usable, slope, intercept, kinds, threshold):
     """Sub-px points (x, y), strengths and kind of the line near the coarse line; None if too few.
 
     Each of ``kinds`` is located in blocks of `BLOCK` columns, then (a faint
@@ -290,14 +298,14 @@ def _fine_detections(smooth, usable, slope, intercept, kinds):
     with `MIN_DETECTIONS` of them wins.
     """
     for width in (BLOCK, COARSE_BLOCK):
-        found = {kind: _located(smooth, usable, slope, intercept, kind, width) for kind in kinds}
+        found = {kind: _located(smooth, usable, slope, intercept, kind, width, threshold) for kind in kinds}
         kind = max(kinds, key=lambda k: found[k][0].size)
         if found[kind][0].size >= MIN_DETECTIONS:
             return (*found[kind], kind)
     return None
 
 
-def _located(smooth, usable, slope, intercept, kind, width):
+def _located(smooth, usable, slope, intercept, kind, width, threshold):
     """(x, y, strength) of ``kind`` in blocks of ``width`` columns within `FINE_WINDOW` rows of the coarse line.
 
     The blocks are averaged along the coarse slope over the band of rows the
@@ -322,7 +330,7 @@ def _located(smooth, usable, slope, intercept, kind, width):
     best = np.argmax(local, axis=0)
     rows = np.clip(window[best, np.arange(centres.size)], 0, response.shape[0] - 1)
     strength = local[best, np.arange(centres.size)]
-    inside = (best > 0) & (best < 2 * FINE_WINDOW) & (strength > FINE_THRESHOLD)
+    inside = (best > 0) & (best < 2 * FINE_WINDOW) & (strength > threshold)
     y = top + rows + DETECTOR_REACH + _parabola_peak(response, rows)
     return centres[inside], y[inside], strength[inside]
 

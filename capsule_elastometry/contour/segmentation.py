@@ -77,7 +77,8 @@ def segment_capsule(normalized, line, noise):
     crossing = [label for label in range(1, count)
                 if stats[label, cv2.CC_STAT_AREA] >= MIN_AREA and _crosses(labels == label, line, stats[label])]
     if not crossing:
-        return Segmentation(False, "no capsule crossing the interface line", dark_level=dark_level,
+        return Segmentation(False, "no capsule crossing the interface line (is the line right? see --interface-y)",
+                            dark_level=dark_level,
                             threshold=threshold, ignored=count - 1)
     areas = np.array([stats[label, cv2.CC_STAT_AREA] for label in crossing])
     order = np.argsort(areas)[::-1]
@@ -89,7 +90,8 @@ def segment_capsule(normalized, line, noise):
                                                                   cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
     rows, columns = normalized.shape
     if left <= 0 or top <= 0 or left + width >= columns or top + height >= rows:
-        return Segmentation(False, "the capsule is cut by the image border", dark_level=dark_level,
+        return Segmentation(False, "the capsule is cut by the image border (it must lie wholly inside the image)",
+                            dark_level=dark_level,
                             threshold=threshold)
     return Segmentation(True, "segmented", labels == label, dark_level, threshold, count - 2)
 

@@ -27,6 +27,10 @@ COMPARE = "compare"
 STAGES = ("contour", "estimate", "full")
 
 
+#: options that help the extractor (`contour.extract_contour`), off by default
+EXTRACTION_HINTS = ("interface_y", "interface_tilt", "invert")
+
+
 @dataclass(frozen=True)
 class FitTask:
     """One image and the options of its fit.
@@ -57,6 +61,10 @@ class FitTask:
         fit under every law and report which the residuals prefer.
     mooney_rivlin_psi : float
         The Mooney-Rivlin fraction psi (law 'mooney-rivlin').
+    interface_y, interface_tilt, invert
+        Hints for the extractor (`contour.extract_contour`): the interface's y
+        (px) at the middle column and its tilt (rad), a bright capsule on a
+        dark background.
     """
 
     path: str
@@ -72,12 +80,22 @@ class FitTask:
     frame: int | None = None
     law: str = "hooke"
     mooney_rivlin_psi: float = 1.0
+    interface_y: float | None = None
+    interface_tilt: float | None = None
+    invert: bool = False
 
     def settings(self) -> dict:
-        """The options that change the result (the resume key hashes these with the file)."""
+        """The options that change the result (the resume key hashes these with the file).
+
+        The extraction hints are left out while unset, so that the keys of
+        stores written before they existed stay the same.
+        """
         options = asdict(self)
         options.pop("path")
         options.pop("plot")
+        for hint in EXTRACTION_HINTS:
+            if options[hint] in (None, False):
+                options.pop(hint)
         return options
 
 
@@ -229,10 +247,12 @@ def extract(task: FitTask):
         raise TaskError(f"{task.path}: no such file")
     try:
         if os.path.splitext(task.path)[1].lower() in CONTOUR_SUFFIXES:
-            if task.roi is not None:
-                raise TaskError("a region of interest (--roi) applies to images, not to contour files")
+            if task.roi is not None or any(getattr(task, hint) not in (None, False) for hint in EXTRACTION_HINTS):
+                raise TaskError("--roi, --interface-y, --interface-tilt and --invert apply to images, "
+                                "not to contour files")
             return read_contour_file(task.path)
-        return extract_contour(image_source(task), roi=task.roi)
+        return extract_contour(image_source(task), roi=task.roi, interface_y=task.interface_y,
+                               interface_tilt=task.interface_tilt, invert=task.invert)
     except ImageError as error:
         raise TaskError(str(error)) from None
     except ValueError as error:
