@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import k0e, k1e
 
 from ._equations import MENISCUS
 from ._integrator import OK, integrate_adaptive, integrate_on_mesh
@@ -77,6 +76,8 @@ def _parameters(inverse_length_squared: float) -> np.ndarray:
 
 def _start(contact_radius: float, amplitude: float, inverse_length_squared: float) -> tuple:
     """(t interval, state) of the small-slope far field at r = r_c + FAR_FIELD L_c, to the contact line."""
+    from scipy.special import k0e, k1e  # here: importing scipy.special costs ~0.2 s, and only gravity needs it
+
     length = inverse_length_squared**-0.5
     x_contact = contact_radius / length
     decay = math.exp(-FAR_FIELD) / k0e(x_contact)
