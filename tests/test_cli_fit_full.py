@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from counting import Counting
 
 from capsule_elastometry.fitting import batch, report, shape_fit
 from capsule_elastometry.fitting.fit_store import read_fit_store
@@ -270,19 +271,10 @@ def test_batch_with_failures_keeps_going(tmp_path):
 # ------------------------------------------------------------------------------ 6. resume
 
 
-class _Counting:
-    def __init__(self, function):
-        self.function, self.paths = function, []
-
-    def __call__(self, task):
-        self.paths.append(task.path)
-        return self.function(task)
-
-
 def test_resume_skips_finished_images(tmp_path, monkeypatch):
     store = tmp_path / "store.h5"
     first, second, third = sample("shell_clean"), sample("membrane_clean"), sample("shell_hard")
-    counter = _Counting(batch.run_task)
+    counter = Counting(batch.run_task)
     monkeypatch.setattr(batch, "run_task", counter)
     common = ("--sigma", SIGMA, "--gamma", GAMMA, "--hdf5", store, "--jobs", 1, "-q")
     result = run(first, second, *common)

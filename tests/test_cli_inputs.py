@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from counting import Counting
 
 from capsule_elastometry.cli.fit import main
 from capsule_elastometry.fitting import batch
@@ -80,21 +81,12 @@ def test_a_glob_pattern_fits_the_matching_files_in_sorted_order(tmp_path):
     assert [r["source"] for r in json.loads(out.read_text())] == [str(tmp_path / "a.png"), str(tmp_path / "b.png")]
 
 
-class _Counting:
-    def __init__(self, function):
-        self.function, self.paths = function, []
-
-    def __call__(self, task):
-        self.paths.append(task.path)
-        return self.function(task)
-
-
 def test_input_hash_and_resume_after_an_input_changed(tmp_path, monkeypatch):
     first, second = tmp_path / "first.png", tmp_path / "second.png"
     shutil.copyfile(SAMPLE, first)
     shutil.copyfile(SAMPLE, second)
     store, out = tmp_path / "store.h5", tmp_path / "out.json"
-    counter = _Counting(batch.run_task)
+    counter = Counting(batch.run_task)
     monkeypatch.setattr(batch, "run_task", counter)
     common = ("--stage", "contour", "--hdf5", store, "--jobs", 1, "-q")
     assert run(first, second, *common).exit_code == 0
