@@ -26,8 +26,9 @@ import click
 from capsule_elastometry.fitting.pipeline import COMPARE
 from capsule_elastometry.shape.laws import LAWS
 
-from .common import (EXIT_NOT_CONVERGED, InputError, announce_compilation, check_law, command, command_line,
-                     hdf5_option, jobs_option, json_option, not_converged, plot_option, quiet_option, write_output)
+from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, announce_compilation, check_law, command,
+                     command_line, hdf5_option, jobs_option, json_option, not_converged, plot_option, quiet_option,
+                     write_output)
 
 STAGES = ("contour", "estimate", "full")
 MODELS = ("auto", "shell", "membrane")
@@ -105,6 +106,9 @@ class Region(click.ParamType):
               help="Hint: the interface's tilt in degrees (positive clockwise on screen); default 0 with "
                    "--interface-y, else searched.")
 @click.option("--invert", is_flag=True, help="A bright capsule on a dark background: invert the image first.")
+@click.option("--debug-plot", "debug_plot_path", type=OutputPath(suffixes=(".png",)),
+              help="PNG of the extractor's stages: interface line, background, capsule region, outline (several "
+                   "images: one file each, named after the image); drawn also when the extraction fails.")
 @click.option("--frames", type=FrameRange(), help="Frames of video inputs to fit, START:STOP:STEP (default: all).")
 @click.option("--joint", is_flag=True, help="Also fit all images jointly with shared moduli (same capsule).")
 @json_option()
@@ -118,8 +122,8 @@ class Region(click.ParamType):
 @quiet_option()
 @click.pass_context
 def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mooney_rivlin_psi, stage, pixel_size,
-         roi, interface_y, interface_tilt, invert, frames, joint, json_path, hdf5_path, resume, plot_path, jobs,
-         dask_address, quiet):
+         roi, interface_y, interface_tilt, invert, debug_plot_path, frames, joint, json_path, hdf5_path, resume,
+         plot_path, jobs, dask_address, quiet):
     """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
@@ -132,7 +136,7 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
     hints = _extraction_hints(interface_y, interface_tilt, invert)
-    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path,
+    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, (plot_path, debug_plot_path),
                    dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints), frames)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     if joint_wanted and law == COMPARE:
@@ -258,15 +262,18 @@ def _plot_names(plot_path, paths):
             for index, name in enumerate(stems)]
 
 
-def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plot_path, options, frames):
+def _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, plots, options, frames):
+    """One FitTask per image or video frame; ``plots`` is (--plot, --debug-plot), each named per image."""
     from capsule_elastometry.fitting.pipeline import FitTask
 
     inputs = _frames_of(paths, sigmas, frames)
     labels = [path if frame is None else "{0}_frame{2:06d}{1}".format(*os.path.splitext(path), frame)
               for path, frame, _ in inputs]
+    fit_plots, debug_plots = (_plot_names(plot, labels) for plot in plots)
     return [FitTask(path=path, sigma=value, gamma=gamma, model=model, stage=stage, thickness=thickness,
-                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, frame=frame, **options)
-            for (path, frame, value), plot in zip(inputs, _plot_names(plot_path, labels))]
+                    poisson=poisson, pixel_size=pixel_size, roi=roi, plot=plot, debug_plot=debug, frame=frame,
+                    **options)
+            for (path, frame, value), plot, debug in zip(inputs, fit_plots, debug_plots)]
 
 
 def _frames_of(paths, sigmas, frames):

@@ -177,3 +177,15 @@ def test_extraction_hints_reach_the_extractor(capsule_png, tmp_path):
     csv = tmp_path / "outline.csv"
     csv.write_text("x,y\n0,0\n1,0\n1,1\n")
     one_line_error(run(csv, "--stage", "contour", "--invert"), 2, "apply to images")
+
+
+def test_debug_plot_draws_the_stages_also_when_extraction_fails(capsule_png, tmp_path):
+    path, _ = capsule_png
+    good, failed = tmp_path / "good.png", tmp_path / "failed.png"
+    result = run(path, "--stage", "contour", "--debug-plot", good, "-q")
+    assert result.exit_code == 0, result.output
+    assert good.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
+    # inverted, no capsule is found: exit 1 as without the option, and the picture shows the stages reached
+    one_line_error(run(path, "--stage", "contour", "--invert", "--debug-plot", failed), 1, "capsule region: ")
+    assert failed.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
+    one_line_error(run(path, "--stage", "contour", "--debug-plot", tmp_path / "x.jpg"), 2, "--debug-plot")

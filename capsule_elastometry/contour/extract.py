@@ -24,7 +24,8 @@ from .result import ContourResult
 MISSING_WARNING = 0.01
 
 
-def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, invert=False) -> ContourResult:
+def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, invert=False,
+                    stages=None) -> ContourResult:
     """Extract the capsule's outline and profile from a side-view image.
 
     Parameters
@@ -44,6 +45,12 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         when ``interface_y`` is given, else searched.
     invert : bool
         A bright capsule on a dark background: the image is inverted first.
+    stages : dict, optional
+        Filled with what each stage found, for `contour.debug_plot.plot_stages`:
+        ``image`` (the region, as extracted), ``origin`` (its top-left pixel in
+        the whole image), then as far as the extraction got: ``line``
+        (InterfaceLine), ``background`` (the liquids' fitted field), ``mask``
+        (the capsule region), ``first_pass`` and ``outline`` ((x, y) in region px).
 
     Returns
     -------
@@ -61,7 +68,9 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
     image, offset = load_image(source, roi)
     if invert:
         image = float(np.max(image)) + float(np.min(image)) - image
-    result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt))
+    stages = {} if stages is None else stages
+    stages.update(image=image, origin=offset)
+    result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), stages)
     return _shift(result, offset) if result.success and offset != (0.0, 0.0) else result
 
 
@@ -89,12 +98,13 @@ def _hint(shape, offset, interface_y, interface_tilt):
     return {"near": interface.InterfaceLine(y - slope * middle, slope, 0, math.nan)}
 
 
-def _extract(image, hint=None):
-    line = interface.find_interface_line(image, **(hint or {}))
+def _extract(image, hint, stages):
+    line = interface.find_interface_line(image, **hint)
     if line is None:
         return _failure("interface line", "no interface line (a thin line or the step between the liquids) "
                                           "crosses the image")
     field, _, _ = background_module.fit_background(image, line)
+    stages.update(line=line, background=field)
     seg = segmentation.segment_capsule(_divide_line(image / field, line), line, _noise(image / field, line, None))
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
@@ -102,6 +112,7 @@ def _extract(image, hint=None):
     normalized = image / _join(upper, lower, line)
     removed = _divide_line(normalized, line)
     x, y, nx, ny = _first_pass(removed, seg)
+    stages.update(line=line, background=_join(upper, lower, line), mask=seg.mask, first_pass=(x, y))
     offset = line.offset(x, y)
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, offset < -15.0, offset > 15.0)
     line = _line_model(image / upper, line, seg.mask, model)
@@ -110,6 +121,7 @@ def _extract(image, hint=None):
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
                                                              _divide_line(normalized, line))
     outline_x, outline_y, _ = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
+    stages.update(line=line, outline=(outline_x, outline_y))
     return _package(outline_x, outline_y, line, model, missing, seg, correction)
 
 

@@ -65,6 +65,8 @@ class FitTask:
         Hints for the extractor (`contour.extract_contour`): the interface's y
         (px) at the middle column and its tilt (rad), a bright capsule on a
         dark background.
+    debug_plot : str or None
+        PNG to draw the extractor's stages to (`contour.debug_plot`), also when it fails.
     """
 
     path: str
@@ -83,6 +85,7 @@ class FitTask:
     interface_y: float | None = None
     interface_tilt: float | None = None
     invert: bool = False
+    debug_plot: str | None = None
 
     def settings(self) -> dict:
         """The options that change the result (the resume key hashes these with the file).
@@ -91,8 +94,8 @@ class FitTask:
         stores written before they existed stay the same.
         """
         options = asdict(self)
-        options.pop("path")
-        options.pop("plot")
+        for output in ("path", "plot", "debug_plot"):
+            options.pop(output)
         for hint in EXTRACTION_HINTS:
             if options[hint] in (None, False):
                 options.pop(hint)
@@ -251,12 +254,28 @@ def extract(task: FitTask):
                 raise TaskError("--roi, --interface-y, --interface-tilt and --invert apply to images, "
                                 "not to contour files")
             return read_contour_file(task.path)
-        return extract_contour(image_source(task), roi=task.roi, interface_y=task.interface_y,
-                               interface_tilt=task.interface_tilt, invert=task.invert)
+        stages = {}
+        result = extract_contour(image_source(task), roi=task.roi, interface_y=task.interface_y,
+                                 interface_tilt=task.interface_tilt, invert=task.invert, stages=stages)
+        return _debug_plot(task, stages, result) if task.debug_plot else result
     except ImageError as error:
         raise TaskError(str(error)) from None
     except ValueError as error:
         raise TaskError(str(error).replace("`roi`", "the region of interest (--roi)")) from None
+
+
+def _debug_plot(task, stages, result):
+    """Draw the extractor's stages; a plot that cannot be written becomes a warning of the result."""
+    from dataclasses import replace
+
+    from capsule_elastometry.contour.debug_plot import plot_stages
+
+    try:
+        plot_stages(stages, result, task.debug_plot)
+    except OSError as error:
+        return replace(result, warnings=tuple(result.warnings) + (f"cannot write the debug plot: "
+                                                                  f"{error.strerror or error}",))
+    return result
 
 
 def _estimate(task, contour):
