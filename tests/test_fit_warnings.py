@@ -79,3 +79,52 @@ def test_the_large_strain_warning_follows_the_strain():
             assert warned == (law == "hooke" and strain > STRAIN_WARNING), (sigma, law, strain)
             outcomes.add(warned)
     assert outcomes == {True, False}
+
+
+def test_a_fit_that_stopped_short_is_restarted_to_the_minimum(monkeypatch):
+    # issue 11: the minimum must be a minimum. The first least squares is cut after one step and
+    # reported as converged (status 'xtol'), as a trust region that shrank on steps that did not pay
+    # would end: its last Jacobian still points on, so the fit must restart and end where an
+    # unhindered fit ends (1e-6 relative: both converge to 1e-10)
+    import scipy.optimize
+
+    from capsule_elastometry.contour import extract_contour
+    from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+
+    solution = solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
+    contour = extract_contour(render_shape(solution, ImageGeometry(rest_radius=100.0, width=400, height=260),
+                                           Appearance(noise=0.01, seed=6)).image)
+    reference = shape_fit.fit_shape(contour, 0.5, 0.1, model="shell")
+    original, calls = scipy.optimize.least_squares, []
+
+    def cut_first(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > 1:
+            return original(*args, **kwargs)
+        result = original(*args, **dict(kwargs, max_nfev=1))
+        result.status = 3
+        return result
+
+    monkeypatch.setattr(scipy.optimize, "least_squares", cut_first)
+    fit = shape_fit.fit_shape(contour, 0.5, 0.1, model="shell")
+    assert len(calls) >= 2 and fit.success
+    np.testing.assert_allclose(fit.values[:2], reference.values[:2], rtol=1e-6)
+    assert not any("stopped short" in w for w in fit.warnings)
+
+
+def test_a_converged_fit_is_not_restarted(monkeypatch):
+    # at a minimum the last step promises ~1e-12 of the cost: no second least squares
+    import scipy.optimize
+
+    from capsule_elastometry.contour import extract_contour
+    from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+
+    solution = solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
+    contour = extract_contour(render_shape(solution, ImageGeometry(rest_radius=100.0, width=400, height=260),
+                                           Appearance(noise=0.01, seed=6)).image)
+    original, calls = scipy.optimize.least_squares, []
+    monkeypatch.setattr(scipy.optimize, "least_squares", lambda *a, **k: calls.append(1) or original(*a, **k))
+    assert shape_fit.fit_shape(contour, 0.5, 0.1, model="shell").success
+    assert len(calls) == 1

@@ -71,6 +71,11 @@ BIAS_HARMONICS = 12
 GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
 #: fits that end on a log-modulus bound are restarted there, at most this often
 RESTARTS = 3
+#: a converged fit whose last Gauss-Newton step would move it by more than this many standard errors
+#: stopped short and is restarted (at a minimum the step is ~1e-5 of them and less)
+STOPPED_SHORT = 0.1
+#: shift of the log moduli for the second restart of a fit that stopped short
+RESTART_SHIFT = 0.05
 
 #: how the moduli are named in messages
 LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma"}
@@ -573,7 +578,44 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
         # a fit that ends on it moves its window and goes on
         origin = fit.x.copy()
         fit = _least_squares(problem, origin)
-    return _package(fit, problem, layout, common)
+    return _package(_confirmed_minimum(problem, fit, layout), problem, layout, common)
+
+
+def _stopped_short(fit) -> float:
+    """How far a full Gauss-Newton step from the fit's end would move it, in standard errors (0 at a minimum).
+
+    The step's cost reduction is (1/2) |J step|^2; a step of k standard errors
+    reduces the cost by (1/2) k^2 times the residual variance.
+    """
+    step = np.linalg.lstsq(fit.jac, fit.fun, rcond=None)[0]
+    predicted = fit.jac @ step
+    variance = float(fit.fun @ fit.fun) / max(fit.fun.size - fit.x.size, 1)
+    return math.sqrt(float(predicted @ predicted) / max(variance, 1e-300))
+
+
+def _confirmed_minimum(problem, fit, layout):
+    """The fit, checked to end at a minimum: else restarted, and the lowest cost kept.
+
+    A converged fit whose last Jacobian still promises a step of more than
+    `STOPPED_SHORT` standard errors stopped short (its trust region shrank on
+    steps that did not pay): it is restarted from its end, then from its end
+    with the log moduli moved by `RESTART_SHIFT`. A fit that still stops short
+    carries a note, which becomes a warning.
+    """
+    if fit.status <= 0 or _stopped_short(fit) <= STOPPED_SHORT:
+        return fit
+    best = fit
+    for shift in (0.0, RESTART_SHIFT):
+        origin = best.x.copy()
+        origin[:1 + layout.free_bending] += shift
+        trial = _least_squares(problem, origin)
+        if trial.status > 0 and trial.cost < best.cost:
+            best = trial
+        if _stopped_short(best) <= STOPPED_SHORT:
+            return best
+    best.stopped_short = (f"the fit may have stopped short of the minimum: after two restarts its last step "
+                          f"still points {_stopped_short(best):.2g} standard errors on")
+    return best
 
 
 def _on_bound(fit, origin, layout):
@@ -687,7 +729,8 @@ def _package(fit, problem, layout, common):
     everything = np.concatenate(residuals)
     bias = _edge_bias_shift(fit, problem, derivative)
     warnings = (_identifiability(values, stderr, condition, layout) + _misfit(residuals)
-                + _bias_warnings(values, stderr, bias, layout))
+                + _bias_warnings(values, stderr, bias, layout)
+                + ((fit.stopped_short,) if getattr(fit, "stopped_short", None) else ()))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,
