@@ -46,6 +46,20 @@ BLIND_REACH = 1.0
 BLIND_ANGLE = 0.6
 #: fraction of the mismatch applied per round
 DAMPING = 1.0
+#: running-median window along the outline (px) that crossings are checked against: over twice the
+#: run (~14 px) that a speck of up to 8 px touching the outline pulls, with its blur, so that the
+#: median stays on the capsule there; the outline's own curvature barely moves a median this short
+OUTLIER_WINDOW = 32.0
+#: a crossing departing from the median by more than this many robust sd of the departures is dust
+OUTLIER_NOISE_UNITS = 5.0
+#: ... and by more than this (px): the departures of a clean outline are ~0.02 px without noise
+OUTLIER_FLOOR = 0.15
+#: rejected runs are widened by this (px) on each side: a speck's blurred flanks pull by less than the
+#: threshold but still bias the outline
+OUTLIER_MARGIN = 3.0
+#: arc (px) on each side of a gap through which `bridge_gaps` fits its cubic: long enough to fix the
+#: curvature (a speck's gap is ~15 px), short enough that the outline's curvature is constant over it
+BRIDGE_REACH = 10.0
 
 
 @dataclass(frozen=True)
@@ -213,6 +227,81 @@ def fill_gaps(values):
     return values
 
 
+def reject_outliers(values, spacing, exempt=None):
+    """Crossings of a periodic sequence that depart from their neighbours' running median, set to NaN.
+
+    A dust speck touching the outline pulls the crossings over a short run of
+    points (`refine` would follow it); the capsule's outline is smooth on that
+    scale, except at the contact points (pass them as ``exempt``). Points departing from
+    the running median (`OUTLIER_WINDOW` px) by more than `OUTLIER_NOISE_UNITS`
+    robust sd and `OUTLIER_FLOOR` px are rejected, with `OUTLIER_MARGIN` px of
+    their neighbours; `fill_gaps` then interpolates them like missing points.
+
+    Parameters
+    ----------
+    values : ndarray of shape (M,)
+        Crossing offsets along the normals of a closed curve, px (NaN: none).
+    spacing : float
+        Arc length between points, px.
+    exempt : ndarray of bool, shape (M,), optional
+        Points never rejected (e.g. at the contact points, whose corner is real).
+
+    Returns
+    -------
+    ndarray of shape (M,)
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    filled = fill_gaps(values)
+    half = int(round(OUTLIER_WINDOW / (2.0 * spacing)))
+    if not np.all(np.isfinite(filled)) or filled.size < 4 * half:
+        return values
+    wrapped = np.take(filled, np.arange(-half, filled.size + half), mode="wrap")
+    departure = filled - np.median(sliding_window_view(wrapped, 2 * half + 1), axis=1)
+    spread = 1.4826 * float(np.median(np.abs(departure - np.median(departure))))
+    bad = np.abs(departure) > max(OUTLIER_NOISE_UNITS * spread, OUTLIER_FLOOR)
+    if exempt is not None:
+        bad &= ~exempt
+    margin = int(round(OUTLIER_MARGIN / spacing))
+    grown = np.convolve(np.take(bad, np.arange(-margin, bad.size + margin), mode="wrap").astype(float),
+                        np.ones(2 * margin + 1), mode="valid") > 0
+    return np.where(grown, np.nan, values)
+
+
+def bridge_gaps(x, y, spacing):
+    """A closed curve's NaN points replaced by cubics through the valid points around each gap.
+
+    Unlike `fill_gaps` on offsets along normals, this does not copy a bump of the
+    curve the offsets were measured from (the mask's outline around a speck).
+
+    Parameters
+    ----------
+    x, y : ndarray of shape (M,)
+        Points of a closed curve, NaN where missing.
+    spacing : float
+        Arc length between points, px.
+
+    Returns
+    -------
+    x, y : ndarray of shape (M,)
+    """
+    x, y = np.asarray(x, float).copy(), np.asarray(y, float).copy()
+    bad = ~np.isfinite(x) | ~np.isfinite(y)
+    if bad.all() or not bad.any():
+        return x, y
+    count, reach = x.size, max(int(round(BRIDGE_REACH / spacing)), 2)
+    # positions counted from a valid point, so that no gap wraps around the end
+    order = np.roll(np.arange(count), -int(np.flatnonzero(~bad)[0]))
+    gaps = np.flatnonzero(bad[order])
+    for run in np.split(gaps, np.flatnonzero(np.diff(gaps) > 1) + 1):
+        around = np.concatenate([np.arange(run[0] - reach, run[0]), np.arange(run[-1] + 1, run[-1] + 1 + reach)])
+        around = around[~bad[order[around % count]]]
+        for values in (x, y):
+            fit = np.polyfit(around - run[0], values[order[around % count]], 3)
+            values[order[run]] = np.polyval(fit, run - run[0])
+    return x, y
+
+
 def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
     """Fit the edge's blur, levels and (if any) rim from median profiles across the outline.
 
@@ -378,6 +467,7 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     measured = crossings(sample_profiles(spline_coefficients(observed), x, y, normal_x, normal_y, offsets,
                                          origin), offsets, inside, outside)
     missing = int(np.sum(~np.isfinite(measured)))
+    measured = reject_outliers(measured, SPACING, np.abs(line.offset(x, y)) < CONTACT_REACH)
     # along the line the crossings see the line more than the outline: their mismatch is not used,
     # the outline there follows its neighbours' correction
     blind = _along_line(x, y, normal_x, normal_y, line, model)

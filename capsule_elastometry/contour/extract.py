@@ -22,6 +22,12 @@ from .result import ContourResult
 
 #: fraction of outline points without an edge crossing above which a warning is given
 MISSING_WARNING = 0.01
+#: first-pass points within this many px of a speck cut off the mask are bridged from their neighbours:
+#: the opened mask still bulges by ~1 px over about the speck's width around it
+SPECK_REACH = 6.0
+#: px from the interface line within which what the opening cut off is the contact points' corner, not dust
+#: (it shaves a sliver ~1.5 px high off the corner's tip)
+CORNER_SHAVING = 2.5
 
 
 def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, invert=False,
@@ -111,7 +117,7 @@ def _extract(image, hint, stages):
     line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask)
     normalized = image / _join(upper, lower, line)
     removed = _divide_line(normalized, line)
-    x, y, nx, ny = _first_pass(removed, seg)
+    x, y, nx, ny = _first_pass(removed, seg, line)
     stages.update(line=line, background=_join(upper, lower, line), mask=seg.mask, first_pass=(x, y))
     offset = line.offset(x, y)
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, offset < -15.0, offset > 15.0)
@@ -174,7 +180,7 @@ def _refit_without_capsule(image, line, mask):
     return line, upper, lower, surroundings
 
 
-def _first_pass(normalized, seg):
+def _first_pass(normalized, seg, line):
     """Outline points near the edge from the mask, moved to the segmentation level's crossing."""
     import cv2
 
@@ -185,8 +191,29 @@ def _first_pass(normalized, seg):
     profiles = edges.sample_profiles(coefficients, x, y, nx, ny, offsets, origin)
     # a fixed level here: local levels need the edge model, which needs these points
     found = _fixed_level_crossing(profiles, offsets, seg.threshold)
-    position = edges.fill_gaps(found)
-    return edges.resample(x + position * nx, y + position * ny, spacing=edges.SPACING, smoothing=1.0)
+    # next to a speck cut off the mask, the crossings follow the speck and the mask's outline still bulges
+    # a little: those points are bridged from their neighbours' positions
+    dust = _near_specks(seg.specks, line, x, y)
+    position = edges.fill_gaps(np.where(dust, np.nan, found))
+    x, y = edges.bridge_gaps(np.where(dust, np.nan, x + position * nx), y + position * ny, 1.0)
+    return edges.resample(x, y, spacing=edges.SPACING, smoothing=1.0)
+
+
+def _near_specks(specks, line, x, y):
+    """Points within `SPECK_REACH` px of a pixel that the segmentation cut off as a speck.
+
+    Pixels cut off within `CORNER_SHAVING` px of the interface line are the contact points' corner.
+    """
+    import cv2
+
+    rows, columns = np.indices(specks.shape, sparse=True)
+    specks = specks & (np.abs(line.offset(columns, rows)) > CORNER_SHAVING)
+    if not specks.any():
+        return np.zeros(x.shape, bool)
+    distance = cv2.distanceTransform((~specks).astype(np.uint8), cv2.DIST_L2, 5)
+    rows = np.clip(np.rint(y).astype(int), 0, specks.shape[0] - 1)
+    columns = np.clip(np.rint(x).astype(int), 0, specks.shape[1] - 1)
+    return distance[rows, columns] < SPECK_REACH
 
 
 def _fixed_level_crossing(profiles, offsets, level):

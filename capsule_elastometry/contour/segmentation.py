@@ -19,6 +19,10 @@ SECOND_CANDIDATE_FRACTION = 0.1
 DARKEST_PIXELS = 100
 #: smallest capsule area, px
 MIN_AREA = 200
+#: diameter (px) of the disc the capsule's mask is opened with: dust specks and debris up to 8 px
+#: across that touch the capsule are cut off (they cannot hold the disc), while the outline, whose
+#: curvature radius is far above the disc's except at the contact points, keeps its shape
+SPECK_OPENING = 11
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,8 @@ class Segmentation:
         Normalised level used to segment.
     ignored : int
         Dark objects ignored (not crossing the line, or small).
+    specks : ndarray of bool, shape (height, width), or None
+        What the opening cut off the capsule's region (specks touching it).
     """
 
     success: bool
@@ -45,6 +51,7 @@ class Segmentation:
     dark_level: float = np.nan
     threshold: float = np.nan
     ignored: int = 0
+    specks: np.ndarray | None = None
 
 
 def segment_capsule(normalized, line, noise):
@@ -93,7 +100,17 @@ def segment_capsule(normalized, line, noise):
         return Segmentation(False, "the capsule is cut by the image border (it must lie wholly inside the image)",
                             dark_level=dark_level,
                             threshold=threshold)
-    return Segmentation(True, "segmented", labels == label, dark_level, threshold, count - 2)
+    region = labels == label
+    opened = _without_specks(region)
+    return Segmentation(True, "segmented", opened, dark_level, threshold, count - 2, region & ~opened)
+
+
+def _without_specks(mask):
+    """The mask opened with a disc of `SPECK_OPENING` px: specks touching the capsule cut off."""
+    import cv2
+
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (SPECK_OPENING, SPECK_OPENING))
+    return cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, disc).astype(bool)
 
 
 def _fill_holes(binary):
