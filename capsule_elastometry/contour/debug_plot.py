@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.atomic import write_figure
 
 
 def plot_stages(stages, result, path) -> None:
@@ -44,10 +44,7 @@ def plot_stages(stages, result, path) -> None:
         axis.set_yticks([])
     figure.suptitle(_wrapped(result.message), fontsize=9)
     figure.tight_layout()
-    try:
-        write_atomically(path, lambda temporary: figure.savefig(temporary, format="png", dpi=100))
-    finally:
-        plt.close(figure)
+    write_figure(figure, path, dpi=100)
 
 
 def _interface(axis, image, stages):

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.atomic import write_figure
 
 
 def plot_overlay(result, image, path) -> None:
@@ -31,10 +31,7 @@ def plot_overlay(result, image, path) -> None:
     else:
         _draw_profile(axis, result)
     figure.tight_layout()
-    try:
-        write_atomically(path, lambda temporary: figure.savefig(temporary, format="png", dpi=120))
-    finally:
-        plt.close(figure)
+    write_figure(figure, path, dpi=120)
 
 
 def _draw_image(axis, result, image):

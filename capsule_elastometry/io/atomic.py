@@ -43,6 +43,25 @@ def write_atomically(path, write_function: Callable[[str], None]) -> None:
         raise
 
 
+def write_figure(figure, path, dpi: int = 150, format: str = "png") -> None:
+    """Save a matplotlib figure atomically (`write_atomically`), then close it, also if saving fails.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+    path : str or path-like
+    dpi : int
+    format : str
+        A format matplotlib's savefig knows ('png', 'pdf', 'svg').
+    """
+    import matplotlib.pyplot as plt
+
+    try:
+        write_atomically(path, lambda temporary: figure.savefig(temporary, format=format, dpi=dpi))
+    finally:
+        plt.close(figure)
+
+
 def write_text_atomically(path, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from typing import Iterable
 
-from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.atomic import write_figure
 
 from .records import unit_name
 from capsule_elastometry.shape.solution import ShapeSolution
@@ -59,10 +59,7 @@ def plot_profiles(solutions: Iterable[ShapeSolution], path, format: str | None =
         _draw_rim(axes[0, 1], converged, colours)
     figure.suptitle(_title(solutions))
     figure.tight_layout()
-    try:
-        write_atomically(path, lambda temporary: figure.savefig(temporary, format=format, dpi=150))
-    finally:
-        plt.close(figure)
+    write_figure(figure, path, dpi=150, format=format)
 
 
 def _draw_profiles(axis, solutions, colours) -> None:

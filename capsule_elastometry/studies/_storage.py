@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from capsule_elastometry.io.atomic import write_atomically
+from capsule_elastometry.io.atomic import write_atomically, write_figure
 from capsule_elastometry.io.json_format import json_ready
 from capsule_elastometry.io.provenance import provenance_attributes
 
@@ -110,12 +110,7 @@ def read_study_hdf5(path) -> dict:
 
 def save_figure(figure, path) -> None:
     """Write a matplotlib figure as PNG atomically and close it."""
-    import matplotlib.pyplot as plt
-
-    try:
-        write_atomically(path, lambda temporary: figure.savefig(temporary, format="png", dpi=150))
-    finally:
-        plt.close(figure)
+    write_figure(figure, path, dpi=150)
 
 
 def pyplot():
