@@ -136,8 +136,8 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
     hints = _extraction_hints(interface_y, interface_tilt, invert)
-    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi, (plot_path, debug_plot_path),
-                   dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints), frames)
+    tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi,
+                   (plot_path, debug_plot_path), dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints), frames)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     if joint_wanted and law == COMPARE:
         raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
@@ -183,8 +183,12 @@ def _extraction_hints(interface_y, interface_tilt, invert):
     for name, value in (("--interface-y", interface_y), ("--interface-tilt", interface_tilt)):
         if value is not None and not math.isfinite(value):
             raise InputError(f"{name} must be a finite number, got {value!r}")
-    if interface_tilt is not None and abs(interface_tilt) > 11.0:
-        raise InputError(f"--interface-tilt must lie within +-11 degrees (the line search's range), got {interface_tilt!r}")
+    from capsule_elastometry.contour.interface import MAX_SLOPE
+
+    limit = math.degrees(math.atan(MAX_SLOPE))
+    if interface_tilt is not None and abs(interface_tilt) > limit:
+        raise InputError(f"--interface-tilt must lie within +-{limit:.1f} degrees (the line search's range), "
+                         f"got {interface_tilt!r}")
     tilt = None if interface_tilt is None else math.radians(interface_tilt)
     return {"interface_y": interface_y, "interface_tilt": tilt, "invert": bool(invert)}
 

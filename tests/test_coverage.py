@@ -20,17 +20,10 @@ import math
 
 import numpy as np
 import pytest
-from scipy import stats
 
-from independent.microscope import microscope_image
-
-from capsule_elastometry.contour import extract_contour
-from capsule_elastometry.fitting.shape_fit import fit_shape
-from capsule_elastometry.shape import ShapeParameters, solve_shape
+from coverage_trials import band, power, z_scores
 
 TRIALS = 60
-LEVEL = 0.01
-REST_RADIUS_PX = 100.0
 POINTS = [
     pytest.param(("shell", 0.5, 0.1, 1e-3), id="shell"),
     pytest.param(("membrane", 0.2, 2.0, 0.0), id="gamma-dominated membrane"),
@@ -40,39 +33,19 @@ POINTS = [
 ]
 
 
-def _band(trials):
-    dof = trials - 1
-    low, high = stats.chi2.ppf([LEVEL / 2, 1 - LEVEL / 2], dof)
-    return math.sqrt(low / dof), math.sqrt(high / dof)
-
-
 def test_the_band_has_the_stated_power():
     # the calculation the docstring states, so that a change of TRIALS or LEVEL cannot weaken it unseen
-    low, high = _band(TRIALS)
-    dof = TRIALS - 1
     for true_sd in (1.5, 1 / 1.5):
-        rejected = stats.chi2.cdf(low**2 * dof / true_sd**2, dof) + stats.chi2.sf(high**2 * dof / true_sd**2, dof)
-        assert rejected >= 0.95, (true_sd, rejected)
+        assert power(TRIALS, true_sd) >= 0.95, true_sd
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("point", POINTS)
 def test_error_bars_cover_the_truth(point):
-    model, sigma, gamma, bending = point
-    contour = solve_shape(ShapeParameters(model, sigma, surface_tension=gamma, young_modulus=1.0,
-                                          bending_modulus=bending)).contour
-    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 120), int(np.ptp(contour.z) * REST_RADIUS_PX + 120))
-    truths = {"young_modulus": 1.0} | ({"reduced_bending": bending} if model == "shell" else {})
-    scores = []
-    for seed in range(TRIALS):
-        image, _ = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX,
-                                    size=size, seed=seed, camera={"bits": 8, "read_noise": 4.0})
-        fit = fit_shape(extract_contour(image), sigma, gamma, model=model)
-        assert fit.success, fit.message
-        scores.append([(fit.value(name) - truth) / fit.error(name) for name, truth in truths.items()])
-    scores = np.array(scores)
-    low, high = _band(TRIALS)
-    for column, name in enumerate(truths):
+    names, scores, failures = z_scores(point, TRIALS)
+    assert not failures, failures[0]
+    low, high = band(TRIALS)
+    for column, name in enumerate(names):
         sd, mean = float(np.std(scores[:, column], ddof=1)), float(np.mean(scores[:, column]))
         print(f"{name}: mean z {mean:+.2f}, sd z {sd:.2f} (band [{low:.2f}, {high:.2f}])")
         assert low <= sd <= high, (name, sd)

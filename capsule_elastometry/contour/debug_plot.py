@@ -9,6 +9,8 @@ stage that worked.
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 from capsule_elastometry.io.atomic import write_figure
@@ -42,7 +44,7 @@ def plot_stages(stages, result, path) -> None:
         axis.set_ylim(image.shape[0] - 0.5, -0.5)
         axis.set_xticks([])
         axis.set_yticks([])
-    figure.suptitle(_wrapped(result.message), fontsize=9)
+    figure.suptitle(textwrap.fill(str(result.message), 140), fontsize=9)
     figure.tight_layout()
     write_figure(figure, path, dpi=100)
 
@@ -87,14 +89,3 @@ def _outline(axis, image, stages):
         axis.plot(x[near], y[near], "m.", ms=3, label="at the interface")
     axis.legend(loc="lower right", fontsize=7)
     return True
-
-
-def _wrapped(text, width=140):
-    words, lines, current = str(text).split(), [], ""
-    for word in words:
-        if current and len(current) + 1 + len(word) > width:
-            lines.append(current)
-            current = word
-        else:
-            current = f"{current} {word}".strip()
-    return "\n".join(lines + [current])

@@ -160,8 +160,12 @@ def smooth_periodic(values, sd):
     radius = int(4.0 * sd + 0.5)
     offsets = np.arange(-radius, radius + 1)
     kernel = np.exp(-0.5 * (offsets / sd) ** 2)
-    wrapped = np.take(values, np.arange(-radius, values.size + radius), mode="wrap")
-    return np.convolve(wrapped, kernel / kernel.sum(), mode="valid")
+    return np.convolve(_periodic(values, radius), kernel / kernel.sum(), mode="valid")
+
+
+def _periodic(values, reach):
+    """One period of a periodic sequence with ``reach`` samples of its neighbours on each side."""
+    return np.take(values, np.arange(-reach, values.size + reach), mode="wrap")
 
 
 def spline_window(image, x, y, margin):
@@ -256,15 +260,13 @@ def reject_outliers(values, spacing, exempt=None):
     half = int(round(OUTLIER_WINDOW / (2.0 * spacing)))
     if not np.all(np.isfinite(filled)) or filled.size < 4 * half:
         return values
-    wrapped = np.take(filled, np.arange(-half, filled.size + half), mode="wrap")
-    departure = filled - np.median(sliding_window_view(wrapped, 2 * half + 1), axis=1)
+    departure = filled - np.median(sliding_window_view(_periodic(filled, half), 2 * half + 1), axis=1)
     spread = 1.4826 * float(np.median(np.abs(departure - np.median(departure))))
     bad = np.abs(departure) > max(OUTLIER_NOISE_UNITS * spread, OUTLIER_FLOOR)
     if exempt is not None:
         bad &= ~exempt
     margin = int(round(OUTLIER_MARGIN / spacing))
-    grown = np.convolve(np.take(bad, np.arange(-margin, bad.size + margin), mode="wrap").astype(float),
-                        np.ones(2 * margin + 1), mode="valid") > 0
+    grown = np.convolve(_periodic(bad, margin).astype(float), np.ones(2 * margin + 1), mode="valid") > 0
     return np.where(grown, np.nan, values)
 
 

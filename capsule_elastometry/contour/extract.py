@@ -82,8 +82,8 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
 
 #: what to try when a stage fails, by stage
 ADVICE = {
-    "interface line": "give --interface-y Y (px, where the line crosses the capsule's axis) and --interface-tilt DEG, "
-                      "or a --roi that holds a stretch of the interface on both sides of the capsule",
+    "interface line": "give --interface-y Y (px, the line's y at the image's middle column) and --interface-tilt "
+                      "DEG, or a --roi that holds a stretch of the interface on both sides of the capsule",
     "capsule region": "for a bright capsule on a dark background give --invert; select the capsule with --roi",
 }
 

@@ -428,6 +428,7 @@ def _fit_arrays(fit):
 
 def _plot(task, contour, fit, record):
     from .fit_plot import plot_fit
+    from .report import _formatted
 
     model_x, model_y = fit.model_outlines[0]
     axis_x, interface_y = fit.value("axis_x"), fit.value("interface_y")
@@ -436,9 +437,8 @@ def _plot(task, contour, fit, record):
     tilt = contour.interface_tilt
     rims = [(axis_x + side * reach * math.cos(tilt), interface_y + side * reach * math.sin(tilt)) for side in (-1, 1)]
     image = None if contour.source != "image" else image_source(task)
-    young, rms = record["young_modulus"]["value"], record["residual_rms_px"]
-    title = (f"{os.path.basename(task.path)}: Y_2D = {'-' if young is None else format(young, '.4g')} N/m, "
-             f"residual RMS {'-' if rms is None else format(rms, '.3f')} px")
+    title = (f"{os.path.basename(task.path)}: Y_2D = {_formatted(record['young_modulus']['value'], '.4g', 'N/m')}, "
+             f"residual RMS {_formatted(record['residual_rms_px'], '.3f', 'px')}")
     plot_fit(task.plot, contour.outline_x, contour.outline_y, model_x, model_y, fit.residuals[0], image=image,
              rim_points=rims, interface=(axis_x, interface_y, tilt), title=title, rest_radius_px=scale)
 

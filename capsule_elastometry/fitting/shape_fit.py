@@ -578,7 +578,8 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
         # a fit that ends on it moves its window and goes on
         origin = fit.x.copy()
         fit = _least_squares(problem, origin)
-    return _package(_confirmed_minimum(problem, fit, layout), problem, layout, common)
+    fit, notes = _confirmed_minimum(problem, fit, layout)
+    return _package(fit, problem, layout, common, notes)
 
 
 def _stopped_short(fit) -> float:
@@ -599,23 +600,24 @@ def _confirmed_minimum(problem, fit, layout):
     A converged fit whose last Jacobian still promises a step of more than
     `STOPPED_SHORT` standard errors stopped short (its trust region shrank on
     steps that did not pay): it is restarted from its end, then from its end
-    with the log moduli moved by `RESTART_SHIFT`. A fit that still stops short
-    carries a note, which becomes a warning.
+    with the log moduli moved by `RESTART_SHIFT`. Returns the fit and its
+    notes: a warning if it still stops short.
     """
-    if fit.status <= 0 or _stopped_short(fit) <= STOPPED_SHORT:
-        return fit
-    best = fit
+    if fit.status <= 0:
+        return fit, ()
+    best, short = fit, _stopped_short(fit)
     for shift in (0.0, RESTART_SHIFT):
+        if short <= STOPPED_SHORT:
+            return best, ()
         origin = best.x.copy()
         origin[:1 + layout.free_bending] += shift
         trial = _least_squares(problem, origin)
         if trial.status > 0 and trial.cost < best.cost:
-            best = trial
-        if _stopped_short(best) <= STOPPED_SHORT:
-            return best
-    best.stopped_short = (f"the fit may have stopped short of the minimum: after two restarts its last step "
-                          f"still points {_stopped_short(best):.2g} standard errors on")
-    return best
+            best, short = trial, _stopped_short(trial)
+    if short <= STOPPED_SHORT:
+        return best, ()
+    return best, (f"the fit may have stopped short of the minimum: after two restarts its last step still "
+                  f"points {short:.2g} standard errors on",)
 
 
 def _on_bound(fit, origin, layout):
@@ -671,7 +673,8 @@ def _least_squares(problem, origin):
     # region is one x_scale wide rather than as wide as the start vector
     fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
                         jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
-                        bounds=(lower - origin, upper - origin), method="trf", max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
+                        bounds=(lower - origin, upper - origin), method="trf",
+                        max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
                         ftol=1e-10, xtol=1e-10, gtol=1e-10)
     fit.x = fit.x + origin
     return fit
@@ -704,7 +707,7 @@ def _transform(x, problem):
     return values, derivative, bending, gamma_ratio * young
 
 
-def _package(fit, problem, layout, common):
+def _package(fit, problem, layout, common, notes=()):
     message = _MESSAGES.get(fit.status, fit.message)
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
     values, derivative, bending, gamma = _transform(fit.x, problem)
@@ -729,8 +732,7 @@ def _package(fit, problem, layout, common):
     everything = np.concatenate(residuals)
     bias = _edge_bias_shift(fit, problem, derivative)
     warnings = (_identifiability(values, stderr, condition, layout) + _misfit(residuals)
-                + _bias_warnings(values, stderr, bias, layout)
-                + ((fit.stopped_short,) if getattr(fit, "stopped_short", None) else ()))
+                + _bias_warnings(values, stderr, bias, layout) + tuple(notes))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,

@@ -1,0 +1,58 @@
+"""Coverage trials of the fit's error bars, shared by tests/test_coverage.py and benchmarks/coverage.py.
+
+Images of one capsule from the independent microscope model (dark edge,
+Gaussian PSF 1 px, read noise 4 grey levels, R0 = 100 px), one noise seed each,
+fitted with gamma given; z = (value - truth) / stderr per free modulus. The sd
+of z is judged by a two-sided chi-square test at `LEVEL`.
+"""
+
+import math
+
+import numpy as np
+from scipy import stats
+
+from independent.microscope import microscope_image
+
+from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.fitting.shape_fit import fit_shape
+from capsule_elastometry.shape import ShapeParameters, solve_shape
+
+LEVEL = 0.01
+REST_RADIUS_PX = 100.0
+
+
+def band(trials):
+    """The sample sd of z that the two-sided test at `LEVEL` accepts for a true sd of 1."""
+    dof = trials - 1
+    low, high = stats.chi2.ppf([LEVEL / 2, 1 - LEVEL / 2], dof)
+    return math.sqrt(low / dof), math.sqrt(high / dof)
+
+
+def power(trials, true_sd):
+    """Probability that the test rejects when the true sd of z is ``true_sd``."""
+    low, high = band(trials)
+    dof = trials - 1
+    return float(stats.chi2.cdf(low**2 * dof / true_sd**2, dof) + stats.chi2.sf(high**2 * dof / true_sd**2, dof))
+
+
+def z_scores(point, trials):
+    """Names of the free moduli, z of each per converged fit (array (fits, moduli)), and the failures.
+
+    ``point`` is (model, sigma/Y, gamma/Y, E_B/(Y R0^2)).
+    """
+    model, sigma, gamma, bending = point
+    contour = solve_shape(ShapeParameters(model, sigma, surface_tension=gamma, young_modulus=1.0,
+                                          bending_modulus=bending)).contour
+    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 120), int(np.ptp(contour.z) * REST_RADIUS_PX + 120))
+    truths = {"young_modulus": 1.0} | ({"reduced_bending": bending} if model == "shell" else {})
+    scores, failures = [], []
+    for seed in range(trials):
+        image, _ = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX,
+                                    size=size, seed=seed, camera={"bits": 8, "read_noise": 4.0})
+        extracted = extract_contour(image)
+        fit = fit_shape(extracted, sigma, gamma, model=model) if extracted.success else None
+        if fit is None or not fit.success:
+            failures.append(extracted.message if fit is None else fit.message)
+            continue
+        scores.append([(fit.value(name) - truth) / fit.error(name) for name, truth in truths.items()])
+    return list(truths), np.array(scores), failures
