@@ -61,24 +61,39 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
             coefficients[0] = float(np.median(image))
         surfaces.append(np.maximum(_evaluate(coefficients, image.shape, degree), floor))
     upper, lower = surfaces
-    all_y, all_x = np.indices(image.shape, sparse=True)
-    return np.where(line.offset(all_x, all_y) > 0, lower, upper), upper, lower
+    return join(upper, lower, line), upper, lower
+
+
+def join(upper, lower, line):
+    """The upper liquid's surface above the line and the lower one's below it (on the line: the upper one).
+
+    Parameters
+    ----------
+    upper, lower : ndarray of shape (height, width)
+    line : InterfaceLine
+
+    Returns
+    -------
+    ndarray of shape (height, width)
+    """
+    rows = np.arange(upper.shape[0])[:, None]
+    below = rows > line.y_at(np.arange(upper.shape[1]))[None, :]
+    return np.where(below, lower, upper)
 
 
 def _evaluate(coefficients, shape, degree):
-    """The polynomial on the whole pixel grid, evaluated separably (outer products)."""
+    """The polynomial on the whole pixel grid: one matrix product of its powers of y and of x."""
     rows, columns = shape
     u = (np.arange(columns, dtype=float) - columns / 2) / max(columns, 1)
     v = (np.arange(rows, dtype=float) - rows / 2) / max(rows, 1)
-    surface = np.zeros(shape)
+    weights = np.zeros((degree + 1, degree + 1))  # weights[j, i] multiplies v**j u**i
     index = 0
     for i in range(degree + 1):
-        column_factor = np.zeros(rows)
         for j in range(degree + 1 - i):
-            column_factor += coefficients[index] * v**j
+            weights[j, i] = coefficients[index]
             index += 1
-        surface += np.outer(column_factor, u**i)
-    return surface
+    powers = np.arange(degree + 1)
+    return (v[:, None] ** powers @ weights) @ (u[:, None] ** powers).T
 
 
 def _design(x, y, shape, degree):

@@ -115,26 +115,21 @@ def _extract(image, hint, stages):
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask)
-    normalized = image / _join(upper, lower, line)
+    background = background_module.join(upper, lower, line)
+    normalized = image / background
     removed = _divide_line(normalized, line)
     x, y, nx, ny = _first_pass(removed, seg, line)
-    stages.update(line=line, background=_join(upper, lower, line), mask=seg.mask, first_pass=(x, y))
+    stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
     offset = line.offset(x, y)
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, offset < -15.0, offset > 15.0)
     line = _line_model(image / upper, line, seg.mask, model)
-    background = _join(upper, lower, line)
+    background = background_module.join(upper, lower, line)
     normalized = image / background
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
                                                              _divide_line(normalized, line))
     outline_x, outline_y, _ = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
     return _package(outline_x, outline_y, line, model, missing, seg, correction)
-
-
-def _join(upper, lower, line):
-    """Background field: the upper liquid's surface above the line, the lower one's below."""
-    rows, columns = np.indices(upper.shape, sparse=True)
-    return np.where(line.offset(columns, rows) > 0, lower, upper)
 
 
 def _noise(normalized, line, excluded):

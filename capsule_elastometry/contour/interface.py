@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from .spline_sampling import sample_spline, spline_coefficients
 
@@ -184,14 +185,25 @@ def _sheared_profiles(groups, usable, slope, width, rows=None):
     centres (px, in image columns) and the profiles.
     """
     top, bottom = (0, groups.shape[0] - 2 * PAD) if rows is None else rows
-    count, per_block = groups.shape[1], width // GROUP
-    starts = np.arange(0, count - per_block + 1, per_block)
-    starts = starts[[bool(np.all(usable[s:s + per_block])) for s in starts]]
-    profiles = np.zeros((bottom - top, starts.size))
-    for j in range(per_block):
-        shift = PAD + top + int(np.round(slope * GROUP * (j - 0.5 * (per_block - 1))))
-        profiles += groups[shift:shift + bottom - top, starts + j]
-    return starts * GROUP + 0.5 * (width - 1), profiles / per_block
+    per_block = width // GROUP
+    count = groups.shape[1] // per_block
+    starts = np.flatnonzero(usable[:count * per_block].reshape(count, per_block).all(axis=1)) * per_block
+    shifts = PAD + top + np.round(slope * GROUP * (np.arange(per_block) - 0.5 * (per_block - 1))).astype(np.int64)
+    profiles = _block_sums(groups, starts, shifts, bottom - top) / per_block
+    return starts * GROUP + 0.5 * (width - 1), profiles
+
+
+@njit(cache=True)
+def _block_sums(groups, starts, shifts, rows):
+    """Sum over j of groups[shifts[j] + r, starts[b] + j], shape (rows, blocks): one block's sheared rows."""
+    out = np.zeros((rows, starts.size))
+    for r in range(rows):
+        for b in range(starts.size):
+            total = 0.0
+            for j in range(shifts.size):
+                total += groups[shifts[j] + r, starts[b] + j]
+            out[r, b] = total
+    return out
 
 
 def _response(profiles, kind):
@@ -211,11 +223,26 @@ def _response(profiles, kind):
         response = centre - np.maximum(up, down)
     else:  # a step between the liquids: its centre is where the two sides differ most
         response = np.abs(down - up)
-    centred = response - np.median(response, axis=0)
-    noise = 1.4826 * np.median(np.abs(centred), axis=0)
+    median, deviation = _column_medians(response)
+    centred = response - median
+    noise = 1.4826 * deviation
     # noise-free images: a floor of NOISE_FLOOR of the image's range (1/4 grey level of 255)
     floor = NOISE_FLOOR * max(float(np.ptp(profiles)), 1e-12)
     return centred / np.maximum(noise, floor)
+
+
+@njit(cache=True)
+def _column_medians(values):
+    """Each column's median and median absolute deviation from it (np.median's values, in one pass)."""
+    rows, columns = values.shape
+    median, deviation = np.empty(columns), np.empty(columns)
+    column = np.empty(rows)
+    for c in range(columns):
+        column[:] = values[:, c]
+        median[c] = np.median(column)
+        column[:] = np.abs(values[:, c] - median[c])
+        deviation[c] = np.median(column)
+    return median, deviation
 
 
 def _coarse_lines(smooth, usable, kinds, slopes):
@@ -229,7 +256,7 @@ def _coarse_lines(smooth, usable, kinds, slopes):
     """
     spacing = float(COARSE_SLOPES[1] - COARSE_SLOPES[0])
     middle = 0.5 * (smooth.shape[1] * GROUP - 1)
-    found = []
+    found = []  # (score, slope, x, y, weights) of every anchor's inliers; their lines are fitted only when ranked
     for slope in slopes:
         centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK)
         if centres.size < 2:
@@ -241,14 +268,15 @@ def _coarse_lines(smooth, usable, kinds, slopes):
             chosen = strength > COARSE_THRESHOLD
             x, y = centres[chosen], rows[chosen] + DETECTOR_REACH + 0.0
             weights = np.minimum(strength[chosen], COARSE_CLIP)
-            for anchor in range(x.size):
-                tolerance = 2.0 + 0.5 * spacing * np.abs(x - x[anchor])
-                inliers = np.abs((y - slope * x) - (y[anchor] - slope * x[anchor])) <= tolerance
-                score = float(np.sum(weights[inliers]))
-                if score >= 2 * COARSE_THRESHOLD:  # at least two blocks
-                    found.append((score, *_line_through(x[inliers], y[inliers], weights[inliers], slope)))
+            tolerance = 2.0 + 0.5 * spacing * np.abs(x[None, :] - x[:, None])
+            intercepts = y - slope * x
+            inliers = np.abs(intercepts[None, :] - intercepts[:, None]) <= tolerance  # row: an anchor
+            scores = inliers @ weights
+            found.extend((float(scores[a]), slope, x[inliers[a]], y[inliers[a]], weights[inliers[a]])
+                         for a in range(x.size) if scores[a] >= 2 * COARSE_THRESHOLD)  # at least two blocks
     distinct = []
-    for score, slope, intercept in sorted(found, key=lambda item: -item[0]):
+    for _, trial_slope, x, y, weights in sorted(found, key=lambda item: -item[0]):
+        slope, intercept = _line_through(x, y, weights, trial_slope)
         if all(abs(intercept + slope * middle - (b + s * middle)) > 3.0 or abs(slope - s) > spacing
                for s, b in distinct):
             distinct.append((slope, intercept))
@@ -298,32 +326,37 @@ def _fine_detections(smooth, usable, slope, intercept, kinds, threshold):
     with `MIN_DETECTIONS` of them wins.
     """
     for width in (BLOCK, COARSE_BLOCK):
-        found = {kind: _located(smooth, usable, slope, intercept, kind, width, threshold) for kind in kinds}
+        found = _located(smooth, usable, slope, intercept, kinds, width, threshold)
         kind = max(kinds, key=lambda k: found[k][0].size)
         if found[kind][0].size >= MIN_DETECTIONS:
             return (*found[kind], kind)
     return None
 
 
-def _located(smooth, usable, slope, intercept, kind, width, threshold):
-    """(x, y, strength) of ``kind`` in blocks of ``width`` columns within `FINE_WINDOW` rows of the coarse line.
+def _located(smooth, usable, slope, intercept, kinds, width, threshold):
+    """Each kind's (x, y, strength) in blocks of ``width`` columns within `FINE_WINDOW` rows of the coarse line.
 
     The blocks are averaged along the coarse slope over the band of rows the
     line crosses plus `NOISE_ROWS` above and below (where each block's noise
     unit is measured, as in the coarse search); the line is then searched only
     near the coarse line.
     """
+    nothing = {kind: (np.zeros(0), np.zeros(0), np.zeros(0)) for kind in kinds}
     image_rows = smooth.shape[0] - 2 * PAD
     ends = intercept + slope * np.array([0.0, smooth.shape[1] * GROUP])
     top = int(max(np.floor(ends.min()) - NOISE_ROWS, 0))
     bottom = int(min(np.ceil(ends.max()) + NOISE_ROWS, image_rows))
     if bottom - top < 2 * (DETECTOR_REACH + FINE_WINDOW) + 3:
-        return np.zeros(0), np.zeros(0), np.zeros(0)
+        return nothing
     centres, profiles = _sheared_profiles(smooth, usable, slope, width, (top, bottom))
     if centres.size == 0:
-        return np.zeros(0), np.zeros(0), np.zeros(0)
-    response = _response(profiles, kind)
+        return nothing
     expected = np.round(intercept + slope * centres).astype(int) - DETECTOR_REACH - top
+    return {kind: _peaks_near(_response(profiles, kind), centres, expected, top, threshold) for kind in kinds}
+
+
+def _peaks_near(response, centres, expected, top, threshold):
+    """(x, y, strength) of each block's strongest response within `FINE_WINDOW` rows of row ``expected``."""
     window = expected[None, :] + np.arange(-FINE_WINDOW, FINE_WINDOW + 1)[:, None]
     valid = (window >= 0) & (window < response.shape[0])
     local = np.where(valid, response[np.clip(window, 0, response.shape[0] - 1), np.arange(centres.size)], -np.inf)
