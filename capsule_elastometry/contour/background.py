@@ -82,7 +82,7 @@ def join(upper, lower, line):
 
 
 def _evaluate(coefficients, shape, degree):
-    """The polynomial on the whole pixel grid: one matrix product of its powers of y and of x."""
+    """The polynomial on the whole pixel grid: per row, a polynomial in x, summed by Horner's rule in place."""
     rows, columns = shape
     u = (np.arange(columns, dtype=float) - columns / 2) / max(columns, 1)
     v = (np.arange(rows, dtype=float) - rows / 2) / max(rows, 1)
@@ -92,8 +92,13 @@ def _evaluate(coefficients, shape, degree):
         for j in range(degree + 1 - i):
             weights[j, i] = coefficients[index]
             index += 1
-    powers = np.arange(degree + 1)
-    return (v[:, None] ** powers @ weights) @ (u[:, None] ** powers).T
+    factors = v[:, None] ** np.arange(degree + 1) @ weights  # factors[:, i] multiplies u**i
+    surface = np.empty(shape)
+    surface[:] = factors[:, degree:]
+    for i in range(degree - 1, -1, -1):
+        surface *= u
+        surface += factors[:, i:i + 1]
+    return surface
 
 
 def _design(x, y, shape, degree):

@@ -111,7 +111,8 @@ def _extract(image, hint, stages):
                                           "crosses the image")
     field, _, _ = background_module.fit_background(image, line)
     stages.update(line=line, background=field)
-    seg = segmentation.segment_capsule(_divide_line(image / field, line), line, _noise(image / field, line, None))
+    first = image / field
+    seg = segmentation.segment_capsule(_divide_line(first, line), line, _noise(first, line))
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask)
@@ -132,13 +133,16 @@ def _extract(image, hint, stages):
     return _package(outline_x, outline_y, line, model, missing, seg, correction)
 
 
-def _noise(normalized, line, excluded):
-    """Robust noise sd of a normalised image on the background away from the line."""
+def _noise(normalized, line):
+    """Robust noise sd of a normalised image on the background away from the line.
+
+    Every 4th row and 2nd column is plenty (~1e5 pixels a megapixel): the
+    estimate's relative sd is then ~0.3%.
+    """
     rows, columns = np.indices(normalized.shape, sparse=True)
+    rows, columns = rows[::4], columns[:, ::2]
     far = np.abs(line.offset(columns, rows)) > 10
-    if excluded is not None:
-        far &= ~excluded
-    residual = normalized[far][::4] - 1.0  # every 4th pixel: plenty for a robust noise level
+    residual = normalized[::4, ::2][far] - 1.0
     return 1.4826 * float(np.median(np.abs(residual - np.median(residual)))) if residual.size else 0.0
 
 

@@ -20,14 +20,18 @@ from numba import njit
 POLE = math.sqrt(3.0) - 2.0
 
 
-@njit(cache=True)
-def _weights(t, out):
+@njit(cache=True, inline="always")
+def _weights(t):
     """Cubic B-spline weights of the four nodes around a point at fraction t in [0, 1)."""
     s = 1.0 - t
-    out[0] = s * s * s / 6.0
-    out[1] = (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0
-    out[2] = (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0
-    out[3] = t * t * t / 6.0
+    return (s * s * s / 6.0, (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0,
+            (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0, t * t * t / 6.0)
+
+
+@njit(cache=True, inline="always")
+def _row_sum(row, ix, wx):
+    """Weighted sum of the four coefficients of a row from ix - 1 on (no bounds to clamp)."""
+    return wx[0] * row[ix - 1] + wx[1] * row[ix] + wx[2] * row[ix + 1] + wx[3] * row[ix + 2]
 
 
 @njit(cache=True)
@@ -47,23 +51,31 @@ def sample_spline(coefficients, rows, columns):
     """
     height, width = coefficients.shape
     out = np.empty(rows.size)
-    wy = np.empty(4)
-    wx = np.empty(4)
     for n in range(rows.size):
         y, x = rows[n], columns[n]
         iy, ix = int(np.floor(y)), int(np.floor(x))
-        _weights(y - iy, wy)
-        _weights(x - ix, wx)
-        total = 0.0
-        for a in range(4):
-            r = min(max(iy - 1 + a, 0), height - 1)
-            row_sum = 0.0
-            for b in range(4):
-                c = min(max(ix - 1 + b, 0), width - 1)
-                row_sum += wx[b] * coefficients[r, c]
-            total += wy[a] * row_sum
-        out[n] = total
+        wy, wx = _weights(y - iy), _weights(x - ix)
+        if 1 <= iy < height - 2 and 1 <= ix < width - 2:  # the 4 x 4 support inside: nothing to clamp
+            out[n] = (wy[0] * _row_sum(coefficients[iy - 1], ix, wx) + wy[1] * _row_sum(coefficients[iy], ix, wx)
+                      + wy[2] * _row_sum(coefficients[iy + 1], ix, wx)
+                      + wy[3] * _row_sum(coefficients[iy + 2], ix, wx))
+        else:
+            out[n] = _clamped_sample(coefficients, iy, ix, wy, wx)
     return out
+
+
+@njit(cache=True)
+def _clamped_sample(coefficients, iy, ix, wy, wx):
+    """The spline at a point whose support leaves the array: indices clamped to its border."""
+    height, width = coefficients.shape
+    total = 0.0
+    for a in range(4):
+        r = min(max(iy - 1 + a, 0), height - 1)
+        row_sum = 0.0
+        for b in range(4):
+            row_sum += wx[b] * coefficients[r, min(max(ix - 1 + b, 0), width - 1)]
+        total += wy[a] * row_sum
+    return total
 
 
 #: terms of the causal start kept: |z|^HORIZON ~ 1e-23, far below rounding
