@@ -76,9 +76,7 @@ def join(upper, lower, line):
     -------
     ndarray of shape (height, width)
     """
-    rows = np.arange(upper.shape[0])[:, None]
-    below = rows > line.y_at(np.arange(upper.shape[1]))[None, :]
-    return np.where(below, lower, upper)
+    return np.where(line.below(upper.shape), lower, upper)
 
 
 def _evaluate(coefficients, shape, degree):

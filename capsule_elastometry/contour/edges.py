@@ -530,8 +530,7 @@ def render_model(outline_x, outline_y, background, line, model, origin):
     transmission = np.ones(shape)
     if np.isfinite(line.width) and line.darkness > 0:
         transmission -= line.darkness * _band(line, origin, shape)
-    rows, columns = np.mgrid[0:shape[0], 0:shape[1]]
-    below = line.offset(columns + origin[0], rows + origin[1]) > 0
+    below = line.below(shape, origin)
     (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
     dark = np.where(below, dark_low, dark_up)
     outer = polygon_coverage(outline_x, outline_y, shape)

@@ -65,6 +65,14 @@ class InterfaceLine:
         """Signed distance of points from the line along its downward normal, px (> 0: below)."""
         return (np.asarray(y, float) - self.y_at(x)) / math.hypot(1.0, self.slope)
 
+    def below(self, shape, origin=(0, 0)):
+        """Which pixels of an array of ``shape`` (its pixel [0, 0] at image point ``origin``) lie below the line.
+
+        The same as ``offset(x, y) > 0`` on the pixel grid, one comparison per pixel.
+        """
+        rows = np.arange(shape[0])[:, None] + origin[1]
+        return rows > self.y_at(np.arange(shape[1]) + origin[0])[None, :]
+
 
 def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     """Fit the interface line; None if no line crosses enough of the image.
