@@ -186,8 +186,12 @@ def _first_pass(normalized, seg, line):
     x, y = edges.mask_outline(seg.mask)
     x, y, nx, ny = edges.resample(x, y, spacing=1.0, smoothing=2.0)
     offsets = np.arange(-12.0, 12.0 + edges.STEP / 2, edges.STEP)
-    coefficients, origin = edges.spline_window(cv2.GaussianBlur(normalized, (0, 0), edges.PRESMOOTH), x, y, 16.0)
-    profiles = edges.sample_profiles(coefficients, x, y, nx, ny, offsets, origin)
+    # presmoothed only around the outline: cv2's Gaussian reaches 4 sd on float images, so the window
+    # sampled (16 px around the points) gets the values a blur of the whole image would give it
+    top, bottom, left, right = edges._window(x, y, normalized.shape, 16.0 + math.ceil(4 * edges.PRESMOOTH))
+    blurred = cv2.GaussianBlur(normalized[top:bottom, left:right], (0, 0), edges.PRESMOOTH)
+    coefficients, (window_left, window_top) = edges.spline_window(blurred, x - left, y - top, 16.0)
+    profiles = edges.sample_profiles(coefficients, x, y, nx, ny, offsets, (window_left + left, window_top + top))
     # a fixed level here: local levels need the edge model, which needs these points
     found = _fixed_level_crossing(profiles, offsets, seg.threshold)
     # next to a speck cut off the mask, the crossings follow the speck and the mask's outline still bulges
@@ -205,13 +209,15 @@ def _near_specks(specks, line, x, y):
     """
     import cv2
 
-    rows, columns = np.indices(specks.shape, sparse=True)
-    specks = specks & (np.abs(line.offset(columns, rows)) > CORNER_SHAVING)
+    # only specks within reach of the points matter: the distances are taken in their window
+    top, bottom, left, right = edges._window(x, y, specks.shape, SPECK_REACH + 4.0)
+    rows, columns = np.indices((bottom - top, right - left), sparse=True)
+    specks = specks[top:bottom, left:right] & (np.abs(line.offset(columns + left, rows + top)) > CORNER_SHAVING)
     if not specks.any():
         return np.zeros(x.shape, bool)
     distance = cv2.distanceTransform((~specks).astype(np.uint8), cv2.DIST_L2, 5)
-    rows = np.clip(np.rint(y).astype(int), 0, specks.shape[0] - 1)
-    columns = np.clip(np.rint(x).astype(int), 0, specks.shape[1] - 1)
+    rows = np.clip(np.rint(y).astype(int) - top, 0, specks.shape[0] - 1)
+    columns = np.clip(np.rint(x).astype(int) - left, 0, specks.shape[1] - 1)
     return distance[rows, columns] < SPECK_REACH
 
 

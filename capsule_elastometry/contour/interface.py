@@ -108,20 +108,18 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     InterfaceLine or None
         With ``kind`` 'dark', 'bright' or 'step': how the line differs from the liquids.
     """
-    import cv2
-
-    smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0).astype(np.float64)
-    rows, columns = smooth.shape
+    rows, columns = image.shape
     if rows < 2 * (DETECTOR_REACH + FINE_WINDOW) + 3 or columns < COARSE_BLOCK:
         return None
     usable = np.ones(columns, bool) if excluded_columns is None else ~np.asarray(excluded_columns, bool)
     searched = int(np.sum(usable))
-    smooth, usable = _narrowed(smooth, usable)
+    smooth, grouped = _narrowed(_smoothed(image), usable)
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
-        candidates = (_coarse_lines(smooth, usable, kinds, COARSE_SLOPES if slopes is None else slopes)
+        candidates = (_coarse_candidates(image, (smooth, grouped), usable, kinds,
+                                         COARSE_SLOPES if slopes is None else slopes)
                       if near is None else [(near.slope, near.intercept)])
         threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
-        located = [_relocated(smooth, usable, candidate, kinds, threshold) for candidate in candidates]
+        located = [_relocated(smooth, grouped, candidate, kinds, threshold) for candidate in candidates]
         located = [found for found in located if found is not None]
         if located:
             break
@@ -169,6 +167,37 @@ KINDS = ("dark", "bright")
 STEP = "step"
 #: least noise unit of a block response, as a fraction of the image's range
 NOISE_FLOOR = 1e-3
+
+
+#: images above this many pixels are searched for candidate lines binned (by 2, 3, ...) to below it;
+#: the candidates are then located at full resolution (`FINE_WINDOW` covers the binning's rounding)
+BINNED_SEARCH_ABOVE = 3_000_000
+
+
+def _smoothed(image):
+    """The image smoothed by 1 px (sd), as float64."""
+    import cv2
+
+    return cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0).astype(np.float64)
+
+
+def _coarse_candidates(image, narrowed, usable, kinds, slopes):
+    """`_coarse_lines` of the image (``narrowed``: its `_narrowed` groups), or of it binned when it is large.
+
+    The candidates are in image px: a binned pixel i covers image pixels factor i ... factor i + factor - 1, so
+    a line y' = b + s x' there is y = factor b + (factor - 1)(1 - s) / 2 + s x.
+    """
+    import cv2
+
+    factor = math.ceil(math.sqrt(image.size / BINNED_SEARCH_ABOVE))
+    if factor == 1:
+        return _coarse_lines(*narrowed, kinds, slopes)
+    rows, columns = (size // factor for size in image.shape)
+    binned = cv2.resize(image[:rows * factor, :columns * factor].astype(np.float32), (columns, rows),
+                        interpolation=cv2.INTER_AREA)
+    binned_usable = usable[:columns * factor].reshape(columns, factor).all(axis=1)
+    candidates = _coarse_lines(*_narrowed(_smoothed(binned), binned_usable), kinds, slopes)
+    return [(slope, factor * intercept + 0.5 * (factor - 1) * (1.0 - slope)) for slope, intercept in candidates]
 
 
 def _narrowed(smooth, usable):
