@@ -19,6 +19,7 @@ import pytest
 from independent.microscope import microscope_image
 
 from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.contour import interface
 from capsule_elastometry.contour.interface import find_interface_line
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import solve_shape
@@ -105,3 +106,21 @@ def test_a_failure_names_the_capsule_stage_and_what_to_try():
     result = extract_contour(np.clip(noise, 0, 255).astype(np.uint8))
     assert not result.success
     assert result.message.startswith("capsule region: no capsule") and "--invert" in result.message
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, -4.0])
+def test_large_images_are_searched_binned_and_located_at_full_resolution(shell, tilt_deg, monkeypatch):
+    # 3200 x 2400 px (7.7 MP): the candidate lines come from the image binned by 2 and are then located
+    # at full resolution, which must give the line found without binning; a faint line (6% under noise
+    # 6) on a step of 10% between the liquids, whose detector response peaks ~2 px towards the darker
+    # liquid (the step's foot): its height within 3 px, the slope within 1e-3 as on small images
+    contour = shell.contour
+    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=500.0,
+                                    size=(3200, 2400), interface_tilt_deg=tilt_deg, seed=5,
+                                    interface_line=LINE | {"contrast": 0.06}, camera={"bits": 8, "read_noise": 6.0})
+    line = find_interface_line(image)
+    assert line is not None
+    assert abs(line.slope - truth["interface_slope"]) < 1e-3
+    assert abs(line.y_at(truth["centre"][0]) - truth["interface_y"]) < 3.0
+    monkeypatch.setattr(interface, "BINNED_SEARCH_ABOVE", image.size + 1)
+    assert find_interface_line(image) == line
