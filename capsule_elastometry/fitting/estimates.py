@@ -223,7 +223,7 @@ def _invert_height(table, reduced_height, ratio, bending):
     top = brentq(lambda s: s - float(largest_load(ratio * s)), 1e-9, 1e6) if ratio < 0.8 else np.inf
     top = min(top, table.gammas[-1] / ratio if ratio > 0 else np.inf)
     loads = np.linspace(0.0, top, 161)[1:]
-    excess = np.array([table.reduced_height(s, ratio * s, bending) for s in loads]) - reduced_height
+    excess = table.reduced_height(loads, ratio * loads, bending) - reduced_height
     crossing = np.nonzero((excess[:-1] >= 0) & (excess[1:] < 0))[0]
     if excess[0] < 0 and reduced_height < 1:
         return brentq(lambda s: table.reduced_height(s, ratio * s, bending) - reduced_height, 1e-9, loads[0])

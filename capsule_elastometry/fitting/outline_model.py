@@ -38,12 +38,11 @@ def _resample(solution, counts):
     pieces = [index for index in np.split(np.arange(s.size), breaks) if index.size >= 2]
     if len(pieces) != len(counts):
         return None, None
-    rs, zs = [], []
-    for index, count in zip(pieces, counts):
-        fine = np.linspace(s[index[0]], s[index[-1]], count)
-        rs.append(CubicSpline(s[index], r[index])(fine))
-        zs.append(CubicSpline(s[index], z[index])(fine))
-    return np.maximum(np.concatenate(rs), 0.0), np.concatenate(zs)
+    # r and z as the two columns of one spline per piece: the same values as two splines, one solve
+    resampled = [CubicSpline(s[index], np.column_stack([r[index], z[index]]))(
+        np.linspace(s[index[0]], s[index[-1]], count)) for index, count in zip(pieces, counts)]
+    r, z = np.concatenate(resampled).T
+    return np.maximum(r, 0.0), z
 
 
 def _piece_counts(solution, rest_radius_px):
@@ -73,7 +72,7 @@ def _outline(r, z, centre, scale, tilt):
 def signed_distances(points_x, points_y, model_x, model_y):
     """Signed distances (px) of points to a closed polyline, the unit normals and the foot points.
 
-    The nearest vertex is found with a k-d tree; the point is then projected on the
+    The nearest vertex is found on a grid of cells (`_nearest_vertex`); the point is then projected on the
     two segments that meet there and the nearer projection kept. The sign is
     positive on the outer side of a counter-clockwise (on screen) outline.
 
@@ -81,10 +80,10 @@ def signed_distances(points_x, points_y, model_x, model_y):
     -------
     signed, normal_x, normal_y, foot_x, foot_y : ndarray of shape (N,)
     """
-    from scipy.spatial import cKDTree
+    from ._nearest_vertex import nearest_vertices
 
     count = model_x.size
-    _, nearest = cKDTree(np.column_stack([model_x, model_y])).query(np.column_stack([points_x, points_y]))
+    nearest = nearest_vertices(model_x, model_y, points_x, points_y)
     best = None
     for first in (nearest - 1, nearest):
         a, b = first % count, (first + 1) % count

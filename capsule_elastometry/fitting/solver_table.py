@@ -95,14 +95,23 @@ class SolverTable:
         return bool(np.isfinite(self.height[:, rows, cols]).all())
 
     def _layer_values(self, load, gamma, which):
-        u = math.log10(gamma + _GAMMA_OFFSET)
-        t = load / float(largest_load(gamma))
-        return np.array([float(pair[which](u, t)[0, 0]) for pair in self._splines])
+        """Each bending layer's spline ``which`` (0: height, 1: curvature) at (s, g): shape (B,) + s's shape."""
+        gamma = np.asarray(gamma, float)
+        u = np.log10(gamma + _GAMMA_OFFSET)
+        t = np.asarray(load, float) / largest_load(gamma)
+        return np.array([pair[which](u, t, grid=False) for pair in self._splines])
 
-    def reduced_height(self, load, gamma, bending=0.0) -> float:
-        """h / R0 at s = ``load``, g = ``gamma``, b = ``bending`` (all per Y_2D, R0)."""
+    def reduced_height(self, load, gamma, bending=0.0):
+        """h / R0 at s = ``load``, g = ``gamma``, b = ``bending`` (all per Y_2D, R0).
+
+        ``load`` and ``gamma`` may be arrays of one shape (the same b for all): an array then.
+        """
         layers = self._layer_values(load, gamma, 0)
-        return float(np.interp(math.sqrt(bending), np.sqrt(self.bendings), layers))
+        root, nodes = math.sqrt(bending), np.sqrt(self.bendings)
+        if layers.ndim == 1:
+            return float(np.interp(root, nodes, layers))
+        return np.array([np.interp(root, nodes, column) for column in layers.reshape(len(nodes), -1).T]).reshape(
+            layers.shape[1:])
 
     def reduced_curvature(self, load, gamma, bending) -> float:
         """kappa_s R0 of a shell at s, g and b > 0 (log-log in b between shell nodes)."""
