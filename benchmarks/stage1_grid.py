@@ -17,8 +17,6 @@ then, per regime, the smallest and largest error of each, as the markdown table 
 docs/fit_statistics.md, section 10 (rounded outward to the printed digits).
 """
 
-from __future__ import annotations
-
 import argparse
 import math
 import os
