@@ -114,17 +114,18 @@ def image_size(solution, rest_radius_px):
 
 
 class Extractor:
-    """`extract_contour` in a worker process, so that an extraction can be abandoned after a timeout."""
+    """`extract_contour` (or another top-level ``work``) in a worker process, abandoned after a timeout."""
 
-    def __init__(self, timeout):
+    def __init__(self, timeout, work=None):
         self.timeout = timeout
+        self.work = _extract if work is None else work
         self.pool = None
 
-    def __call__(self, image):
-        """The extraction's plain result (dict), or raises TimeoutError."""
+    def __call__(self, *arguments):
+        """The work's result (for the extraction a plain dict), or raises TimeoutError."""
         if self.pool is None:
             self.pool = multiprocessing.get_context("spawn").Pool(1)
-        job = self.pool.apply_async(_extract, (image,))
+        job = self.pool.apply_async(self.work, arguments)
         try:
             return job.get(self.timeout)
         except multiprocessing.TimeoutError:

@@ -40,19 +40,45 @@ def z_scores(point, trials):
 
     ``point`` is (model, sigma/Y, gamma/Y, E_B/(Y R0^2)).
     """
+    truths, fits, failures = trial_fits(point, range(trials))
+    scores = [[(fit.value(name) - truth) / fit.error(name) for name, truth in truths.items()] for fit in fits]
+    return list(truths), np.array(scores), failures
+
+
+def trial_fits(point, seeds, image=None):
+    """The true moduli, the converged fits of one image per seed, and the failures' messages.
+
+    Parameters
+    ----------
+    point : tuple
+        (model, sigma/Y, gamma/Y, E_B/(Y R0^2)).
+    seeds : iterable of int
+        Noise seeds, one image each.
+    image : dict, optional
+        Options of `microscope_image` in place of the defaults (dark edge, Gaussian PSF
+        1 px, read noise 4 grey levels), for example ``edge``, ``psf``, ``camera``.
+
+    Returns
+    -------
+    truths : dict
+        Name -> true value of each free modulus (Y_2D = 1, and E_B / (Y R0^2) of a shell).
+    fits : list of ShapeFit
+    failures : list of str
+    """
     model, sigma, gamma, bending = point
     contour = solve_shape(ShapeParameters(model, sigma, surface_tension=gamma, young_modulus=1.0,
                                           bending_modulus=bending)).contour
     size = (int(2 * contour.r.max() * REST_RADIUS_PX + 120), int(np.ptp(contour.z) * REST_RADIUS_PX + 120))
+    options = {"camera": {"bits": 8, "read_noise": 4.0}} | dict(image or {})
     truths = {"young_modulus": 1.0} | ({"reduced_bending": bending} if model == "shell" else {})
-    scores, failures = [], []
-    for seed in range(trials):
-        image, _ = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX,
-                                    size=size, seed=seed, camera={"bits": 8, "read_noise": 4.0})
-        extracted = extract_contour(image)
+    fits, failures = [], []
+    for seed in seeds:
+        picture, _ = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX,
+                                      size=size, seed=seed, **options)
+        extracted = extract_contour(picture)
         fit = fit_shape(extracted, sigma, gamma, model=model) if extracted.success else None
         if fit is None or not fit.success:
             failures.append(extracted.message if fit is None else fit.message)
-            continue
-        scores.append([(fit.value(name) - truth) / fit.error(name) for name, truth in truths.items()])
-    return list(truths), np.array(scores), failures
+        else:
+            fits.append(fit)
+    return truths, fits, failures

@@ -28,13 +28,15 @@ FORMAT = "capsule-elastometry fit store"
 FORMAT_VERSION = 2
 STATUSES = ("ok", "not_converged", "failed")
 
-#: record keys whose ``value`` and ``stderr`` become summary columns
+#: record keys whose ``value``, ``stderr``, ``systematic`` and ``total_stderr`` become summary columns
 SUMMARY_QUANTITIES = ("young_modulus", "reduced_bending", "bending_modulus", "surface_tension")
+#: the fields of a quantity in the summary: column suffix -> record field
+SUMMARY_FIELDS = {"": "value", "_stderr": "stderr", "_systematic": "systematic", "_total_stderr": "total_stderr"}
 
 #: summary columns of text, then of floats
 TEXT_COLUMNS = ("name", "key", "status")
-FLOAT_COLUMNS = tuple(column for quantity in SUMMARY_QUANTITIES
-                      for column in (quantity, f"{quantity}_stderr")) + ("residual_rms_px",)
+FLOAT_COLUMNS = tuple(quantity + suffix for quantity in SUMMARY_QUANTITIES
+                      for suffix in SUMMARY_FIELDS) + ("residual_rms_px",)
 
 #: the values heap (dataset under /arrays) of each numpy dtype kind; every array casts safely to its heap
 HEAP_DTYPES = {"b": "bool", "i": "int64", "u": "uint64", "f": "float64", "c": "complex128"}
@@ -82,6 +84,7 @@ class StoreWriter:
         try:
             if create:
                 _create_layout(self.file)
+            _add_summary_columns(self.file["summary"])
             self.file.attrs.update(attributes(self.file.attrs))
             self.file.attrs.create("modified", utc_now(), dtype=h5py.string_dtype("utf-8", _TIME_LENGTH))
             self._datasets = _datasets(self.file)
@@ -158,8 +161,16 @@ def _create_layout(file) -> None:
     summary = file.create_group("summary")
     _growing(summary, "row", np.int64, (_ROWS_PER_CHUNK,), fillvalue=-1)
     _growing(summary, "status", h5py.string_dtype("ascii", max(map(len, STATUSES))), (_ROWS_PER_CHUNK,))
+    _add_summary_columns(summary)
+
+
+def _add_summary_columns(summary) -> None:
+    """Create the float summary columns the group lacks (a store written before the systematic error was
+    reported has no ``*_systematic`` columns: its slots read NaN there, as for a record without them)."""
+    slots = summary["row"].shape[0]
     for column in FLOAT_COLUMNS:
-        _growing(summary, column, np.float64, (_ROWS_PER_CHUNK,), fillvalue=math.nan)
+        if column not in summary:
+            _growing(summary, column, np.float64, (_ROWS_PER_CHUNK,), fillvalue=math.nan).resize((slots,))
 
 
 def _datasets(file) -> dict:
@@ -223,8 +234,8 @@ def summary_values(record: dict) -> dict:
     for quantity in SUMMARY_QUANTITIES:
         fields = record.get(quantity)
         fields = fields if isinstance(fields, dict) else {}
-        values[quantity] = _number_or_nan(fields.get("value"))
-        values[f"{quantity}_stderr"] = _number_or_nan(fields.get("stderr"))
+        for suffix, name in SUMMARY_FIELDS.items():
+            values[quantity + suffix] = _number_or_nan(fields.get(name))
     values["residual_rms_px"] = _number_or_nan(record.get("residual_rms_px"))
     return values
 

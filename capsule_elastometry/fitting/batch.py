@@ -24,7 +24,8 @@ __all__ = ["run_batch", "run_parallel", "run_joint", "store_entry", "worker_init
 ARRAY_UNITS = {"contour/x": "px", "contour/y": "px", "model/x": "px", "model/y": "px", "residuals": "px",
                "shape/s0": "R0", "shape/r": "R0", "shape/z": "R0", "shape/psi": "rad",
                "values": "see record fit.parameter_units", "stderr": "see record fit.parameter_units",
-               "covariance": "products of fit.parameter_units", "correlation": "1"}
+               "systematic": "see record fit.parameter_units", "covariance": "products of fit.parameter_units",
+               "systematic_covariance": "products of fit.parameter_units", "correlation": "1"}
 
 
 def store_entry(result: TaskResult) -> dict:
@@ -144,7 +145,8 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
     record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
                                           notes=tuple(notes)), [task.path for task, _ in used])
     status = "ok" if fit.success else "not_converged"
-    arrays = {"values": fit.values, "stderr": fit.stderr, "covariance": fit.covariance,
+    arrays = {"values": fit.values, "stderr": fit.stderr, "systematic": fit.systematic,
+              "covariance": fit.covariance, "systematic_covariance": fit.systematic_covariance,
               "correlation": fit.correlation} if fit.success else {}
     return TaskResult("joint", status, fit.message, record, arrays,
                       key="joint:" + ":".join(r.key for _, r in used))

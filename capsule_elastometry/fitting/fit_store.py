@@ -53,8 +53,12 @@ Layout (format_version 2)::
                            back in its own dtype (it casts safely to its heap's)
     /summary/<column>      one slot per key, in first-append order, overwritten in place when the
                            key is appended again: row (the key's latest row), status, and the
-                           float columns of `SUMMARY_QUANTITIES` (value and stderr) and
-                           residual_rms_px, NaN where the record lacks them
+                           float columns of `SUMMARY_QUANTITIES` (value, stderr, systematic and
+                           total_stderr: ``young_modulus``, ``young_modulus_stderr``,
+                           ``young_modulus_systematic``, ``young_modulus_total_stderr``, ...) and
+                           residual_rms_px, NaN where the record lacks them (a store written
+                           before the systematic columns existed gets them, NaN for its slots,
+                           when next appended to)
 
 The arrays index of a row maps each array name ("contour/x") to its place:
 ``{"dataset": "arrays/float64", "start": ..., "shape": [...], "dtype": "<f8",

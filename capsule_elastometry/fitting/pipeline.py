@@ -423,6 +423,7 @@ def _fit_arrays(fit):
     contour = fit.solutions[0].contour
     return {"model/x": model_x, "model/y": model_y, "residuals": fit.residuals[0],
             "covariance": fit.covariance, "correlation": fit.correlation, "values": fit.values, "stderr": fit.stderr,
+            "systematic": fit.systematic, "systematic_covariance": fit.systematic_covariance,
             "shape/s0": contour.s0, "shape/r": contour.r, "shape/z": contour.z, "shape/psi": contour.psi}
 
 

@@ -4,7 +4,11 @@ Units: tensions in N/m (the unit of the given sigma). Lengths in px, or in m
 with a pixel size; E_B then in N m, and without one as the dimensionless
 E_B / (Y_2D R0^2). Standard errors of derived values (E_B in N m, thickness H,
 Y_3D = Y_2D / H, the Foppl-von Karman number Y_2D R0^2 / E_B) are propagated
-through the fit's full covariance, so the correlation of Y_2D, E_B and R0 counts.
+through the fit's full covariance, so the correlation of Y_2D, E_B and R0 counts;
+their systematic errors likewise through the fit's systematic covariance (the
+extractor's error modes, `fitting.systematic`, move the parameters together).
+Every value record carries ``stderr``, ``systematic`` and ``total_stderr`` (the
+two in quadrature); the terminal prints all three.
 A fit that did not converge has null values: its numbers are never reported.
 The summaries print "n/a" for a quantity that does not apply (E_B of a membrane)
 and "-" for a number the record lacks (a residual RMS or condition number that
@@ -20,6 +24,7 @@ import numpy as np
 
 from capsule_elastometry.shape.parameters import DIMENSIONLESS_GROUPS
 
+from . import systematic_calibration
 from .shape_fit import EDGE_BIAS, LABELS
 
 __all__ = ["FitContext", "fit_record", "joint_record", "format_fit", "format_summary", "format_batch_row",
@@ -70,12 +75,21 @@ def _finite(value):
     return float(value) if value is not None and math.isfinite(float(value)) else None
 
 
-def _quantity(value, stderr, unit, fitted, **extra):
-    return {"value": _finite(value), "stderr": _finite(stderr), "unit": unit, "fitted": bool(fitted), **extra}
+def _quantity(value, stderr, unit, fitted, systematic=None, **extra):
+    """A value record: ``total_stderr`` is stderr and the extractor's systematic error in quadrature."""
+    stderr, systematic = _finite(stderr), _finite(systematic)
+    total = None if stderr is None or systematic is None else math.hypot(stderr, systematic)
+    return {"value": _finite(value), "stderr": stderr, "systematic": systematic, "total_stderr": total,
+            "unit": unit, "fitted": bool(fitted), **extra}
 
 
-def _propagate(function, values, covariance):
-    """(f(values), its standard error) by central differences of f through the covariance."""
+def _fitted(fit, name, unit):
+    """The record of a fitted parameter: value, standard error and systematic error from the fit."""
+    return _quantity(fit.value(name), fit.error(name), unit, True, systematic=fit.systematic_error(name))
+
+
+def _propagate(function, values, covariances):
+    """(f(values), its standard error under each covariance) by central differences of f."""
     centre = function(values)
     gradient = np.zeros(values.size)
     for index in range(values.size):
@@ -84,8 +98,8 @@ def _propagate(function, values, covariance):
         up[index] += step
         down[index] -= step
         gradient[index] = (function(up) - function(down)) / (2 * step)
-    variance = float(gradient @ covariance @ gradient)
-    return centre, math.sqrt(variance) if variance >= 0 else math.nan
+    variances = [float(gradient @ covariance @ gradient) for covariance in covariances]
+    return centre, *(math.sqrt(v) if v >= 0 else math.nan for v in variances)
 
 
 class _Parameters:
@@ -95,7 +109,7 @@ class _Parameters:
         suffix = "" if len(fit.sigmas) == 1 else f"[{image}]"
         names = list(fit.names)
         self.values = np.array(fit.values, dtype=float)
-        self.covariance = np.array(fit.covariance, dtype=float)
+        self.covariances = [np.array(fit.covariance, dtype=float), np.array(fit.systematic_covariance, dtype=float)]
         self.index = {name: names.index(name) for name in names if not name.endswith("]")}
         for name in _GEOMETRY:
             self.index[name] = names.index(name + suffix)
@@ -106,13 +120,14 @@ class _Parameters:
     def _append_fixed(self, name, value):
         self.index[name] = self.values.size
         self.values = np.append(self.values, value)
-        grown = np.zeros((self.values.size,) * 2)
-        grown[:-1, :-1] = self.covariance
-        self.covariance = grown
+        for which, covariance in enumerate(self.covariances):
+            grown = np.zeros((self.values.size,) * 2)
+            grown[:-1, :-1] = covariance
+            self.covariances[which] = grown
 
     def derived(self, function):
-        """(value, stderr) of ``function(get)`` where get(name) reads a parameter."""
-        return _propagate(lambda v: function(lambda name: v[self.index[name]]), self.values, self.covariance)
+        """(value, stderr, systematic error) of ``function(get)`` where get(name) reads a parameter."""
+        return _propagate(lambda v: function(lambda name: v[self.index[name]]), self.values, self.covariances)
 
 
 def _moduli(fit, parameters, context):
@@ -123,38 +138,47 @@ def _moduli(fit, parameters, context):
     """
     scale, metric = context.scale, context.pixel_size is not None
     radius = (lambda get: get("rest_radius") * scale)
-    record = {"young_modulus": _quantity(fit.young_modulus, fit.error("young_modulus"), TENSION_UNIT, True),
-              "surface_tension": (_quantity(fit.gamma, fit.error("surface_tension"), TENSION_UNIT, True)
-                                  if fit.fitted("surface_tension") else
+    record = {"young_modulus": _fitted(fit, "young_modulus", TENSION_UNIT),
+              "surface_tension": (_fitted(fit, "surface_tension", TENSION_UNIT) if fit.fitted("surface_tension") else
                                   _quantity(fit.gamma, None, TENSION_UNIT, False, method="given"))}
     derived = {"thickness": None, "young_modulus_3d": None, "foppl_von_karman_number": None}
     if fit.model == "membrane":
         record.update(_membrane_bending(context.bending_bound))
         return record, derived
     free = fit.fitted("reduced_bending")
-    reduced = (fit.reduced_bending, fit.error("reduced_bending") if free else None)
-    bending = (parameters.derived(lambda get: get("reduced_bending") * get("young_modulus") * radius(get) ** 2)
-               if metric else (None, None))
-    extra = _bending_extra(reduced, free, context)
-    record["reduced_bending"] = _quantity(*reduced, REDUCED_BENDING_UNIT, free, **extra)
-    record["bending_modulus"] = _quantity(*bending, BENDING_UNIT, free, **(
-        _bending_extra(bending, free, context) if metric else {"method": NEEDS_PIXEL_SIZE}))
-    factor = 12.0 * (1.0 - context.poisson**2)
-    thickness = parameters.derived(lambda get: radius(get) * math.sqrt(factor * get("reduced_bending")))
-    derived["thickness"] = _quantity(*thickness, context.length_unit, False, method="eq. eb")
+    reduced = (_fitted(fit, "reduced_bending", REDUCED_BENDING_UNIT) if free
+               else _quantity(fit.reduced_bending, None, REDUCED_BENDING_UNIT, False))
+    record["reduced_bending"] = dict(reduced, **_bending_extra(reduced, free, context))
     if metric:
-        young_3d = parameters.derived(lambda get: get("young_modulus") /
-                                      (radius(get) * math.sqrt(factor * get("reduced_bending"))))
-        derived["young_modulus_3d"] = _quantity(*young_3d, "Pa", False, method="Y_2D / H")
-    fvk = parameters.derived(lambda get: 1.0 / get("reduced_bending"))
-    derived["foppl_von_karman_number"] = _quantity(*fvk, "", False, method="Y_2D R0^2 / E_B")
+        value, stderr, systematic = parameters.derived(
+            lambda get: get("reduced_bending") * get("young_modulus") * radius(get) ** 2)
+        bending = _quantity(value, stderr, BENDING_UNIT, free, systematic=systematic)
+        record["bending_modulus"] = dict(bending, **_bending_extra(bending, free, context))
+    else:
+        record["bending_modulus"] = _quantity(None, None, BENDING_UNIT, free, method=NEEDS_PIXEL_SIZE)
+    factor = 12.0 * (1.0 - context.poisson**2)
+    thickness = (lambda get: radius(get) * math.sqrt(factor * get("reduced_bending")))
+    derived["thickness"] = _derived(parameters, thickness, context.length_unit, "eq. eb")
+    if metric:
+        derived["young_modulus_3d"] = _derived(parameters, lambda get: get("young_modulus") / thickness(get), "Pa",
+                                               "Y_2D / H")
+    derived["foppl_von_karman_number"] = _derived(parameters, lambda get: 1.0 / get("reduced_bending"), "",
+                                                  "Y_2D R0^2 / E_B")
     return record, derived
 
 
+def _derived(parameters, function, unit, method):
+    """The record of a derived value, its standard and systematic errors propagated from the fit's."""
+    value, stderr, systematic = parameters.derived(function)
+    return _quantity(value, stderr, unit, False, systematic=systematic, method=method)
+
+
 def _bending_extra(bending, free, context) -> dict:
-    """How E_B was obtained: given (a thickness), or an upper bound where the rim is not resolved."""
+    """How E_B was obtained: given (a thickness), or an upper bound (value + 2 total errors) where the rim is not
+    resolved."""
     if not context.rim_resolved:
-        return {"bound": "upper", "upper_bound": _finite(bending[0] + 2 * (bending[1] or 0))}
+        error = bending["total_stderr"] if bending["total_stderr"] is not None else bending["stderr"]
+        return {"bound": "upper", "upper_bound": _finite(bending["value"] + 2 * (error or 0))}
     return {} if free else {"method": "given thickness"}
 
 
@@ -176,8 +200,9 @@ def _shape(fit, parameters, image, context):
     radius_px = parameters.values[parameters.index["rest_radius"]]
     kappa = solution.edge_curvature
     residuals = fit.residuals[image]
-    return {"rest_radius": _quantity(radius_px * scale, fit.stderr[parameters.index["rest_radius"]] * scale,
-                                     context.length_unit, True),
+    index = parameters.index["rest_radius"]
+    return {"rest_radius": _quantity(radius_px * scale, fit.stderr[index] * scale, context.length_unit, True,
+                                     systematic=fit.systematic[index] * scale),
             "height": _finite(solution.height * radius_px * scale),
             "contact_radius": _finite(solution.contact_radius * radius_px * scale),
             "edge_curvature": None if kappa is None else _finite(kappa / (radius_px * scale)),
@@ -195,7 +220,8 @@ def _law(fit) -> dict:
 
 
 def _empty(model, stage, message, warnings, units):
-    nothing = {"value": None, "stderr": None, "unit": None, "fitted": False}
+    nothing = {"value": None, "stderr": None, "systematic": None, "total_stderr": None, "unit": None,
+               "fitted": False}
     return {"kind": "image", "stage": stage, "model": model, "converged": False, "message": message,
             "warnings": list(warnings), "units": units,
             "young_modulus": dict(nothing, unit=TENSION_UNIT), "reduced_bending": dict(nothing),
@@ -210,6 +236,9 @@ def _fit_details(fit):
     shifts = {name: _finite(fit.edge_bias_shift[i] / fit.values[i]) for i, name in enumerate(moduli)}
     return {"parameters": list(fit.names), "parameter_units": list(fit.units),
             "edge_bias_px": EDGE_BIAS, "edge_bias_relative_shift": shifts,
+            "systematic_modes_px": list(fit.systematic_modes),
+            "systematic_calibration": {"date": systematic_calibration.CALIBRATED,
+                                       "extractor_commit": systematic_calibration.EXTRACTOR_COMMIT},
             "correlation": [[_finite(c) for c in row] for row in fit.correlation[:count, :count]],
             "correlation_names": moduli, "rank": fit.rank, "condition_number": _finite(fit.condition_number),
             "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations}
@@ -230,10 +259,12 @@ def fit_record(fit, context: FitContext, image: int = 0) -> dict:
     dict
         Keys young_modulus, reduced_bending (E_B / (Y_2D R0^2)), bending_modulus
         (N m; null without a pixel size), surface_tension (each value, stderr,
-        unit, fitted), rest_radius, height, contact_radius, edge_curvature,
-        residual_rms_px, converged, message, warnings, model, stage, derived,
-        fit (parameters, correlation of the moduli, rank, condition number,
-        iterations) and units.
+        systematic (the extractor's systematic error, `fitting.systematic`),
+        total_stderr (the two in quadrature), unit, fitted), rest_radius,
+        height, contact_radius, edge_curvature, residual_rms_px, converged,
+        message, warnings, model, stage, derived (with the same errors), fit
+        (parameters, correlation of the moduli, rank, condition number,
+        iterations, the systematic modes' amplitudes and calibration) and units.
     """
     warnings = list(context.notes) + list(fit.warnings)
     if not fit.success:
@@ -282,6 +313,8 @@ def _number(quantity):
     text = f"{quantity['value']:.5g}"
     if quantity.get("stderr") is not None:
         text += f" +- {quantity['stderr']:.2g}"
+    if quantity.get("total_stderr") is not None:
+        text += f" (systematic {quantity['systematic']:.2g}, total +- {quantity['total_stderr']:.2g})"
     if quantity.get("unit"):
         text += f" {quantity['unit']}"
     if quantity.get("bound") == "upper":
@@ -358,7 +391,7 @@ def _quality_lines(record):
     lines.append(f"  {'edge bias ' + str(fit['edge_bias_px']) + ' px moves':<24s} "
                  + ", ".join(f"{LABELS[k]} {abs(v):.2%}" for k, v in fit["edge_bias_relative_shift"].items()
                              if v is not None)
-                 + " (systematic, not in the +- errors)")
+                 + " (a smooth bias pattern, not in the errors)")
     lines.append(f"  {'residual RMS':<24s} {_formatted(record['residual_rms_px'], '.3f', 'px')} "
                  f"({fit['iterations']} evaluations, condition number {_formatted(fit['condition_number'], '.3g')})")
     return lines

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import systematic as extractor_systematic
 from .outline_model import ImageModel
 
 __all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time", "cramer_rao_covariance"]
@@ -135,6 +136,14 @@ class ShapeFit:
         Largest change of every value (linearised) under the smooth edge-bias
         patterns of `bias_patterns` at `EDGE_BIAS` px: the systematic error the
         standard errors do not contain.
+    systematic : ndarray of shape (P,)
+        The extractor's systematic error of every value (`fitting.systematic`: its
+        calibrated displacement modes through the Jacobian, in quadrature), in the
+        value's unit; zero for outlines read from contour files.
+    systematic_covariance : ndarray of shape (P, P)
+        Its covariance (``systematic`` is the square root of the diagonal).
+    systematic_modes : tuple of dict
+        Per image the amplitude (px) of each mode of `fitting.systematic.MODES` used.
     warnings : tuple of str
     """
 
@@ -161,6 +170,9 @@ class ShapeFit:
     residuals: tuple = ()
     model_outlines: tuple = ()
     edge_bias_shift: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    systematic: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    systematic_covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    systematic_modes: tuple = ()
     warnings: tuple = ()
 
     def __bool__(self) -> bool:
@@ -173,6 +185,14 @@ class ShapeFit:
     def error(self, name: str) -> float:
         """Standard error of parameter ``name`` (NaN if absent)."""
         return float(self.stderr[self.names.index(name)]) if name in self.names else math.nan
+
+    def systematic_error(self, name: str) -> float:
+        """The extractor's systematic error of parameter ``name`` (NaN if absent)."""
+        return float(self.systematic[self.names.index(name)]) if name in self.names else math.nan
+
+    def total_error(self, name: str) -> float:
+        """Standard error and systematic error of parameter ``name`` in quadrature (NaN if absent)."""
+        return math.hypot(self.error(name), self.systematic_error(name))
 
     def fitted(self, name: str) -> bool:
         """Whether ``name`` was a free parameter."""
@@ -328,6 +348,7 @@ class _JointProblem:
         self.sigma_ref = sigmas[0]
         self.gamma, self.bending = gamma, bending
         self.images = [ImageModel(contour, model, poisson, settings, material) for contour in contours]
+        self.mode_amplitudes = [extractor_systematic.mode_amplitudes(c.appearance, c.source) for c in contours]
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
 
     def origin(self, young, bending, gamma):
@@ -683,8 +704,9 @@ def _least_squares(problem, origin):
 def _failure(message, iterations=0, jacobian_evaluations=0, **common):
     size = len(common["names"])
     nan = np.full(size, np.nan)
-    return ShapeFit(success=False, message=message, values=nan, stderr=nan.copy(),
+    return ShapeFit(success=False, message=message, values=nan, stderr=nan.copy(), systematic=nan.copy(),
                     covariance=np.full((size, size), np.nan), correlation=np.full((size, size), np.nan),
+                    systematic_covariance=np.full((size, size), np.nan),
                     iterations=iterations, jacobian_evaluations=jacobian_evaluations, **common)
 
 
@@ -731,13 +753,18 @@ def _package(fit, problem, layout, common, notes=()):
                      for i in range(layout.images))
     everything = np.concatenate(residuals)
     bias = _edge_bias_shift(fit, problem, derivative)
+    systematic_covariance = _systematic_covariance(fit, problem, derivative)
+    systematic = np.sqrt(np.diag(systematic_covariance))
+    modes = tuple(dict(zip(extractor_systematic.MODES, map(float, a))) for a in problem.mode_amplitudes)
     warnings = (_identifiability(values, stderr, condition, layout) + _misfit(residuals)
-                + _bias_warnings(values, stderr, bias, layout) + tuple(notes))
+                + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
-                    edge_bias_shift=bias, warnings=warnings, **counters, **common)
+                    edge_bias_shift=bias, systematic=systematic,
+                    systematic_covariance=systematic_covariance, systematic_modes=modes, warnings=warnings,
+                    **counters, **common)
 
 
 def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model="shell", poisson=0.5,
@@ -819,15 +846,34 @@ def _edge_bias_shift(fit, problem, derivative):
     return shifts[np.arange(shifts.shape[0]), worst]
 
 
-def _bias_warnings(values, stderr, bias, layout):
-    """One warning naming the moduli that a smooth edge bias of EDGE_BIAS px moves by more than their errors."""
-    moved = [f"{LABELS[name]} by {bias[i] / values[i]:+.2%} (standard error {stderr[i] / abs(values[i]):.2%})"
+def _systematic_covariance(fit, problem, derivative):
+    """Covariance of the values under the extractor's displacement modes (`fitting.systematic`).
+
+    A mode moves the points of every image together (one capsule, one optics), each
+    image's by its own calibrated amplitude.
+    """
+    displacements = []
+    for image, model in enumerate(problem.images):
+        centre, _ = problem.placement(fit.x, image)
+        patterns = extractor_systematic.mode_patterns(model.points_x, model.points_y, centre, model.tilt)
+        displacements.append(patterns * problem.mode_amplitudes[image])
+    return extractor_systematic.systematic_covariance(fit.jac, np.vstack(displacements), derivative)
+
+
+def _bias_warnings(values, total, bias, layout):
+    """One warning naming the moduli that a smooth edge bias of EDGE_BIAS px moves by more than their total errors.
+
+    ``total`` is the standard and the systematic error in quadrature: the systematic
+    error covers the extractor's calibrated modes, not every smooth pattern.
+    """
+    moved = [f"{LABELS[name]} by {bias[i] / values[i]:+.2%} (total error {total[i] / abs(values[i]):.2%})"
              for i, name in enumerate(layout.names()[:layout.moduli])
-             if abs(bias[i]) > stderr[i] and values[i] != 0]
+             if abs(bias[i]) > total[i] and values[i] != 0]
     if not moved:
         return ()
     return (f"a smooth systematic edge bias of {EDGE_BIAS} px can move " + ", ".join(moved)
-            + ": more than the error bars, which do not cover the extractor's bias",)
+            + ": more than the total error bars, whose systematic part covers only the extractor's calibrated "
+              "error modes",)
 
 
 def _misfit(residuals):

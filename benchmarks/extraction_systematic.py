@@ -1,0 +1,220 @@
+"""The extractor's systematic error in the fit's error bars: its calibration, and a coverage check.
+
+Usage: python benchmarks/extraction_systematic.py [--calibrate [--write]] [--coverage] [--seeds N]
+
+Both parts use images of the independent microscope model (tests/independent/microscope.py).
+
+--calibrate: for every shape (a shell and a membrane, those of benchmarks/extraction_accuracy.py),
+edge profile (dark, rim 4 and 12 px, band, Gaussian band, halo), point-spread function (Gaussian
+of sd 1 and 1.5 px, a 3 px defocus disk, an Airy pattern) and camera (shot noise, or read noise of
+4 grey levels), at R0 = 100 or 150 px, it extracts the outline and splits its error (the signed
+distance of every point from the truth polygon, px, + outward) into the displacement modes of
+`capsule_elastometry.fitting.systematic` by least squares. Per appearance the extractor reports,
+the amplitude of a mode is the RMS of its amplitudes over those images (their mean and their
+spread both count). It prints them as the module `fitting/systematic_calibration.py` holds them;
+--write rewrites that module (atomically), the one step of a recalibration after the extractor
+changed. About 3 minutes on a busy 2-core machine.
+
+--coverage (the default when neither is given): over images of three parameter points (a shell,
+a gamma-dominated membrane, a thick shell; gamma given), six edge profiles, two cameras and
+--seeds noise seeds each (default 2: 72 images), it fits every image and counts, per modulus,
+the fits whose truth lies within 2 total standard errors (stderr and systematic in quadrature)
+and, for comparison, within 2 standard errors alone. Target (issue 10, part 4): >= 90 % for each
+modulus. About 6 minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tests"))
+sys.path.insert(0, HERE)
+
+from coverage_trials import trial_fits  # noqa: E402
+from extraction_accuracy import (CAMERA, EDGES, SHAPES, Extractor, extractor_version, image_size,  # noqa: E402
+                                 truth_solution)
+from independent.microscope import microscope_image, signed_distance  # noqa: E402
+
+from capsule_elastometry.fitting import systematic, systematic_calibration  # noqa: E402
+from capsule_elastometry.io.atomic import write_atomically  # noqa: E402
+
+#: point-spread functions of the calibration: two blurs, defocus and diffraction
+PSFS = {"gauss1": ("gaussian", 1.0), "gauss1.5": ("gaussian", 1.5), "disk3": ("disk", 3.0),
+        "airy2.5": ("airy", 2.5)}
+CAMERAS = {"shot": CAMERA, "read4": dict(bits=8, read_noise=4.0)}
+#: (model, sigma/Y, gamma/Y, E_B/(Y R0^2)) of the coverage check, as in tests/test_coverage.py
+POINTS = (("shell", 0.5, 0.1, 1e-3), ("membrane", 0.2, 2.0, 0.0), ("shell", 1.0, 0.1, 0.1))
+COVERAGE_EDGES = ("dark", "rim4", "rim12", "band6", "gauss2", "halo")
+TARGET = 0.90
+MODULE = os.path.join(HERE, "..", "capsule_elastometry", "fitting", "systematic_calibration.py")
+
+
+def mode_amplitudes_of(result, truth):
+    """Least-squares amplitudes (px) of the displacement modes in one extraction's outline error."""
+    points = np.column_stack([result["outline_x"], result["outline_y"]])
+    outward = -signed_distance(truth["outline"], points)[0]
+    patterns = systematic.mode_patterns(points[:, 0], points[:, 1], truth["centre"],
+                                        math.atan(truth["interface_slope"]))
+    return np.linalg.lstsq(patterns, outward, rcond=None)[0]
+
+
+def calibration_images():
+    """(label, shape, R0 px, microscope options) of every calibration image."""
+    cases = []
+    for shape in SHAPES:
+        for edge in EDGES:
+            for psf in PSFS:
+                for camera in CAMERAS:
+                    radius = (100, 150)[len(cases) % 2]
+                    options = dict(edge=EDGES[edge], psf=PSFS[psf], camera=CAMERAS[camera], seed=len(cases))
+                    cases.append((f"{shape:<9}{radius:>4} {edge:<7}{psf:<9}{camera:<7}", shape, radius, options))
+    return cases
+
+
+def calibrate(timeout):
+    """Mode amplitudes of every calibration image, grouped by appearance: {appearance: array (images, modes)}."""
+    solutions = {name: truth_solution(parameters) for name, parameters in SHAPES.items()}
+    print(f"{'shape':<9}{'R0':>4} {'edge':<7}{'psf':<9}{'camera':<7}{'appearance':<11}"
+          + "".join(f"{mode:>9}" for mode in systematic.MODES) + "  (px, + outward)")
+    extract, found = Extractor(timeout), {}
+    try:
+        for label, shape, radius, options in calibration_images():
+            contour = solutions[shape].contour
+            image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=radius,
+                                            size=image_size(solutions[shape], radius), **options)
+            try:
+                result = extract(image)
+            except TimeoutError as error:
+                result = dict(success=False, message=str(error))
+            if not result["success"]:
+                print(f"{label}failed: {result['message'][:80]}")
+                continue
+            amplitudes = mode_amplitudes_of(result, truth)
+            found.setdefault(result["appearance"], []).append(amplitudes)
+            print(f"{label}{result['appearance']:<11}" + "".join(f"{a:+9.3f}" for a in amplitudes), flush=True)
+    finally:
+        extract.close()
+    return {appearance: np.array(rows) for appearance, rows in found.items()}
+
+
+def calibration_module(found, commit):
+    """The text of `fitting/systematic_calibration.py` for the measured amplitudes."""
+    table = {appearance: {mode: round(float(np.sqrt(np.mean(rows[:, column] ** 2))), 3)
+                          for column, mode in enumerate(systematic.MODES)} for appearance, rows in found.items()}
+    counts = ", ".join(f"{len(rows)} {appearance}" for appearance, rows in found.items())
+    lines = [f'"""Calibrated amplitudes of the extractor\'s systematic outline error (`fitting.systematic`).',
+             "",
+             "Written by ``python benchmarks/extraction_systematic.py --calibrate --write``; rerun that command",
+             "after the extractor changes rather than editing the numbers here.",
+             '"""',
+             "",
+             f"#: when and on what the calibration ran: {counts} images",
+             f'CALIBRATED = "{datetime.date.today().isoformat()}"',
+             f'EXTRACTOR_COMMIT = "{commit}"',
+             "#: appearance -> mode -> RMS amplitude (px, outward) of that mode in the extraction errors",
+             "MODE_AMPLITUDES = {"]
+    lines += [f'    "{appearance}": {{' + ", ".join(f'"{mode}": {value}' for mode, value in row.items()) + "},"
+              for appearance, row in table.items()]
+    return "\n".join(lines + ["}", ""])
+
+
+def run_calibration(write, timeout):
+    start = time.perf_counter()
+    commit = extractor_version()
+    print(f"extractor at commit {commit}\n")
+    found = calibrate(timeout)
+    text = calibration_module(found, commit)
+    print(f"\nper appearance, mean and sd of each mode's amplitude (px):")
+    for appearance, rows in found.items():
+        print(f"  {appearance:<6} ({len(rows)} images): " + "; ".join(
+            f"{mode} {rows[:, c].mean():+.3f} sd {rows[:, c].std():.3f}" for c, mode in enumerate(systematic.MODES)))
+    print(f"\nthe constants ({time.perf_counter() - start:.0f} s):\n\n{text}")
+    if write:
+        def save(path):
+            with open(path, "w") as handle:
+                handle.write(text)
+
+        write_atomically(MODULE, save)
+        print(f"wrote {os.path.normpath(MODULE)}")
+
+
+def coverage_cases(seeds):
+    """(point, image options, seeds) of the coverage check."""
+    cases = []
+    for point in POINTS:
+        for edge in COVERAGE_EDGES:
+            for camera in CAMERAS:
+                first = 1000 + seeds * len(cases)
+                cases.append((point, dict(edge=EDGES[edge], camera=CAMERAS[camera]), range(first, first + seeds),
+                              f"{edge}/{camera}"))
+    return cases
+
+
+def fitted_errors(point, seed, options):
+    """Worker: per free modulus (name, value - truth, stderr, total error) of one image's fit, or a failure message."""
+    truths, fits, failed = trial_fits(point, [seed], options)
+    if failed:
+        return failed[0]
+    return [(name, fits[0].value(name) - truth, fits[0].error(name), fits[0].total_error(name))
+            for name, truth in truths.items()]
+
+
+def run_coverage(seeds, timeout):
+    """Fit every coverage image; print each fit's z-scores and the pass rates per modulus."""
+    start = time.perf_counter()
+    print(f"calibration of {systematic_calibration.CALIBRATED} (extractor {systematic_calibration.EXTRACTOR_COMMIT}):"
+          f" {systematic_calibration.MODE_AMPLITUDES}\n")
+    covered, failures, work = {}, [], Extractor(timeout, fitted_errors)
+    try:
+        for point, options, seed_range, label in coverage_cases(seeds):
+            for seed in seed_range:
+                try:
+                    result = work(point, seed, options)
+                except TimeoutError as error:
+                    result = str(error)
+                if isinstance(result, str):
+                    failures.append(f"{point[0]} {label} seed {seed}: {result}")
+                    continue
+                parts = []
+                for name, error, stderr, total in result:
+                    covered.setdefault(name, []).append((abs(error) <= 2 * total, abs(error) <= 2 * stderr))
+                    parts.append(f"{name} z {error / stderr:+6.2f}, total z {error / total:+6.2f}")
+                print(f"{point[0]:<8} sigma/Y {point[1]:4.2f} {label:<13} " + "; ".join(parts), flush=True)
+    finally:
+        work.close()
+    print(f"\n{len(covered.get('young_modulus', []))} fits, {len(failures)} failed ({time.perf_counter() - start:.0f} s)")
+    for failure in failures:
+        print(f"  failed: {failure[:110]}")
+    for name, rows in covered.items():
+        total, alone = np.mean([r[0] for r in rows]), np.mean([r[1] for r in rows])
+        verdict = "meets" if total >= TARGET else "misses"
+        print(f"{name}: truth within 2 total standard errors in {total:.1%} of {len(rows)} fits ({verdict} the "
+              f"target {TARGET:.0%}); within 2 standard errors alone in {alone:.1%}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calibrate", action="store_true", help="measure the mode amplitudes")
+    parser.add_argument("--write", action="store_true", help="with --calibrate: rewrite systematic_calibration.py")
+    parser.add_argument("--coverage", action="store_true", help="the coverage check (default)")
+    parser.add_argument("--seeds", type=int, default=2, help="noise seeds per coverage case (36 cases)")
+    parser.add_argument("--timeout", type=float, default=10.0, help="seconds before an extraction counts as failed")
+    parser.add_argument("--fit-timeout", type=float, default=90.0,
+                        help="seconds before a coverage image (render, extraction, fit) counts as failed")
+    args = parser.parse_args(argv)
+    if args.calibrate:
+        run_calibration(args.write, args.timeout)
+    if args.coverage or not args.calibrate:
+        run_coverage(args.seeds, args.fit_timeout)
+
+
+if __name__ == "__main__":
+    main()

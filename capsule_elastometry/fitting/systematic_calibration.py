@@ -1,0 +1,14 @@
+"""Calibrated amplitudes of the extractor's systematic outline error (`fitting.systematic`).
+
+Written by ``python benchmarks/extraction_systematic.py --calibrate --write``; rerun that command
+after the extractor changes rather than editing the numbers here.
+"""
+
+#: when and on what the calibration ran: 32 dark, 61 rim images
+CALIBRATED = "2026-12-16"
+EXTRACTOR_COMMIT = "68679d4"
+#: appearance -> mode -> RMS amplitude (px, outward) of that mode in the extraction errors
+MODE_AMPLITUDES = {
+    "dark": {"uniform": 0.187, "contact": 0.036},
+    "rim": {"uniform": 0.89, "contact": 0.025},
+}

@@ -1,0 +1,179 @@
+"""The extractor's systematic error in the fit's error bars (issue 10, part 4).
+
+The modes' geometry on an exact example; their propagation against refits of
+displaced outlines; the records, the terminal and the HDF5 store carrying the
+systematic and total errors; and a small coverage check on the independent
+microscope model (the full one is benchmarks/extraction_systematic.py).
+"""
+
+import math
+import time
+from dataclasses import replace
+
+import h5py
+import numpy as np
+import pytest
+from scipy import stats
+
+from coverage_trials import trial_fits
+
+from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.fitting import systematic, systematic_calibration
+from capsule_elastometry.fitting.fit_store import FitStore, read_fit_store
+from capsule_elastometry.fitting.outline_model import signed_distances
+from capsule_elastometry.fitting.report import FitContext, fit_record, format_fit
+from capsule_elastometry.fitting.shape_fit import fit_shape
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.shape import ShapeParameters, solve_shape
+
+SIGMA, GAMMA, BENDING = 0.5, 0.1, 1e-3
+
+
+@pytest.fixture(scope="module")
+def shell():
+    solution = solve_shape(ShapeParameters("shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
+                                           bending_modulus=BENDING))
+    rendered = render_shape(solution, ImageGeometry(rest_radius=150.0, width=560, height=340),
+                            Appearance(blur=1.5, noise=0.02, seed=3))
+    contour = extract_contour(rendered.image)
+    assert contour.success, contour.message
+    return contour
+
+
+@pytest.fixture(scope="module")
+def shell_fit(shell):
+    fit = fit_shape(shell, SIGMA, GAMMA, model="shell")
+    assert fit.success, fit.message
+    return fit
+
+
+def test_the_contact_mode_holds_the_points_within_its_reach_of_a_tilted_interface_line():
+    tilt, centre = 0.1, (200.0, 150.0)
+    along, normal = np.array([math.cos(tilt), math.sin(tilt)]), np.array([-math.sin(tilt), math.cos(tilt)])
+    offsets = np.array([-40.0, -29.9, 0.0, 29.9, 30.1])  # px from the line, both sides
+    points = np.array(centre) + np.outer(offsets, normal) + np.outer([5.0, -60.0, 80.0, 0.0, 3.0], along)
+    patterns = systematic.mode_patterns(points[:, 0], points[:, 1], centre, tilt)
+    assert systematic.MODES == ("uniform", "contact")
+    np.testing.assert_array_equal(patterns[:, 0], 1.0)
+    np.testing.assert_array_equal(patterns[:, 1], [0.0, 1.0, 1.0, 1.0, 0.0])
+
+
+def test_amplitudes_by_appearance_and_source():
+    table = systematic_calibration.MODE_AMPLITUDES
+    for appearance, row in table.items():
+        np.testing.assert_array_equal(systematic.mode_amplitudes(appearance), [row[m] for m in systematic.MODES])
+    # an appearance the calibration has not seen gets the largest amplitude of each mode
+    unseen = systematic.mode_amplitudes("glowing")
+    for column, mode in enumerate(systematic.MODES):
+        assert unseen[column] == max(row[mode] for row in table.values())
+    # a contour file's points did not come from the extractor
+    np.testing.assert_array_equal(systematic.mode_amplitudes("dark", "contour file"), 0.0)
+    assert all(value > 0 for row in table.values() for value in row.values())
+
+
+def _moved(contour, fit, displacement):
+    """The contour with every point moved outward (along the fitted outline's normal) by ``displacement`` px."""
+    x, y = contour.outline_x, contour.outline_y
+    _, normal_x, normal_y, _, _ = signed_distances(x, y, *fit.model_outlines[0])
+    return replace(contour, outline_x=x + displacement * normal_x, outline_y=y + displacement * normal_y)
+
+
+def test_the_systematic_error_matches_refits_of_outlines_moved_by_each_mode(shell, shell_fit):
+    # independent of the pseudo-inverse: the fitter itself refits the outline moved by each mode
+    fit = shell_fit
+    amplitudes = systematic.mode_amplitudes(shell.appearance)
+    centre = (fit.value("axis_x"), fit.value("interface_y"))
+    patterns = systematic.mode_patterns(shell.outline_x, shell.outline_y, centre, shell.interface_tilt)
+    shifts = []
+    for column in range(len(systematic.MODES)):
+        refit = fit_shape(_moved(shell, fit, amplitudes[column] * patterns[:, column]), SIGMA, GAMMA, model="shell")
+        assert refit.success, refit.message
+        shifts.append(refit.values - fit.values)
+    refitted = np.sqrt(np.sum(np.square(shifts), axis=0))
+    for name in ("young_modulus", "reduced_bending", "rest_radius"):
+        index = fit.names.index(name)
+        print(f"{name}: systematic {fit.systematic[index]:.4g}, from refits {refitted[index]:.4g}")
+        # 2%: second-order terms of a displacement of ~0.2 px (measured 0.1%) and the refits' convergence
+        assert fit.systematic[index] == pytest.approx(refitted[index], rel=0.02)
+
+
+def test_records_carry_the_systematic_and_total_errors_of_moduli_and_derived_values(shell_fit):
+    record = fit_record(shell_fit, FitContext(pixel_size=1e-7))
+    for key in ("young_modulus", "reduced_bending", "bending_modulus", "rest_radius"):
+        quantity = record[key]
+        assert quantity["systematic"] > 0, key
+        assert quantity["total_stderr"] == pytest.approx(math.hypot(quantity["stderr"], quantity["systematic"]))
+    assert record["young_modulus"]["systematic"] == pytest.approx(shell_fit.systematic_error("young_modulus"))
+    # given gamma: no errors at all
+    assert record["surface_tension"]["systematic"] is None and record["surface_tension"]["total_stderr"] is None
+    # the FvK number 1/b propagates like d(1/b) = db / b^2
+    reduced, fvk = record["reduced_bending"], record["derived"]["foppl_von_karman_number"]
+    assert fvk["systematic"] == pytest.approx(reduced["systematic"] / reduced["value"] ** 2, rel=1e-4)
+    for key in ("thickness", "young_modulus_3d"):
+        assert record["derived"][key]["systematic"] > 0, key
+    line = next(line for line in format_fit(record | {"source": "x.png"}).splitlines() if "Y_2D  " in line)
+    young = record["young_modulus"]
+    assert f"systematic {young['systematic']:.2g}" in line and f"total +- {young['total_stderr']:.2g}" in line
+
+
+def test_a_contour_file_has_no_systematic_error(shell, shell_fit):
+    fit = fit_shape(replace(shell, source="contour file"), SIGMA, GAMMA, model="shell", start=(1.0, BENDING))
+    assert fit.success, fit.message
+    np.testing.assert_array_equal(fit.systematic, 0.0)
+    np.testing.assert_allclose(fit.total_error("young_modulus"), fit.error("young_modulus"))
+
+
+def test_the_store_summary_holds_the_systematic_columns_also_of_an_older_store(tmp_path):
+    path = tmp_path / "fits.h5"
+    young = {"value": 2.0, "stderr": 0.1, "systematic": 0.2, "total_stderr": math.hypot(0.1, 0.2)}
+    entry = {"name": "a.png", "key": "a", "status": "ok", "record": {"young_modulus": young}, "arrays": {}}
+    with FitStore(path) as store:
+        store.append(entry)
+    with h5py.File(path, "a") as file:  # a store written before these columns existed
+        for column in ("young_modulus_systematic", "young_modulus_total_stderr"):
+            del file[f"summary/{column}"]
+    with FitStore(path) as store:
+        store.append(entry | {"key": "b", "name": "b.png"})
+    with h5py.File(path, "r") as file:
+        np.testing.assert_array_equal(file["summary/young_modulus_systematic"][:], [np.nan, 0.2])
+        np.testing.assert_array_equal(file["summary/young_modulus_stderr"][:], [0.1, 0.1])
+    summary = read_fit_store(path)["summary"]
+    np.testing.assert_array_equal(summary["young_modulus_total_stderr"], [young["total_stderr"]] * 2)
+
+
+#: the small coverage check: (point, edge) pairs, one image each, of dark, rim-mode, halo and Gaussian-band
+#: edges of the microscope model at a shell and a gamma-dominated membrane (points of tests/test_coverage.py)
+_HALO = dict(kind="dark", level=0.3, halo=0.25, halo_width=3.0)
+COVERAGE_CASES = ([(("shell", 0.5, 0.1, 1e-3), edge) for edge in
+                   ("dark", dict(kind="rim", width=4.0), dict(kind="rim", width=12.0), _HALO, "gaussian_band")]
+                  + [(("membrane", 0.2, 2.0, 0.0), edge) for edge in ("dark", dict(kind="rim", width=12.0), _HALO)])
+#: misses allowed per modulus of the len(COVERAGE_CASES) fits
+ALLOWED_MISSES = 1
+
+
+def test_the_small_coverage_check_has_the_stated_power():
+    # with honest total errors (coverage of 2 total SE >= 0.95) the check passes with probability >= 0.94;
+    # error bars covering half the cases (as the standard errors alone do on rim-mode edges) fail it
+    # with probability >= 0.96
+    fits = len(COVERAGE_CASES)
+    assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.05) >= 0.94
+    assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.5) <= 0.04
+
+
+@pytest.mark.slow
+def test_the_truth_lies_within_two_total_errors_on_images_of_the_independent_model():
+    misses, count = {}, 0
+    for seed, (point, edge) in enumerate(COVERAGE_CASES):
+        start = time.perf_counter()
+        truths, fits, failures = trial_fits(point, [500 + seed], {"edge": edge})
+        print(f"{point} {edge}: {time.perf_counter() - start:.1f} s")
+        assert not failures, failures
+        count += 1
+        for name, truth in truths.items():
+            error = fits[0].value(name) - truth
+            print(f"{point} {edge}: {name} z {error / fits[0].error(name):+.2f}, "
+                  f"total z {error / fits[0].total_error(name):+.2f}")
+            misses[name] = misses.get(name, 0) + (abs(error) > 2 * fits[0].total_error(name))
+    assert count == len(COVERAGE_CASES)
+    for name, missed in misses.items():
+        assert missed <= ALLOWED_MISSES, (name, missed)
