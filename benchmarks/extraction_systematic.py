@@ -13,14 +13,15 @@ distance of every point from the truth polygon, px, + outward) into the displace
 the amplitude of a mode is the RMS of its amplitudes over those images (their mean and their
 spread both count). It prints them as the module `fitting/systematic_calibration.py` holds them;
 --write rewrites that module (atomically), the one step of a recalibration after the extractor
-changed. About 3 minutes on a busy 2-core machine.
+changed. About 1.5 minutes on a busy 2-core machine.
 
 --coverage (the default when neither is given): over images of three parameter points (a shell,
 a gamma-dominated membrane, a thick shell; gamma given), six edge profiles, two cameras and
 --seeds noise seeds each (default 2: 72 images), it fits every image and counts, per modulus,
 the fits whose truth lies within 2 total standard errors (stderr and systematic in quadrature)
 and, for comparison, within 2 standard errors alone. Target (issue 10, part 4): >= 90 % for each
-modulus. About 6 minutes.
+modulus. About 4 minutes; an image whose extraction and fit take longer than --fit-timeout
+seconds counts as failed (the extractor takes minutes on a few images).
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ def calibration_module(found, commit):
     table = {appearance: {mode: round(float(np.sqrt(np.mean(rows[:, column] ** 2))), 3)
                           for column, mode in enumerate(systematic.MODES)} for appearance, rows in found.items()}
     counts = ", ".join(f"{len(rows)} {appearance}" for appearance, rows in found.items())
-    lines = [f'"""Calibrated amplitudes of the extractor\'s systematic outline error (`fitting.systematic`).',
+    lines = ['"""Calibrated amplitudes of the extractor\'s systematic outline error (`fitting.systematic`).',
              "",
              "Written by ``python benchmarks/extraction_systematic.py --calibrate --write``; rerun that command",
              "after the extractor changes rather than editing the numbers here.",
@@ -127,12 +128,13 @@ def calibration_module(found, commit):
 
 
 def run_calibration(write, timeout):
+    """Calibrate: the amplitudes of every image, their statistics per appearance, the module's text (and write it)."""
     start = time.perf_counter()
     commit = extractor_version()
     print(f"extractor at commit {commit}\n")
     found = calibrate(timeout)
     text = calibration_module(found, commit)
-    print(f"\nper appearance, mean and sd of each mode's amplitude (px):")
+    print("\nper appearance, mean and sd of each mode's amplitude (px):")
     for appearance, rows in found.items():
         print(f"  {appearance:<6} ({len(rows)} images): " + "; ".join(
             f"{mode} {rows[:, c].mean():+.3f} sd {rows[:, c].std():.3f}" for c, mode in enumerate(systematic.MODES)))
@@ -147,7 +149,7 @@ def run_calibration(write, timeout):
 
 
 def coverage_cases(seeds):
-    """(point, image options, seeds) of the coverage check."""
+    """(point, image options, seeds, label) of every case of the coverage check."""
     cases = []
     for point in POINTS:
         for edge in COVERAGE_EDGES:
@@ -167,11 +169,9 @@ def fitted_errors(point, seed, options):
             for name, truth in truths.items()]
 
 
-def run_coverage(seeds, timeout):
-    """Fit every coverage image; print each fit's z-scores and the pass rates per modulus."""
-    start = time.perf_counter()
-    print(f"calibration of {systematic_calibration.CALIBRATED} (extractor {systematic_calibration.EXTRACTOR_COMMIT}):"
-          f" {systematic_calibration.MODE_AMPLITUDES}\n")
+def coverage(seeds, timeout):
+    """Fit every coverage image, printing its z-scores; per modulus (within 2 total SE, within 2 SE) of each fit,
+    and the failures."""
     covered, failures, work = {}, [], Extractor(timeout, fitted_errors)
     try:
         for point, options, seed_range, label in coverage_cases(seeds):
@@ -190,7 +190,17 @@ def run_coverage(seeds, timeout):
                 print(f"{point[0]:<8} sigma/Y {point[1]:4.2f} {label:<13} " + "; ".join(parts), flush=True)
     finally:
         work.close()
-    print(f"\n{len(covered.get('young_modulus', []))} fits, {len(failures)} failed ({time.perf_counter() - start:.0f} s)")
+    return covered, failures
+
+
+def run_coverage(seeds, timeout):
+    """The coverage check: each fit's z-scores, then the pass rates per modulus."""
+    start = time.perf_counter()
+    print(f"calibration of {systematic_calibration.CALIBRATED} (extractor {systematic_calibration.EXTRACTOR_COMMIT}):"
+          f" {systematic_calibration.MODE_AMPLITUDES}\n")
+    covered, failures = coverage(seeds, timeout)
+    elapsed = time.perf_counter() - start
+    print(f"\n{len(covered.get('young_modulus', []))} fits, {len(failures)} failed ({elapsed:.0f} s)")
     for failure in failures:
         print(f"  failed: {failure[:110]}")
     for name, rows in covered.items():

@@ -3,7 +3,14 @@
 The modes' geometry on an exact example; their propagation against refits of
 displaced outlines; the records, the terminal and the HDF5 store carrying the
 systematic and total errors; and a small coverage check on the independent
-microscope model (the full one is benchmarks/extraction_systematic.py).
+microscope model (the full one, 69 fits, is benchmarks/extraction_systematic.py).
+
+Power of the small check: 16 fits (8 cases of edge profile and parameter point, 2
+noise seeds each; 10 of them shells with E_B), each modulus allowed 2 fits whose
+truth lies beyond 2 total standard errors. Honest error bars (coverage >= 95%)
+pass with probability >= 0.95; error bars that cover half the fits, as the
+standard errors alone do on these images, fail with probability >= 0.99 for Y_2D
+and >= 0.94 for E_B (`test_the_small_coverage_check_has_the_stated_power`).
 """
 
 import math
@@ -147,17 +154,19 @@ _HALO = dict(kind="dark", level=0.3, halo=0.25, halo_width=3.0)
 COVERAGE_CASES = ([(("shell", 0.5, 0.1, 1e-3), edge) for edge in
                    ("dark", dict(kind="rim", width=4.0), dict(kind="rim", width=12.0), _HALO, "gaussian_band")]
                   + [(("membrane", 0.2, 2.0, 0.0), edge) for edge in ("dark", dict(kind="rim", width=12.0), _HALO)])
-#: misses allowed per modulus of the len(COVERAGE_CASES) fits
-ALLOWED_MISSES = 1
+#: noise seeds per case
+SEEDS = 2
+#: misses allowed per modulus (Y_2D has len(COVERAGE_CASES) * SEEDS = 16 fits, E_B 10)
+ALLOWED_MISSES = 2
 
 
 def test_the_small_coverage_check_has_the_stated_power():
-    # with honest total errors (coverage of 2 total SE >= 0.95) the check passes with probability >= 0.94;
-    # error bars covering half the cases (as the standard errors alone do on rim-mode edges) fail it
-    # with probability >= 0.96
-    fits = len(COVERAGE_CASES)
-    assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.05) >= 0.94
-    assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.5) <= 0.04
+    # honest total errors (2 total SE cover >= 95%) pass with probability >= 0.95 for either modulus;
+    # error bars that cover half the fits fail with probability >= 0.99 (Y_2D) and 0.94 (E_B); the
+    # standard errors alone miss 9 of the 16 Y_2D fits here (measured: rim, halo and Gaussian-band edges)
+    for fits, power in ((len(COVERAGE_CASES) * SEEDS, 0.99), (5 * SEEDS, 0.94)):
+        assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.05) >= 0.95, fits
+        assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.5) <= 1 - power, fits
 
 
 @pytest.mark.slow
@@ -165,15 +174,17 @@ def test_the_truth_lies_within_two_total_errors_on_images_of_the_independent_mod
     misses, count = {}, 0
     for seed, (point, edge) in enumerate(COVERAGE_CASES):
         start = time.perf_counter()
-        truths, fits, failures = trial_fits(point, [500 + seed], {"edge": edge})
-        print(f"{point} {edge}: {time.perf_counter() - start:.1f} s")
+        seeds = range(500 + SEEDS * seed, 500 + SEEDS * (seed + 1))
+        truths, fits, failures = trial_fits(point, seeds, {"edge": edge})
         assert not failures, failures
-        count += 1
-        for name, truth in truths.items():
-            error = fits[0].value(name) - truth
-            print(f"{point} {edge}: {name} z {error / fits[0].error(name):+.2f}, "
-                  f"total z {error / fits[0].total_error(name):+.2f}")
-            misses[name] = misses.get(name, 0) + (abs(error) > 2 * fits[0].total_error(name))
-    assert count == len(COVERAGE_CASES)
+        count += len(fits)
+        for fit in fits:
+            for name, truth in truths.items():
+                error = fit.value(name) - truth
+                print(f"{point} {edge}: {name} z {error / fit.error(name):+.2f}, "
+                      f"total z {error / fit.total_error(name):+.2f}")
+                misses[name] = misses.get(name, 0) + (abs(error) > 2 * fit.total_error(name))
+        print(f"  {time.perf_counter() - start:.1f} s")
+    assert count == len(COVERAGE_CASES) * SEEDS
     for name, missed in misses.items():
         assert missed <= ALLOWED_MISSES, (name, missed)

@@ -103,7 +103,7 @@ def _propagate(function, values, covariances):
 
 
 class _Parameters:
-    """Named view of a fit's values and covariance, extended by the fixed moduli."""
+    """Named view of a fit's values and covariances (statistical, systematic), extended by the fixed moduli."""
 
     def __init__(self, fit, image):
         suffix = "" if len(fit.sigmas) == 1 else f"[{image}]"
@@ -476,8 +476,8 @@ def format_batch_row(result) -> str:
     Returns
     -------
     str
-        ``PATH: Y_2D ..., E_B ..., gamma ..., RMS ... px`` (``E_B <= ...`` for
-        an upper bound), ``PATH: R0 ...`` at the contour stage, or
+        ``PATH: Y_2D V +- SE (total T), E_B ..., gamma ..., RMS ... px`` (T the
+        standard and systematic errors in quadrature; ``E_B <= ...`` for an upper bound), ``PATH: R0 ...`` at the contour stage, or
         ``PATH: failed: ...`` / ``PATH: did not converge: ...``.
     """
     name = input_label(result)
@@ -493,6 +493,8 @@ def format_batch_row(result) -> str:
         quantity = quantity or {}
         if quantity.get("value") is not None:
             error = f" +- {quantity['stderr']:.2g}" if quantity.get("stderr") is not None else ""
+            if quantity.get("total_stderr") is not None:
+                error += f" (total {quantity['total_stderr']:.2g})"
             relation = " <= " if quantity.get("bound") == "upper" else " "
             parts.append(f"{label}{relation}{quantity['value']:.5g}{error}")
     rms = record.get("residual_rms_px")
