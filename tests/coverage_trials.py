@@ -1,9 +1,11 @@
-"""Coverage trials of the fit's error bars, shared by tests/test_coverage.py and benchmarks/coverage.py.
+"""Coverage trials of the fit's error bars, shared by tests/test_coverage.py, benchmarks/coverage.py,
+tests/test_extraction_systematic.py and benchmarks/extraction_systematic.py.
 
-Images of one capsule from the independent microscope model (dark edge,
-Gaussian PSF 1 px, read noise 4 grey levels, R0 = 100 px), one noise seed each,
-fitted with gamma given; z = (value - truth) / stderr per free modulus. The sd
-of z is judged by a two-sided chi-square test at `LEVEL`.
+Images of one capsule from the independent microscope model (by default dark
+edge, Gaussian PSF 1 px, read noise 4 grey levels; R0 = 100 px), one noise seed
+each, fitted with gamma given (`trial_fits`); z = (value - truth) / stderr per
+free modulus (`z_scores`). The sd of z is judged by a two-sided chi-square test
+at `LEVEL`.
 """
 
 import math

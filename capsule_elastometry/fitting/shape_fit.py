@@ -27,6 +27,10 @@ small (scatter over 10 noise seeds of a rendered shell). The residual variance i
 therefore multiplied by the residuals' integrated autocorrelation time (~5 for
 blur 1.5 px), measured on the fit's own residuals (`correlation_time`).
 
+The extractor's systematic error is not in the standard errors: its calibrated
+displacement modes (`fitting.systematic`) are propagated through the final
+Jacobian into `ShapeFit.systematic` and `ShapeFit.systematic_covariance`.
+
 Identifiability is reported, not hidden: a free modulus whose relative standard
 error exceeds `UNDETERMINED` or a near-singular Jacobian (column-scaled condition
 number above `NEAR_SINGULAR`) adds a warning that says what would fix it; a
@@ -134,8 +138,8 @@ class ShapeFit:
         Per image the fitted outline (x, y) in px.
     edge_bias_shift : ndarray of shape (P,)
         Largest change of every value (linearised) under the smooth edge-bias
-        patterns of `bias_patterns` at `EDGE_BIAS` px: the systematic error the
-        standard errors do not contain.
+        patterns of `bias_patterns` at `EDGE_BIAS` px: a sensitivity to any smooth
+        bias (the extractor's calibrated one is ``systematic``).
     systematic : ndarray of shape (P,)
         The extractor's systematic error of every value (`fitting.systematic`: its
         calibrated displacement modes through the Jacobian, in quadrature), in the
