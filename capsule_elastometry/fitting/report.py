@@ -348,7 +348,8 @@ def format_fit(record) -> str:
     Returns
     -------
     str
-        The model and source, the moduli, derived values, dimensionless groups,
+        The model and source, the moduli and derived values (value +- standard
+        error, then the systematic and the total error), dimensionless groups,
         geometry, the systematic edge-bias shifts, the residual RMS and the
         warnings; for a fit that did not converge only its message and warnings.
     """
