@@ -12,8 +12,10 @@ sd 1.5 or 1/1.5) is rejected with probability 0.97 and 0.95
 (`benchmarks/coverage.py` prints the same calculation). The mean of z must lie
 within 4 / sqrt(TRIALS) of 0 (a bias of ~0.5 standard errors is caught).
 
-Known shortfall (strict xfail, so that a fix shows): at sigma/Y = 1 with a
-membrane the error bars are ~1.4x too large (measured sd 0.73 over 60 trials).
+The membrane at sigma/Y = 1 failed this test (sd of z 0.73, error bars ~1.4x too
+large) until the residual variance and correlation time were measured without the
+pattern of the interface tilt, which the fit holds at its extracted value
+(docs/fit_statistics.md section 4).
 """
 
 import math
@@ -23,13 +25,14 @@ import pytest
 
 from coverage_trials import band, power, z_scores
 
+from capsule_elastometry.fitting import shape_fit
+
 TRIALS = 60
 POINTS = [
     pytest.param(("shell", 0.5, 0.1, 1e-3), id="shell"),
     pytest.param(("membrane", 0.2, 2.0, 0.0), id="gamma-dominated membrane"),
     pytest.param(("shell", 1.0, 0.1, 0.1), id="thick shell"),
-    pytest.param(("membrane", 1.0, 0.05, 0.0), id="membrane at sigma/Y = 1",
-                 marks=pytest.mark.xfail(strict=True, reason="error bars ~1.4x too large (sd of z 0.73)")),
+    pytest.param(("membrane", 1.0, 0.05, 0.0), id="membrane at sigma/Y = 1"),
 ]
 
 
@@ -37,6 +40,25 @@ def test_the_band_has_the_stated_power():
     # the calculation the docstring states, so that a change of TRIALS or LEVEL cannot weaken it unseen
     for true_sd in (1.5, 1 / 1.5):
         assert power(TRIALS, true_sd) >= 0.95, true_sd
+
+
+def test_a_held_tilt_off_by_its_extraction_error_does_not_inflate_the_error_bars():
+    # a circle of 100 px about the axis-interface point (0, -60) px, 2000 points, edge noise of sd ~0.05 px
+    # correlated over ~5 points; geometric columns -n_x, -n_y, -1; the tilt's column n x (f - c)
+    phi = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    normal_x, normal_y = np.cos(phi), np.sin(phi)
+    jacobian = np.column_stack([-normal_x, -normal_y, -np.ones_like(phi)])
+    held = (normal_x * (100 * normal_y + 60) - normal_y * 100 * normal_x)[:, None]
+    noise = np.convolve(np.random.default_rng(3).normal(scale=0.11, size=phi.size + 4), np.ones(5) / 5, "valid")
+    misfit = noise + 5e-4 * held[:, 0]  # a tilt off by 5e-4 rad, as the extracted one is in a third of the images
+    honest, _, _ = shape_fit._uncertainty(jacobian, (noise,), 3, held=held)
+    measured, _, _ = shape_fit._uncertainty(jacobian, (misfit,), 3, held=held)
+    inflated, _, _ = shape_fit._uncertainty(jacobian, (misfit,), 3)
+    # the held pattern is projected out exactly: the same covariance to rounding
+    np.testing.assert_allclose(measured, honest, rtol=1e-9)
+    # without it the misfit (0.02 px rms, correlated over the whole outline: tau 31 instead of 5) counts as
+    # noise, and the variances come out 6.9 times too large
+    assert np.all(np.diag(inflated) > 2 * np.diag(honest))
 
 
 @pytest.mark.slow

@@ -41,7 +41,7 @@ def _not_converging(monkeypatch):
 
 
 def _rank_deficient(monkeypatch):
-    monkeypatch.setattr(shape_fit, "_uncertainty", lambda j, r, p: (np.full((p, p), np.nan), p - 1, np.inf))
+    monkeypatch.setattr(shape_fit, "_uncertainty", lambda j, r, p, **_: (np.full((p, p), np.nan), p - 1, np.inf))
 
 
 def _run(tmp_path, *inputs, extra=()):

@@ -42,7 +42,7 @@ def test_a_rank_deficient_fit_is_a_failure_that_names_it(monkeypatch):
                                            bending_modulus=1e-3))
     contour = extract_contour(render_shape(solution, ImageGeometry(rest_radius=100.0, width=400, height=260),
                                            Appearance(noise=0.01, seed=2)).image)
-    monkeypatch.setattr(shape_fit, "_uncertainty", lambda j, r, p: (np.full((p, p), np.nan), p - 1, np.inf))
+    monkeypatch.setattr(shape_fit, "_uncertainty", lambda j, r, p, **_: (np.full((p, p), np.nan), p - 1, np.inf))
     fit = shape_fit.fit_shape(contour, 0.5, 0.1, model="shell")
     assert not fit.success
     assert fit.message.startswith("no unique fit: the Jacobian is rank deficient (4 of 5)")

@@ -25,7 +25,10 @@ Standard errors: the extracted points are 0.5 px apart and share noise through
 the blur, so treating them as independent made the reported errors ~2.2x too
 small (scatter over 10 noise seeds of a rendered shell). The residual variance is
 therefore multiplied by the residuals' integrated autocorrelation time (~5 for
-blur 1.5 px), measured on the fit's own residuals (`correlation_time`).
+blur 1.5 px), measured on the fit's own residuals (`correlation_time`) without the
+pattern of the interface tilt, which the fit holds at its extracted value: its
+extraction error (~3e-4 rad) leaves a misfit as large as the edge noise that
+inflated the errors of a third of the images up to 2.5x (`_edge_noise`).
 
 The extractor's systematic error is not in the standard errors: its calibrated
 displacement modes (`fitting.systematic`) are propagated through the final
@@ -451,12 +454,59 @@ def correlation_time(residuals, max_lag=100):
     return tau
 
 
-def _uncertainty(jacobian, residual_parts, parameters):
+def _tilt_columns(problem, x, parts):
+    """Derivatives of the distances by the interface tilt of each image, one column per image.
+
+    The fit holds the tilt at its extracted value. Turning the model about the
+    axis-interface point c by dt moves an outline point m by dt (c_y - m_y, m_x - c_x)
+    (the map of `outline_model`), so the distance changes by -n . dm at the foot point.
+
+    Parameters
+    ----------
+    problem : _JointProblem
+    x : ndarray of shape (P,)
+        The fit vector.
+    parts : sequence of tuple
+        Per image `signed_distances` at ``x`` (distances, normals, foot points).
+
+    Returns
+    -------
+    ndarray of shape (N, images)
+        Zero on the rows of the other images.
+    """
+    sizes = [part[0].size for part in parts]
+    columns = np.zeros((sum(sizes), len(parts)))
+    row = 0
+    for image, (_, nx, ny, foot_x, foot_y) in enumerate(parts):
+        (axis_x, interface_y), _ = problem.placement(x, image)
+        columns[row:row + sizes[image], image] = nx * (foot_y - interface_y) - ny * (foot_x - axis_x)
+        row += sizes[image]
+    return columns
+
+
+def _edge_noise(jacobian, residual_parts, held):
+    """The residuals without their components along the fitted and the held patterns, per image.
+
+    A parameter held at an extracted value (the interface tilt) that is off by its
+    extraction error leaves its pattern in the residuals: a misfit, not edge noise.
+    The extracted tilt scatters by ~3e-4 rad, which turns the outline by ~0.05 px,
+    as much as the edge noise, and correlated over the whole outline
+    (docs/fit_statistics.md section 4).
+    """
+    residuals = np.concatenate(residual_parts)
+    basis = np.column_stack([jacobian, held])
+    noise = residuals - basis @ np.linalg.lstsq(basis, residuals, rcond=None)[0]
+    return np.split(noise, np.cumsum([part.size for part in residual_parts])[:-1])
+
+
+def _uncertainty(jacobian, residual_parts, parameters, held=None):
     """Covariance in fit coordinates, rank and column-scaled condition number from the SVD of J.
 
     The residual variance is inflated by the residuals' correlation time (per
     image, weighted by its number of points), since correlated edge points carry
-    less information than their number suggests.
+    less information than their number suggests. Both are measured on the edge
+    noise: the residuals without the patterns of the columns ``held``
+    (ndarray (N, H), parameters held fixed, `_edge_noise`), if given.
     """
     norms = np.linalg.norm(jacobian, axis=0)
     norms = np.where(norms > 0, norms, 1.0)
@@ -465,8 +515,11 @@ def _uncertainty(jacobian, residual_parts, parameters):
     tolerance = singular[0] * max(jacobian.shape) * np.finfo(float).eps
     rank = int(np.sum(singular > tolerance))
     condition = float(singular[0] / singular[-1]) if singular[-1] > 0 else math.inf
+    held_count = 0 if held is None else held.shape[1]
+    if held is not None:
+        residual_parts = _edge_noise(jacobian, residual_parts, held)
     residuals = np.concatenate(residual_parts)
-    dof = max(residuals.size - parameters, 1)
+    dof = max(residuals.size - parameters - held_count, 1)
     tau = sum(part.size * correlation_time(part) for part in residual_parts) / residuals.size
     variance = float(residuals @ residuals) / dof * tau
     if rank < parameters:
@@ -744,7 +797,8 @@ def _package(fit, problem, layout, common, notes=()):
         reason = message if fit.status <= 0 else "the solver failed at the fitted moduli"
         return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
     residuals = tuple(part[0] for part in parts)
-    covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size)
+    covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size,
+                                                   held=_tilt_columns(problem, fit.x, parts))
     if rank < layout.size:
         return _failure(f"no unique fit: the Jacobian is rank deficient ({rank} of {layout.size}), so some "
                         f"parameters are not determined and have no error bars; {_remedy(layout)}",
