@@ -14,8 +14,11 @@ within 4 / sqrt(TRIALS) of 0 (a bias of ~0.5 standard errors is caught).
 
 The membrane at sigma/Y = 1 failed this test (sd of z 0.73, error bars ~1.4x too
 large) until the residual variance and correlation time were measured without the
-pattern of the interface tilt, which the fit holds at its extracted value
-(docs/fit_statistics.md section 4).
+pattern of the interface tilt, which the fit holds at its extracted value; it now
+gives 0.87. Known remaining shortfall (docs/fit_statistics.md section 4): the
+membranes' error bars are still ~1.27x too large (sd of z 0.79 over 120 seeds at
+sigma/Y = 1, 0.78 here for the gamma-dominated one), which this test rejects with
+probability 0.40 only; the thick shell's are slightly small (sd 1.19 and 1.20).
 """
 
 import math

@@ -28,7 +28,7 @@ therefore multiplied by the residuals' integrated autocorrelation time (~5 for
 blur 1.5 px), measured on the fit's own residuals (`correlation_time`) without the
 pattern of the interface tilt, which the fit holds at its extracted value: its
 extraction error (~3e-4 rad) leaves a misfit as large as the edge noise that
-inflated the errors of a third of the images up to 2.5x (`_edge_noise`).
+inflated the errors of a third of the images by 1.5-7.7x (`_edge_noise`).
 
 The extractor's systematic error is not in the standard errors: its calibrated
 displacement modes (`fitting.systematic`) are propagated through the final
