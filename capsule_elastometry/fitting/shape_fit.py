@@ -797,8 +797,8 @@ def _package(fit, problem, layout, common, notes=()):
         reason = message if fit.status <= 0 else "the solver failed at the fitted moduli"
         return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
     residuals = tuple(part[0] for part in parts)
-    covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size,
-                                                   held=_tilt_columns(problem, fit.x, parts))
+    held = _tilt_columns(problem, fit.x, parts)
+    covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size, held=held)
     if rank < layout.size:
         return _failure(f"no unique fit: the Jacobian is rank deficient ({rank} of {layout.size}), so some "
                         f"parameters are not determined and have no error bars; {_remedy(layout)}",
@@ -814,7 +814,7 @@ def _package(fit, problem, layout, common, notes=()):
     systematic_covariance = _systematic_covariance(fit, problem, derivative)
     systematic = np.sqrt(np.diag(systematic_covariance))
     modes = tuple(dict(zip(extractor_systematic.MODES, map(float, a))) for a in problem.mode_amplitudes)
-    warnings = (_identifiability(values, stderr, condition, layout) + _misfit(residuals)
+    warnings = (_identifiability(values, stderr, condition, layout) + _misfit(_edge_noise(fit.jac, residuals, held))
                 + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
@@ -935,7 +935,11 @@ def _bias_warnings(values, total, bias, layout):
 
 
 def _misfit(residuals):
-    """A warning when the residuals are systematic rather than edge noise (the model does not fit)."""
+    """A warning when the residuals are systematic rather than edge noise (the model does not fit).
+
+    ``residuals`` per image, without the held tilt's pattern (`_edge_noise`): an
+    extraction error of the tilt is not the model's misfit.
+    """
     notes = []
     for image, part in enumerate(residuals):
         tau = correlation_time(part)
