@@ -24,10 +24,11 @@ Pixel convention: x right, y down, pixel centres at integers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .edge_profile import estimate_profile
 from .spline_sampling import sample_spline, spline_coefficients
 
 #: Gaussian smoothing applied to the image (and to the model) before sampling, px
@@ -81,6 +82,20 @@ class EdgeModel:
         The same below the interface (levels are relative to each liquid's
         background, so they differ when the capsule's own brightness does not
         follow the liquid behind it). Default: as above.
+    inside : float
+        Where (px from the sampling points, < 0) `crossings` read the inside
+        level (see `level_offsets`); NaN: by the kind.
+    offset, contact_offset : float
+        How far outside the outline this model's edge must be drawn (px) for its
+        crossings (`refine`) and its pixel fit (`fit_contacts`) to match the
+        image: the edge is where the profile estimated from the image
+        (`edge_profile`) steps, which a Gaussian-blurred dark or rimmed model
+        places at its own edge only for such a profile. Default 0.
+    gain : float
+        How far this model's crossings move per px its edge moves (< 1 where a
+        level is read on a slope of the profile): `refine` divides its steps by it.
+    profile : EdgeProfile or None
+        That estimate.
     """
 
     kind: str
@@ -90,6 +105,11 @@ class EdgeModel:
     rim_width: float
     dark_level_lower: float = math.nan
     interior_level_lower: float = math.nan
+    inside: float = math.nan
+    offset: float = 0.0
+    contact_offset: float = 0.0
+    gain: float = 1.0
+    profile: object = None
 
     def levels(self, lower: bool) -> tuple:
         """(dark, interior) levels on one side of the interface."""
@@ -325,12 +345,82 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
     coefficients, origin = spline_window(normalized, x, y, 30.0)
     profiles = sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin)
     both = upper | lower
-    overall = _fit_edge(offsets, _typical(profiles[both]), None)
+    typical = _typical(profiles[both])
+    estimate = estimate_profile(offsets, typical, start_sd=_fit_dark(offsets, typical)[0].blur)
+    # the model's blur is the PSF's (the interface line's fit and the outline's curvature need it); the
+    # levels and the rim compromise, and `_offsets` says where its edge must be drawn
+    # (without a step, a Gaussian band's width and a Gaussian blur are one: the blur is fitted then)
+    held = math.sqrt(estimate.blur**2 + 1.0 / 12.0) if estimate.hypothesis != "band" else None
+    overall = _fit_edge(offsets, typical, None, held)
+    overall = replace(overall, inside=_darkest(overall, estimate))
+    offset, contact_offset, gain = _offsets(overall, estimate)
+    overall = replace(overall, offset=offset, contact_offset=contact_offset, gain=gain, profile=estimate)
     if not (np.sum(upper) > 20 and np.sum(lower) > 20):
         return overall
     (dark_up, interior_up), (dark_low, interior_low) = (
         _fit_levels(offsets, _typical(profiles[chosen]), overall) for chosen in (upper, lower))
-    return EdgeModel(overall.kind, overall.blur, dark_up, interior_up, overall.rim_width, dark_low, interior_low)
+    return replace(overall, dark_level=dark_up, interior_level=interior_up, dark_level_lower=dark_low,
+                   interior_level_lower=interior_low)
+
+
+def _offsets(model, estimate):
+    """(offset, contact_offset, gain) of ``model`` against the estimated profile: see `EdgeModel`.
+
+    Both in one dimension, on the estimated profile: the first is where the
+    model's edge must be for `crossings` (presmoothed, levels read at
+    `level_offsets`) to cross where they cross the estimated profile, the
+    second where its least-squares fit over the pixels `fit_contacts` reads
+    puts it; each minus the estimated step.
+    """
+    from scipy.optimize import minimize_scalar
+
+    inside, outside = level_offsets(model)
+    offsets = np.arange(inside - 1.0, outside + 1.0 + STEP / 2, STEP)
+    target = crossings(_presmoothed(estimate, offsets)[None, :], offsets, inside, outside)[0]
+
+    def crossing(edge):
+        profile = _model_profile(model, offsets, edge, model.total_blur)
+        return crossings(profile[None, :], offsets, inside, outside)[0]
+
+    gain = (crossing(estimate.step + 0.05) - crossing(estimate.step - 0.05)) / 0.1
+    edge = estimate.step
+    for _ in range(20 if np.isfinite(target) and gain > 0.1 else 0):
+        move = (target - crossing(edge)) / gain
+        if not np.isfinite(move):
+            edge = math.nan
+            break
+        edge += move
+        if abs(move) < 1e-5:
+            break
+    if not (np.isfinite(edge) and gain > 0.1):
+        edge, gain = estimate.step, 1.0  # no crossing to match: the model's edge left at the step
+    rim = model.rim_width if model.kind == "rim" else 0.0
+    pixels = np.arange(-3.0 * model.total_blur - rim - 2.0, 3.0 * model.total_blur + 2.0 + STEP / 2, STEP)
+    observed = estimate.image(pixels + estimate.step)
+    spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
+    fit = minimize_scalar(lambda shift: np.sum((_model_profile(model, pixels, shift, spread) - observed) ** 2),
+                          bounds=(-5.0, 5.0), method="bounded", options={"xatol": 1e-5})
+    return float(edge - estimate.step), float(fit.x), float(gain)
+
+
+def _presmoothed(estimate, offsets):
+    """The estimated profile presmoothed like the image (`PRESMOOTH`), at ``offsets``."""
+    from .edge_profile import GRID
+
+    reach = int(math.ceil(4.0 * PRESMOOTH / GRID))
+    kernel = np.exp(-0.5 * (np.arange(-reach, reach + 1) * GRID / PRESMOOTH) ** 2)
+    fine = np.arange(offsets[0] / GRID - reach - 1, offsets[-1] / GRID + reach + 2) * GRID
+    smoothed = np.convolve(estimate.image(fine), kernel / kernel.sum(), mode="valid")
+    return np.interp(offsets, fine[reach:-reach], smoothed)
+
+
+def _model_profile(model, offsets, edge, spread):
+    """``model``'s profile across a straight edge at ``edge`` (px), blurred by a Gaussian of sd ``spread``."""
+    from scipy.special import ndtr
+
+    width = model.rim_width if model.kind == "rim" else 1e6
+    return (1.0 - (1.0 - model.dark_level) * ndtr(-(offsets - edge) / spread)
+            + (model.interior_level - model.dark_level) * ndtr(-(offsets - edge + width) / spread))
 
 
 def _typical(profiles):
@@ -358,12 +448,15 @@ def _trimmed_mean(values, fraction):
     return np.mean(ordered[low:high], axis=0)
 
 
-def _fit_edge(offsets, profile, kind):
-    """Dark or rim model of one median profile; ``kind`` None chooses the better one."""
-    dark = _fit_dark(offsets, profile)
+def _fit_edge(offsets, profile, kind, spread=None):
+    """Dark or rim model of one median profile; ``kind`` None chooses the better one.
+
+    ``spread``: the sd (px) of the blur with the pixel, held; None: fitted.
+    """
+    dark = _fit_dark(offsets, profile, spread)
     if kind == "dark":
         return dark[0]
-    rim = _fit_rim(offsets, profile, dark)
+    rim = _fit_rim(offsets, profile, dark, spread)
     if kind == "rim":
         return rim[0] if rim is not None else dark[0]
     return rim[0] if rim is not None and rim[1] < 0.3 * dark[1] else dark[0]
@@ -372,15 +465,13 @@ def _fit_edge(offsets, profile, kind):
 def _fit_levels(offsets, profile, model):
     """(dark, interior) levels of one side's median profile, blur and rim width fixed to ``model``'s."""
     from scipy.optimize import least_squares
-    from scipy.special import ndtr
 
     spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
-    width = model.rim_width if model.kind == "rim" else 1e6
 
     def residual(p):
         centre, level, interior = p
-        return (1.0 - (1.0 - level) * ndtr(-(offsets - centre) / spread)
-                + (interior - level) * ndtr(-(offsets - centre + width) / spread)) - profile
+        return _model_profile(replace(model, dark_level=level, interior_level=interior), offsets, centre,
+                              spread) - profile
 
     start = [0.0, model.dark_level, model.interior_level]
     fit = least_squares(residual, start, bounds=([-5, -0.5, -0.5], [5, 0.98, 1.5]))
@@ -388,50 +479,73 @@ def _fit_levels(offsets, profile, model):
     return float(level), float(interior if model.kind == "rim" else level)
 
 
-def _fit_dark(offsets, profile):
+def _free(values, spread):
+    """Parameters (centre, spread, ...) without the spread when it is held (``spread`` not None)."""
+    return np.asarray(values, float) if spread is None else np.delete(np.asarray(values, float), 1)
+
+
+def _whole(p, spread):
+    """The full parameter vector from `_free`'s."""
+    return p if spread is None else np.insert(p, 1, spread)
+
+
+def _fit_dark(offsets, profile, spread=None):
     from scipy.optimize import least_squares
     from scipy.special import ndtr
 
     def residual(p):
-        centre, spread, level = p
-        return level + (1.0 - level) * ndtr((offsets - centre) / spread) - profile
+        centre, width, level = _whole(p, spread)
+        return level + (1.0 - level) * ndtr((offsets - centre) / width) - profile
 
-    fit = least_squares(residual, [0.0, 1.5, float(np.min(profile))], bounds=([-5, 0.3, -0.5], [5, 20, 0.98]))
-    centre, spread, level = fit.x
-    blur = math.sqrt(max(spread**2 - 1.0 / 12.0, 0.05))
+    fit = least_squares(residual, _free([0.0, 1.5, float(np.min(profile))], spread),
+                        bounds=(_free([-5, 0.3, -0.5], spread), _free([5, 20, 0.98], spread)))
+    centre, width, level = _whole(fit.x, spread)
+    blur = math.sqrt(max(width**2 - 1.0 / 12.0, 0.05))
     return EdgeModel("dark", blur, float(level), float(level), math.inf), float(np.sum(fit.fun**2))
 
 
-def _fit_rim(offsets, profile, dark):
+def _fit_rim(offsets, profile, dark, spread=None):
     from scipy.optimize import least_squares
-    from scipy.special import ndtr
 
-    def model(p):
-        centre, spread, level, interior, width = p
-        return (1.0 - (1.0 - level) * ndtr(-(offsets - centre) / spread)
-                + (interior - level) * ndtr(-(offsets - centre + width) / spread))
+    def residual(p):
+        centre, width, level, interior, rim = _whole(p, spread)
+        return _model_profile(EdgeModel("rim", 0.0, level, interior, rim), offsets, centre, width) - profile
 
     minimum = int(np.argmin(profile))
+    low, high = [-5, 0.3, -0.5, -0.5, 0.3], [5, 20, 0.98, 1.5, 20]
     start = [0.0, dark[0].blur, float(profile[minimum]), float(np.median(profile[offsets < -15])),
              max(-2.0 * offsets[minimum], 1.0)]
-    start = np.clip(start, [-5, 0.3, -0.5, -0.5, 0.3], [5, 20, 0.98, 1.5, 20])
+    start = _free(np.clip(start, low, high), spread)
     try:
-        fit = least_squares(lambda p: model(p) - profile, start, bounds=([-5, 0.3, -0.5, -0.5, 0.3],
-                                                                           [5, 20, 0.98, 1.5, 20]))
+        fit = least_squares(residual, start, bounds=(_free(low, spread), _free(high, spread)))
     except ValueError:
         return None
-    centre, spread, level, interior, width = fit.x
-    if interior - level < 0.1 or width >= 19.0:
+    centre, width, level, interior, rim = _whole(fit.x, spread)
+    if interior - level < 0.1 or rim >= 19.0:
         return None
-    blur = math.sqrt(max(spread**2 - 1.0 / 12.0, 0.05))
-    return EdgeModel("rim", blur, float(level), float(interior), float(width)), float(np.sum(fit.fun**2))
+    blur = math.sqrt(max(width**2 - 1.0 / 12.0, 0.05))
+    return EdgeModel("rim", blur, float(level), float(interior), float(rim)), float(np.sum(fit.fun**2))
 
 
 def level_offsets(model):
-    """Offsets (inside, outside) at which the crossing estimator reads its two levels, px."""
+    """Offsets (inside, outside) at which the crossing estimator reads its two levels, px.
+
+    Inside: ``model.inside`` if set, else 3 blurs in (a silhouette) or half the rim's width.
+    """
     reach = 3.0 * model.total_blur + 0.5
     inside = -reach if model.kind == "dark" else -max(model.rim_width / 2.0, 0.5)
+    inside = model.inside if math.isfinite(model.inside) else inside
     return round(inside / STEP) * STEP, round(reach / STEP) * STEP
+
+
+def _darkest(model, estimate):
+    """Offset (px, < 0) of the darkest point of the presmoothed estimated profile, at most 3 blurs inside.
+
+    There the profile is flat, so that the crossings' inside level does not depend on where exactly it is read.
+    """
+    reach = 3.0 * model.total_blur + 0.5
+    offsets = np.arange(-round(reach / STEP) * STEP, -0.5 + STEP / 2, STEP)
+    return float(offsets[int(np.argmin(_presmoothed(estimate, offsets)))])
 
 
 def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_removed=None):
@@ -492,8 +606,10 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
         found = crossings(sample_profiles(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets,
                                           origin), offsets, inside, outside)
         mismatch = np.where(blind, np.nan, measured - found)
-        position = position + DAMPING * smooth_periodic(fill_gaps(mismatch), RESIDUAL_SMOOTHING)
+        position = position + DAMPING / model.gain * smooth_periodic(fill_gaps(mismatch), RESIDUAL_SMOOTHING)
     correction = float(np.sqrt(np.mean((position - start) ** 2)))
+    # the model's edge sits model.offset outside the outline
+    position = position - model.offset
     return x + position * normal_x, y + position * normal_y, missing, correction
 
 
@@ -593,6 +709,14 @@ class ContactFit:
         return self.contact_u + np.where(t >= 0, a_up * t + b_up * t**2 + c_up * t**3,
                                          a_low * t + b_low * t**2 + c_low * t**3)
 
+    def slope_at(self, z):
+        """du/dz of the fitted curve at heights ``z`` (each branch's own at z = 0)."""
+        t = np.asarray(z, float) / CONTACT_REACH
+        a_up, b_up, c_up = self.upper
+        a_low, b_low, c_low = self.lower
+        return np.where(t >= 0, a_up + 2 * b_up * t + 3 * c_up * t**2,
+                        a_low + 2 * b_low * t + 3 * c_low * t**2) / CONTACT_REACH
+
 
 def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     """Refit the outline next to both contact points from a local model of the image.
@@ -625,7 +749,7 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
         if fit is None or not fit.success:
             continue
         fits.append(fit)
-        outline_x, outline_y = _splice(outline_x, outline_y, line, fit, axis, half)
+        outline_x, outline_y = _splice(outline_x, outline_y, line, fit, axis, half, model.contact_offset)
         u, z = to_interface_frame(outline_x, outline_y, line)
     return outline_x, outline_y, fits
 
@@ -734,8 +858,11 @@ def _curve_u(p, z):
     return p[0] + np.where(t >= 0, upper, lower)
 
 
-def _splice(outline_x, outline_y, line, fit, axis, half):
-    """Replace the outline's points on ``fit``'s side within ``half`` px of the line by the fitted curve."""
+def _splice(outline_x, outline_y, line, fit, axis, half, offset):
+    """Replace the outline's points on ``fit``'s side within ``half`` px of the line by the fitted curve.
+
+    The fitted curve is the model's edge, ``offset`` px outside the outline: the outline is moved in by that.
+    """
     from .profile import from_interface_frame, to_interface_frame
 
     u, z = to_interface_frame(outline_x, outline_y, line)
@@ -751,7 +878,8 @@ def _splice(outline_x, outline_y, line, fit, axis, half):
     z_new = np.linspace(-half, half, max(int(round(2 * half / 0.25)), 2) + 1)[1:-1]
     if z[run[0]] > z[run[-1]]:
         z_new = z_new[::-1]
-    x_new, y_new = from_interface_frame(fit.u_at(z_new), z_new, line)
+    u_new = fit.u_at(z_new) - fit.side * offset * np.hypot(1.0, fit.slope_at(z_new))
+    x_new, y_new = from_interface_frame(u_new, z_new, line)
     kept = order[:first], order[last + 1:]
     new_x = np.concatenate([outline_x[kept[0]], x_new, outline_x[kept[1]]])
     new_y = np.concatenate([outline_y[kept[0]], y_new, outline_y[kept[1]]])
