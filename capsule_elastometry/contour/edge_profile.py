@@ -55,6 +55,9 @@ HYPOTHESES = {
     "dark": (),
     "band": (("band_width", 0.5, 10.0),),
 }
+#: the columns (see `_scene_columns`) whose coefficients are >= 0: a halo is bright, a rim and a band are dark
+#: (a bright rim just inside the step, or a dark halo just outside, would mimic a shifted step)
+SIGNED = {"halo rim": (1, 3), "rim": (2,), "halo": (1,), "dark": (), "band": (2,)}
 #: where to start the nonlinear parameters
 STARTS = {"halo_width": 3.0, "width": 4.0, "shape": 2.0, "band_width": 2.0}
 
@@ -150,6 +153,26 @@ def estimate_profile(offsets, profile, start_step=0.0, start_sd=1.5):
     return problem.package(fit.x, float(aic[best]))
 
 
+def _signed_levels(columns, profile, signed):
+    """Least-squares coefficients of ``columns`` (shape (n, K)) for ``profile``, those in ``signed`` >= 0.
+
+    A signed coefficient that comes out negative is held at 0 and the rest refitted (the few columns
+    make this active set exact in two passes).
+    """
+    active = np.ones(len(columns), bool)
+    for _ in range(len(signed) + 1):
+        chosen = columns[active]
+        # normal equations with a tiny ridge: a column can vanish (a halo of no width)
+        normal = chosen @ chosen.T
+        levels = np.zeros(len(columns))
+        levels[active] = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(len(normal)), chosen @ profile)
+        negative = [k for k in signed if active[k] and levels[k] < 0]
+        if not negative:
+            return levels
+        active[negative] = False
+    return levels
+
+
 class _Problem:
     """One hypothesis and PSF fitted to a profile: residuals of the nonlinear parameters (levels projected out)."""
 
@@ -172,12 +195,7 @@ class _Problem:
     def _solve(self, p):
         step, size, parameters = self._unpack(p)
         _, columns = _blurred_columns(self.hypothesis, self.psf, size, parameters, self.offsets - step)
-        # normal equations: the few columns are well apart (a degenerate one, e.g. a halo of no amplitude,
-        # is regularised by a tiny ridge)
-        normal = columns @ columns.T
-        normal[np.diag_indices_from(normal)] *= 1.0 + 1e-10
-        levels = np.linalg.solve(normal + 1e-12 * np.eye(len(normal)), columns @ self.profile)
-        return levels, columns
+        return _signed_levels(columns, self.profile, SIGNED[self.hypothesis]), columns
 
     def residual(self, p):
         levels, columns = self._solve(p)
@@ -204,7 +222,9 @@ def _blurred_columns(hypothesis, psf, size, parameters, at):
 def _scene_columns(hypothesis, parameters, grid):
     """Scene profiles (step at t = 0) whose combination with the levels is T(t), on the fine grid.
 
-    The node at the step holds the mean over its cell (half of each side), so that the step sits at 0 exactly.
+    Order: background outside, [halo], interior inside, [rim darkening or dark band]; the halo, the
+    darkening and the band enter with coefficients >= 0 (`SIGNED`). The node at the step holds the mean
+    over its cell (half of each side), so that the step sits at 0 exactly.
     """
     index = np.rint(grid / GRID)
     outside = np.where(index > 0, 1.0, np.where(index == 0, 0.5, 0.0))
@@ -212,13 +232,11 @@ def _scene_columns(hypothesis, parameters, grid):
     columns = [outside]
     if "halo" in hypothesis:
         columns.append(outside * np.exp(-np.maximum(grid, 0.0) / parameters["halo_width"]))
+    columns.append(inside)
     if "rim" in hypothesis:
-        decay = np.exp(-(np.maximum(-grid, 0.0) / parameters["width"]) ** parameters["shape"])
-        columns += [inside * (1.0 - decay), inside * decay]
+        columns.append(-inside * np.exp(-(np.maximum(-grid, 0.0) / parameters["width"]) ** parameters["shape"]))
     elif hypothesis == "band":
-        columns += [inside, np.exp(-0.5 * (grid / parameters["band_width"]) ** 2)]
-    else:
-        columns.append(inside)
+        columns.append(-np.exp(-0.5 * (grid / parameters["band_width"]) ** 2))
     return columns
 
 
