@@ -94,10 +94,18 @@ class EdgeProfile:
 
     @property
     def blur(self):
-        """sd of the PSF's line spread (without the pixel), px: the Gaussian blur of the same spread."""
+        """sd (px) of the Gaussian blur whose edge (with the pixel's width) best matches the PSF's edge.
+
+        Not the line spread's own sd: an Airy pattern's far rings add to that, not to the edge's steepness.
+        """
+        from scipy.optimize import minimize_scalar
+        from scipy.special import ndtr
+
         spread = line_spread(self.psf, self.psf_size)
-        x = (np.arange(spread.size) - spread.size // 2) * GRID
-        return math.sqrt(max(float(np.sum(spread * x**2)) - 1.0 / 12.0, 0.0))
+        x = (np.arange(spread.size) - spread.size // 2 + 0.5) * GRID
+        edge = np.cumsum(spread)
+        fit = minimize_scalar(lambda sd: np.sum((ndtr(x / sd) - edge) ** 2), bounds=(0.3, 10.0), method="bounded")
+        return math.sqrt(max(fit.x**2 - 1.0 / 12.0, 0.0))
 
     def image(self, offsets):
         """The model profile (blurred, pixel-integrated, not presmoothed) at ``offsets`` (px)."""

@@ -96,6 +96,9 @@ class EdgeModel:
         level is read on a slope of the profile): `refine` divides its steps by it.
     profile : EdgeProfile or None
         That estimate.
+    locate : {'crossing', 'minimum'}
+        What `refine` matches between the image and the model: mid-level crossings,
+        or (a dark band without a step) the profiles' minima.
     """
 
     kind: str
@@ -110,6 +113,7 @@ class EdgeModel:
     contact_offset: float = 0.0
     gain: float = 1.0
     profile: object = None
+    locate: str = "crossing"
 
     def levels(self, lower: bool) -> tuple:
         """(dark, interior) levels on one side of the interface."""
@@ -239,6 +243,36 @@ def crossings(profiles, offsets, inside, outside, search=None):
     return np.where(np.isfinite(found) & ~weak, found, np.nan)
 
 
+def minima(profiles, offsets):
+    """Offset of each profile's lowest point (parabola through it and its neighbours; NaN at an end).
+
+    Parameters
+    ----------
+    profiles : ndarray of shape (M, K)
+        Values along the outward normals at ``offsets`` (shape (K,), evenly spaced, px).
+
+    Returns
+    -------
+    ndarray of shape (M,)
+    """
+    lowest = np.argmin(profiles, axis=1)
+    inner = (lowest > 0) & (lowest < offsets.size - 1)
+    at = np.clip(lowest, 1, offsets.size - 2)
+    rows = np.arange(len(profiles))
+    before, here, after = profiles[rows, at - 1], profiles[rows, at], profiles[rows, at + 1]
+    curvature = before - 2.0 * here + after
+    with np.errstate(invalid="ignore", divide="ignore"):
+        shift = np.where(curvature > 0, 0.5 * (before - after) / curvature, np.nan)
+    return np.where(inner, offsets[at] + shift * (offsets[1] - offsets[0]), np.nan)
+
+
+def _locate(profiles, offsets, inside, outside, model):
+    """Where each profile is, as ``model.locate`` says: its crossing (`crossings`) or its minimum (`minima`)."""
+    if model.locate == "minimum":
+        return minima(profiles, offsets)
+    return crossings(profiles, offsets, inside, outside)
+
+
 def fill_gaps(values):
     """Replace NaNs of a periodic sequence by linear interpolation between valid neighbours."""
     values = np.asarray(values, float).copy()
@@ -347,20 +381,39 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
     both = upper | lower
     typical = _typical(profiles[both])
     estimate = estimate_profile(offsets, typical, start_sd=_fit_dark(offsets, typical)[0].blur)
-    # the model's blur is the PSF's (the interface line's fit and the outline's curvature need it); the
-    # levels and the rim compromise, and `_offsets` says where its edge must be drawn
-    # (without a step, a Gaussian band's width and a Gaussian blur are one: the blur is fitted then)
-    held = math.sqrt(estimate.blur**2 + 1.0 / 12.0) if estimate.hypothesis != "band" else None
-    overall = _fit_edge(offsets, typical, None, held)
-    overall = replace(overall, inside=_darkest(overall, estimate))
-    offset, contact_offset, gain = _offsets(overall, estimate)
-    overall = replace(overall, offset=offset, contact_offset=contact_offset, gain=gain, profile=estimate)
+    if estimate.hypothesis == "band":
+        overall = _band_model(estimate)
+    else:
+        # the model's blur is the PSF's (the interface line's fit and the outline's curvature need it); the
+        # levels and the rim compromise, and `_offsets` says where its edge must be drawn
+        overall = _fit_edge(offsets, typical, None, math.sqrt(estimate.blur**2 + 1.0 / 12.0))
+        overall = replace(overall, inside=_darkest(overall, estimate))
+        offset, contact_offset, gain = _offsets(overall, estimate)
+        overall = replace(overall, offset=offset, contact_offset=contact_offset, gain=gain, profile=estimate)
     if not (np.sum(upper) > 20 and np.sum(lower) > 20):
         return overall
     (dark_up, interior_up), (dark_low, interior_low) = (
         _fit_levels(offsets, _typical(profiles[chosen]), overall) for chosen in (upper, lower))
     return replace(overall, dark_level=dark_up, interior_level=interior_up, dark_level_lower=dark_low,
                    interior_level_lower=interior_low)
+
+
+def _band_model(estimate):
+    """The edge model of a dark band without a step: a uniform band centred on the outline, located at minima.
+
+    The band has the Gaussian's variance (width sqrt(12) sd) and its area; its outer edge is drawn half
+    its width outside the outline, and `refine` then matches the profiles' minima (a symmetric band's
+    minimum is its centre, where the outline is), not their crossings.
+    """
+    background, interior, depth = estimate.levels
+    sd = estimate.parameters["band_width"]
+    width = math.sqrt(12.0) * sd
+    # the band's mean transmission: half the step within it, and the Gaussian's area spread over its width
+    dark = 0.5 * (background + interior) - depth * math.sqrt(2.0 * math.pi) * sd / width
+    reach = width + 3.0 * math.sqrt(estimate.blur**2 + 1.0 / 12.0 + PRESMOOTH**2) + 1.0
+    return EdgeModel("rim", estimate.blur, dark / background, interior / background, width,
+                     inside=estimate.step - reach, offset=width / 2, contact_offset=width / 2, profile=estimate,
+                     locate="minimum")
 
 
 def _offsets(model, estimate):
@@ -580,8 +633,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     top, bottom, left, right = window
     origin = (left, top)
     observed = cv2.GaussianBlur(normalized[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
-    measured = crossings(sample_profiles(spline_coefficients(observed), x, y, normal_x, normal_y, offsets,
-                                         origin), offsets, inside, outside)
+    measured = _locate(sample_profiles(spline_coefficients(observed), x, y, normal_x, normal_y, offsets, origin),
+                       offsets, inside, outside, model)
     missing = int(np.sum(~np.isfinite(measured)))
     measured = reject_outliers(measured, SPACING, np.abs(line.offset(x, y)) < CONTACT_REACH)
     # along the line the crossings see the line more than the outline: their mismatch is not used,
@@ -589,8 +642,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     blind = _along_line(x, y, normal_x, normal_y, line, model)
     if line_removed is not None and np.any(blind):
         cleaned = cv2.GaussianBlur(line_removed[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
-        start = crossings(sample_profiles(spline_coefficients(cleaned), x, y, normal_x, normal_y, offsets,
-                                          origin), offsets, inside, outside)
+        start = _locate(sample_profiles(spline_coefficients(cleaned), x, y, normal_x, normal_y, offsets, origin),
+                        offsets, inside, outside, model)
         measured_start = np.where(blind, start, measured)
     else:
         measured_start = measured
@@ -603,8 +656,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
         outline_x, outline_y = x + position * normal_x, y + position * normal_y
         synthetic = render_model(outline_x - left, outline_y - top, local_background, line, model, origin)
         synthetic = cv2.GaussianBlur(synthetic, (0, 0), PRESMOOTH)
-        found = crossings(sample_profiles(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets,
-                                          origin), offsets, inside, outside)
+        found = _locate(sample_profiles(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets,
+                                        origin), offsets, inside, outside, model)
         mismatch = np.where(blind, np.nan, measured - found)
         position = position + DAMPING / model.gain * smooth_periodic(fill_gaps(mismatch), RESIDUAL_SMOOTHING)
     correction = float(np.sqrt(np.mean((position - start) ** 2)))
