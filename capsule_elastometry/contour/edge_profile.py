@@ -58,6 +58,9 @@ HYPOTHESES = {
 #: the columns (see `_scene_columns`) whose coefficients are >= 0: a halo is bright, a rim and a band are dark
 #: (a bright rim just inside the step, or a dark halo just outside, would mimic a shifted step)
 SIGNED = {"halo rim": (1, 3), "rim": (2,), "halo": (1,), "dark": (), "band": (2,)}
+#: a rim whose interior differs from the background by less than this fraction has no step (`_no_step`); the
+#: capsules' interiors differ by 10-20%, a membrane's band has none
+NO_STEP = 0.03
 #: where to start the nonlinear parameters
 STARTS = {"halo_width": 3.0, "width": 4.0, "shape": 2.0, "band_width": 2.0}
 
@@ -157,8 +160,23 @@ def estimate_profile(offsets, profile, start_step=0.0, start_sd=1.5):
     noise = max(chi2.min() / max(independent - 9.0, 1.0), 1e-300)
     aic = chi2 / noise + 2.0 * np.array([problem.count for problem, _ in fits])
     best = int(np.argmin(aic))
+    if _no_step(fits[best][0].package(fits[best][1].x, 0.0)):
+        best = min((k for k, (problem, _) in enumerate(fits) if problem.hypothesis == "band"), key=lambda k: aic[k])
     problem, fit = fits[best]
     return problem.package(fit.x, float(aic[best]))
+
+
+def _no_step(estimate):
+    """Whether a rim fit's interior is the background's level: a dark band with no step across it.
+
+    A uniform band narrower than the blur, starting at a step of no height, and a Gaussian band centred
+    on the outline look alike; without a step there is nothing to put the outline on but the band's
+    centre (a membrane's mid-surface), so the band hypothesis is taken.
+    """
+    if "rim" not in estimate.hypothesis:
+        return False
+    background, interior = estimate.levels[0], estimate.levels[-2]
+    return abs(interior - background) < NO_STEP * abs(background)
 
 
 def _signed_levels(columns, profile, signed):
