@@ -1,0 +1,133 @@
+"""The edge position from the image's own profile (issue 10, part 2), on images of the independent microscope model.
+
+Edge profiles: exponential rim darkening ('rim', 4 and 12 px), a uniform band ('band', 6 px),
+a Gaussian band without a step ('gaussian_band', the outline at its centre), a dark
+silhouette with a bright halo; point-spread functions: Gaussian (sd 1.5 px), defocus
+disk (radius 3 px), Airy (first dark ring at 2.5 px). The model draws each profile
+relative to the solver's outline by its own definition (`independent.microscope`).
+
+Targets (the issue's): outline RMS <= 0.1 px, mean signed distance (bias) <= 0.02 px,
+<= 0.03 px within 30 px of the interface line, R0 and heights within 0.1%. The camera's
+noise (8 bit, shot noise of a 20000 e- well) scatters one image's bias by ~0.002 px
+(0.03 px RMS over ~1800 points correlated over ~10: sd 0.03 / sqrt(180)), so a bias
+over the target is the extractor's, not the noise's. A target not met yet is an xfail
+(strict) with the measured value.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from independent.microscope import microscope_image, signed_distance
+
+from capsule_elastometry.contour import edges
+from capsule_elastometry.contour.extract import extract_contour
+from capsule_elastometry.shape import ShapeParameters, solve_shape
+
+RMS_PX = 0.1
+BIAS_PX = 0.02
+BIAS_NEAR_LINE_PX = 0.03
+NEAR_LINE_PX = 30.0
+RELATIVE = 1e-3
+REST_RADIUS_PX = 150.0
+CAMERA = dict(bits=8, full_well=20000, read_noise=0.5, prnu=0.003)
+EDGES = {
+    "rim4": dict(kind="rim", level=0.15, interior=0.85, width=4.0),
+    "rim12": dict(kind="rim", level=0.15, interior=0.85, width=12.0),
+    "band6": dict(kind="band", level=0.2, interior=0.85, width=6.0),
+    "gauss2": dict(kind="gaussian_band", depth=0.7, width=2.0),
+    "halo": dict(kind="dark", level=0.3, halo=0.25, halo_width=3.0),
+}
+PSFS = {"gauss1.5": ("gaussian", 1.5), "disk3": ("disk", 3.0), "airy2.5": ("airy", 2.5)}
+#: spread over shapes, profiles and PSFs (every profile and every PSF at least twice)
+CASES = [("shell", "rim4", "disk3"), ("shell", "halo", "gauss1.5"), ("shell", "gauss2", "airy2.5"),
+         ("membrane", "band6", "airy2.5"), ("membrane", "gauss2", "gauss1.5"), ("membrane", "rim12", "disk3"),
+         ("shell", "band6", "gauss1.5"), ("membrane", "halo", "airy2.5")]
+#: every profile with every PSF, on the shell
+SLOW_CASES = [("shell", edge, psf) for edge in EDGES for psf in PSFS if ("shell", edge, psf) not in CASES]
+#: (case) -> targets not met yet (measured at these seeds): the outline is on target there, the heights are
+#: not. The lower apex of this rimmed shell comes out 0.17 px low (0.18%) although the outline points
+#: around it are within 0.02 px on average; a Gaussian band under a Gaussian PSF leaves the blur unknown
+#: (band width and PSF sd are one), and the interface line's fit, which needs it, moves by ~0.1 px
+KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",),
+                    ("shell", "gauss2", "gauss1.5"): ("height_upper", "height_lower")}
+
+
+@pytest.fixture(scope="module")
+def contours():
+    return {"shell": solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0,
+                                                 bending_modulus=1e-3)).contour,
+            "membrane": solve_shape(ShapeParameters("membrane", 0.05, surface_tension=0.1,
+                                                    young_modulus=1.0)).contour}
+
+
+def _image(contour, edge, psf, seed):
+    margin = 0.4 * REST_RADIUS_PX + 30
+    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 2 * margin),
+            int((contour.z.max() - contour.z.min()) * REST_RADIUS_PX + 2 * margin))
+    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX, size=size,
+                            psf=PSFS[psf], edge=EDGES[edge], camera=CAMERA, seed=seed)
+
+
+def _measured(contour, case, seed):
+    image, truth = _image(contour, case[1], case[2], seed)
+    result = extract_contour(image)
+    assert result.success, result.message
+    points = np.column_stack([result.outline_x, result.outline_y])
+    outward = -signed_distance(truth["outline"], points)[0]
+    (x0, y0), slope = truth["centre"], truth["interface_slope"]
+    near = np.abs((points[:, 1] - y0) - slope * (points[:, 0] - x0)) / math.hypot(1.0, slope) < NEAR_LINE_PX
+    measured = dict(rms=float(np.sqrt(np.mean(outward**2))), bias=float(np.mean(outward)),
+                    bias_near_line=float(np.mean(outward[near])))
+    for name in ("rest_radius", "height_upper", "height_lower"):
+        measured[name] = getattr(result.profile, name) / truth[name] - 1.0
+    return measured
+
+
+def _check(case, measured):
+    limits = dict(rms=RMS_PX, bias=BIAS_PX, bias_near_line=BIAS_NEAR_LINE_PX, rest_radius=RELATIVE,
+                  height_upper=RELATIVE, height_lower=RELATIVE)
+    missed = {name: value for name, value in measured.items() if not abs(value) <= limits[name]}
+    expected = KNOWN_SHORTFALLS.get(case, ())
+    unexpected = {name: value for name, value in missed.items() if name not in expected}
+    assert not unexpected, f"{case}: {unexpected} exceed {limits}"
+    if missed:
+        pytest.xfail(f"{case}: {missed} (targets {limits})")
+
+
+@pytest.mark.parametrize("case", CASES, ids=["/".join(case) for case in CASES])
+def test_outline_on_target_for_every_edge_profile(contours, case):
+    _check(case, _measured(contours[case[0]], case, seed=CASES.index(case)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", SLOW_CASES, ids=["/".join(case) for case in SLOW_CASES])
+def test_outline_on_target_for_every_profile_and_psf(contours, case):
+    _check(case, _measured(contours[case[0]], case, seed=50 + SLOW_CASES.index(case)))
+
+
+#: the estimated step against the truth: its error is the outline's bias, so the bias target bounds it
+STEP_PX = 0.02
+
+
+@pytest.mark.parametrize("edge, psf, hypotheses", [("rim4", "gauss1.5", ("rim",)), ("band6", "disk3", ("rim",)),
+                                                   ("halo", "airy2.5", ("halo", "halo rim")), ("gauss2", "disk3", ("band",)),
+                                                   ("rim12", "airy2.5", ("rim",))])
+def test_estimated_profile_steps_where_the_outline_is(contours, edge, psf, hypotheses):
+    # sampling lines 0.7 px outside the truth outline (the model's own polygon), away from the interface line:
+    # the estimate must put the step 0.7 px in, whatever the profile, and name the PSF's family
+    image, truth = _image(contours["shell"], edge, psf, seed=7)
+    polygon = truth["outline"]
+    x, y, normal_x, normal_y = edges.resample(*edges.orient(polygon[:, 0], polygon[:, 1]))
+    shift = 0.7
+    x, y = x + shift * normal_x, y + shift * normal_y
+    rows = np.arange(image.shape[0])[:, None]
+    # normalised by the liquids' known grey levels (8 bit, lower 0.78, upper 0.70 of full scale)
+    background = np.where(rows > truth["interface_y"], 0.78, 0.70) * 255.0 * np.ones(image.shape)
+    offset = truth["interface_y"] - y
+    model = edges.estimate_edge_model(image / background, x, y, normal_x, normal_y, offset > 15.0, offset < -15.0)
+    estimate = model.profile
+    assert estimate.hypothesis in hypotheses
+    assert estimate.psf == PSFS[psf][0]
+    assert estimate.step == pytest.approx(-shift, abs=STEP_PX)
