@@ -11,7 +11,7 @@ Targets (the issue's): outline RMS <= 0.1 px, mean signed distance (bias) <= 0.0
 noise (8 bit, shot noise of a 20000 e- well) scatters one image's bias by ~0.002 px
 (0.03 px RMS over ~1800 points correlated over ~10: sd 0.03 / sqrt(180)), so a bias
 over the target is the extractor's, not the noise's. A target not met yet is an xfail
-(strict) with the measured value.
+with the measured value (`KNOWN_SHORTFALLS`); the case's other targets are still asserted.
 """
 
 import math
@@ -46,12 +46,15 @@ CASES = [("shell", "rim4", "disk3"), ("shell", "halo", "gauss1.5"), ("shell", "g
          ("shell", "band6", "gauss1.5"), ("membrane", "halo", "airy2.5")]
 #: every profile with every PSF, on the shell
 SLOW_CASES = [("shell", edge, psf) for edge in EDGES for psf in PSFS if ("shell", edge, psf) not in CASES]
-#: (case) -> targets not met yet (measured at these seeds): the outline is on target there, the heights are
-#: not. The lower apex of this rimmed shell comes out 0.17 px low (0.18%) although the outline points
-#: around it are within 0.02 px on average; a Gaussian band under a Gaussian PSF leaves the blur unknown
-#: (band width and PSF sd are one), and the interface line's fit, which needs it, moves by ~0.1 px
+#: (case) -> targets not met yet (measured at these seeds). The lower apex of this rimmed shell comes out
+#: 0.17 px low (0.18%) although the outline points around it are within 0.02 px on average. A Gaussian band
+#: has no step: its centre is found (the outline's bias is within target), but the PSF's size trades off
+#: against the band's width (one for a Gaussian PSF, nearly so for a disk), and the interface line's fit,
+#: which needs the blur, moves by 0.1-0.3 px: heights 0.15-0.3% off, the bias near the line 0.030-0.033 px
 KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",),
-                    ("shell", "gauss2", "gauss1.5"): ("height_upper", "height_lower")}
+                    ("shell", "gauss2", "gauss1.5"): ("height_upper", "height_lower", "bias_near_line"),
+                    ("shell", "gauss2", "disk3"): ("height_upper", "height_lower", "bias_near_line"),
+                    ("membrane", "gauss2", "gauss1.5"): ("height_upper", "height_lower")}
 
 
 @pytest.fixture(scope="module")

@@ -40,11 +40,17 @@ from dataclasses import dataclass
 import numpy as np
 
 #: fine grid of the 1D model, px
-GRID = 0.2
+GRID = 0.25
 #: sizes (px) allowed for each PSF: Gaussian sd, disk radius, Airy first dark ring
 PSF_SIZES = {"gaussian": (0.4, 4.0), "disk": (0.8, 8.0), "airy": (0.8, 6.0)}
-#: support of each line spread in units of its size (the Airy pattern truncated where its rings are ~1e-4)
-PSF_REACH = {"gaussian": 5.0, "disk": 1.0, "airy": 4.5}
+#: codes of the compiled model (`_edge_profile_kernel`)
+PSF_CODES = {"gaussian": 0, "disk": 1, "airy": 2}
+HYPOTHESIS_CODES = {"halo rim": 0, "rim": 1, "halo": 2, "dark": 3, "band": 4}
+#: forward-difference step of the Jacobian (px for the step, else in log units)
+DIFFERENCE = 1e-4
+#: iterations allowed per hypothesis: the right one converges in ~10; a wrong one wandering along a
+#: degenerate direction is not worth more (it loses on AIC anyway)
+MAX_EVALUATIONS = 60
 #: the starting size of each PSF from a Gaussian sd of the same spread
 PSF_FROM_SD = {"gaussian": 1.0, "disk": 2.0, "airy": 2.4}
 #: nonlinear parameters of each hypothesis (after the step's offset and the PSF's size) with bounds, px
@@ -58,7 +64,7 @@ HYPOTHESES = {
 #: the columns (see `_scene_columns`) whose coefficients are >= 0: a halo is bright, a rim and a band are dark
 #: (a bright rim just inside the step, or a dark halo just outside, would mimic a shifted step)
 SIGNED = {"halo rim": (1, 3), "rim": (2,), "halo": (1,), "dark": (), "band": (2,)}
-#: a rim whose interior differs from the background by less than this fraction has no step (`_no_step`); the
+#: an interior that differs from the background by less than this fraction is no step (`_has_step`); the
 #: capsules' interiors differ by 10-20%, a membrane's band has none
 NO_STEP = 0.03
 #: where to start the nonlinear parameters
@@ -112,8 +118,8 @@ class EdgeProfile:
 
     def image(self, offsets):
         """The model profile (blurred, pixel-integrated, not presmoothed) at ``offsets`` (px)."""
-        grid, columns = _blurred_columns(self.hypothesis, self.psf, self.psf_size, self.parameters,
-                                         np.asarray(offsets, float) - self.step)
+        columns = _columns(self.hypothesis, self.psf, self.psf_size, self.parameters,
+                           np.asarray(offsets, float) - self.step)
         return np.asarray(self.levels) @ columns
 
 
@@ -135,68 +141,66 @@ def estimate_profile(offsets, profile, start_step=0.0, start_sd=1.5):
     -------
     EdgeProfile
     """
-    from scipy.optimize import least_squares
-
     offsets, profile = np.asarray(offsets, float), np.asarray(profile, float)
     fits = []
     for psf in PSF_SIZES:
-        # the richest step hypothesis first: the others start where it ended
-        known = dict(STARTS, step=start_step, size=start_sd * PSF_FROM_SD[psf])
-        for hypothesis, names in HYPOTHESES.items():
-            problem = _Problem(offsets, profile, hypothesis, psf)
-            start = [known["step"], math.log(known["size"])] + [math.log(known[name]) for name, _, _ in names]
-            low, high = problem.bounds()
-            fit = least_squares(problem.residual, np.clip(start, low + 1e-9, high - 1e-9), bounds=(low, high),
-                                diff_step=1e-3, xtol=1e-5)
-            fits.append((problem, fit))
-            if hypothesis == "halo rim":
-                step, size, parameters = problem._unpack(fit.x)
-                known.update(parameters, step=step, size=size)
-    # residuals of neighbouring offsets are correlated (the profile is interpolated between pixels): count
-    # one independent value per px, and take the noise from the best fit
-    spacing = float(np.mean(np.diff(offsets)))
-    independent = offsets.size * spacing
-    chi2 = np.array([2.0 * fit.cost * spacing for _, fit in fits])
-    noise = max(chi2.min() / max(independent - 9.0, 1.0), 1e-300)
-    aic = chi2 / noise + 2.0 * np.array([problem.count for problem, _ in fits])
+        start = dict(STARTS, step=start_step, size=start_sd * PSF_FROM_SD[psf])
+        fits += [_fit(offsets, profile, hypothesis, psf, start) for hypothesis in ("halo rim", "band")]
+    # the simpler step hypotheses are nested in 'halo rim' (their amplitudes held at 0 or their shape fixed):
+    # their chi-square is no lower, their AIC lower by at most twice the parameters they lack, so they are
+    # fitted (from where 'halo rim' ended) only for a PSF whose 'halo rim' could still win then
+    aic = _aic(offsets, fits)
+    for k, (problem, fit) in enumerate(list(fits)):
+        if problem.hypothesis == "halo rim" and aic[k] - 2.0 * (problem.count - 4) <= aic.min():
+            step, size, parameters = problem._unpack(fit.x)
+            start = dict(STARTS, **parameters, step=step, size=size)
+            fits += [_fit(offsets, profile, hypothesis, problem.psf, start) for hypothesis in ("rim", "halo", "dark")]
+    aic = _aic(offsets, fits)
+    # first whether there is a step at all (the best fit's interior against the background), then the best
+    # hypothesis of that kind: a band without a step, or a step into a rim, a halo or a silhouette
     best = int(np.argmin(aic))
-    if _no_step(fits[best][0].package(fits[best][1].x, 0.0)):
-        best = min((k for k, (problem, _) in enumerate(fits) if problem.hypothesis == "band"), key=lambda k: aic[k])
+    banded = not _has_step(fits[best][0].package(fits[best][1].x, 0.0))
+    best = min((k for k, (problem, _) in enumerate(fits) if (problem.hypothesis == "band") == banded),
+               key=lambda k: aic[k])
     problem, fit = fits[best]
     return problem.package(fit.x, float(aic[best]))
 
 
-def _no_step(estimate):
-    """Whether a rim fit's interior is the background's level: a dark band with no step across it.
+def _fit(offsets, profile, hypothesis, psf, start):
+    """(problem, least-squares result) of one hypothesis and PSF from ``start`` (px; keys as in `STARTS`)."""
+    from scipy.optimize import least_squares
 
-    A uniform band narrower than the blur, starting at a step of no height, and a Gaussian band centred
-    on the outline look alike; without a step there is nothing to put the outline on but the band's
-    centre (a membrane's mid-surface), so the band hypothesis is taken.
+    problem = _Problem(offsets, profile, hypothesis, psf)
+    names = [name for name, _, _ in HYPOTHESES[hypothesis]]
+    first = [start["step"], math.log(start["size"])] + [math.log(start[name]) for name in names]
+    low, high = problem.bounds()
+    fit = least_squares(problem.residual, np.clip(first, low + 1e-9, high - 1e-9), jac=problem.jacobian,
+                        bounds=(low, high), xtol=1e-4, max_nfev=MAX_EVALUATIONS)
+    return problem, fit
+
+
+def _aic(offsets, fits):
+    """Akaike criterion of each fit, the noise taken from the best one.
+
+    Residuals of neighbouring offsets are correlated (the profile is interpolated between pixels): one
+    independent value is counted per px.
     """
-    if "rim" not in estimate.hypothesis:
-        return False
-    background, interior = estimate.levels[0], estimate.levels[-2]
-    return abs(interior - background) < NO_STEP * abs(background)
+    spacing = float(np.mean(np.diff(offsets)))
+    chi2 = np.array([2.0 * fit.cost * spacing for _, fit in fits])
+    noise = max(chi2.min() / max(offsets.size * spacing - 9.0, 1.0), 1e-300)
+    return chi2 / noise + 2.0 * np.array([problem.count for problem, _ in fits])
 
 
-def _signed_levels(columns, profile, signed):
-    """Least-squares coefficients of ``columns`` (shape (n, K)) for ``profile``, those in ``signed`` >= 0.
+def _has_step(estimate):
+    """Whether the interior's level differs from the background's: a step into the capsule.
 
-    A signed coefficient that comes out negative is held at 0 and the rest refitted (the few columns
-    make this active set exact in two passes).
+    Without one the profile is a dark band (a membrane's mid-surface) whose centre is the outline; a
+    uniform band narrower than the blur at a step of no height looks just like it, and a band of no depth
+    at a step just like a silhouette, so the step decides which, not the fit's residual.
     """
-    active = np.ones(len(columns), bool)
-    for _ in range(len(signed) + 1):
-        chosen = columns[active]
-        # normal equations with a tiny ridge: a column can vanish (a halo of no width)
-        normal = chosen @ chosen.T
-        levels = np.zeros(len(columns))
-        levels[active] = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(len(normal)), chosen @ profile)
-        negative = [k for k in signed if active[k] and levels[k] < 0]
-        if not negative:
-            return levels
-        active[negative] = False
-    return levels
+    # the columns: background, [halo], interior, ... (see `_edge_profile_kernel`)
+    background, interior = estimate.levels[0], estimate.levels[2 if "halo" in estimate.hypothesis else 1]
+    return abs(interior - background) >= NO_STEP * abs(background)
 
 
 class _Problem:
@@ -218,52 +222,39 @@ class _Problem:
     def _unpack(self, p):
         return float(p[0]), math.exp(p[1]), dict(zip(self.names, np.exp(p[2:])))
 
-    def _solve(self, p):
-        step, size, parameters = self._unpack(p)
-        _, columns = _blurred_columns(self.hypothesis, self.psf, size, parameters, self.offsets - step)
-        return _signed_levels(columns, self.profile, SIGNED[self.hypothesis]), columns
+    def _batch(self, batch):
+        from ._edge_profile_kernel import residuals
+
+        signed = np.isin(np.arange(4), SIGNED[self.hypothesis])
+        return residuals(np.atleast_2d(batch), HYPOTHESIS_CODES[self.hypothesis], PSF_CODES[self.psf], signed,
+                         self.offsets, self.profile, GRID, _pixel(), *_airy_line_spread())
 
     def residual(self, p):
-        levels, columns = self._solve(p)
-        return levels @ columns - self.profile
+        return self._batch(p)[0]
+
+    def jacobian(self, p):
+        """Forward differences of `residual`, all in one compiled call."""
+        batch = np.tile(p, (p.size + 1, 1))
+        batch[1:] += DIFFERENCE * np.eye(p.size)
+        values = self._batch(batch)
+        return ((values[1:] - values[0]) / DIFFERENCE).T
 
     def package(self, p, aic):
+        from ._edge_profile_kernel import signed_levels
+
         step, size, parameters = self._unpack(p)
-        levels, _ = self._solve(p)
+        columns = _columns(self.hypothesis, self.psf, size, parameters, self.offsets - step)
+        levels = signed_levels(columns, self.profile, np.isin(np.arange(4), SIGNED[self.hypothesis]))
         return EdgeProfile(self.hypothesis, self.psf, size, step, parameters, tuple(map(float, levels)), aic)
 
 
-def _blurred_columns(hypothesis, psf, size, parameters, at):
-    """The hypothesis's scene columns (step at 0) blurred by the line spread and the pixel, read at ``at`` (px)."""
-    spread = line_spread(psf, size)
-    reach = spread.size // 2
-    first, last = int(math.floor(np.min(at) / GRID)) - 1, int(math.ceil(np.max(at) / GRID)) + 1
-    grid = np.arange(first, last + 1) * GRID
-    wide = np.arange(first - reach, last + reach + 1) * GRID
-    columns = _scene_columns(hypothesis, parameters, wide)
-    blurred = [np.convolve(column, spread, mode="valid") for column in columns]
-    return grid, np.array([np.interp(at, grid, column) for column in blurred])
+def _columns(hypothesis, psf, size, parameters, at):
+    """The hypothesis's columns (see `_edge_profile_kernel`) blurred and read at ``at`` (px from the step)."""
+    from ._edge_profile_kernel import blurred_columns
 
-
-def _scene_columns(hypothesis, parameters, grid):
-    """Scene profiles (step at t = 0) whose combination with the levels is T(t), on the fine grid.
-
-    Order: background outside, [halo], interior inside, [rim darkening or dark band]; the halo, the
-    darkening and the band enter with coefficients >= 0 (`SIGNED`). The node at the step holds the mean
-    over its cell (half of each side), so that the step sits at 0 exactly.
-    """
-    index = np.rint(grid / GRID)
-    outside = np.where(index > 0, 1.0, np.where(index == 0, 0.5, 0.0))
-    inside = 1.0 - outside
-    columns = [outside]
-    if "halo" in hypothesis:
-        columns.append(outside * np.exp(-np.maximum(grid, 0.0) / parameters["halo_width"]))
-    columns.append(inside)
-    if "rim" in hypothesis:
-        columns.append(-inside * np.exp(-(np.maximum(-grid, 0.0) / parameters["width"]) ** parameters["shape"]))
-    elif hypothesis == "band":
-        columns.append(-np.exp(-0.5 * (grid / parameters["band_width"]) ** 2))
-    return columns
+    values = np.array([parameters[name] for name, _, _ in HYPOTHESES[hypothesis]], float)
+    return blurred_columns(HYPOTHESIS_CODES[hypothesis], PSF_CODES[psf], float(size), values,
+                           np.asarray(at, float), GRID, _pixel(), *_airy_line_spread())
 
 
 def line_spread(psf, size):
@@ -280,20 +271,19 @@ def line_spread(psf, size):
     ndarray of shape (2 n + 1,)
         Centred on the middle sample; spacing `GRID`.
     """
-    reach = int(math.ceil(PSF_REACH[psf] * size / GRID))
-    x = np.arange(-reach, reach + 1) * GRID
-    if psf == "gaussian":
-        spread = np.exp(-0.5 * (x / size) ** 2)
-    elif psf == "disk":
-        spread = np.sqrt(np.clip(size**2 - x**2, 0.0, None))
-    else:
-        spread = np.interp(np.abs(x) / size, *_airy_line_spread())
-    spread = np.convolve(spread, _pixel())
-    return spread / spread.sum()
+    from ._edge_profile_kernel import line_spread as compiled
+
+    return compiled(PSF_CODES[psf], float(size), GRID, _pixel(), *_airy_line_spread())
+
+
+#: tables computed once: the pixel's weights, the Airy pattern's line spread
+_TABLES = {}
 
 
 def _pixel():
     """The pixel's width (a 1 px box) on the fine grid: each node's weight is its hat function's overlap."""
+    if "pixel" in _TABLES:
+        return _TABLES["pixel"]
     reach = int(math.ceil(0.5 / GRID))
     node = np.arange(-reach, reach + 1) * GRID
 
@@ -302,25 +292,25 @@ def _pixel():
         return np.where(u < 0, 0.5 * (1.0 + u) ** 2, 1.0 - 0.5 * (1.0 - u) ** 2)
 
     weights = covered(0.5 - node) - covered(-0.5 - node)
-    return weights / weights.sum()
-
-
-_AIRY = {}
+    _TABLES["pixel"] = weights / weights.sum()
+    return _TABLES["pixel"]
 
 
 def _airy_line_spread():
-    """The line spread of an Airy pattern with its first dark ring at 1, on [0, PSF_REACH['airy']] (unnormalised)."""
-    if "table" not in _AIRY:
+    """The line spread of an Airy pattern with its first dark ring at 1, on [0, its reach] (unnormalised)."""
+    from ._edge_profile_kernel import REACH
+
+    if "table" not in _TABLES:
         from scipy.special import j1
 
         first_zero = 3.8317059702075125
         step = 0.005
-        x = np.arange(0.0, PSF_REACH["airy"] + step / 2, step)
+        x = np.arange(0.0, REACH[2] + step / 2, step)
         radius = np.hypot(x[:, None], x[None, :]) * first_zero
         safe = np.where(radius == 0, 1.0, radius)
         intensity = np.where(radius == 0, 1.0, (2.0 * j1(safe) / safe) ** 2)
-        intensity[np.hypot(x[:, None], x[None, :]) > PSF_REACH["airy"]] = 0.0
+        intensity[np.hypot(x[:, None], x[None, :]) > REACH[2]] = 0.0
         weights = np.full(x.size, 2.0)
         weights[0] = 1.0
-        _AIRY["table"] = (x, intensity @ weights)
-    return _AIRY["table"]
+        _TABLES["table"] = (x, intensity @ weights)
+    return _TABLES["table"]
