@@ -24,7 +24,8 @@ extraction runs in a worker process and counts as failed after --timeout seconds
 The targets (issue "Real microscope images"): RMS <= 0.1 px, |bias| <= 0.02 px along the
 outline and <= 0.03 px near the interface, R0, heights and contact radius within 0.1 %.
 A case that misses one is marked with the failing quantities. This script reports; it
-does not fix the extractor.
+does not fix the extractor. After the table and its summary, one line per edge profile x PSF
+gives the worst of each measure over shapes and radii, marked where it misses its target.
 
 The camera is an 8-bit one with shot noise (full well 20000 e-), 0.5 DN read noise and a
 0.3 % fixed-pattern gain, unless --noiseless.
@@ -261,6 +262,30 @@ def summary(rows, keys=("edge", "psf", "shape", "radius")):
         print(f"  by {key:<7}" + "; ".join(parts))
 
 
+def profile_table(rows):
+    """Per edge profile x PSF, over shapes and radii: the worst of each measure, '*' where it misses its target."""
+    print(f"\nWorst over shapes and radii, per edge profile x PSF ('*': misses the target; failed cases counted apart)")
+    print(f"{'edge':<8}{'psf':<10}{'cases':>6}{'failed':>7}{'rms':>9}{'|bias|':>9}{'|b@if|':>9}{'|dR0| %':>9}"
+          f"{'|dh| %':>9}{'|drc| %':>9}")
+    for edge in EDGES:
+        for psf in PSFS:
+            members = [r for r in rows if r["edge"] == edge and r["psf"] == psf]
+            good = [r for r in members if r["success"]]
+            if not members:
+                continue
+            worst = {name: max((abs(r[name]) for r in good), default=math.nan)
+                     for name in ("rms", "bias", "bias_interface")}
+            for name, keys in (("rest", ("rest_radius",)), ("height", ("height_upper", "height_lower")),
+                               ("contact", ("contact_radius",))):
+                worst[name] = max((abs(r["relative"][key]) for r in good for key in keys), default=math.nan)
+            limits = dict(rms=TARGETS["rms"], bias=TARGETS["bias"], bias_interface=TARGETS["bias_interface"],
+                          rest=TARGETS["relative"], height=TARGETS["relative"], contact=TARGETS["relative"])
+            scale = dict(rest=100, height=100, contact=100)
+            cells = "".join(f"{scale.get(name, 1) * value:8.3f}{'*' if not value <= limits[name] else ' '}"
+                            for name, value in worst.items())
+            print(f"{edge:<8}{psf:<10}{len(members):>6}{len(members) - len(good):>7} {cells}")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="every edge and PSF at R0 = 60, 150 and 400 px")
@@ -286,7 +311,9 @@ def main(argv=None):
           "distances: extracted outline points from the truth polygon, px, + outward; times: render + extract, s\n")
     extract = Extractor(args.timeout)
     try:
-        summary(run_grid(extract, solutions, cases, camera))
+        rows = run_grid(extract, solutions, cases, camera)
+        summary(rows)
+        profile_table(rows)
         if not args.quick:
             summary(run_variants(extract, solutions["shell"], 150, camera), keys=())
     finally:

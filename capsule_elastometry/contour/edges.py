@@ -447,8 +447,8 @@ def _offsets(model, estimate):
             break
     if not (np.isfinite(edge) and gain > 0.1):
         edge, gain = estimate.step, 1.0  # no crossing to match: the model's edge left at the step
-    rim = model.rim_width if model.kind == "rim" else 0.0
-    pixels = np.arange(-3.0 * model.total_blur - rim - 2.0, 3.0 * model.total_blur + 2.0 + STEP / 2, STEP)
+    inside, outside = contact_reach(model)
+    pixels = np.arange(-inside, outside + STEP / 2, STEP)
     observed = estimate.image(pixels + estimate.step)
     spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
     fit = minimize_scalar(lambda shift: np.sum((_model_profile(model, pixels, shift, spread) - observed) ** 2),
@@ -807,6 +807,17 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     return outline_x, outline_y, fits
 
 
+def contact_reach(model):
+    """How far (px) inside and outside the outline the pixels that `fit_contacts` fits reach: three blurs and 2 px.
+
+    Not a rim's width more inside: the rim beyond the blur tells the position nothing (its shape is the
+    estimated profile's, which the model only approximates: a 12 px exponential rim drawn as a band
+    pulled the contact points 0.5 px in) and would pull it.
+    """
+    reach = 3.0 * model.total_blur + 2.0
+    return reach, reach
+
+
 def replaced_band(line, model):
     """Half-height of the band about the line (px) within which the fitted contact curve replaces the outline."""
     width = line.width if np.isfinite(line.width) else 0.0
@@ -854,10 +865,9 @@ class _ContactProblem:
         self.shape = (bottom - self.top, right - self.left)
         rows, columns = np.mgrid[self.top:bottom, self.left:right]
         pixel_u, pixel_z = to_interface_frame(columns, rows, line)
-        reach_inside = 3.0 * model.total_blur + (model.rim_width if model.kind == "rim" else 0.0) + 2.0
+        reach_inside, reach_outside = contact_reach(model)
         distance = side * (pixel_u - _curve_u(p0, np.clip(pixel_z, -reach, reach)))
-        self.mask = (np.abs(pixel_z) <= CONTACT_REACH) & (distance < 3.0 * model.total_blur + 2.0) & (
-            distance > -reach_inside)
+        self.mask = (np.abs(pixel_z) <= CONTACT_REACH) & (distance < reach_outside) & (distance > -reach_inside)
         self.observed = normalized[self.top:bottom, self.left:right][self.mask]
         self.background = background[self.top:bottom, self.left:right]
         self.below = line.offset(columns, rows) > 0
