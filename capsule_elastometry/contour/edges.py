@@ -812,10 +812,12 @@ def contact_reach(model):
 
     Not a rim's width more inside: the rim beyond the blur tells the position nothing (its shape is the
     estimated profile's, which the model only approximates: a 12 px exponential rim drawn as a band
-    pulled the contact points 0.5 px in) and would pull it.
+    pulled the contact points 0.5 px in) and would pull it. A band without a step (located at its
+    minimum) is the position itself: all of it, and its width more, is read (with three blurs only, the
+    corner's pixels of a Gaussian band pulled its contact points 0.2-2.7 px in).
     """
     reach = 3.0 * model.total_blur + 2.0
-    return reach, reach
+    return reach + (model.rim_width if model.locate == "minimum" else 0.0), reach
 
 
 def replaced_band(line, model):
