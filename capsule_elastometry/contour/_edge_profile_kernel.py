@@ -89,7 +89,23 @@ def blurred_columns(hypothesis, psf, size, parameters, at, grid, pixel, airy_x, 
         _scene(hypothesis, parameters, index * grid, 1.0 if index > 0 else (0.5 if index == 0 else 0.0), values)
         scene[:, j] = values
     blurred = np.zeros((count, last - first + 1))
-    for c in range(count):
+    # the step outside and its complement inside blur into the edge spread and its complement: sums of the
+    # line spread from the step on, no convolution
+    inside = 2 if hypothesis == 0 or hypothesis == 2 else 1
+    head = np.zeros(spread.size + 1)  # head[k]: the sum of spread[:k]
+    for j in range(spread.size):
+        head[j + 1] = head[j] + spread[j]
+    for n in range(last - first + 1):
+        # output n weighs scene node n + j by spread[size - 1 - j]; the step's node is at reach - first, so
+        # the nodes beyond it carry spread[:k] and the node itself spread[k]
+        k = spread.size - 1 - (reach - first - n)
+        ahead = head[min(max(k, 0), spread.size)]
+        on = 0.5 * spread[k] if 0 <= k < spread.size else 0.0
+        blurred[0, n] = ahead + on
+        blurred[inside, n] = 1.0 - blurred[0, n]
+    for c in range(1, count):
+        if c == inside:
+            continue
         for n in range(last - first + 1):
             total = 0.0
             for j in range(spread.size):
