@@ -16,9 +16,14 @@ spread (and the pixel's width):
 The line spread is one of a Gaussian (sd), a defocus disk (radius) or an Airy
 pattern (radius of its first dark ring), each with a fitted size. Every
 hypothesis (profile x PSF) is fitted by variable projection (the levels are
-linear) and the one with the lowest Akaike criterion is kept: the extra
-parameters of a richer profile (a halo, a rim) must earn their keep, or they
-trade off against a shifted step.
+linear; the halo's, the rim's and the band's amplitudes held >= 0: a bright rim
+just inside the step or a dark halo just outside it would mimic a shifted step).
+Whether there is a step at all is decided first (the interior's level against
+the background's); among the hypotheses of that kind the one with the lowest
+Akaike criterion is kept: the extra parameters of a richer profile (a halo, a
+rim) must earn their keep, or they trade off against a shifted step (a dark
+silhouette under a Gaussian PSF was otherwise fitted as a narrow disk with a
+halo and a rim, its step 2.7 px out).
 
 What the mean profile can tell: a rim (or a halo) whose decay length is well
 below the blur looks, at the spatial frequencies the blur lets through, like a
@@ -27,7 +32,12 @@ The two separate only at frequencies ~ step / area, so a rim decaying faster
 than about half the blur's sd is not told from a shifted step, and the step's
 position is then uncertain by up to that area / height (~0.8 w px for the
 default levels). The stretched-exponential family with widths >= 1 px is
-what this estimator can resolve; a narrower rim ends up in the step.
+what this estimator can resolve; a narrower rim ends up in the step. A
+free-form interior is not identifiable at all at this noise: with a piecewise
+linear interior on 1 px knots, the step of a 150 px capsule's mean profile
+wandered +-1.5 px within the noise, the knots next to it making a ramp of the
+step. Without a step, the PSF's size and a Gaussian band's width are one for a
+Gaussian PSF (nearly so for a disk): the band's centre is found, its blur not.
 
 Pixel convention: x right, y down, pixel centres at integers.
 """
@@ -61,7 +71,7 @@ HYPOTHESES = {
     "dark": (),
     "band": (("band_width", 0.5, 10.0),),
 }
-#: the columns (see `_scene_columns`) whose coefficients are >= 0: a halo is bright, a rim and a band are dark
+#: the columns (see `_edge_profile_kernel`) whose coefficients are >= 0: a halo is bright, a rim and a band are dark
 #: (a bright rim just inside the step, or a dark halo just outside, would mimic a shifted step)
 SIGNED = {"halo rim": (1, 3), "rim": (2,), "halo": (1,), "dark": (), "band": (2,)}
 #: an interior that differs from the background by less than this fraction is no step (`_has_step`); the

@@ -10,6 +10,14 @@ removed by a forward model of the image rather than by ad-hoc rules:
   (by kappa s^2 / 2 for a Gaussian of sd s: 0.2 px on a 7 px rim at s = 1.5);
 - the dark interface line darkens the outside level near the contact points.
 
+Where the edge is within the profile is not assumed: it is where the profile
+estimated from the image steps (`edge_profile`: the mean profile along the
+outline fitted as a step into a rim, a band or a silhouette, or a band without
+a step, under a Gaussian, disk or Airy PSF). The forward model stays a
+Gaussian-blurred dark or rimmed capsule, drawn at the offset from the outline
+at which, in one dimension, its crossings (and its contact fit) match the
+estimated profile's; a band without a step is matched at the profiles' minima.
+
 The model image is the current outline rendered with exact pixel coverage,
 the fitted interface line (hidden behind the capsule), the fitted levels, rim
 and blur, on the fitted background. Measuring it exactly as the image was
