@@ -152,26 +152,30 @@ def estimate_profile(offsets, profile, start_step=0.0, start_sd=1.5):
     EdgeProfile
     """
     offsets, profile = np.asarray(offsets, float), np.asarray(profile, float)
-    fits = []
-    for psf in PSF_SIZES:
-        start = dict(STARTS, step=start_step, size=start_sd * PSF_FROM_SD[psf])
-        fits += [_fit(offsets, profile, hypothesis, psf, start) for hypothesis in ("halo rim", "band")]
+    fits = [_fit(offsets, profile, "halo rim", psf, dict(STARTS, step=start_step, size=start_sd * PSF_FROM_SD[psf]))
+            for psf in PSF_SIZES]
+    # first whether there is a step at all: the richest step fit's interior against the background
+    aic = _aic(offsets, fits)
+    best = int(np.argmin(aic))
+    if not _has_step(fits[best][0].package(fits[best][1].x, 0.0)):
+        fits += [_fit(offsets, profile, "band", psf, dict(STARTS, step=start_step, size=start_sd * PSF_FROM_SD[psf]))
+                 for psf in PSF_SIZES]
+        return _best(offsets, fits, ("band",))
     # the simpler step hypotheses are nested in 'halo rim' (their amplitudes held at 0 or their shape fixed):
     # their chi-square is no lower, their AIC lower by at most twice the parameters they lack, so they are
     # fitted (from where 'halo rim' ended) only for a PSF whose 'halo rim' could still win then
-    aic = _aic(offsets, fits)
     for k, (problem, fit) in enumerate(list(fits)):
-        if problem.hypothesis == "halo rim" and aic[k] - 2.0 * (problem.count - 4) <= aic.min():
+        if aic[k] - 2.0 * (problem.count - 4) <= aic.min():
             step, size, parameters = problem._unpack(fit.x)
             start = dict(STARTS, **parameters, step=step, size=size)
             fits += [_fit(offsets, profile, hypothesis, problem.psf, start) for hypothesis in ("rim", "halo", "dark")]
+    return _best(offsets, fits, ("halo rim", "rim", "halo", "dark"))
+
+
+def _best(offsets, fits, hypotheses):
+    """The estimate of the fit with the lowest AIC among those of ``hypotheses``."""
     aic = _aic(offsets, fits)
-    # first whether there is a step at all (the best fit's interior against the background), then the best
-    # hypothesis of that kind: a band without a step, or a step into a rim, a halo or a silhouette
-    best = int(np.argmin(aic))
-    banded = not _has_step(fits[best][0].package(fits[best][1].x, 0.0))
-    best = min((k for k, (problem, _) in enumerate(fits) if (problem.hypothesis == "band") == banded),
-               key=lambda k: aic[k])
+    best = min((k for k, (problem, _) in enumerate(fits) if problem.hypothesis in hypotheses), key=lambda k: aic[k])
     problem, fit = fits[best]
     return problem.package(fit.x, float(aic[best]))
 
@@ -206,7 +210,8 @@ def _has_step(estimate):
 
     Without one the profile is a dark band (a membrane's mid-surface) whose centre is the outline; a
     uniform band narrower than the blur at a step of no height looks just like it, and a band of no depth
-    at a step just like a silhouette, so the step decides which, not the fit's residual.
+    at a step just like a silhouette, so the step decides which (on the richest step fit), not the fits'
+    residuals.
     """
     # the columns: background, [halo], interior, ... (see `_edge_profile_kernel`)
     background, interior = estimate.levels[0], estimate.levels[2 if "halo" in estimate.hypothesis else 1]
