@@ -54,15 +54,19 @@ def shell_fit(shell):
     return fit
 
 
-def test_the_contact_mode_holds_the_points_within_its_reach_of_a_tilted_interface_line():
+def test_the_contact_and_cap_modes_hold_their_points_about_a_tilted_interface_line():
     tilt, centre = 0.1, (200.0, 150.0)
     along, normal = np.array([math.cos(tilt), math.sin(tilt)]), np.array([-math.sin(tilt), math.cos(tilt)])
     offsets = np.array([-40.0, -29.9, 0.0, 29.9, 30.1])  # px from the line, both sides
     points = np.array(centre) + np.outer(offsets, normal) + np.outer([5.0, -60.0, 80.0, 0.0, 3.0], along)
     patterns = systematic.mode_patterns(points[:, 0], points[:, 1], centre, tilt)
-    assert systematic.MODES == ("uniform", "contact")
+    assert systematic.MODES == ("uniform", "contact", "corner", "upper_cap", "lower_cap")
     np.testing.assert_array_equal(patterns[:, 0], 1.0)
     np.testing.assert_array_equal(patterns[:, 1], [0.0, 1.0, 1.0, 1.0, 0.0])
+    np.testing.assert_array_equal(patterns[:, 2], [0.0, 0.0, 1.0, 0.0, 0.0])
+    # the caps: 40 px above the line is the top, so beyond 20 px; 30.1 px below the bottom, so beyond 15.05 px
+    np.testing.assert_array_equal(patterns[:, 3], [1.0, 1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(patterns[:, 4], [0.0, 0.0, 0.0, 1.0, 1.0])
 
 
 def test_amplitudes_by_appearance_and_source():

@@ -10,7 +10,13 @@ the outline normal (outward positive), each with a calibrated amplitude:
 * ``uniform``: every point moves by the same distance;
 * ``contact``: the points within `CONTACT_REACH` px of the interface line (the
   neighbourhood of the contact line, where the outline meets the interface at
-  an angle and the extractor rounds the corner) move together, on top of that.
+  an angle and the extractor rounds the corner) move together, on top of that;
+* ``corner``: the same within `CORNER_REACH` px, where that rounding concentrates
+  (and 2/3 of a shell's information on its moduli);
+* ``upper_cap``, ``lower_cap``: the points of each cap farther from the line than
+  `CAP_FRACTION` of its height (around the apex, where the outline runs along
+  the image rows and the extractor's edge position sets the cap's height) move
+  together.
 
 The amplitudes (px) are per appearance of the edge that the extractor reports
 ('dark', 'rim'): the RMS over the calibration images of each mode's amplitude
@@ -35,13 +41,17 @@ import numpy as np
 
 from . import systematic_calibration
 
-__all__ = ["MODES", "CONTACT_REACH", "mode_patterns", "mode_amplitudes", "systematic_covariance"]
+__all__ = ["MODES", "CONTACT_REACH", "CORNER_REACH", "CAP_FRACTION", "mode_patterns", "mode_amplitudes", "systematic_covariance"]
 
 #: the displacement modes, in the column order of `mode_patterns`
-MODES = ("uniform", "contact")
+MODES = ("uniform", "contact", "corner", "upper_cap", "lower_cap")
 #: px: points closer than this to the interface line belong to the contact mode (the distance
 #: benchmarks/extraction_accuracy.py reports its near-interface bias over)
 CONTACT_REACH = 30.0
+#: px: points closer than this to the interface line belong to the corner mode
+CORNER_REACH = 10.0
+#: the cap modes hold the points farther from the line than this fraction of their cap's height
+CAP_FRACTION = 0.5
 
 
 def mode_patterns(points_x, points_y, centre, tilt):
@@ -60,11 +70,15 @@ def mode_patterns(points_x, points_y, centre, tilt):
     -------
     ndarray of shape (N, len(MODES))
         Column ``uniform`` all ones; column ``contact`` one within `CONTACT_REACH`
-        px of the interface line, else zero.
+        px of the interface line, else zero (``corner`` the same within
+        `CORNER_REACH`); columns ``upper_cap`` and
+        ``lower_cap`` one beyond `CAP_FRACTION` of that cap's height, else zero.
     """
-    from_line = np.abs((np.asarray(points_y) - centre[1]) * math.cos(tilt)
-                       - (np.asarray(points_x) - centre[0]) * math.sin(tilt))
-    return np.column_stack([np.ones(from_line.size), (from_line < CONTACT_REACH).astype(float)])
+    above = (np.asarray(points_x) - centre[0]) * math.sin(tilt) - (np.asarray(points_y) - centre[1]) * math.cos(tilt)
+    upper = above > CAP_FRACTION * max(float(above.max()), 0.0)
+    lower = above < CAP_FRACTION * min(float(above.min()), 0.0)
+    return np.column_stack([np.ones(above.size), np.abs(above) < CONTACT_REACH, np.abs(above) < CORNER_REACH, upper,
+                            lower]).astype(float)
 
 
 def mode_amplitudes(appearance, source="image"):
