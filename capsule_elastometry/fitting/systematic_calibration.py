@@ -6,9 +6,9 @@ after the extractor changes rather than editing the numbers here.
 
 #: when and on what the calibration ran: 32 dark, 61 rim images
 CALIBRATED = "2026-12-16"
-EXTRACTOR_COMMIT = "68679d4"
+EXTRACTOR_COMMIT = "984028f"
 #: appearance -> mode -> RMS amplitude (px, outward) of that mode in the extraction errors
 MODE_AMPLITUDES = {
-    "dark": {"uniform": 0.187, "contact": 0.036},
-    "rim": {"uniform": 0.89, "contact": 0.025},
+    "dark": {"uniform": 0.011, "contact": 0.008, "corner": 0.02, "upper_cap": 0.006, "lower_cap": 0.008},
+    "rim": {"uniform": 0.007, "contact": 0.008, "corner": 0.033, "upper_cap": 0.008, "lower_cap": 0.007},
 }
