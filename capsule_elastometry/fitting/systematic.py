@@ -2,8 +2,8 @@
 
 The extractor places the outline with a bias that depends on how the capsule's
 edge images (edge profile, point-spread function, blur, noise): on the
-independent microscope model it is a fraction of a px for dark silhouettes
-and ~0.4 px outward for rim-mode edges. That bias is not noise, so the standard
+independent microscope model it is ~0.01 px along most of the outline and a few
+hundredths of a px at the corner where it meets the interface line. That bias is not noise, so the standard
 errors do not contain it. It is described here by displacement modes along
 the outline normal (outward positive), each with a calibrated amplitude:
 
