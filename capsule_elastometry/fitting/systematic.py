@@ -2,9 +2,9 @@
 
 The extractor places the outline with a bias that depends on how the capsule's
 edge images (edge profile, point-spread function, blur, noise): on the
-independent microscope model it is ~0.01 px along most of the outline and a few
-hundredths of a px at the corner where it meets the interface line. That bias is not noise, so the standard
-errors do not contain it. It is described here by displacement modes along
+independent microscope model it is ~0.01 px along most of the outline and a
+few hundredths of a px at the corner where it meets the interface line. That
+bias is not noise, so the standard errors do not contain it. It is described here by displacement modes along
 the outline normal (outward positive), each with a calibrated amplitude:
 
 * ``uniform``: every point moves by the same distance;
@@ -41,7 +41,8 @@ import numpy as np
 
 from . import systematic_calibration
 
-__all__ = ["MODES", "CONTACT_REACH", "CORNER_REACH", "CAP_FRACTION", "mode_patterns", "mode_amplitudes", "systematic_covariance"]
+__all__ = ["MODES", "CONTACT_REACH", "CORNER_REACH", "CAP_FRACTION", "mode_patterns", "mode_amplitudes",
+           "systematic_covariance"]
 
 #: the displacement modes, in the column order of `mode_patterns`
 MODES = ("uniform", "contact", "corner", "upper_cap", "lower_cap")
