@@ -50,8 +50,9 @@ there are smooth).
 
 Slowly varying factors are applied after the blur, where they commute with it to a
 good approximation: the illumination (linear gradient, radial vignetting), a bright
-lensing spot inside the capsule, and dust specks (drawn as already-blurred absorbers;
-they are clutter, not part of the truth). The camera then adds photon shot noise,
+lensing spot inside the capsule, and clutter that is not part of the truth, drawn as
+already-blurred absorbers: dust specks and polygons (a needle, a capillary, a second
+capsule). The camera then adds photon shot noise,
 read noise, a fixed-pattern gain, quantises to 8 or 16 bit, optionally as RGB and
 through a JPEG round trip.
 
@@ -826,6 +827,28 @@ def _dust_specks(options, outline, shape, rng):
     return specks
 
 
+def _absorber_factor(absorbers, shape, softness):
+    """Transmission of clutter objects: 1 - c * (the polygon, its edge an erfc of sd ``softness`` px).
+
+    Each absorber is ``dict(polygon=(N, 2) vertices (x, y) px, contrast=c)``; the exact signed
+    distance to the polygon (`signed_distance`) is evaluated on its bounding box only.
+    """
+    factor = np.ones(shape, np.float32)
+    for absorber in absorbers:
+        polygon = np.asarray(absorber["polygon"], float)
+        reach = 4 * softness + 1
+        (x0, y0), (x1, y1) = polygon.min(axis=0) - reach, polygon.max(axis=0) + reach
+        r0, r1 = max(int(math.floor(y0)), 0), min(int(math.ceil(y1)) + 1, shape[0])
+        c0, c1 = max(int(math.floor(x0)), 0), min(int(math.ceil(x1)) + 1, shape[1])
+        if r0 >= r1 or c0 >= c1:
+            continue
+        y, x = np.mgrid[r0:r1, c0:c1].astype(float)
+        inside, _ = signed_distance(polygon, np.column_stack([x.ravel(), y.ravel()]))
+        cover = 0.5 * special.erfc(-inside.reshape(x.shape) / (math.sqrt(2) * softness))
+        factor[r0:r1, c0:c1] *= (1.0 - absorber["contrast"] * cover).astype(np.float32)
+    return factor
+
+
 def _dust_factor(specks, shape, softness):
     """Transmission of the specks: 1 - c * (a soft ellipse, edge sd ``softness`` px)."""
     factor = np.ones(shape, np.float32)
@@ -895,8 +918,8 @@ def _jpeg(image, quality):
 # --------------------------------------------------------------------------- public API
 
 def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=("gaussian", 1.0), edge="dark",
-           liquids=(0.78, 0.70), interface_line=None, illumination=None, camera=None, dust=None, supersample=4,
-           seed=0):
+           liquids=(0.78, 0.70), interface_line=None, illumination=None, camera=None, dust=None, absorbers=None,
+           supersample=4, seed=0):
     """Image of an arbitrary closed outline (px) across a straight interface; see `microscope_image`.
 
     Parameters
@@ -907,7 +930,7 @@ def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=(
         (width, height), px.
     interface_point : tuple of float, optional
         A point (x, y) of the interface line, px; default the image centre.
-    interface_tilt_deg, psf, edge, liquids, interface_line, illumination, camera, dust, supersample, seed
+    interface_tilt_deg, psf, edge, liquids, interface_line, illumination, camera, dust, absorbers, supersample, seed
         As in `microscope_image`.
 
     Returns
@@ -930,8 +953,10 @@ def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=(
         image = image * _spot(shape, scene.outline.a.mean(axis=0), edge_options)
     rng = np.random.default_rng(seed)
     specks = _dust_specks(_options(dust, DUST_DEFAULTS, "dust"), scene.outline, shape, rng)
+    softness = max(0.5, {"gaussian": psf[1], "disk": psf[1] / 2, "airy": psf[1] / 2.4}.get(psf[0], 0.5))
+    if absorbers:
+        image = image * _absorber_factor(absorbers, shape, softness)
     if specks:
-        softness = max(0.5, {"gaussian": psf[1], "disk": psf[1] / 2, "airy": psf[1] / 2.4}.get(psf[0], 0.5))
         image = image * _dust_factor(specks, shape, softness)
     return _camera(image, _options(camera, CAMERA_DEFAULTS, "camera"), rng), {"dust": specks}
 
@@ -945,7 +970,8 @@ def _auto_centre(r, z, rest_radius_px, size, tilt_deg):
 
 def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, centre=None, interface_tilt_deg=0.0,
                      size=(1024, 768), psf=("gaussian", 1.0), edge="dark", liquids=(0.78, 0.70),
-                     interface_line=None, illumination=None, camera=None, dust=None, supersample=4, seed=0):
+                     interface_line=None, illumination=None, camera=None, dust=None, absorbers=None, supersample=4,
+                     seed=0):
     """Bright-field side view of an axisymmetric capsule at a liquid-liquid interface, and its truth.
 
     Parameters
@@ -998,6 +1024,10 @@ def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, 
     dust : dict, optional
         ``count`` specks of up to ``max_size`` px across, of which the first ``touching``
         touch the outline from outside, absorbing up to ``contrast``.
+    absorbers : list of dict, optional
+        Clutter objects, not part of the truth: ``polygon`` (N, 2) vertices (x, y) px and
+        ``contrast`` (the fraction absorbed inside), e.g. a needle, a capillary or a second
+        capsule; drawn after the blur with edges as soft as the dust's.
     supersample : int
         Sub-pixels per pixel side in the edge band.
     seed : int
@@ -1020,7 +1050,7 @@ def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, 
     polygon = outline_polygon(r, z, rest_radius_px, centre, interface_tilt_deg)
     image, extra = render(polygon, size=size, interface_point=centre, interface_tilt_deg=interface_tilt_deg, psf=psf,
                           edge=edge, liquids=liquids, interface_line=interface_line, illumination=illumination,
-                          camera=camera, dust=dust, supersample=supersample, seed=seed)
+                          camera=camera, dust=dust, absorbers=absorbers, supersample=supersample, seed=seed)
     return image, _truth(r, z, rest_radius_px, centre, interface_tilt_deg, polygon, extra)
 
 
