@@ -4,7 +4,10 @@ Steps (each in its own module): load (`loading`); interface line from the
 columns showing it (`interface`); background per liquid (`background`); the
 capsule as the dark object crossing the line (`segmentation`); subpixel
 outline along normals with forward-model bias correction (`edges`); axis,
-fold and geometry (`profile`).
+fold and geometry (`profile`). The outline must cross the line twice and its
+halves must agree (a wrong interface line folds it about a wrong axis); a
+failure or a warning names its stage: interface line, capsule region,
+outline or contact points.
 
 Pixel convention: x right, y down, pixel centres at integer coordinates.
 """
@@ -28,6 +31,12 @@ SPECK_REACH = 6.0
 #: px from the interface line within which what the opening cut off is the contact points' corner, not dust
 #: (it shaves a sliver ~1.5 px high off the corner's tip)
 CORNER_SHAVING = 2.5
+#: the line's profile is taken from columns whose normalised level this many px above and below it
+#: exceeds BACKGROUND_LEVEL (a capsule's dark edge or rim interior is below it), if MIN_LINE_COLUMNS do
+LINE_CLEARANCE, BACKGROUND_LEVEL, MIN_LINE_COLUMNS = 8.0, 0.9, 16
+#: a line found departing from a given tilt's slope by more than this is turned to it (0.6 degrees: a tilt
+#: read off the screen is good to about that, a wrong line is degrees off)
+SLOPE_HINT = 0.01
 
 
 def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, invert=False,
@@ -47,8 +56,9 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         column of the image (or of the region); the line is then looked for
         within `interface.FINE_WINDOW` px of it instead of over the whole image.
     interface_tilt : float, optional
-        A hint: the line's tilt, rad (positive clockwise on screen); default 0
-        when ``interface_y`` is given, else searched.
+        A hint: the line's tilt, rad (positive clockwise on screen), kept (a
+        line found more than `SLOPE_HINT` off in slope is turned to it);
+        default 0 when ``interface_y`` is given, else searched.
     invert : bool
         A bright capsule on a dark background: the image is inverted first.
     stages : dict, optional
@@ -62,7 +72,8 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
     -------
     ContourResult
         ``success`` False with a message naming the stage that failed
-        (interface line, capsule region) and what to try.
+        (interface line, capsule region, outline, contact points) and what
+        to try; a warning names the stage that is unsure.
 
     Raises
     ------
@@ -76,7 +87,8 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         image = float(np.max(image)) + float(np.min(image)) - image
     stages = {} if stages is None else stages
     stages.update(image=image, origin=offset)
-    result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), stages)
+    tilt = None if interface_tilt is None else math.tan(interface_tilt)
+    result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), tilt, stages)
     return _shift(result, offset) if result.success and offset != (0.0, 0.0) else result
 
 
@@ -84,12 +96,18 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
 ADVICE = {
     "interface line": "give --interface-y Y (px, the line's y at the image's middle column) and --interface-tilt "
                       "DEG, or a --roi that holds a stretch of the interface on both sides of the capsule",
-    "capsule region": "for a bright capsule on a dark background give --invert; select the capsule with --roi",
+    # the interface line sets the axis and the fold: a wrong line is the usual cause of both failures
+    "outline": "check the interface line with --debug-plot and give --interface-y and --interface-tilt if it is "
+               "wrong; a capsule that is not axisymmetric cannot be measured",
+    "contact points": "check the interface line with --debug-plot and give --interface-y and --interface-tilt if it "
+                      "is wrong",
 }
 
 
 def _failure(stage, problem, **fields):
-    return ContourResult(False, f"{stage}: {problem}; {ADVICE[stage]}", **fields)
+    """A failed result, its message ``stage: problem`` followed by the stage's `ADVICE` if it has any."""
+    advice = f"; {ADVICE[stage]}" if stage in ADVICE else ""
+    return ContourResult(False, f"{stage}: {problem}{advice}", **fields)
 
 
 def _hint(shape, offset, interface_y, interface_tilt):
@@ -104,18 +122,17 @@ def _hint(shape, offset, interface_y, interface_tilt):
     return {"near": interface.InterfaceLine(y - slope * middle, slope, 0, math.nan)}
 
 
-def _extract(image, hint, stages):
-    line = interface.find_interface_line(image, **hint)
+def _extract(image, hint, slope, stages):
+    line = _keeping_slope(interface.find_interface_line(image, **hint), slope, image.shape[1])
     if line is None:
-        return _failure("interface line", "no interface line (a thin line or the step between the liquids) "
-                                          "crosses the image")
+        return _no_line(image)
     field, _, _ = background_module.fit_background(image, line)
     stages.update(line=line, background=field)
     first = image / field
     seg = segmentation.segment_capsule(_divide_line(first, line), line, _noise(first, line))
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
-    line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask)
+    line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask, slope)
     background = background_module.join(upper, lower, line)
     normalized = image / background
     removed = _divide_line(normalized, line)
@@ -128,9 +145,35 @@ def _extract(image, hint, stages):
     normalized = image / background
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
                                                              _divide_line(normalized, line))
-    outline_x, outline_y, _ = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
+    outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
-    return _package(outline_x, outline_y, line, model, missing, seg, correction)
+    return _package(outline_x, outline_y, line, model, missing, seg, correction, fits)
+
+
+def _keeping_slope(line, slope, width):
+    """The line found, turned to a given slope it departs from by over `SLOPE_HINT`, about its point at the
+    middle of the image's ``width`` (px; where a hinted y is given).
+
+    The line search refines a hinted line's slope freely and can wander off to
+    something straighter and darker (a scratch across the capsule): a tilt the
+    user gave is kept.
+    """
+    if line is None or slope is None or abs(line.slope - slope) <= SLOPE_HINT:
+        return line
+    from dataclasses import replace
+
+    middle = 0.5 * (width - 1)
+    return replace(line, slope=slope, intercept=line.y_at(middle) - slope * middle)
+
+
+def _no_line(image):
+    """The failure when no interface line is found, saying so when the image shows a pendant drop."""
+    if segmentation.hangs_from_border(image):
+        return ContourResult(False, "interface line: no interface line crosses the image, and a dark object hangs "
+                                    "from its border (a pendant drop?); only a capsule across a liquid-liquid "
+                                    "interface can be measured")
+    return _failure("interface line", "no interface line (a thin line or the step between the liquids) crosses the "
+                                      "image")
 
 
 def _noise(normalized, line):
@@ -149,7 +192,7 @@ def _noise(normalized, line):
 def _divide_line(normalized, line):
     """Divide out the line's median column profile so that it does not join the capsule to the borders."""
     columns = np.arange(normalized.shape[1])
-    offsets, profile = interface.line_profile(normalized, line, columns)
+    offsets, profile = interface.line_profile(normalized, line, _background_columns(normalized, line))
     profile = profile / max(float(np.median(np.concatenate([profile[:8], profile[-8:]]))), 1e-12)
     top, bottom = _rows_within(line, offsets[-1], normalized.shape)
     distance = line.offset(columns[None, :], np.arange(top, bottom)[:, None])
@@ -158,6 +201,19 @@ def _divide_line(normalized, line):
     band = divided[top:bottom]
     band[near] /= np.maximum(np.interp(distance[near], offsets, profile), 0.05)
     return divided
+
+
+def _background_columns(normalized, line):
+    """Columns whose rows `LINE_CLEARANCE` px above and below the line show the background, not the capsule.
+
+    A capsule across most of the image's width must not give the line's profile
+    (all columns if fewer than `MIN_LINE_COLUMNS` qualify).
+    """
+    columns = np.arange(normalized.shape[1])
+    rows = np.rint(line.y_at(columns)[None, :] + np.array([[-LINE_CLEARANCE], [LINE_CLEARANCE]])).astype(int)
+    rows = np.clip(rows, 0, normalized.shape[0] - 1)
+    clear = np.all(normalized[rows, columns[None, :]] > BACKGROUND_LEVEL, axis=0)
+    return columns[clear] if np.sum(clear) >= MIN_LINE_COLUMNS else columns
 
 
 def _rows_within(line, reach, shape):
@@ -169,11 +225,12 @@ def _rows_within(line, reach, shape):
             int(np.clip(math.ceil(ends.max() + half) + 1, 0, rows)))
 
 
-def _refit_without_capsule(image, line, mask):
+def _refit_without_capsule(image, line, mask, slope):
     import cv2
 
     surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
-    refit = interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0), near=line)
+    refit = _keeping_slope(interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0),
+                                                         near=line), slope, image.shape[1])
     line = refit if refit is not None else line
     _, upper, lower = background_module.fit_background(image, line, surroundings)
     return line, upper, lower, surroundings
@@ -254,30 +311,43 @@ def _line_model(relative, line, mask, model):
     return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
 
 
-def _package(outline_x, outline_y, line, model, missing, seg, correction):
+def _package(outline_x, outline_y, line, model, missing, seg, correction, fits):
     u, z = profile_module.to_interface_frame(outline_x, outline_y, line)
+    found = {"interface": line, "interface_tilt": line.tilt}
+    crossings = int(np.count_nonzero(np.signbit(z) != np.signbit(np.roll(z, 1))))
+    if crossings != 2:
+        return _failure("contact points", f"the outline crosses the interface line {crossings} times, not twice",
+                        **found)
     folded = profile_module.fold_outline(u, z)
+    limit = profile_module.asymmetry_failure(folded.rest_radius)
+    if folded.asymmetry > limit:
+        return _failure("outline", f"its left and right halves differ by {folded.asymmetry:.2g} px RMS, far beyond "
+                                   f"noise (limit {limit:.2g} px)", **found)
     axis_x, interface_y = profile_module.from_interface_frame(folded.axis_u, 0.0, line)
-    warnings = _warnings(folded, missing, outline_x.size, model)
+    warnings = _warnings(folded, missing, outline_x.size, model, fits)
     return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
                          extra={"edge_model": model, "correction_rms": correction,
                                 "ignored_objects": seg.ignored})
 
 
-def _warnings(folded, missing, count, model):
+def _warnings(folded, missing, count, model, fits):
     warnings = []
+    for side, name in ((1, "right"), (-1, "left")):
+        if all(fit.side != side for fit in fits):
+            warnings.append(f"contact points: the {name} one could not be fitted; the outline there comes from "
+                            "crossings along normals, which the interface line biases")
     if not folded.edge_resolved:
         warnings.append(f"rim radius {folded.edge_radius:.2g} px is below {profile_module.UNRESOLVED_EDGE_RADIUS:g}"
                         " px: not resolved (the curvature is a lower bound, E_B an upper bound)")
     limit = max(profile_module.ASYMMETRY_PX, profile_module.ASYMMETRY_FRACTION * folded.rest_radius)
     if folded.asymmetry > limit:
-        warnings.append(f"left and right halves differ by {folded.asymmetry:.2g} px RMS: the capsule looks "
-                        "tilted or not axisymmetric")
+        warnings.append(f"outline: left and right halves differ by {folded.asymmetry:.2g} px RMS: the capsule looks "
+                        "tilted or not axisymmetric, or the interface line is off (see --debug-plot)")
     if missing > MISSING_WARNING * count:
-        warnings.append(f"{missing} of {count} outline points had no edge crossing (filled from neighbours)")
+        warnings.append(f"outline: {missing} of {count} points had no edge crossing (filled from neighbours)")
     if model.kind == "rim" and model.rim_width < 2 * model.blur:
-        warnings.append(f"rim width {model.rim_width:.2g} px is below twice the blur ({model.blur:.2g} px)")
+        warnings.append(f"outline: rim width {model.rim_width:.2g} px is below twice the blur ({model.blur:.2g} px)")
     return warnings
 
 

@@ -18,6 +18,11 @@ UNRESOLVED_EDGE_RADIUS = 2.0
 #: asymmetry (RMS difference of the half radii) flagged above max(this px, ASYMMETRY_FRACTION * R0)
 ASYMMETRY_PX = 0.3
 ASYMMETRY_FRACTION = 0.002
+#: ... and an extraction failure above max(this px, ASYMMETRY_FAILURE_FRACTION * R0): ten times the noise's
+#: share (under 0.3 px RMS under heavy noise or JPEG), beyond what a slightly tilted capsule gives; a wrong
+#: interface line, folding the outline about a wrong axis, gives tens of px
+ASYMMETRY_FAILURE_PX = 3.0
+ASYMMETRY_FAILURE_FRACTION = 0.03
 
 
 @dataclass(frozen=True)
@@ -64,6 +69,11 @@ class Profile:
     edge_radius: float
     edge_resolved: bool
     asymmetry: float
+
+
+def asymmetry_failure(rest_radius):
+    """Asymmetry (px RMS) above which an outline is an extraction failure, for a capsule of R0 ``rest_radius`` px."""
+    return max(ASYMMETRY_FAILURE_PX, ASYMMETRY_FAILURE_FRACTION * rest_radius)
 
 
 def to_interface_frame(x, y, line):

@@ -1,10 +1,13 @@
 """Pixel-level segmentation: the capsule is the dark object that crosses the interface line.
 
 Works on the background-normalised image with the interface line divided
-out, so that the line does not join the capsule to the image borders. Holes
-are filled (a bright interior inside a dark rim belongs to the capsule).
-Objects that do not reach both sides of the line (specks, debris) are
-ignored; small objects crossing it are too.
+out, so that the line does not join the capsule to the image borders. Gaps
+in a thin rim are bridged and holes filled (a bright interior inside a dark
+rim belongs to the capsule). Objects that do not reach both sides of the
+line (specks, debris) are ignored; small objects crossing it are too. What
+is not one free capsule wholly inside the image is refused with the reason
+(`MESSAGES`): several capsules, one cut by the border, one held by a needle
+or a capillary reaching in from the border.
 """
 
 from __future__ import annotations
@@ -23,6 +26,29 @@ MIN_AREA = 200
 #: across that touch the capsule are cut off (they cannot hold the disc), while the outline, whose
 #: curvature radius is far above the disc's except at the contact points, keeps its shape
 SPECK_OPENING = 11
+#: diameter (px) of the disc the thresholded image is closed with before holes are filled: a rim 2 px
+#: wide, blurred and noisy, dips above the threshold in places, and the hole inside it must still close
+RIM_BRIDGE = 5
+#: an opened mask keeping less than this fraction of the region was a rim that did not close (a ring)
+OPENED_FRACTION = 0.5
+#: a thin arm from the border (`_has_arm`): its width there below this fraction of the object's extent along
+#: the border, and kept over this many widths into the image
+ARM_WIDTH_FRACTION, ARM_LENGTH = 0.25, 3.0
+
+
+#: why no capsule region was found, each with what to try
+MESSAGES = {
+    "nothing dark": "no capsule: nothing in the image is clearly darker than the background; for a bright capsule "
+                    "on a dark background give --invert",
+    "not crossing": "no capsule crossing the interface line; check the line (--debug-plot) and give --interface-y "
+                    "and --interface-tilt if it is wrong, or --invert for a bright capsule on a dark background",
+    "several": "several candidate capsules cross the interface line; select one with --roi",
+    "cut": "the capsule is cut by the image border; it must lie wholly inside the image (and inside --roi)",
+    "held": "a thin object reaches from the image border to the capsule (a needle or a capillary holding it?); "
+            "only a free capsule at an interface can be measured",
+    "open": "the capsule's dark edge does not close around it (a rim too faint or broken); select the capsule with "
+            "--roi, or check the image's focus",
+}
 
 
 @dataclass(frozen=True)
@@ -33,6 +59,7 @@ class Segmentation:
     ----------
     success : bool
     message : str
+        One of `MESSAGES`: the problem and what to try.
     mask : ndarray of bool, shape (height, width), or None
         The capsule, holes filled.
     dark_level : float
@@ -75,34 +102,94 @@ def segment_capsule(normalized, line, noise):
     dark_level = float(np.partition(smooth.ravel(), DARKEST_PIXELS)[DARKEST_PIXELS]) if smooth.size > \
         2 * DARKEST_PIXELS else float(np.min(smooth))
     if dark_level > 1.0 - max(8.0 * noise, 0.08):
-        return Segmentation(False, "no capsule: nothing in the image is clearly darker than the background")
+        return Segmentation(False, MESSAGES["nothing dark"])
     threshold = 0.5 * (1.0 + dark_level)
-    binary = (smooth < threshold).astype(np.uint8)
-    binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    filled = _fill_holes(binary)
+    filled = _fill_holes(_bridged(smooth < threshold))
+    filled = cv2.morphologyEx(filled, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     count, labels, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
     crossing = [label for label in range(1, count)
                 if stats[label, cv2.CC_STAT_AREA] >= MIN_AREA and _crosses(labels == label, line, stats[label])]
     if not crossing:
-        return Segmentation(False, "no capsule crossing the interface line (is the line right? see --interface-y)",
+        return Segmentation(False, MESSAGES["not crossing"],
                             dark_level=dark_level,
                             threshold=threshold, ignored=count - 1)
     areas = np.array([stats[label, cv2.CC_STAT_AREA] for label in crossing])
     order = np.argsort(areas)[::-1]
     if len(crossing) > 1 and areas[order[1]] > SECOND_CANDIDATE_FRACTION * areas[order[0]]:
-        return Segmentation(False, f"several candidate capsules cross the interface line ({len(crossing)} objects)",
+        return Segmentation(False, MESSAGES["several"],
                             dark_level=dark_level, threshold=threshold)
     label = crossing[order[0]]
     left, top, width, height = (int(stats[label, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP,
                                                                   cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
+    region = labels == label
     rows, columns = normalized.shape
     if left <= 0 or top <= 0 or left + width >= columns or top + height >= rows:
-        return Segmentation(False, "the capsule is cut by the image border (it must lie wholly inside the image)",
-                            dark_level=dark_level,
-                            threshold=threshold)
-    region = labels == label
+        return Segmentation(False, _border_problem(region), dark_level=dark_level, threshold=threshold)
     opened = _without_specks(region)
+    if np.sum(opened) < OPENED_FRACTION * np.sum(region):
+        return Segmentation(False, MESSAGES["open"], dark_level=dark_level, threshold=threshold)
     return Segmentation(True, "segmented", opened, dark_level, threshold, count - 2, region & ~opened)
+
+
+def _border_problem(region):
+    """Why an object touching the image border is not a capsule to measure: held by an arm, or cut."""
+    return MESSAGES["held"] if _has_arm(region) else MESSAGES["cut"]
+
+
+def _has_arm(region):
+    """True if a thin arm of the mask (a needle, a capillary) runs in from one of the image's borders.
+
+    An arm keeps about its width at the border (under `ARM_WIDTH_FRACTION` of the
+    object's extent along that border) for `ARM_LENGTH` times that width into the
+    image; an object cut by the border widens at once (a capsule's rim meets the
+    border at an angle, not parallel to it).
+
+    Parameters
+    ----------
+    region : ndarray of bool, shape (height, width)
+        One connected object.
+    """
+    for side in (region, region[::-1], region.T, region.T[::-1]):  # top, bottom, left, right border first
+        widths = side.sum(axis=1)
+        at_border = int(widths[0])
+        if at_border == 0 or at_border > ARM_WIDTH_FRACTION * np.count_nonzero(side.any(axis=0)):
+            continue
+        reach = min(int(ARM_LENGTH * at_border) + 2, widths.size)
+        if np.all(widths[:reach] <= 1.5 * at_border + 2):
+            return True
+    return False
+
+
+def hangs_from_border(image):
+    """True if the image's largest dark object hangs from its border by a thin arm (a pendant drop's needle).
+
+    For images in which no interface was found: the object is what is darker than
+    halfway from the median level (the background) to the darkest ~0.1%.
+
+    Parameters
+    ----------
+    image : ndarray of shape (height, width)
+    """
+    import cv2
+
+    smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
+    if smooth.size <= 2 * DARKEST_PIXELS:
+        return False
+    dark = float(np.partition(smooth.ravel(), DARKEST_PIXELS)[DARKEST_PIXELS])
+    binary = _fill_holes(_bridged(smooth < 0.5 * (float(np.median(smooth)) + dark)))
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    if count < 2:
+        return False
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return stats[largest, cv2.CC_STAT_AREA] >= MIN_AREA and _has_arm(labels == largest)
+
+
+def _bridged(binary):
+    """The thresholded image closed with a disc of `RIM_BRIDGE` px: gaps in a thin dark rim bridged."""
+    import cv2
+
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (RIM_BRIDGE, RIM_BRIDGE))
+    return cv2.morphologyEx(binary.astype(np.uint8), cv2.MORPH_CLOSE, disc)
 
 
 def _without_specks(mask):

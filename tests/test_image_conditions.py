@@ -1,0 +1,232 @@
+"""Extraction on the images users bring (issue 10, part 1), from the independent microscope model.
+
+A shell (sigma/Y = 0.5, gamma/Y = 0.1, E_B/(Y R0^2) = 1e-3) rendered by
+`independent.microscope` under each condition the issue names: edge profiles
+(dark throughout, a rim 2-15 px wide, a dark band, a Gaussian darkening), with
+a bright lensing spot, an inner ring or a bright halo; 8 and 16 bit, RGB and
+JPEG at quality 70; a tilt of +-5 degrees, R0 from 40 to 600 px, a
+4000 x 3000 image and a capsule a few px from each border.
+
+Tolerances. A dark capsule must meet the accuracy targets of issue 4 (outline
+RMS distance to the truth <= 0.1 px, R0 within 0.2%); measured here: 0.006 px
+on clean 8-bit images, 0.04 px after JPEG 70, R0 within 2e-5. For the other
+profiles the sub-pixel position of the edge is another part of the issue
+(the edge model), so they are tested for robustness: the extraction succeeds,
+both contact points are fitted, the halves agree (no asymmetry warning), and
+the outline lies within `ROBUST_PX` of the truth on average and within
+`ROBUST_PX` + 1 px everywhere (a wrong topology, a lost contact point or a
+speck followed would be several px). A rim today sits ~0.4 px outside the
+truth (the model's exponential rim is not the edge model's sharp one).
+A Gaussian band's truth is its centre (the membrane's mid-surface) while the
+extractor marks where the darkening begins, about one band sd further out:
+its tolerance is the band's sd plus `ROBUST_PX`.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.shape import ShapeParameters, solve_shape
+from independent.microscope import densify_meridian, microscope_image, outline_polygon, signed_distance
+
+#: issue 4's targets for a dark capsule: outline RMS distance (px) and R0 (relative)
+RMS_PX, RADIUS_RELATIVE = 0.1, 2e-3
+#: robustness tolerance (px) of the other profiles, see the module's docstring
+ROBUST_PX = 1.0
+#: the shell's surface area over that of the sphere of equal volume
+AREA_RATIO = 1.21
+#: read noise of the 8-bit camera, grey levels (~1.5% of the capsule's contrast)
+CAMERA = dict(bits=8, read_noise=2.0)
+
+
+@pytest.fixture(scope="module")
+def shell():
+    return solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0,
+                                       bending_modulus=1e-3)).contour
+
+
+def render(shell, rest_radius=150.0, size=(600, 400), camera=CAMERA, **options):
+    return microscope_image(shell.r, shell.z, outline_psi=shell.psi, rest_radius_px=rest_radius, size=size,
+                            camera=camera, **options)
+
+
+def distances(result, truth):
+    """Signed distances (px, > 0 inside the truth) of the extracted outline's points from the true outline."""
+    distance, _ = signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))
+    return distance
+
+
+def check_accurate(result, truth):
+    """Issue 4's targets for a dark capsule."""
+    assert result.success, result.message
+    distance = distances(result, truth)
+    assert np.sqrt(np.mean(distance**2)) <= RMS_PX
+    assert result.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=RADIUS_RELATIVE)
+    assert not result.warnings, result.warnings
+
+
+def check_robust(result, truth, tolerance=ROBUST_PX):
+    """Success, both contact points, halves that agree, and the outline and geometry within ``tolerance`` px."""
+    assert result.success, result.message
+    assert not [w for w in result.warnings if w.startswith("contact points") or "halves differ" in w], \
+        result.warnings
+    distance = distances(result, truth)
+    assert abs(np.mean(distance)) <= tolerance
+    assert np.max(np.abs(distance)) <= tolerance + 1.0
+    profile = result.profile
+    # R0 moves by the outline's mean distance times the capsule's area over that of the sphere of equal
+    # volume (1.21 for this shell); the contact radius and heights by at most the largest distance
+    assert abs(profile.rest_radius - truth["rest_radius"]) <= AREA_RATIO * tolerance
+    for name in ("contact_radius", "height_upper", "height_lower"):
+        assert abs(getattr(profile, name) - truth[name]) <= tolerance + 1.0, name
+    # the contact points: where the outline meets the interface line, within the same reach of the truth's
+    axis_x = result.axis_x
+    for (x_true, _), side in zip(truth["contact_points"], (-1, 1)):
+        x_found = axis_x + side * profile.contact_radius * math.cos(result.interface_tilt)
+        assert abs(x_found - x_true) <= tolerance + 1.5
+
+
+# ---- edge profiles ---------------------------------------------------------------------------------
+
+DARK_CASES = {
+    "dark": dict(kind="dark"),
+    "dark, bright lensing spot": dict(kind="dark", spot=1.5, spot_radius=20.0),
+    "dark, bright halo": dict(kind="dark", halo=0.3, halo_width=3.0),
+}
+
+
+@pytest.mark.parametrize("case", DARK_CASES)
+def test_a_dark_capsule_meets_the_accuracy_targets(shell, case):
+    image, truth = render(shell, edge=DARK_CASES[case], seed=1)
+    result = extract_contour(image)
+    if "halo" in case:
+        # a halo brightens the outside of the edge, which the dark edge model does not draw: robust, not exact
+        check_robust(result, truth)
+    else:
+        check_accurate(result, truth)
+
+
+ROBUST_CASES = {
+    "rim 2 px": dict(kind="rim", width=2.0),
+    "rim 6 px": dict(kind="rim", width=6.0),
+    "rim 15 px": dict(kind="rim", width=15.0),
+    "band 2 px": dict(kind="band", width=2.0),
+    "band 8 px": dict(kind="band", width=8.0),
+    "band 15 px": dict(kind="band", width=15.0),
+    "rim, bright lensing spot": dict(kind="rim", width=5.0, spot=0.8, spot_radius=25.0),
+    "band, bright lensing spot": dict(kind="band", width=4.0, spot=1.0, spot_radius=30.0),
+    "rim, inner ring": dict(kind="rim", width=5.0, ring_depth=0.5, ring_position=25.0, ring_width=2.0),
+    "band, inner ring": dict(kind="band", width=3.0, ring_depth=0.4, ring_position=15.0, ring_width=3.0),
+    "rim, bright halo": dict(kind="rim", width=5.0, halo=0.3, halo_width=6.0),
+}
+
+
+@pytest.mark.parametrize("case", ROBUST_CASES)
+def test_a_bright_capsule_with_a_dark_rim_is_extracted(shell, case):
+    seed = list(ROBUST_CASES).index(case)
+    image, truth = render(shell, edge=ROBUST_CASES[case], seed=seed)
+    check_robust(extract_contour(image), truth)
+
+
+#: a rim with a narrow bright halo (0.3, 3 px) whose bright responses hide the interface from the line search
+NARROW_HALO = dict(kind="rim", width=5.0, halo=0.3, halo_width=3.0)
+
+
+@pytest.mark.xfail(strict=True, reason="interface.py: the halo's bright-line responses along the capsule take all "
+                                       "CANDIDATES coarse candidates, the interface (15% dark) is not among them")
+def test_a_rim_with_a_narrow_bright_halo(shell):
+    image, truth = render(shell, edge=NARROW_HALO, seed=10)
+    check_robust(extract_contour(image), truth)
+
+
+def test_the_interface_hint_rescues_a_rim_with_a_narrow_bright_halo(shell):
+    image, truth = render(shell, edge=NARROW_HALO, seed=10)
+    blind = extract_contour(image)
+    if not blind.success:  # as long as the line search misses it (the test above), the failure says what to try
+        assert blind.message.startswith("interface line: ") and "--interface-y" in blind.message
+    check_robust(extract_contour(image, interface_y=truth["interface_y"] + 2.0), truth)
+
+
+@pytest.mark.parametrize("width, interior", [(2.0, 1.0), (3.0, 0.85)])
+def test_a_gaussian_darkening_is_extracted(shell, width, interior):
+    image, truth = render(shell, edge=dict(kind="gaussian_band", width=width, depth=0.6, interior=interior), seed=2)
+    check_robust(extract_contour(image), truth, tolerance=width + ROBUST_PX)
+
+
+# ---- camera ----------------------------------------------------------------------------------------
+
+CAMERAS = {
+    "8 bit": CAMERA,
+    "16 bit": dict(bits=16, read_noise=2.0 * 257),
+    "RGB": dict(CAMERA, rgb=True),
+    "JPEG 70": dict(CAMERA, jpeg_quality=70),
+}
+
+
+@pytest.mark.parametrize("camera", CAMERAS)
+def test_camera_formats_of_a_dark_capsule(shell, camera):
+    image, truth = render(shell, camera=CAMERAS[camera], seed=5)
+    check_accurate(extract_contour(image), truth)
+
+
+@pytest.mark.parametrize("camera", ["16 bit", "JPEG 70"])
+def test_camera_formats_of_a_rim(shell, camera):
+    image, truth = render(shell, camera=CAMERAS[camera], edge=dict(kind="rim", width=4.0), seed=6)
+    check_robust(extract_contour(image), truth)
+
+
+# ---- geometry --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("tilt, edge", [(5.0, "dark"), (-5.0, "dark"), (5.0, "rim"), (-3.0, "band")])
+def test_a_tilted_interface(shell, tilt, edge):
+    image, truth = render(shell, interface_tilt_deg=tilt, edge=edge, seed=7)
+    result = extract_contour(image)
+    (check_accurate if edge == "dark" else check_robust)(result, truth)
+    # 1e-3 in slope: 0.4 px over the capsule's base (as in tests/test_interface_line.py)
+    assert abs(result.interface.slope - truth["interface_slope"]) < 1e-3
+
+
+@pytest.mark.parametrize("edge", ["dark", "rim"])
+def test_the_smallest_capsule(shell, edge):
+    # R0 = 40 px spans 115 px of a 200 px wide image: the line's profile must come from the columns beside it
+    image, truth = render(shell, rest_radius=40.0, size=(200, 140), edge=dict(kind=edge, width=3.0) if edge == "rim"
+                          else edge, seed=8)
+    result = extract_contour(image)
+    (check_accurate if edge == "dark" else check_robust)(result, truth)
+
+
+def test_the_largest_capsule(shell):
+    image, truth = render(shell, rest_radius=600.0, size=(2000, 1200), edge=dict(kind="rim", width=12.0), seed=9)
+    check_robust(extract_contour(image), truth)
+
+
+@pytest.mark.slow
+def test_a_4000_by_3000_image(shell):
+    image, truth = render(shell, rest_radius=600.0, size=(4000, 3000), camera=dict(bits=16, read_noise=300.0),
+                          interface_tilt_deg=2.0, seed=10)
+    check_accurate(extract_contour(image), truth)
+
+
+def near_the_border(shell, border, margin):
+    """Image and truth of the capsule (R0 = 150 px, 600 x 400) ``margin`` px from one border, centred otherwise."""
+    rest_radius, (width, height) = 150.0, (600, 400)
+    polygon = outline_polygon(*densify_meridian(shell.r, shell.z, shell.psi, 1e-3), rest_radius, (0.0, 0.0))
+    (left, top), (right, bottom) = polygon.min(axis=0), polygon.max(axis=0)
+    x = {"left": margin - left, "right": width - 1 - margin - right}.get(border, (width - 1) / 2)
+    y = {"top": margin - top, "bottom": height - 1 - margin - bottom}.get(border, (height - 1) / 2)
+    return render(shell, rest_radius=rest_radius, size=(width, height), centre=(x, y), seed=11)
+
+
+@pytest.mark.parametrize("border, margin", [("left", 4.0), ("top", 4.0), ("bottom", 4.0), ("right", 8.0)])
+def test_a_capsule_near_the_border(shell, border, margin):
+    image, truth = near_the_border(shell, border, margin)
+    check_accurate(extract_contour(image), truth)
+
+
+@pytest.mark.xfail(strict=True, reason="interface.py: with the line seen on the left only, its detections span "
+                                       "under MIN_SPAN of the width (on the right the last block's few px count)")
+def test_a_capsule_4_px_from_the_right_border(shell):
+    image, truth = near_the_border(shell, "right", 4.0)
+    check_accurate(extract_contour(image), truth)
