@@ -155,6 +155,14 @@ def test_a_gaussian_darkening_is_extracted(shell, width, interior):
     check_robust(extract_contour(image), truth, tolerance=width + ROBUST_PX)
 
 
+@pytest.mark.parametrize("psf", [("gaussian", 1.5), ("disk", 2.5), ("airy", 2.0)], ids=lambda psf: psf[0])
+@pytest.mark.parametrize("edge", ["dark", "band 2 px"])
+def test_point_spread_functions(shell, psf, edge):
+    # defocus (disk) and diffraction (Airy, its first dark ring at 2 px) besides the Gaussian
+    image, truth = render(shell, psf=psf, edge="dark" if edge == "dark" else ROBUST_CASES[edge], seed=3)
+    (check_accurate if edge == "dark" else check_robust)(extract_contour(image), truth)
+
+
 # ---- camera ----------------------------------------------------------------------------------------
 
 CAMERAS = {

@@ -1,8 +1,8 @@
 """Images that show no capsule to measure get a reason, not numbers (issue 10, part 1: bad input).
 
 Scenes from the independent microscope model (`independent.microscope`), clutter
-drawn as its absorbers: no capsule, two capsules, a capsule cut by the border,
-a pendant drop on a needle (no interface), a capsule held by a needle or by a
+drawn as its absorbers: no capsule, two capsules, a capsule cut by the border
+(also hiding so much of the interface that no line is found), a pendant drop on a needle (no interface), a capsule held by a needle or by a
 capillary, and a straight dark scratch across the capsule that the line search
 takes for the interface (the halves then differ by tens of px: a failure of the
 outline stage, not a warning). Each must fail with the stage named and what to
@@ -104,6 +104,9 @@ SCENES = {
                                "capsule region: ", "cut by the image border", "wholly inside"),
     "cut by the top border": (lambda shell: capsule(shell, centre=(300.0, 40.0))[0],
                               "capsule region: ", "cut by the image border", "wholly inside"),
+    "cut by the left border, hiding most of the line": (
+        lambda shell: capsule(shell, rest_radius=150.0, centre=(120.0, 200.0))[0], "interface line: ", "cut by",
+        "wholly inside"),
     "pendant drop": (lambda shell: pendant_drop(), "interface line: ", "pendant drop", "liquid-liquid interface"),
     "capsule on a needle": (lambda shell: held_by(shell, needle), "capsule region: ", "needle", "free capsule"),
     "capsule on a capillary": (lambda shell: held_by(shell, capillary), "capsule region: ", "capillary",

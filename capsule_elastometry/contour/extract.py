@@ -167,26 +167,33 @@ def _keeping_slope(line, slope, width):
 
 
 def _no_line(image):
-    """The failure when no interface line is found, saying so when the image shows a pendant drop."""
-    if segmentation.hangs_from_border(image):
-        return ContourResult(False, "interface line: no interface line crosses the image, and a dark object hangs "
-                                    "from its border (a pendant drop?); only a capsule across a liquid-liquid "
-                                    "interface can be measured")
-    return _failure("interface line", "no interface line (a thin line or the step between the liquids) crosses the "
-                                      "image")
+    """The failure when no interface line is found, saying so when a dark object meets the border."""
+    problem = "no interface line (a thin line or the step between the liquids) crosses the image"
+    touching = segmentation.border_object(image)
+    if touching == "arm":
+        return ContourResult(False, f"interface line: {problem}, and a dark object hangs from its border (a pendant "
+                                    "drop?); only a capsule across a liquid-liquid interface can be measured")
+    if touching == "cut":
+        return ContourResult(False, f"interface line: {problem}, and a dark object is cut by its border; the capsule "
+                                    "must lie wholly inside the image, with a stretch of the interface on both sides")
+    return _failure("interface line", problem)
 
 
 def _noise(normalized, line):
-    """Robust noise sd of a normalised image on the background away from the line.
+    """Robust noise sd of a normalised image away from the line, from differences of neighbouring pixels.
 
-    Every 4th row and 2nd column is plenty (~1e5 pixels a megapixel): the
-    estimate's relative sd is then ~0.3%.
+    Not from the levels themselves: before the capsule is known, a bright rim
+    capsule's interior (~0.85 over a quarter of the image) would count as noise.
     """
-    rows, columns = np.indices(normalized.shape, sparse=True)
-    rows, columns = rows[::4], columns[:, ::2]
-    far = np.abs(line.offset(columns, rows)) > 10
-    residual = normalized[::4, ::2][far] - 1.0
-    return 1.4826 * float(np.median(np.abs(residual - np.median(residual)))) if residual.size else 0.0
+    # every 4th row: plenty for a robust noise level
+    sampled = normalized[::4]
+    rows, columns = np.indices(sampled.shape, sparse=True)
+    far = np.abs(line.offset(columns, 4 * rows)) > 10
+    # a difference of two pixels has sd sqrt(2) noise
+    difference = np.diff(sampled, axis=1)[far[:, 1:] & far[:, :-1]]
+    if not difference.size:
+        return 0.0
+    return 1.4826 * float(np.median(np.abs(difference - np.median(difference)))) / math.sqrt(2.0)
 
 
 def _divide_line(normalized, line):

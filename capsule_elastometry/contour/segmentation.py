@@ -160,28 +160,41 @@ def _has_arm(region):
     return False
 
 
-def hangs_from_border(image):
-    """True if the image's largest dark object hangs from its border by a thin arm (a pendant drop's needle).
+def border_object(image):
+    """How the image's largest dark object meets the border: 'arm' (held by a thin arm), 'cut', or None.
 
-    For images in which no interface was found: the object is what is darker than
-    halfway from the median level (the background) to the darkest ~0.1%.
+    For images in which no interface was found (a pendant drop on its needle, a
+    capsule cut by the border that hides most of the line): the object is what
+    is darker than halfway from the median level (the background) to the darkest
+    ~0.1%. None also for an object that does not touch the border, and for a band
+    from the left border to the right one (a line, not an object).
 
     Parameters
     ----------
     image : ndarray of shape (height, width)
+
+    Returns
+    -------
+    str or None
     """
     import cv2
 
     smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
     if smooth.size <= 2 * DARKEST_PIXELS:
-        return False
+        return None
     dark = float(np.partition(smooth.ravel(), DARKEST_PIXELS)[DARKEST_PIXELS])
     binary = _fill_holes(_bridged(smooth < 0.5 * (float(np.median(smooth)) + dark)))
     count, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
     if count < 2:
-        return False
+        return None
     largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return stats[largest, cv2.CC_STAT_AREA] >= MIN_AREA and _has_arm(labels == largest)
+    left, top, width, height = (int(stats[largest, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP,
+                                                                    cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
+    rows, columns = image.shape
+    touches = left == 0 or top == 0 or left + width == columns or top + height == rows
+    if stats[largest, cv2.CC_STAT_AREA] < MIN_AREA or not touches or width == columns:
+        return None
+    return "arm" if _has_arm(labels == largest) else "cut"
 
 
 def _bridged(binary):
