@@ -238,3 +238,26 @@ def test_a_capsule_near_the_border(shell, border, margin):
 def test_a_capsule_4_px_from_the_right_border(shell):
     image, truth = near_the_border(shell, "right", 4.0)
     check_accurate(extract_contour(image), truth)
+
+
+# ---- never a wrong outline reported as a success --------------------------------------------------
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("tilt", [4.0, -4.5])
+def test_a_lensing_spot_with_a_faint_tilted_line_is_right_flagged_or_refused(shell, tilt, seed):
+    # the issue's frame: a bright lensing spot and a faint (5%) tilted line, under noise of 3 grey levels.
+    # The issue saw halves 49 px apart and Y_2D 37% low, reported with exit 0. Now: the line search may miss
+    # the line (the failure names its stage); a line found a little off in slope (seed 1 at +4 degrees:
+    # 4e-3, the halves 1.7 px apart) is flagged; a line found right gives a clean result
+    image, truth = render(shell, edge=dict(kind="rim", width=5.0, spot=1.5, spot_radius=30.0), seed=seed,
+                          interface_tilt_deg=tilt, interface_line=dict(kind="dark", contrast=0.05, width=1.0),
+                          camera=dict(bits=8, read_noise=3.0))
+    result = extract_contour(image)
+    if not result.success:
+        assert result.message.split(":")[0] in ("interface line", "capsule region", "outline", "contact points")
+        return
+    distance = distances(result, truth)
+    assert abs(np.mean(distance)) <= ROBUST_PX and np.max(np.abs(distance)) <= ROBUST_PX + 1.0
+    flagged = any(warning.startswith("outline: left and right halves differ") for warning in result.warnings)
+    # 2e-3 in slope: the faint line's tolerance in tests/test_interface_line.py
+    assert flagged or abs(result.interface.slope - truth["interface_slope"]) < 2e-3

@@ -164,10 +164,11 @@ def test_a_scratch_taken_for_the_interface_fails_the_outline_stage(shell):
 def test_the_scratch_on_the_command_line(shell, tmp_path):
     path = tmp_path / "scratched.png"
     cv2.imwrite(str(path), scratched(shell)[0])
-    outcome = CliRunner().invoke(main, [str(path), "--stage", "contour"])
-    assert outcome.exit_code == 1, outcome.output
-    lines = outcome.output.strip().splitlines()
-    assert len(lines) == 1 and "outline: " in lines[0] and "--interface-tilt" in lines[0], outcome.output
+    for stage in (["--stage", "contour"], ["--sigma", "0.05", "-q"]):  # the full fit is not run either
+        outcome = CliRunner().invoke(main, [str(path), *stage])
+        assert outcome.exit_code == 1, outcome.output
+        lines = outcome.output.strip().splitlines()
+        assert len(lines) == 1 and "outline: " in lines[0] and "--interface-tilt" in lines[0], outcome.output
     hinted = CliRunner().invoke(main, [str(path), "--stage", "contour", "--interface-y", "199.5",
                                        "--interface-tilt", "0"])
     assert hinted.exit_code == 0, hinted.output
