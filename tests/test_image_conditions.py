@@ -4,8 +4,11 @@ A shell (sigma/Y = 0.5, gamma/Y = 0.1, E_B/(Y R0^2) = 1e-3) rendered by
 `independent.microscope` under each condition the issue names: edge profiles
 (dark throughout, a rim 2-15 px wide, a dark band, a Gaussian darkening), with
 a bright lensing spot, an inner ring or a bright halo; 8 and 16 bit, RGB and
-JPEG at quality 70; a tilt of +-5 degrees, R0 from 40 to 600 px, a
-4000 x 3000 image and a capsule a few px from each border.
+JPEG at quality 70, also as files; Gaussian, defocus and Airy PSFs; a tilt
+of +-5 degrees, R0 from 40 to 600 px, a 4000 x 3000 image and a capsule a few
+px from each border; some of these together; and the issue's frame (a
+lensing spot and a faint tilted line), which must come out right, flagged or
+refused, never wrong and clean.
 
 Tolerances. A dark capsule must meet the accuracy targets of issue 4 (outline
 RMS distance to the truth <= 0.1 px, R0 within 0.2%); measured here: 0.006 px
@@ -24,6 +27,7 @@ its tolerance is the band's sd plus `ROBUST_PX`.
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -179,6 +183,23 @@ def test_camera_formats_of_a_dark_capsule(shell, camera):
     check_accurate(extract_contour(image), truth)
 
 
+FILES = {
+    "8-bit PNG": (CAMERA, ".png", []),
+    "16-bit PNG": (CAMERAS["16 bit"], ".png", []),
+    "16-bit RGB TIFF": (dict(CAMERAS["16 bit"], rgb=True), ".tif", []),
+    "RGB JPEG at quality 70": (dict(CAMERA, rgb=True), ".jpg", [cv2.IMWRITE_JPEG_QUALITY, 70]),
+}
+
+
+@pytest.mark.parametrize("kind", FILES)
+def test_image_files(shell, kind, tmp_path):
+    camera, suffix, flags = FILES[kind]
+    image, truth = render(shell, camera=camera, seed=12)
+    path = tmp_path / f"capsule{suffix}"
+    assert cv2.imwrite(str(path), image[..., ::-1] if image.ndim == 3 else image, flags)  # cv2 writes BGR
+    check_accurate(extract_contour(path), truth)
+
+
 @pytest.mark.parametrize("camera", ["16 bit", "JPEG 70"])
 def test_camera_formats_of_a_rim(shell, camera):
     image, truth = render(shell, camera=CAMERAS[camera], edge=dict(kind="rim", width=4.0), seed=6)
@@ -261,3 +282,32 @@ def test_a_lensing_spot_with_a_faint_tilted_line_is_right_flagged_or_refused(she
     flagged = any(warning.startswith("outline: left and right halves differ") for warning in result.warnings)
     # 2e-3 in slope: the faint line's tolerance in tests/test_interface_line.py
     assert flagged or abs(result.interface.slope - truth["interface_slope"]) < 2e-3
+
+
+# ---- conditions together ---------------------------------------------------------------------------
+
+HALO_MISSES_THE_LINE = pytest.mark.xfail(strict=True, reason="interface.py: as with the narrow halo, the line "
+                                                             "search finds no line (the halo's responses win)")
+COMBINED = {
+    "R0 40, tilt -5, JPEG 70": (dict(rest_radius=40.0, size=(200, 140), interface_tilt_deg=-5.0,
+                                     camera=dict(CAMERA, jpeg_quality=70)), "dark"),
+    "R0 40, tilt +5, rim 3 px, JPEG 70": (dict(rest_radius=40.0, size=(200, 140), interface_tilt_deg=5.0,
+                                               edge=dict(kind="rim", width=3.0), camera=dict(CAMERA, jpeg_quality=70)),
+                                          "rim"),
+    "R0 300, tilt +5, rim 15 px, spot": (dict(rest_radius=300.0, size=(1000, 600), interface_tilt_deg=5.0,
+                                              edge=dict(kind="rim", width=15.0, spot=1.0, spot_radius=60.0)), "rim"),
+    "R0 80, band 3 px, ring, RGB": (dict(rest_radius=80.0, size=(320, 220), camera=dict(CAMERA, rgb=True),
+                                         edge=dict(kind="band", width=3.0, ring_depth=0.3, ring_position=10.0)),
+                                    "band"),
+    "R0 80, band 3 px, ring, halo, RGB": (dict(rest_radius=80.0, size=(320, 220), camera=dict(CAMERA, rgb=True),
+                                               edge=dict(kind="band", width=3.0, ring_depth=0.3, ring_position=10.0,
+                                                         halo=0.2, halo_width=5.0)), "band"),
+}
+
+
+@pytest.mark.parametrize("case", [pytest.param(case, marks=HALO_MISSES_THE_LINE) if "halo" in case else case
+                                  for case in COMBINED])
+def test_conditions_together(shell, case):
+    options, edge = COMBINED[case]
+    image, truth = render(shell, seed=4, **options)
+    (check_accurate if edge == "dark" else check_robust)(extract_contour(image), truth)

@@ -2,7 +2,8 @@
 
 Scenes from the independent microscope model (`independent.microscope`), clutter
 drawn as its absorbers: no capsule, two capsules, a capsule cut by the border
-(also hiding so much of the interface that no line is found), a pendant drop on a needle (no interface), a capsule held by a needle or by a
+(also one hiding so much of the interface that no line is found), a pendant
+drop on a needle (no interface), a capsule held by a needle or by a
 capillary, and a straight dark scratch across the capsule that the line search
 takes for the interface (the halves then differ by tens of px: a failure of the
 outline stage, not a warning). Each must fail with the stage named and what to
