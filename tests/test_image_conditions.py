@@ -39,8 +39,6 @@ from independent.microscope import densify_meridian, microscope_image, outline_p
 RMS_PX, RADIUS_RELATIVE = 0.1, 2e-3
 #: robustness tolerance (px) of the other profiles, see the module's docstring
 ROBUST_PX = 1.0
-#: the shell's surface area over that of the sphere of equal volume
-AREA_RATIO = 1.21
 #: read noise of the 8-bit camera, grey levels (~1.5% of the capsule's contrast)
 CAMERA = dict(bits=8, read_noise=2.0)
 
@@ -60,6 +58,21 @@ def distances(result, truth):
     """Signed distances (px, > 0 inside the truth) of the extracted outline's points from the true outline."""
     distance, _ = signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))
     return distance
+
+
+def area_ratio(truth):
+    """Surface area of the true outline's solid of revolution over that of the sphere of equal volume."""
+    slope = truth["interface_slope"]
+    cos_t, sin_t = 1.0 / math.hypot(1.0, slope), slope / math.hypot(1.0, slope)
+    dx, dy = (truth["outline"] - truth["centre"]).T
+    r, z = dx * cos_t + dy * sin_t, dx * sin_t - dy * cos_t  # from the axis and up from the interface
+    right = r >= 0
+    r, z = r[right], z[right]
+    order = np.argsort(np.arctan2(z, r))  # the half outline is star-shaped about the axis' foot
+    r, z = np.concatenate([[0.0], r[order], [0.0]]), np.concatenate([[-truth["height_lower"]], z[order],
+                                                                      [truth["height_upper"]]])
+    area = np.sum(math.pi * (r[1:] + r[:-1]) * np.hypot(np.diff(r), np.diff(z)))
+    return area / (4.0 * math.pi * truth["rest_radius"] ** 2)
 
 
 def check_accurate(result, truth):
@@ -82,10 +95,10 @@ def check_robust(result, truth, tolerance=ROBUST_PX):
     profile = result.profile
     # R0 moves by the outline's mean distance times the capsule's area over that of the sphere of equal
     # volume (1.21 for this shell); the contact radius and heights by at most the largest distance
-    assert abs(profile.rest_radius - truth["rest_radius"]) <= AREA_RATIO * tolerance
+    assert abs(profile.rest_radius - truth["rest_radius"]) <= area_ratio(truth) * tolerance
     for name in ("contact_radius", "height_upper", "height_lower"):
         assert abs(getattr(profile, name) - truth[name]) <= tolerance + 1.0, name
-    # the contact points: where the outline meets the interface line, within the same reach of the truth's
+    # the contact points: the contact radius's reach plus 0.5 px for the axis (the halves agree to < 0.3 px)
     axis_x = result.axis_x
     for (x_true, _), side in zip(truth["contact_points"], (-1, 1)):
         x_found = axis_x + side * profile.contact_radius * math.cos(result.interface_tilt)
