@@ -4,9 +4,9 @@ Scenes from the independent microscope model (`independent.microscope`), clutter
 drawn as its absorbers: no capsule, two capsules, a capsule cut by the border
 (also one hiding so much of the interface that no line is found), a pendant
 drop on a needle (no interface), a capsule held by a needle or by a
-capillary, and a straight dark scratch across the capsule that the line search
+capillary, a straight dark scratch across the capsule that the line search
 takes for the interface (the halves then differ by tens of px: a failure of the
-outline stage, not a warning). Each must fail with the stage named and what to
+outline stage, not a warning), and a capsule that is not axisymmetric. Each must fail with the stage named and what to
 try, in the library (`extract_contour`) and on the command line (exit code 1,
 one line, no measured numbers on the screen or in the JSON record).
 """
@@ -173,3 +173,21 @@ def test_the_scratch_on_the_command_line(shell, tmp_path):
     hinted = CliRunner().invoke(main, [str(path), "--stage", "contour", "--interface-y", "199.5",
                                        "--interface-tilt", "0"])
     assert hinted.exit_code == 0, hinted.output
+
+
+@pytest.mark.parametrize("shear", [3.0, 12.0])
+def test_a_capsule_that_is_not_axisymmetric(shell, shear):
+    # the upper half sheared sideways by up to `shear` px at its apex: by 3 px the halves differ by 1.5 px
+    # RMS, a warning; by 12 px 6.2 px RMS, beyond the limit of max(3 px, 3% of R0 = 3.6 px), a failure
+    r, z = densify_meridian(shell.r, shell.z, shell.psi, 2e-3)
+    polygon = outline_polygon(r, z, 120.0, (299.5, 199.5))
+    above = polygon[:, 1] < 199.5
+    polygon[above, 0] += shear * (199.5 - polygon[above, 1]) / (199.5 - polygon[:, 1].min())
+    image, _ = render(polygon, size=(600, 400), camera=CAMERA)
+    result = extract_contour(image)
+    if shear < 5.0:
+        assert result.success and any(warning.startswith("outline: left and right halves differ")
+                                      for warning in result.warnings), result.warnings
+    else:
+        assert not result.success
+        assert result.message.startswith("outline: ") and "not axisymmetric" in result.message, result.message

@@ -345,8 +345,9 @@ def _warnings(folded, missing, count, model, fits):
             warnings.append(f"contact points: the {name} one could not be fitted; the outline there comes from "
                             "crossings along normals, which the interface line biases")
     if not folded.edge_resolved:
-        warnings.append(f"rim radius {folded.edge_radius:.2g} px is below {profile_module.UNRESOLVED_EDGE_RADIUS:g}"
-                        " px: not resolved (the curvature is a lower bound, E_B an upper bound)")
+        warnings.append(f"contact points: rim radius {folded.edge_radius:.2g} px is below "
+                        f"{profile_module.UNRESOLVED_EDGE_RADIUS:g} px: not resolved (the curvature is a lower bound, "
+                        "E_B an upper bound)")
     limit = max(profile_module.ASYMMETRY_PX, profile_module.ASYMMETRY_FRACTION * folded.rest_radius)
     if folded.asymmetry > limit:
         warnings.append(f"outline: left and right halves differ by {folded.asymmetry:.2g} px RMS: the capsule looks "
