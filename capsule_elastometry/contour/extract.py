@@ -31,9 +31,9 @@ SPECK_REACH = 6.0
 #: px from the interface line within which what the opening cut off is the contact points' corner, not dust
 #: (it shaves a sliver ~1.5 px high off the corner's tip)
 CORNER_SHAVING = 2.5
-#: the line's profile is taken from columns whose normalised level this many px above and below it
-#: exceeds BACKGROUND_LEVEL (a capsule's dark edge or rim interior is below it), if MIN_LINE_COLUMNS do
-LINE_CLEARANCE, BACKGROUND_LEVEL, MIN_LINE_COLUMNS = 8.0, 0.9, 16
+#: the outline must pass from more than this many px below the interface line to more than this above it
+#: (and back) once: wiggles within the line's band at a contact point are not crossings
+CROSSING_BAND = 2.0
 #: a line found departing from a given tilt's slope by more than this is turned to it (0.6 degrees: a tilt
 #: read off the screen is good to about that, a wrong line is degrees off)
 SLOPE_HINT = 0.01
@@ -199,7 +199,7 @@ def _noise(normalized, line):
 def _divide_line(normalized, line):
     """Divide out the line's median column profile so that it does not join the capsule to the borders."""
     columns = np.arange(normalized.shape[1])
-    offsets, profile = interface.line_profile(normalized, line, _background_columns(normalized, line))
+    offsets, profile = interface.line_profile(normalized, line, columns)
     profile = profile / max(float(np.median(np.concatenate([profile[:8], profile[-8:]]))), 1e-12)
     top, bottom = _rows_within(line, offsets[-1], normalized.shape)
     distance = line.offset(columns[None, :], np.arange(top, bottom)[:, None])
@@ -208,19 +208,6 @@ def _divide_line(normalized, line):
     band = divided[top:bottom]
     band[near] /= np.maximum(np.interp(distance[near], offsets, profile), 0.05)
     return divided
-
-
-def _background_columns(normalized, line):
-    """Columns whose rows `LINE_CLEARANCE` px above and below the line show the background, not the capsule.
-
-    A capsule across most of the image's width must not give the line's profile
-    (all columns if fewer than `MIN_LINE_COLUMNS` qualify).
-    """
-    columns = np.arange(normalized.shape[1])
-    rows = np.rint(line.y_at(columns)[None, :] + np.array([[-LINE_CLEARANCE], [LINE_CLEARANCE]])).astype(int)
-    rows = np.clip(rows, 0, normalized.shape[0] - 1)
-    clear = np.all(normalized[rows, columns[None, :]] > BACKGROUND_LEVEL, axis=0)
-    return columns[clear] if np.sum(clear) >= MIN_LINE_COLUMNS else columns
 
 
 def _rows_within(line, reach, shape):
@@ -321,7 +308,7 @@ def _line_model(relative, line, mask, model):
 def _package(outline_x, outline_y, line, model, missing, seg, correction, fits):
     u, z = profile_module.to_interface_frame(outline_x, outline_y, line)
     found = {"interface": line, "interface_tilt": line.tilt}
-    crossings = int(np.count_nonzero(np.signbit(z) != np.signbit(np.roll(z, 1))))
+    crossings = _line_crossings(z)
     if crossings != 2:
         return _failure("contact points", f"the outline crosses the interface line {crossings} times, not twice",
                         **found)
@@ -336,6 +323,13 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits):
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
                          extra={"edge_model": model, "correction_rms": correction,
                                 "ignored_objects": seg.ignored})
+
+
+def _line_crossings(z):
+    """How often a closed outline (heights z above the line, px) passes from below -band to above +band or back."""
+    side = np.sign(np.where(np.abs(z) > CROSSING_BAND, z, 0.0))
+    side = side[side != 0]
+    return int(np.count_nonzero(side != np.roll(side, 1))) if side.size else 0
 
 
 def _warnings(folded, missing, count, model, fits):

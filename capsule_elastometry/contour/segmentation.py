@@ -1,9 +1,8 @@
 """Pixel-level segmentation: the capsule is the dark object that crosses the interface line.
 
 Works on the background-normalised image with the interface line divided
-out, so that the line does not join the capsule to the image borders. Gaps
-in a thin rim are bridged and holes filled (a bright interior inside a dark
-rim belongs to the capsule). Objects that do not reach both sides of the
+out, so that the line does not join the capsule to the image borders. Holes
+are filled (a bright interior inside a dark rim belongs to the capsule). Objects that do not reach both sides of the
 line (specks, debris) are ignored; small objects crossing it are too. What
 is not one free capsule wholly inside the image is refused with the reason
 (`MESSAGES`): several capsules, one cut by the border, one held by a needle
@@ -26,8 +25,8 @@ MIN_AREA = 200
 #: across that touch the capsule are cut off (they cannot hold the disc), while the outline, whose
 #: curvature radius is far above the disc's except at the contact points, keeps its shape
 SPECK_OPENING = 11
-#: diameter (px) of the disc the thresholded image is closed with before holes are filled: a rim 2 px
-#: wide, blurred and noisy, dips above the threshold in places, and the hole inside it must still close
+#: diameter (px) of the disc `border_object` closes its thresholded image with before holes are filled:
+#: a rim 2 px wide, blurred and noisy, dips above the threshold in places
 RIM_BRIDGE = 5
 #: an opened mask keeping less than this fraction of the region was a rim that did not close (a ring)
 OPENED_FRACTION = 0.5
@@ -104,7 +103,8 @@ def segment_capsule(normalized, line, noise):
     if dark_level > 1.0 - max(8.0 * noise, 0.08):
         return Segmentation(False, MESSAGES["nothing dark"])
     threshold = 0.5 * (1.0 + dark_level)
-    filled = _fill_holes(_bridged(smooth < threshold))
+    # holes filled before the opening: a thin rim, broken by it, would no longer hold its interior
+    filled = _fill_holes((smooth < threshold).astype(np.uint8))
     filled = cv2.morphologyEx(filled, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     count, labels, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
     crossing = [label for label in range(1, count)
