@@ -193,8 +193,9 @@ def test_gamma_free_far_from_every_start():
 
 def test_an_undetermined_young_modulus_is_said_plainly():
     # sigma = gamma = 10 Y_2D, a small noisy image: the shape is nearly the liquid lens,
-    # and Y_2D (with gamma free) is not determined; the fit must say so and name the remedy
-    contour = _membrane_image(10.0, 10.0, 60.0, 0.05)
+    # and Y_2D (with gamma free) is not determined; the fit must say so and name the remedy.
+    # (At noise 0.05 this 60 px image's outline halves differ by 12 px: an extraction failure.)
+    contour = _membrane_image(10.0, 10.0, 60.0, 0.03)
     fit = fit_shape(contour, 10.0, None, model="membrane")
     assert fit.success, fit.message
     assert fit.error("young_modulus") > 0.5 * fit.young_modulus

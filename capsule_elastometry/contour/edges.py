@@ -520,7 +520,9 @@ def _fit_edge(offsets, profile, kind, spread=None):
     rim = _fit_rim(offsets, profile, dark, spread)
     if kind == "rim":
         return rim[0] if rim is not None else dark[0]
-    return rim[0] if rim is not None and rim[1] < 0.3 * dark[1] else dark[0]
+    # a rim narrower than the blur is a silhouette's step shifted, not a rim (JPEG's ringing makes one)
+    resolved = rim is not None and rim[0].rim_width >= rim[0].blur
+    return rim[0] if resolved and rim[1] < 0.3 * dark[1] else dark[0]
 
 
 def _fit_levels(offsets, profile, model):
