@@ -45,6 +45,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
 
+from independent.edge_cases import CAMERA, EDGES, PSFS  # noqa: E402
 from independent.microscope import microscope_image, signed_distance  # noqa: E402
 
 from capsule_elastometry.contour.extract import extract_contour  # noqa: E402
@@ -55,16 +56,6 @@ SHAPES = {
     "shell": ShapeParameters("shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-3),
     "membrane": ShapeParameters("membrane", sigma=0.05, surface_tension=0.1, young_modulus=1.0),
 }
-EDGES = {
-    "dark": dict(kind="dark", level=0.25),
-    "rim4": dict(kind="rim", level=0.15, interior=0.85, width=4.0),
-    "rim12": dict(kind="rim", level=0.15, interior=0.85, width=12.0),
-    "band6": dict(kind="band", level=0.2, interior=0.85, width=6.0),
-    "gauss2": dict(kind="gaussian_band", depth=0.7, width=2.0),
-    "halo": dict(kind="dark", level=0.3, halo=0.25, halo_width=3.0),
-}
-PSFS = {"gauss1.5": ("gaussian", 1.5), "disk3": ("disk", 3.0), "airy2.5": ("airy", 2.5)}
-CAMERA = dict(bits=8, full_well=20000, read_noise=0.5, prnu=0.003)
 #: one condition changed at a time on the shell, dark, gauss1.5 (a case that meets the targets)
 VARIANTS = {
     "tilt +3 deg": dict(interface_tilt_deg=3.0),

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pytest
 
+from independent import edge_cases
 from independent.microscope import microscope_image, signed_distance
 
 from capsule_elastometry.contour import edges
@@ -31,15 +32,9 @@ BIAS_NEAR_LINE_PX = 0.03
 NEAR_LINE_PX = 30.0
 RELATIVE = 1e-3
 REST_RADIUS_PX = 150.0
-CAMERA = dict(bits=8, full_well=20000, read_noise=0.5, prnu=0.003)
-EDGES = {
-    "rim4": dict(kind="rim", level=0.15, interior=0.85, width=4.0),
-    "rim12": dict(kind="rim", level=0.15, interior=0.85, width=12.0),
-    "band6": dict(kind="band", level=0.2, interior=0.85, width=6.0),
-    "gauss2": dict(kind="gaussian_band", depth=0.7, width=2.0),
-    "halo": dict(kind="dark", level=0.3, halo=0.25, halo_width=3.0),
-}
-PSFS = {"gauss1.5": ("gaussian", 1.5), "disk3": ("disk", 3.0), "airy2.5": ("airy", 2.5)}
+#: the profiles with a rim, band or halo (a dark silhouette's outline is tests/test_extraction's)
+EDGES = {name: edge for name, edge in edge_cases.EDGES.items() if name != "dark"}
+PSFS, CAMERA = edge_cases.PSFS, edge_cases.CAMERA
 #: spread over shapes, profiles and PSFs (every profile and every PSF at least twice)
 CASES = [("shell", "rim4", "disk3"), ("shell", "halo", "gauss1.5"), ("shell", "gauss2", "airy2.5"),
          ("membrane", "band6", "airy2.5"), ("membrane", "gauss2", "gauss1.5"), ("membrane", "rim12", "disk3"),
