@@ -82,3 +82,81 @@ def test_frames_without_a_video_is_an_error(tmp_path):
     cv2.imwrite(str(image), (255 * np.eye(8)).astype("uint8"))
     result = run(image, "--sigma", 0.5, "--frames", "0:1")
     assert result.exit_code == 2 and "video inputs" in result.stderr
+
+
+def _decoded_in_order(path):
+    """Every frame of ``path`` by one plain sequential read: the reference, independent of `read_frame`."""
+    capture = cv2.VideoCapture(str(path))
+    frames = []
+    while True:
+        ok, frame = capture.read()
+        if not ok:
+            break
+        frames.append(frame)
+    capture.release()
+    return frames
+
+
+def test_frames_read_on_or_by_seeking_are_the_decoded_frames(tmp_path):
+    """Distinct frames (a moving bright square) in an order that reads on, skips, rewinds and repeats.
+
+    The kept reader must return exactly what a plain sequential decode returns, so the
+    comparison is bitwise.
+    """
+    from capsule_elastometry.contour import video
+
+    path = tmp_path / "moving.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), RATE, (64, 48), isColor=False)
+    for index in range(24):
+        frame = np.full((48, 64), 40, np.uint8)
+        frame[10:20, 2 * index:2 * index + 10] = 220
+        writer.write(frame)
+    writer.release()
+    reference = _decoded_in_order(path)
+    assert len(reference) == 24
+    order = [0, 1, 3, 4, 4 + video.READ_ON_REACH, 23, 2, 2, 0, 12]
+    for index in order:
+        frame, time_s = video.read_frame(path, index)
+        assert np.array_equal(frame, reference[index]), index
+        assert time_s == pytest.approx(index / RATE)
+
+
+def test_a_rewritten_video_is_reopened(tmp_path):
+    """The reader kept open must not serve the frames of a file replaced under the same name."""
+    from capsule_elastometry.contour import video
+
+    path = tmp_path / "clip.avi"
+    for level, count in ((60, 5), (200, 7)):
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), RATE, (32, 32), isColor=False)
+        for _ in range(count):
+            writer.write(np.full((32, 32), level, np.uint8))
+        writer.release()
+        frame, _ = video.read_frame(path, 4)
+        assert abs(float(frame.mean()) - level) < 3  # MJPEG of a flat frame is within a few grey levels
+    with pytest.raises(video.ImageError, match="frames 0 to 6"):
+        video.read_frame(path, 7)
+
+
+def _read_in_child(path, queue):
+    from capsule_elastometry.contour import video
+
+    queue.put(float(video.read_frame(path, 3)[0].mean()))
+
+
+def test_a_forked_child_reads_a_video_its_parent_has_open(video):
+    """A reader inherited through fork must be left alone: releasing it waits for decoder threads
+    that the fork did not copy, and the child hangs (which the timeout turns into a failure)."""
+    import multiprocessing
+
+    from capsule_elastometry.contour import video as videos
+
+    expected = float(videos.read_frame(video, 3)[0].mean())  # the parent's reader is now open
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    child = context.Process(target=_read_in_child, args=(video, queue))
+    child.start()
+    child.join(timeout=60)
+    if child.is_alive():
+        child.kill()
+        pytest.fail("the forked child hung reading the video")
+    assert child.exitcode == 0 and queue.get(timeout=5) == expected

@@ -199,12 +199,16 @@ def run_parallel(tasks, jobs, store=None, resume=False, on_result=None) -> list[
     import sys
     from concurrent.futures import ProcessPoolExecutor
 
+    from capsule_elastometry.contour.video import close_videos
+
     tasks = list(tasks)
     if jobs <= 1 or len(tasks) <= 1:
         return run_batch(tasks, None, store, resume, on_result)
     worker_initializer()
     head = run_batch(tasks[:1], None, store, resume, on_result)
     fork = sys.platform.startswith("linux")
+    if fork:
+        close_videos()  # a video decoder's threads are not copied by the fork
     with ProcessPoolExecutor(max_workers=min(jobs, len(tasks) - 1), initializer=None if fork else worker_initializer,
                              mp_context=multiprocessing.get_context("fork" if fork else "spawn")) as pool:
         return head + run_batch(tasks[1:], pool, store, resume, on_result)

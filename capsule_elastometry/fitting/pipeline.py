@@ -167,10 +167,13 @@ def run_task(task: FitTask) -> TaskResult:
         Never raises: bad input, a bad image and even an internal error are 'failed'
         results with the reason.
     """
+    from capsule_elastometry.shape.solver import single_threaded_blas
+
     digest = _input_digest(task)
     key = task_key(task, digest)
     try:
-        result = _run(task, key)
+        with single_threaded_blas():
+            result = _run(task, key)
     except TaskError as error:
         result = _failed(task, key, str(error), failure="input")
     except Exception as error:  # a bug must fail this image, not a batch of a thousand frames

@@ -19,8 +19,8 @@ from .parameters import ShapeParameters
 from ._shooting import SolverSettings, default_segments
 from .solution import ShapeSolution, failed_solution, package_solution
 
-__all__ = ["SolverSettings", "kernels_compiled", "solve_asymmetric", "solve_shape", "solve_sweep", "output_mesh",
-           "resolve_on_mesh"]
+__all__ = ["SolverSettings", "kernels_compiled", "single_threaded_blas", "solve_asymmetric", "solve_shape",
+           "solve_sweep", "output_mesh", "resolve_on_mesh"]
 
 
 def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = None,
@@ -71,7 +71,7 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
     settings = settings or SolverSettings()
     target = parameters.dimensionless()
     n_segments = settings.n_segments or default_segments(target.replace(gamma=max(target.gamma, target.upper_gamma)))
-    with _blas_controller().limit(limits=1, user_api="blas"):
+    with single_threaded_blas():
         result = solve_asymmetric_dimensionless(target, settings, n_segments)
     counters = dict(continuation_steps=result.continuation_steps, n_segments=n_segments)
     if not result.success:
@@ -124,9 +124,7 @@ def _solve_dimensionless(parameters: ShapeParameters, settings: SolverSettings,
     if start is not None and not _same_material(start.params, target):
         start = None
     n_segments = settings.n_segments or _segments_for(target, start)
-    # The shooting systems are small (<= ~250 unknowns): threaded BLAS only adds
-    # contention, which made solves up to 10x slower on a loaded 2-core machine.
-    with _blas_controller().limit(limits=1, user_api="blas"):
+    with single_threaded_blas():
         return solve_by_continuation(target, settings, n_segments, start)
 
 
@@ -145,6 +143,18 @@ def _segments_for(target, start) -> int:
     if start is not None and needed <= 1.5 * start.problem.n_segments:
         return start.problem.n_segments
     return needed
+
+
+def single_threaded_blas():
+    """A context in which BLAS and LAPACK run on one thread.
+
+    The solver's shooting systems (<= ~250 unknowns) and the fit's least-squares
+    problems (a few thousand rows, <= ~10 columns) are too small to gain from
+    threads: threaded BLAS only adds contention, which made solves up to 10x
+    slower on a loaded 2-core machine, and a batch's worker processes already
+    fill the cores.
+    """
+    return _blas_controller().limit(limits=1, user_api="blas")
 
 
 @lru_cache(maxsize=1)
