@@ -48,7 +48,7 @@ SWITCH = "CAPSULE_ELASTOMETRY_SERVER"
 #: seconds a server waits for a run before it ends (environment CAPSULE_ELASTOMETRY_SERVER_IDLE)
 IDLE_SECONDS = 900.0
 #: environment variables that take effect when the libraries load, not when a command runs
-LOAD_TIME_VARIABLES = ("PYTHONPATH", "PYTHONHASHSEED", "LANG", "LC_ALL", "LC_CTYPE", "XDG_CACHE_HOME")
+LOAD_TIME_VARIABLES = ("PYTHONPATH", "PYTHONHASHSEED", "PYTHONWARNINGS", "LANG", "LC_ALL", "LC_CTYPE", "XDG_CACHE_HOME")
 LOAD_TIME_PREFIXES = ("NUMBA_", "OMP_", "OPENBLAS_", "MKL_", "CAPSULE_ELASTOMETRY_")
 #: the commands a server runs: name -> module of `capsule_elastometry.cli`
 COMMANDS = {"fit": "fit", "solve": "solve", "study": "study"}
