@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .edge_profile import estimate_profile
-from .spline_sampling import sample_spline, spline_coefficients
+from .spline_sampling import sample_on_normals, spline_coefficients
 
 #: Gaussian smoothing applied to the image (and to the model) before sampling, px
 PRESMOOTH = 1.0
@@ -212,9 +212,8 @@ def sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin=(0, 
     ``coefficients`` are the cubic spline coefficients of the image (`spline_coefficients`);
     ``origin`` is the (x, y) of its pixel [0, 0].
     """
-    px = x[:, None] + offsets[None, :] * normal_x[:, None] - origin[0]
-    py = y[:, None] + offsets[None, :] * normal_y[:, None] - origin[1]
-    return sample_spline(coefficients, py.ravel(), px.ravel()).reshape(px.shape)
+    return sample_on_normals(coefficients, *(np.ascontiguousarray(v, dtype=float) for v in (x, y, normal_x, normal_y)),
+                             np.ascontiguousarray(offsets, dtype=float), float(origin[0]), float(origin[1]))
 
 
 def crossings(profiles, offsets, inside, outside, search=None):

@@ -49,19 +49,49 @@ def sample_spline(coefficients, rows, columns):
     -------
     ndarray of shape (N,)
     """
-    height, width = coefficients.shape
     out = np.empty(rows.size)
     for n in range(rows.size):
-        y, x = rows[n], columns[n]
-        iy, ix = int(np.floor(y)), int(np.floor(x))
-        wy, wx = _weights(y - iy), _weights(x - ix)
-        if 1 <= iy < height - 2 and 1 <= ix < width - 2:  # the 4 x 4 support inside: nothing to clamp
-            out[n] = (wy[0] * _row_sum(coefficients[iy - 1], ix, wx) + wy[1] * _row_sum(coefficients[iy], ix, wx)
-                      + wy[2] * _row_sum(coefficients[iy + 1], ix, wx)
-                      + wy[3] * _row_sum(coefficients[iy + 2], ix, wx))
-        else:
-            out[n] = _clamped_sample(coefficients, iy, ix, wy, wx)
+        out[n] = _sample(coefficients, rows[n], columns[n])
     return out
+
+
+@njit(cache=True)
+def sample_on_normals(coefficients, x, y, normal_x, normal_y, offsets, origin_x, origin_y):
+    """The spline at ``offsets`` along each point's normal: array of shape (M, K).
+
+    Sample k of point m lies at (x + offsets[k] normal_x - origin_x, y + offsets[k]
+    normal_y - origin_y) in array coordinates; the positions are not stored (the
+    extractor samples ~1.5 million a megapixel image).
+
+    Parameters
+    ----------
+    coefficients : ndarray of shape (height, width), float64
+        Cubic B-spline coefficients (`spline_coefficients` of the image).
+    x, y, normal_x, normal_y : ndarray of shape (M,)
+        Points (px) and their unit normals.
+    offsets : ndarray of shape (K,)
+        Distances along the normals, px.
+    origin_x, origin_y : float
+        Position of the coefficients' [0, 0].
+    """
+    out = np.empty((x.size, offsets.size))
+    for m in range(x.size):
+        for k in range(offsets.size):
+            out[m, k] = _sample(coefficients, y[m] + offsets[k] * normal_y[m] - origin_y,
+                                x[m] + offsets[k] * normal_x[m] - origin_x)
+    return out
+
+
+@njit(cache=True, inline="always")
+def _sample(coefficients, y, x):
+    """The spline at one point (row y, column x)."""
+    height, width = coefficients.shape
+    iy, ix = int(np.floor(y)), int(np.floor(x))
+    wy, wx = _weights(y - iy), _weights(x - ix)
+    if 1 <= iy < height - 2 and 1 <= ix < width - 2:  # the 4 x 4 support inside: nothing to clamp
+        return (wy[0] * _row_sum(coefficients[iy - 1], ix, wx) + wy[1] * _row_sum(coefficients[iy], ix, wx)
+                + wy[2] * _row_sum(coefficients[iy + 1], ix, wx) + wy[3] * _row_sum(coefficients[iy + 2], ix, wx))
+    return _clamped_sample(coefficients, iy, ix, wy, wx)
 
 
 @njit(cache=True)
