@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ._crossings_kernel import nearest_crossings
 from .edge_profile import estimate_profile
 from .spline_sampling import sample_on_normals, spline_coefficients
 
@@ -235,17 +236,9 @@ def crossings(profiles, offsets, inside, outside, search=None):
     level_in = profiles[:, inner].mean(axis=1)
     level_out = profiles[:, outer].mean(axis=1)
     middle = 0.5 * (level_in + level_out)
-    direction = np.sign(level_out - level_in)[:, None]
-    difference = (profiles - middle[:, None]) * direction
-    first, second = difference[:, :-1], difference[:, 1:]
-    window = (offsets[:-1] >= low - 1e-9) & (offsets[1:] <= high + 1e-9)
-    up = (first < 0) & (second >= 0) & window[None, :]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        fraction = first / (first - second)
-    position = offsets[:-1][None, :] + fraction * np.diff(offsets)[None, :]
-    position = np.where(up, position, np.inf)
-    best = np.argmin(np.abs(position), axis=1)
-    found = position[np.arange(len(best)), best]
+    direction = np.sign(level_out - level_in)
+    found = nearest_crossings(np.ascontiguousarray(profiles, dtype=float), np.ascontiguousarray(offsets, dtype=float),
+                              middle, direction, float(low), float(high))
     weak = np.abs(level_out - level_in) < 0.03
     return np.where(np.isfinite(found) & ~weak, found, np.nan)
 
