@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from ._spline_kernel import evaluate_spline, knot_slopes
+
 __all__ = ["ImageModel", "signed_distances"]
 
 #: model points per px of rest arc length (R0px pi per half profile)
@@ -29,8 +31,6 @@ CACHE_SIZE = 32
 
 def _resample(solution, counts):
     """Half profile (r, z) in units of R0, ``counts[i]`` points on piece i (pieces split at kinks)."""
-    from scipy.interpolate import CubicSpline
-
     contour = solution.contour
     radius = float(solution.parameters.radius)
     s, r, z = contour.s0 / radius, contour.r / radius, contour.z / radius
@@ -38,11 +38,15 @@ def _resample(solution, counts):
     pieces = [index for index in np.split(np.arange(s.size), breaks) if index.size >= 2]
     if len(pieces) != len(counts):
         return None, None
-    # r and z as the two columns of one spline per piece: the same values as two splines, one solve
-    resampled = [CubicSpline(s[index], np.column_stack([r[index], z[index]]))(
-        np.linspace(s[index[0]], s[index[-1]], count)) for index, count in zip(pieces, counts)]
+    # r and z as the two columns of one not-a-knot spline per piece (scipy's CubicSpline, to rounding)
+    resampled = [_spline(s[index], np.column_stack([r[index], z[index]]), np.linspace(s[index[0]], s[index[-1]], count))
+                 for index, count in zip(pieces, counts)]
     r, z = np.concatenate(resampled).T
     return np.maximum(r, 0.0), z
+
+
+def _spline(knots, values, at):
+    return evaluate_spline(knots, values, knot_slopes(knots, values), at)
 
 
 def _piece_counts(solution, rest_radius_px):
