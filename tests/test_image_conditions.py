@@ -274,16 +274,12 @@ def near_the_border(shell, border, margin):
     return render(shell, rest_radius=rest_radius, size=(width, height), centre=(x, y), seed=11)
 
 
-@pytest.mark.parametrize("border, margin", [("left", 4.0), ("top", 4.0), ("bottom", 4.0), ("right", 8.0)])
+# 4 px from the right border the line shows only in the columns after the last whole block of the line
+# search (600 = 37 x 16 + 8), and on the left over less than half the width; 8 px from it, in the last block
+@pytest.mark.parametrize("border, margin", [("left", 4.0), ("top", 4.0), ("bottom", 4.0), ("right", 4.0),
+                                            ("right", 8.0)])
 def test_a_capsule_near_the_border(shell, border, margin):
     image, truth = near_the_border(shell, border, margin)
-    check_accurate(extract_contour(image), truth)
-
-
-@pytest.mark.xfail(strict=True, reason="interface.py: with the line seen on the left only, its detections span "
-                                       "under MIN_SPAN of the width (on the right the last block's few px count)")
-def test_a_capsule_4_px_from_the_right_border(shell):
-    image, truth = near_the_border(shell, "right", 4.0)
     check_accurate(extract_contour(image), truth)
 
 

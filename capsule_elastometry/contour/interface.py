@@ -127,15 +127,39 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
         return None
     x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
     line = _robust_line(x, y, strength)
+    if line is not None and not _spans(line, x, y, columns):
+        x, y, strength = _with_last_block((x, y, strength), smooth, grouped, line, kind, threshold)
+        line = _robust_line(x, y, strength)
     # the interface is straight and crosses the image, whatever the capsule hides of it: its points
     # lie within MAX_RESIDUAL of a line and span MIN_SPAN of the width (the capsule's own edges,
     # lined up by chance, are curved and short)
-    if line is None or line.residual > MAX_RESIDUAL:
-        return None
-    on_line = np.abs(y - line.y_at(x)) <= max(4.0 * line.residual, 1.0)
-    if np.ptp(x[on_line]) + BLOCK < MIN_SPAN * columns:
+    if line is None or line.residual > MAX_RESIDUAL or not _spans(line, x, y, columns):
         return None
     return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
+
+
+def _spans(line, x, y, width):
+    """Whether the detections (x, y) on the line span `MIN_SPAN` of the image's ``width`` (px)."""
+    on_line = np.abs(y - line.y_at(x)) <= max(4.0 * line.residual, 1.0)
+    return np.ptp(x[on_line]) + BLOCK >= MIN_SPAN * width
+
+
+def _with_last_block(found, smooth, usable, line, kind, threshold):
+    """Detections (x, y, strength) ``found``, with that of the columns after the last whole block if it is seen.
+
+    The blocks start at column 0, so the columns after the last whole block
+    are searched only here, for a line whose detections do not span the image:
+    a capsule a few px from the right border leaves the line there, and on its
+    left too little of the width, to span it.
+    """
+    per_block = BLOCK // GROUP
+    start = usable.size - per_block
+    if usable.size % per_block == 0 or start < 0:
+        return found
+    origin = start * GROUP
+    x, y, strength = _located(smooth[:, start:], usable[start:], line.slope, line.y_at(origin), (kind,), BLOCK,
+                              threshold)[kind]
+    return tuple(np.concatenate([old, new]) for old, new in zip(found, (x + origin, y, strength)))
 
 
 #: columns averaged into one group before the line is searched (blocks are made of groups), and the
