@@ -154,12 +154,11 @@ def test_a_bright_capsule_with_a_dark_rim_is_extracted(shell, case):
     check_robust(extract_contour(image), truth)
 
 
-#: a rim with a narrow bright halo (0.3, 3 px) whose bright responses hide the interface from the line search
+#: a rim with a narrow bright halo (0.3, 3 px): the halo's bright responses along the capsule's flat top and
+#: bottom, at several slopes, take the line search's first 8 candidates; the interface is the 9th
 NARROW_HALO = dict(kind="rim", width=5.0, halo=0.3, halo_width=3.0)
 
 
-@pytest.mark.xfail(strict=True, reason="interface.py: the halo's bright-line responses along the capsule take all "
-                                       "CANDIDATES coarse candidates, the interface (15% dark) is not among them")
 def test_a_rim_with_a_narrow_bright_halo(shell):
     image, truth = render(shell, edge=NARROW_HALO, seed=10)
     check_robust(extract_contour(image), truth)
@@ -167,9 +166,6 @@ def test_a_rim_with_a_narrow_bright_halo(shell):
 
 def test_the_interface_hint_rescues_a_rim_with_a_narrow_bright_halo(shell):
     image, truth = render(shell, edge=NARROW_HALO, seed=10)
-    blind = extract_contour(image)
-    if not blind.success:  # as long as the line search misses it (the test above), the failure says what to try
-        assert blind.message.startswith("interface line: ") and "--interface-y" in blind.message
     check_robust(extract_contour(image, interface_y=truth["interface_y"] + 2.0), truth)
 
 
@@ -308,8 +304,7 @@ def test_a_lensing_spot_with_a_faint_tilted_line_is_right_flagged_or_refused(she
 
 # ---- conditions together ---------------------------------------------------------------------------
 
-HALO_MISSES_THE_LINE = pytest.mark.xfail(strict=True, reason="interface.py: as with the narrow halo, the line "
-                                                             "search finds no line (the halo's responses win)")
+#: in the last case the fine blocks that hold the contact points see the line 2.5 px high, 2 of its 8 detections
 COMBINED = {
     "R0 40, tilt -5, JPEG 70": (dict(rest_radius=40.0, size=(200, 140), interface_tilt_deg=-5.0,
                                      camera=dict(CAMERA, jpeg_quality=70)), "dark"),
@@ -334,8 +329,6 @@ HALVES_APART = pytest.mark.xfail(strict=True, reason="edges.estimate_edge_model:
 
 
 def _combined_mark(case):
-    if "halo" in case:
-        return HALO_MISSES_THE_LINE
     if case.endswith("JPEG 70"):
         return HALVES_APART if "rim" in case else SPANS_THE_WIDTH
     return ()

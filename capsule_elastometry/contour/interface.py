@@ -7,6 +7,7 @@ a vote over slopes and intercepts followed by trimmed least squares.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -115,27 +116,56 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     searched = int(np.sum(usable))
     smooth, grouped = _narrowed(_smoothed(image), usable)
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
-        candidates = (_coarse_candidates(image, (smooth, grouped), usable, kinds,
-                                         COARSE_SLOPES if slopes is None else slopes)
-                      if near is None else [(near.slope, near.intercept)])
+        candidates = iter(_coarse_candidates(image, (smooth, grouped), usable, kinds,
+                                             COARSE_SLOPES if slopes is None else slopes)
+                          if near is None else [(near.slope, near.intercept)])
         threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
-        located = [_relocated(smooth, grouped, candidate, kinds, threshold) for candidate in candidates]
-        located = [found for found in located if found is not None]
+        located = _locate(smooth, grouped, candidates, kinds, threshold)
         if located:
             break
     else:
         return None
-    x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
-    line = _robust_line(x, y, strength)
-    if line is not None and not _spans(line, x, y, columns):
-        x, y, strength = _with_last_block((x, y, strength), smooth, grouped, line, kind, threshold)
-        line = _robust_line(x, y, strength)
-    # the interface is straight and crosses the image, whatever the capsule hides of it: its points
-    # lie within MAX_RESIDUAL of a line and span MIN_SPAN of the width (the capsule's own edges,
-    # lined up by chance, are curved and short)
-    if line is None or line.residual > MAX_RESIDUAL or not _spans(line, x, y, columns):
+    # the best candidate is the interface, or (the bright responses of a halo along a capsule's flat top
+    # and bottom, at several slopes, can take all the first candidates) the best of the next ones; not for
+    # a step, which every edge of a dark object makes (a pendant drop's would pass for the interface)
+    for _ in range(CANDIDATE_ROUNDS if kinds == KINDS else 1):
+        x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
+        line = _straight_and_long((x, y, strength), smooth, grouped, kind, threshold, columns)
+        if line is not None:
+            return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
+        located = _locate(smooth, grouped, candidates, kinds, threshold)
+        if not located:
+            return None
+    return None
+
+
+def _locate(smooth, usable, candidates, kinds, threshold):
+    """The fine detections (`_relocated`) of the next `CANDIDATES` of the iterator ``candidates`` that have any."""
+    located = (_relocated(smooth, usable, candidate, kinds, threshold)
+               for candidate in itertools.islice(candidates, CANDIDATES))
+    return [found for found in located if found is not None]
+
+
+def _straight_and_long(found, smooth, usable, kind, threshold, width):
+    """The line through fine detections (x, y, strength) ``found`` if it can be the interface of an image
+    ``width`` px wide, else None.
+
+    The interface is straight and crosses the image, whatever the capsule
+    hides of it: its points lie within `MAX_RESIDUAL` of a line and span
+    `MIN_SPAN` of the width (the capsule's own edges, lined up by chance, are
+    curved and short).
+    """
+    line = _robust_line(*found)
+    if line is not None and not _spans(line, *found[:2], width):
+        found = _with_last_block(found, smooth, usable, line, kind, threshold)
+        line = _robust_line(*found)
+    if line is not None and line.residual > MAX_RESIDUAL:
+        # the trimming may have kept points that shared the vote's window, such as the blocks that hold a
+        # contact point (they see the line 2.5 px off next to a halo)
+        line = _robust_line(*found, centred=True)
+    if line is None or line.residual > MAX_RESIDUAL or not _spans(line, *found[:2], width):
         return None
-    return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
+    return line
 
 
 def _spans(line, x, y, width):
@@ -171,8 +201,9 @@ COARSE_BLOCK = 64
 COARSE_SLOPES = np.linspace(-MAX_SLOPE, MAX_SLOPE, 21)
 #: block response (noise units) that counts in the coarse search, and the most one block adds
 COARSE_THRESHOLD, COARSE_CLIP = 5.0, 12.0
-#: coarse candidates located by the fine stage (the one seen in most fine blocks wins)
-CANDIDATES = 6
+#: coarse candidates located by the fine stage at a time (the one seen in most fine blocks wins), and the
+#: most rounds of them when the winner is not the interface
+CANDIDATES, CANDIDATE_ROUNDS = 6, 3
 #: columns per block of the fine stage
 BLOCK = 16
 #: rows searched either side of the coarse line by the fine stage, and the rows beyond the line's
@@ -206,7 +237,8 @@ def _smoothed(image):
 
 
 def _coarse_candidates(image, narrowed, usable, kinds, slopes):
-    """`_coarse_lines` of the image (``narrowed``: its `_narrowed` groups), or of it binned when it is large.
+    """`_coarse_lines` of the image (``narrowed``: its `_narrowed` groups), or of it binned when it is large
+    (an iterator).
 
     The candidates are in image px: a binned pixel i covers image pixels factor i ... factor i + factor - 1, so
     a line y' = b + s x' there is y = factor b + (factor - 1)(1 - s) / 2 + s x.
@@ -221,7 +253,7 @@ def _coarse_candidates(image, narrowed, usable, kinds, slopes):
                         interpolation=cv2.INTER_AREA)
     binned_usable = usable[:columns * factor].reshape(columns, factor).all(axis=1)
     candidates = _coarse_lines(*_narrowed(_smoothed(binned), binned_usable), kinds, slopes)
-    return [(slope, factor * intercept + 0.5 * (factor - 1) * (1.0 - slope)) for slope, intercept in candidates]
+    return ((slope, factor * intercept + 0.5 * (factor - 1) * (1.0 - slope)) for slope, intercept in candidates)
 
 
 def _narrowed(smooth, usable):
@@ -307,7 +339,7 @@ def _column_medians(values):
 
 
 def _coarse_lines(smooth, usable, kinds, slopes):
-    """Up to `CANDIDATES` distinct (slope, intercept) on which clipped block evidence lines up, best first.
+    """Distinct (slope, intercept) on which clipped block evidence lines up, best first (a generator).
 
     For each trial slope and kind, every block's strongest response above
     `COARSE_THRESHOLD` is a point; points line up with one of them if their
@@ -321,7 +353,7 @@ def _coarse_lines(smooth, usable, kinds, slopes):
     for slope in slopes:
         centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK)
         if centres.size < 2:
-            return []
+            return
         for kind in kinds:
             response = _response(profiles, kind)
             rows = np.argmax(response, axis=0)
@@ -341,9 +373,7 @@ def _coarse_lines(smooth, usable, kinds, slopes):
         if all(abs(intercept + slope * middle - (b + s * middle)) > 3.0 or abs(slope - s) > spacing
                for s, b in distinct):
             distinct.append((slope, intercept))
-        if len(distinct) == CANDIDATES:
-            break
-    return distinct
+            yield slope, intercept
 
 
 def _evidence(found, width):
@@ -440,12 +470,15 @@ def _parabola_peak(response, best):
     return np.clip(shift, -0.5, 0.5) + (index - best)
 
 
-def _robust_line(x, y, weight):
+def _robust_line(x, y, weight, centred=False):
     """Vote for (slope, intercept), then least squares trimmed to the inliers.
 
     The vote counts, for each of 161 slopes, the points in every 2 px window
     of intercepts (1 px bins from each slope's lowest intercept, pairs of
-    neighbours); the first slope with the most votes wins.
+    neighbours); the first slope with the most votes wins, or if ``centred``
+    the middle one of those slopes, the trimming then starting from the
+    median intercept of its window's points (points 2 px off the line can
+    share the window and, at the first slope, lie on its line).
     """
     slopes = np.linspace(-MAX_SLOPE, MAX_SLOPE, 161)
     intercepts = y[None, :] - slopes[:, None] * x[None, :]
@@ -454,8 +487,13 @@ def _robust_line(x, y, weight):
     histogram = np.zeros((slopes.size, int(bins.max()) + 2))
     np.add.at(histogram, (np.repeat(np.arange(slopes.size), x.size), bins.ravel()), 1.0)
     votes = histogram[:, :-1] + histogram[:, 1:]
-    best_slope, peak = np.unravel_index(int(np.argmax(votes)), votes.shape)
+    most = np.flatnonzero(votes.max(axis=1) == votes.max())
+    best_slope = int(most[most.size // 2] if centred else most[0])
+    peak = int(np.argmax(votes[best_slope]))
     slope, intercept = float(slopes[best_slope]), float(lowest[best_slope, 0] + peak)
+    if centred:
+        window = np.abs(y - (intercept + slope * x)) < 2.0
+        intercept = float(np.median(intercepts[best_slope, window]))
     inliers = np.abs(y - (intercept + slope * x)) < 2.0
     for _ in range(5):
         if np.sum(inliers) < MIN_DETECTIONS:
