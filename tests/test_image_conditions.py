@@ -233,13 +233,7 @@ def test_a_tilted_interface(shell, tilt, edge):
     assert abs(result.interface.slope - truth["interface_slope"]) < 1e-3
 
 
-#: a dark capsule spanning over half the image's width is refused
-SPANS_THE_WIDTH = pytest.mark.xfail(strict=True, reason="extract._divide_line: the line's median profile over all "
-                                                        "columns is the capsule's own when it spans over half the "
-                                                        "width; dividing it out splits the capsule at the line")
-
-
-@pytest.mark.parametrize("edge", [pytest.param("dark", marks=SPANS_THE_WIDTH), "rim"])
+@pytest.mark.parametrize("edge", ["dark", "rim"])
 def test_the_smallest_capsule(shell, edge):
     # R0 = 40 px spans 115 px of a 200 px wide image: the line's profile must come from the columns beside it
     image, truth = render(shell, rest_radius=40.0, size=(200, 140), edge=dict(kind=edge, width=3.0) if edge == "rim"
@@ -329,9 +323,7 @@ HALVES_APART = pytest.mark.xfail(strict=True, reason="edges.estimate_edge_model:
 
 
 def _combined_mark(case):
-    if case.endswith("JPEG 70"):
-        return HALVES_APART if "rim" in case else SPANS_THE_WIDTH
-    return ()
+    return HALVES_APART if case.endswith("rim 3 px, JPEG 70") else ()
 
 
 @pytest.mark.parametrize("case", [pytest.param(case, marks=_combined_mark(case)) for case in COMBINED])

@@ -129,13 +129,13 @@ def _extract(image, hint, slope, stages):
     field, _, _ = background_module.fit_background(image, line)
     stages.update(line=line, background=field)
     first = image / field
-    seg = segmentation.segment_capsule(_divide_line(first, line), line, _noise(first, line))
+    seg, columns = _segmented(first, line)
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask, slope)
     background = background_module.join(upper, lower, line)
     normalized = image / background
-    removed = _divide_line(normalized, line)
+    removed = _divide_line(normalized, line, columns)
     x, y, nx, ny = _first_pass(removed, seg, line)
     stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
     offset = line.offset(x, y)
@@ -144,7 +144,7 @@ def _extract(image, hint, slope, stages):
     background = background_module.join(upper, lower, line)
     normalized = image / background
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
-                                                             _divide_line(normalized, line))
+                                                             _divide_line(normalized, line, columns))
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
     return _package(outline_x, outline_y, line, model, missing, seg, correction, fits)
@@ -196,10 +196,42 @@ def _noise(normalized, line):
     return 1.4826 * float(np.median(np.abs(difference - np.median(difference)))) / math.sqrt(2.0)
 
 
-def _divide_line(normalized, line):
-    """Divide out the line's median column profile so that it does not join the capsule to the borders."""
+def _segmented(normalized, line):
+    """The capsule's `segmentation.Segmentation`, and the columns the line's profile comes from (None: all).
+
+    With the line's profile the median over all columns, a capsule that spans
+    over half the width but not far across the line (R0 = 40 px in a 200 px
+    wide image) makes it the capsule's own profile, dividing which splits the
+    capsule at the line: if no capsule crosses the line, the profile is taken
+    again from the columns clear of it (`_clear_columns`).
+    """
+    noise = _noise(normalized, line)
+    seg = segmentation.segment_capsule(_divide_line(normalized, line), line, noise)
+    if seg.message != segmentation.MESSAGES["not crossing"]:
+        return seg, None
+    columns = _clear_columns(normalized, line)
+    retried = segmentation.segment_capsule(_divide_line(normalized, line, columns), line, noise)
+    return (retried, columns) if retried.success else (seg, None)
+
+
+#: a column whose median level across the line's band is below this is a dark object's: the line, a few
+#: px wide, darkens under half of the band's 20 px, a dark capsule's silhouette all of it
+CLEAR_LEVEL = 0.5
+
+
+def _clear_columns(normalized, line):
+    """The columns (ndarray of int) whose median across the line's band is above `CLEAR_LEVEL`, or all if none."""
     columns = np.arange(normalized.shape[1])
-    offsets, profile = interface.line_profile(normalized, line, columns)
+    _, samples = interface.line_samples(normalized, line, columns)
+    clear = columns[np.median(samples, axis=1) > CLEAR_LEVEL]
+    return clear if clear.size else columns
+
+
+def _divide_line(normalized, line, over=None):
+    """Divide out the line's median profile over the columns ``over`` (default all) so that it does not join the
+    capsule to the borders."""
+    columns = np.arange(normalized.shape[1])
+    offsets, profile = interface.line_profile(normalized, line, columns if over is None else over)
     profile = profile / max(float(np.median(np.concatenate([profile[:8], profile[-8:]]))), 1e-12)
     top, bottom = _rows_within(line, offsets[-1], normalized.shape)
     distance = line.offset(columns[None, :], np.arange(top, bottom)[:, None])

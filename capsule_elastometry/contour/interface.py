@@ -527,6 +527,20 @@ def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     -------
     offsets, profile : ndarray of shape (M,)
     """
+    offsets, samples = line_samples(normalized, line, columns, reach, step)
+    return offsets, np.median(samples, axis=0)
+
+
+def line_samples(normalized, line, columns, reach=10.0, step=0.25):
+    """A normalised image sampled across the line along its normal, at each of ``columns``.
+
+    Parameters as `line_profile`'s.
+
+    Returns
+    -------
+    offsets : ndarray of shape (M,)
+    samples : ndarray of shape (len(columns), M)
+    """
     offsets = np.arange(-reach, reach + step / 2, step)
     norm = math.hypot(1.0, line.slope)
     normal_x, normal_y = -line.slope / norm, 1.0 / norm
@@ -537,10 +551,9 @@ def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     top = int(max(np.floor(y.min()) - BAND_MARGIN, 0))
     bottom = int(min(np.ceil(y.max()) + BAND_MARGIN + 1, normalized.shape[0]))
     if bottom - top < 2:
-        return offsets, np.ones_like(offsets)
+        return offsets, np.ones(x.shape)
     band = spline_coefficients(normalized[top:bottom])
-    samples = sample_spline(band, y.ravel() - top, x.ravel()).reshape(x.shape)
-    return offsets, np.median(samples, axis=0)
+    return offsets, sample_spline(band, y.ravel() - top, x.ravel()).reshape(x.shape)
 
 
 def fit_line_profile(line, offsets, profile, blur):
