@@ -140,14 +140,7 @@ ROBUST_CASES = {
 }
 
 
-#: since the edge model reads the contact fits only three blurs and 2 px inside the outline, the right contact
-#: fit of a rim under a 6 px halo is rejected (it lands farther from its start than allowed, edges._fit_contact)
-CONTACT_FIT_REJECTED = pytest.mark.xfail(strict=True, reason="edges._fit_contact: the right contact fit under a 6 px "
-                                                             "halo is rejected since the contact fits read 3 blurs in")
-
-
-@pytest.mark.parametrize("case", [pytest.param(case, marks=CONTACT_FIT_REJECTED) if case == "rim, bright halo" else case
-                                  for case in ROBUST_CASES])
+@pytest.mark.parametrize("case", ROBUST_CASES)
 def test_a_bright_capsule_with_a_dark_rim_is_extracted(shell, case):
     seed = list(ROBUST_CASES).index(case)
     image, truth = render(shell, edge=ROBUST_CASES[case], seed=seed)

@@ -846,6 +846,10 @@ def _fit_contact(normalized, background, line, model, u, z, axis, side):
     if problem.mask.sum() < 50:
         return None
     fit = least_squares(problem.residual, p0, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
+    if fit.status == 0:
+        # out of evaluations, creeping along a valley of the cubics' coefficients (the right contact point of
+        # a rim under a 6 px halo, 700 of them): restarted with fresh damping, it converges in ~15
+        fit = least_squares(problem.residual, fit.x, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
     p = fit.x
     rms = float(np.sqrt(np.mean(fit.fun**2)))
     success = bool(fit.success and abs(p[0] - contact) < blind + 2.0)
