@@ -1,4 +1,5 @@
-"""The edge position from the image's own profile (issue 10, part 2), on images of the independent microscope model.
+"""The edge position from the image's own profile (issue 10, part 2), on images of the independent microscope model;
+and its panel in the debug plot.
 
 Edge profiles: exponential rim darkening ('rim', 4 and 12 px), a uniform band ('band', 6 px),
 a Gaussian band without a step ('gaussian_band', the outline at its centre), a dark
@@ -16,13 +17,16 @@ with the measured value (`KNOWN_SHORTFALLS`); the case's other targets are still
 
 import math
 
+import cv2
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 from independent import edge_cases
 from independent.microscope import microscope_image, signed_distance
 
-from capsule_elastometry.contour import edges
+from capsule_elastometry.cli.fit import main
+from capsule_elastometry.contour import debug_plot, edges
 from capsule_elastometry.contour.extract import extract_contour
 from capsule_elastometry.shape import ShapeParameters, solve_shape
 
@@ -129,3 +133,43 @@ def test_estimated_profile_steps_where_the_outline_is(contours, edge, psf, hypot
     assert estimate.hypothesis in hypotheses
     assert estimate.psf == PSFS[psf][0]
     assert estimate.step == pytest.approx(-shift, abs=STEP_PX)
+
+
+#: the fitted profile against the mean measured one (RMS, normalised levels): the 8-bit camera's noise on the
+#: mean of the outline's profiles is ~6e-4 (measured misfits 2e-4 to 8e-4 on the calibration images); a profile
+#: the fit did not follow, or a model drawn from other parameters, is off by far more
+PROFILE_MISFIT = 2e-3
+
+
+def test_the_debug_plot_shows_the_estimated_edge_profile(contours):
+    # below the four image panels: the mean profile across the outline, the model fitted to it, the hypothesis
+    image, _ = _image(contours["shell"], "rim4", "gauss1.5", seed=7)
+    stages = {}
+    result = extract_contour(image, stages=stages)
+    estimate = result.extra["edge_model"].profile
+    figure = debug_plot.stages_figure(stages, result)
+    *image_panels, panel = figure.axes
+    assert len(image_panels) == 4
+    assert panel.get_title() == f"edge profile: {estimate.hypothesis}" and estimate.hypothesis == "rim"
+    measured, fitted = panel.get_lines()[:2]
+    np.testing.assert_array_equal(measured.get_ydata(), estimate.measured)
+    assert np.sqrt(np.mean((np.interp(estimate.offsets, fitted.get_xdata(), fitted.get_ydata())
+                            - estimate.measured) ** 2)) < PROFILE_MISFIT
+    # an extraction stopped before the edge profile says so in its place
+    stages = {}
+    failed = extract_contour(image, invert=True, stages=stages)
+    assert not failed.success
+    assert debug_plot.stages_figure(stages, failed).axes[-1].get_title() == "edge profile: not reached"
+
+
+def test_the_command_line_draws_the_edge_profile_panel(contours, tmp_path, monkeypatch):
+    image, _ = _image(contours["membrane"], "band6", "disk3", seed=8)
+    path, plot = tmp_path / "capsule.png", tmp_path / "debug.png"
+    assert cv2.imwrite(str(path), image)
+    titles, write = [], debug_plot.write_figure
+    monkeypatch.setattr(debug_plot, "write_figure", lambda figure, *arguments, **options: (
+        titles.extend(axis.get_title() for axis in figure.axes), write(figure, *arguments, **options)))
+    outcome = CliRunner().invoke(main, [str(path), "--stage", "contour", "--debug-plot", str(plot), "-q"])
+    assert outcome.exit_code == 0, outcome.output
+    assert plot.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
+    assert len(titles) == 5 and titles[-1].startswith("edge profile: ") and "not reached" not in titles[-1]

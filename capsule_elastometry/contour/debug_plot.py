@@ -2,9 +2,11 @@
 
 Four panels on the image (or region) the extractor read: the interface line it
 found; the background it fitted to the liquids; the capsule region; and the
-first-pass and final outlines with the contact points. A stage the extraction
-did not reach is left blank with a note, so a failed extraction shows the last
-stage that worked.
+first-pass and final outlines with the contact points. Below them, the edge
+profile estimated from the image (`edge_profile`): the mean profile across the
+outline, the model fitted to it (its hypothesis and PSF named) and where it puts
+the edge. A stage the extraction did not reach is left blank with a note, so a
+failed extraction shows the last stage that worked.
 """
 
 from __future__ import annotations
@@ -15,9 +17,12 @@ import numpy as np
 
 from capsule_elastometry.io.atomic import write_figure
 
+#: title of the edge profile's panel
+EDGE_PROFILE = "edge profile"
+
 
 def plot_stages(stages, result, path) -> None:
-    """Write a PNG of the extraction's stages.
+    """Write a PNG of the extraction's stages (`stages_figure`).
 
     Parameters
     ----------
@@ -28,15 +33,28 @@ def plot_stages(stages, result, path) -> None:
     path : str or path-like
         Output PNG, written atomically.
     """
+    write_figure(stages_figure(stages, result), path, dpi=100)
+
+
+def stages_figure(stages, result):
+    """The figure of `plot_stages`: four image panels, then the edge profile's, titled by ``result.message``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Its axes in order: interface line, background, capsule region, outline, edge profile.
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(2, 2, figsize=(11, 8))
+    figure = plt.figure(figsize=(11, 11))
+    grid = figure.add_gridspec(3, 2, height_ratios=(1.0, 1.0, 0.7))
     image = np.asarray(stages["image"], dtype=float)
     panels = ((_interface, "interface line"), (_background, "background of the liquids"),
               (_region, "capsule region"), (_outline, "outline and contact points"))
-    for axis, (draw, title) in zip(axes.ravel(), panels):
+    for cell, (draw, title) in zip(((0, 0), (0, 1), (1, 0), (1, 1)), panels):
+        axis = figure.add_subplot(grid[cell])
         axis.imshow(image, cmap="gray", interpolation="nearest")
         reached = draw(axis, image, stages)
         axis.set_title(title if reached else f"{title}: not reached", fontsize=9)
@@ -44,9 +62,29 @@ def plot_stages(stages, result, path) -> None:
         axis.set_ylim(image.shape[0] - 0.5, -0.5)
         axis.set_xticks([])
         axis.set_yticks([])
+    _edge_profile(figure.add_subplot(grid[2, :]), stages.get("edge_model"))
     figure.suptitle(textwrap.fill(str(result.message), 140), fontsize=9)
     figure.tight_layout()
-    write_figure(figure, path, dpi=100)
+    return figure
+
+
+def _edge_profile(axis, model):
+    """The mean profile across the outline, the fitted model and its edge; a note if not estimated."""
+    estimate = None if model is None else model.profile
+    if estimate is None:
+        axis.set_title(f"{EDGE_PROFILE}: not reached", fontsize=9)
+        axis.set_axis_off()
+        return
+    axis.plot(estimate.offsets, estimate.measured, "k.", ms=2.5,
+              label="measured: mean across the outline, away from the interface line")
+    fine = np.linspace(estimate.offsets[0], estimate.offsets[-1], 4 * estimate.offsets.size)
+    axis.plot(fine, estimate.image(fine), "r-", lw=1.0,
+              label=f"fitted: {estimate.psf} PSF of {estimate.psf_size:.2g} px")
+    axis.axvline(estimate.step, color="m", ls="--", lw=0.8, label=f"edge (the outline): {estimate.step:+.2f} px")
+    axis.set_xlabel("offset along the outward normal from the first-pass outline, px")
+    axis.set_ylabel("image / background")
+    axis.legend(loc="lower right", fontsize=7)
+    axis.set_title(f"{EDGE_PROFILE}: {estimate.hypothesis}", fontsize=9)
 
 
 def _interface(axis, image, stages):

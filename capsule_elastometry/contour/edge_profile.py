@@ -101,6 +101,8 @@ class EdgeProfile:
         Its linear coefficients (background, halo or interior, ...).
     aic : float
         Akaike criterion of the fit.
+    offsets, measured : ndarray of shape (K,)
+        The mean profile fitted: offsets (px, + outward) and normalised levels.
     """
 
     hypothesis: str
@@ -110,6 +112,8 @@ class EdgeProfile:
     parameters: dict
     levels: tuple
     aic: float
+    offsets: np.ndarray
+    measured: np.ndarray
 
     @property
     def blur(self):
@@ -260,7 +264,8 @@ class _Problem:
         step, size, parameters = self._unpack(p)
         columns = _columns(self.hypothesis, self.psf, size, parameters, self.offsets - step)
         levels = signed_levels(columns, self.profile, np.isin(np.arange(4), SIGNED[self.hypothesis]))
-        return EdgeProfile(self.hypothesis, self.psf, size, step, parameters, tuple(map(float, levels)), aic)
+        return EdgeProfile(self.hypothesis, self.psf, size, step, parameters, tuple(map(float, levels)), aic,
+                           self.offsets, self.profile)
 
 
 def _columns(hypothesis, psf, size, parameters, at):

@@ -66,7 +66,9 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         ``image`` (the region, as extracted), ``origin`` (its top-left pixel in
         the whole image), then as far as the extraction got: ``line``
         (InterfaceLine), ``background`` (the liquids' fitted field), ``mask``
-        (the capsule region), ``first_pass`` and ``outline`` ((x, y) in region px).
+        (the capsule region), ``first_pass`` ((x, y) in region px),
+        ``edge_model`` (`edges.EdgeModel`, its ``profile`` the estimated edge
+        profile) and ``outline`` ((x, y) in region px).
 
     Returns
     -------
@@ -140,6 +142,7 @@ def _extract(image, hint, slope, stages):
     stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
     offset = line.offset(x, y)
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, offset < -15.0, offset > 15.0)
+    stages.update(edge_model=model)
     line = _line_model(image / upper, line, seg.mask, model)
     background = background_module.join(upper, lower, line)
     normalized = image / background
