@@ -9,7 +9,7 @@ The image is formed the way a bright-field microscope forms it, in this order:
 1. the scene's transmission at a resolution ``oversampling`` times finer than
    the camera's: upper and lower liquid (gray levels may differ), the dark
    interface line (a band of ``line_width`` centred on the interface, hidden
-   behind the capsule), dust specks, and the capsule, either a dark silhouette
+   behind the capsule; straight, or the meniscus of a capsule under gravity), dust specks, and the capsule, either a dark silhouette
    or a dark rim of ``rim_width`` around a bright interior; every edge is
    anti-aliased by the exact area of each fine cell it covers;
 2. a smooth illumination field multiplies the scene (linear gradient plus
@@ -172,9 +172,12 @@ class RenderedImage:
     rest_radius : float
         R0 in px.
     height_upper, height_lower, contact_radius : float
-        True geometry in px (from the solved shape).
+        True geometry in px (from the solved shape; heights from the far-field interface).
     geometry, appearance : ImageGeometry, Appearance
     success, message : bool, str
+    extra : dict
+        With a meniscus, ``meniscus_r`` and ``meniscus_z``: the interface drawn, px,
+        outwards from the contact line (z up from the far-field line).
     """
 
     image: np.ndarray
@@ -202,7 +205,8 @@ def render_shape(solution, geometry: ImageGeometry | None = None,
     ----------
     solution : ShapeSolution
         Its contour (r, z in the units of its input radius, z = 0 at the
-        interface) is scaled to ``geometry.rest_radius`` px.
+        interface) is scaled to ``geometry.rest_radius`` px; under gravity its
+        meniscus is the interface line drawn.
     geometry : ImageGeometry, optional
     appearance : Appearance, optional
         Defaults: ``ImageGeometry()``, ``Appearance()``.
@@ -215,11 +219,13 @@ def render_shape(solution, geometry: ImageGeometry | None = None,
         raise ValueError("`solution` must be a converged ShapeSolution")
     radius = float(solution.parameters.radius)
     contour = solution.contour
-    return render_profile(contour.s0 / radius, contour.r / radius, contour.z / radius, geometry, appearance)
+    meniscus = getattr(solution, "meniscus", None)
+    curve = None if meniscus is None else (meniscus.r / radius, meniscus.z / radius)
+    return render_profile(contour.s0 / radius, contour.r / radius, contour.z / radius, geometry, appearance, curve)
 
 
 def render_profile(s, r, z, geometry: ImageGeometry | None = None,
-                   appearance: Appearance | None = None) -> RenderedImage:
+                   appearance: Appearance | None = None, meniscus=None) -> RenderedImage:
     """Render an axisymmetric profile given in units of R0.
 
     Parameters
@@ -231,6 +237,11 @@ def render_profile(s, r, z, geometry: ImageGeometry | None = None,
         Half profile, r >= 0, from the lower apex (r = 0) to the upper apex,
         z = 0 at the interface, z up, in units of R0.
     geometry, appearance : see `ImageGeometry`, `Appearance`
+    meniscus : tuple of ndarray (r, z), optional
+        The interface outside the capsule, outwards from the contact line, units
+        of R0, z = 0 the far-field interface (the line through the geometry's
+        centre). It is drawn on both sides, level across the capsule and at 0
+        beyond its last point. Default: the straight line z = 0.
 
     Returns
     -------
@@ -245,14 +256,21 @@ def render_profile(s, r, z, geometry: ImageGeometry | None = None,
         raise ValueError("`s` must be non-decreasing and `r` >= 0")
     r_dense, z_dense = densify_profile(s, r, z, OUTLINE_SPACING / geometry.rest_radius)
     outline_x, outline_y = profile_to_image(r_dense, z_dense, geometry)
-    image = _form_image(outline_x, outline_y, geometry, appearance)
+    curve = None if meniscus is None else _interface_curve(*meniscus, geometry)
+    image = _form_image(outline_x, outline_y, geometry, appearance, curve)
     axis_x, interface_y = geometry.centre
-    contact = float(np.interp(0.0, z_dense, r_dense)) if np.all(np.diff(z_dense) >= 0) else float(r.max())
+    if meniscus is not None:
+        contact = float(meniscus[0][0])
+    else:
+        contact = float(np.interp(0.0, z_dense, r_dense)) if np.all(np.diff(z_dense) >= 0) else float(r.max())
+    extra = {} if meniscus is None else {"meniscus_r": np.asarray(meniscus[0], float) * geometry.rest_radius,
+                                         "meniscus_z": np.asarray(meniscus[1], float) * geometry.rest_radius}
     return RenderedImage(image=image, outline_x=outline_x, outline_y=outline_y, axis_x=axis_x,
                          interface_y=interface_y, tilt=geometry.tilt, rest_radius=geometry.rest_radius,
                          height_upper=float(z.max()) * geometry.rest_radius,
                          height_lower=float(-z.min()) * geometry.rest_radius,
-                         contact_radius=contact * geometry.rest_radius, geometry=geometry, appearance=appearance)
+                         contact_radius=contact * geometry.rest_radius, geometry=geometry, appearance=appearance,
+                         extra=extra)
 
 
 def densify_profile(s, r, z, spacing):
@@ -308,7 +326,19 @@ def profile_to_image(r, z, geometry: ImageGeometry):
 
 
 
-def _form_image(outline_x, outline_y, geometry: ImageGeometry, appearance: Appearance) -> np.ndarray:
+def _interface_curve(r, z, geometry):
+    """The meniscus on both sides as the interface's (along, height) vertices, px, out to the image's reach."""
+    r, z = np.asarray(r, float), np.asarray(z, float)
+    if not (r.ndim == 1 and r.shape == z.shape and r.size >= 2 and r[0] > 0 and np.all(np.diff(r) > 0)):
+        raise ValueError("`meniscus` must be two 1-D arrays (r, z) of one length >= 2, r > 0 increasing")
+    reach = max(2.0 * (geometry.width + geometry.height), r[-1] * geometry.rest_radius + 1.0)
+    along = np.concatenate([[-reach], -r[::-1], r, [reach]]) * np.concatenate([[1.0], np.full(2 * r.size,
+                                                                                          geometry.rest_radius), [1.0]])
+    height = np.concatenate([[0.0], z[::-1], z, [0.0]]) * geometry.rest_radius
+    return along, height
+
+
+def _form_image(outline_x, outline_y, geometry: ImageGeometry, appearance: Appearance, curve=None) -> np.ndarray:
     """Steps 1-5 of the module docstring."""
     factor = int(appearance.oversampling)
     fine_shape = (geometry.height * factor, geometry.width * factor)
@@ -318,7 +348,7 @@ def _form_image(outline_x, outline_y, geometry: ImageGeometry, appearance: Appea
         return (np.asarray(x) + 0.5) * factor - 0.5, (np.asarray(y) + 0.5) * factor - 0.5
 
     rng = np.random.default_rng(appearance.seed)
-    scene = _liquids_and_line(geometry, appearance, fine, fine_shape)
+    scene = _liquids_and_line(geometry, appearance, fine, fine_shape, curve)
     scene = _add_specks(scene, outline_x, outline_y, geometry, appearance, rng, fine, fine_shape)
     scene = _add_capsule(scene, outline_x, outline_y, appearance, fine, fine_shape)
     scene *= _illumination(geometry, appearance, fine_shape, factor)
@@ -344,13 +374,48 @@ def _interface_band(geometry, offset_low, offset_high, fine, fine_shape):
     return polygon_coverage(*fine(x, y), fine_shape)
 
 
-def _liquids_and_line(geometry, appearance, fine, fine_shape):
+def _curved_band(geometry, curve, offset_low, offset_high, fine, fine_shape):
+    """Coverage of the strip between offsets (px, along the local downward normal) from a curved interface.
+
+    ``curve`` is (along, height) px from `_interface_curve`; an offset of None is
+    the far side below (the lower liquid's region).
+    """
+    along, height = curve
+    tangent_x, tangent_y = np.gradient(along), np.gradient(height)
+    norm = np.hypot(tangent_x, tangent_y)
+    # downward normal in (along, across-down) coordinates: across = -height
+    normal_along, normal_down = tangent_y / norm, tangent_x / norm
+
+    def edge(offset):
+        return along + offset * normal_along, -height + offset * normal_down
+
     far = 4.0 * (geometry.width + geometry.height)
-    lower = _interface_band(geometry, 0.0, far, fine, fine_shape)
+    upper_along, upper_across = edge(offset_low)
+    if offset_high is None:
+        lower_along, lower_across = along[[0, -1]], np.array([far, far])
+    else:
+        lower_along, lower_across = edge(offset_high)
+    u = np.concatenate([upper_along, lower_along[::-1]])
+    v = np.concatenate([upper_across, lower_across[::-1]])
+    x0, y0 = geometry.centre
+    cos_t, sin_t = math.cos(geometry.tilt), math.sin(geometry.tilt)
+    return polygon_coverage(*fine(x0 + u * cos_t - v * sin_t, y0 + u * sin_t + v * cos_t), fine_shape)
+
+
+def _strip(geometry, curve, offset_low, offset_high, fine, fine_shape):
+    """Coverage of the strip between two offsets from the interface (``offset_high`` None: all below it)."""
+    if curve is None:
+        far = 4.0 * (geometry.width + geometry.height)
+        return _interface_band(geometry, offset_low, far if offset_high is None else offset_high, fine, fine_shape)
+    return _curved_band(geometry, curve, offset_low, offset_high, fine, fine_shape)
+
+
+def _liquids_and_line(geometry, appearance, fine, fine_shape, curve=None):
+    lower = _strip(geometry, curve, 0.0, None, fine, fine_shape)
     scene = appearance.background_upper + (appearance.background_lower - appearance.background_upper) * lower
     if appearance.line_width > 0 and appearance.line_darkness > 0:
         half = appearance.line_width / 2
-        scene *= 1.0 - appearance.line_darkness * _interface_band(geometry, -half, half, fine, fine_shape)
+        scene *= 1.0 - appearance.line_darkness * _strip(geometry, curve, -half, half, fine, fine_shape)
     return scene.astype(np.float32)
 
 

@@ -36,8 +36,9 @@ each pixel's square (pixel centres at integer coordinates, x right, y down):
   so a megapixel image costs only its edge band; the Gaussian kernel is separable and
   applied as two small matrix products per tile, the disk and Airy kernels by cv2's
   DFT-based filter2D.
-* Everywhere else the scene depends on ``u`` alone (a straight interface, a constant
-  ``T``), and the image is computed in one dimension: the profile convolved with the
+* Everywhere else the scene depends on ``u`` alone (a constant ``T``; for a curved
+  interface, a meniscus, ``u`` is the signed distance from the curve, see `_Curve`),
+  and the image is computed in one dimension: the profile convolved with the
   PSF's line-spread function and with the projection of the pixel square onto the
   line's normal (a trapezoid, box(|cos a|) * box(|sin a|)), on a 1/64 px grid. This is
   the exact pixel integral up to that grid.
@@ -565,9 +566,10 @@ def _pixel_values(cells, kernel, s, rows, cols):
 class _Scene:
     """The 1D look-up tables of the scene and the geometry of one rendering."""
 
-    def __init__(self, polygon, interface_point, tilt_deg, edge, liquids, line, psf, supersample):
+    def __init__(self, polygon, interface_point, tilt_deg, edge, liquids, line, psf, supersample, curve=None):
         self.outline = None if polygon is None else _Outline(_subdivide(np.asarray(polygon, float), _MAX_CHORD))
-        self.point, _, self.up = _frame(interface_point, tilt_deg)
+        self.point, self.along, self.up = _frame(interface_point, tilt_deg)
+        self.curve = None if curve is None else _Curve(*curve)
         self.tilt = math.radians(tilt_deg)
         self.edge, self.line, self.supersample = edge, line, supersample
         self.psf_kind, self.psf_size = psf
@@ -603,8 +605,11 @@ class _Scene:
         return copy
 
     def u_of(self, x, y):
-        """Signed distance from the interface line, px (> 0 towards the upper liquid)."""
-        return (x - self.point[0]) * self.up[0] + (y - self.point[1]) * self.up[1]
+        """Signed distance from the interface (the straight line, or the curve), px (> 0 towards the upper liquid)."""
+        v = (x - self.point[0]) * self.up[0] + (y - self.point[1]) * self.up[1]
+        if self.curve is None:
+            return v
+        return self.curve.signed_distance((x - self.point[0]) * self.along[0] + (y - self.point[1]) * self.along[1], v)
 
     def far_tables(self):
         """(grid, F_B, F_BL): B and B l convolved with the line-spread function and the pixel's projection."""
@@ -619,6 +624,36 @@ class _Scene:
             values = _cell_means(f, np.append(padded, padded[-1] + _FINE) - _FINE / 2)
             results.append(np.convolve(values, kernel[::-1], mode="valid"))
         return results
+
+
+class _Curve:
+    """A curved interface, the graph v = f(w) in the interface's frame (px; w along it, v towards the upper liquid).
+
+    The signed distance of a point (w, v) from the graph is found from its foot point,
+    by Newton's projection on the tangent (four steps: the curvature radius is hundreds
+    of px and the distances that matter a few, so the foot point is exact to far below
+    1e-6 px). The 1D tables across the line are then read at this distance: they are
+    exact for a straight line and off by O(d^2 kappa) ~ 1e-3 px at the line's few px
+    for a curvature radius of 1000 px. The pixel's projection on the line's normal is
+    taken at the image's tilt, not at the local slope (a symmetric kernel either way,
+    so the line's centre is not moved).
+    """
+
+    def __init__(self, w, v):
+        self.w, self.v = np.asarray(w, float), np.asarray(v, float)
+        if self.w.ndim != 1 or self.w.shape != self.v.shape or np.any(np.diff(self.w) <= 0):
+            raise ValueError("the interface curve must be 1-D (w, v) arrays with w increasing")
+        self.slope = np.gradient(self.v, self.w)
+
+    def signed_distance(self, w, v):
+        """(v - f) times the distance's sign, px, at points (w, v) (any broadcastable shapes)."""
+        w, v = np.broadcast_arrays(np.asarray(w, float), np.asarray(v, float))
+        foot = w.copy()
+        for _ in range(4):
+            height, slope = np.interp(foot, self.w, self.v), np.interp(foot, self.w, self.slope)
+            foot = foot + ((w - foot) + slope * (v - height)) / (1.0 + slope**2)
+        height = np.interp(foot, self.w, self.v)
+        return np.sign(v - height) * np.hypot(w - foot, v - height)
 
 
 def _coarse_distance(outline, shape):
@@ -919,8 +954,8 @@ def _jpeg(image, quality):
 
 def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=("gaussian", 1.0), edge="dark",
            liquids=(0.78, 0.70), interface_line=None, illumination=None, camera=None, dust=None, absorbers=None,
-           supersample=4, seed=0):
-    """Image of an arbitrary closed outline (px) across a straight interface; see `microscope_image`.
+           supersample=4, seed=0, interface_curve=None):
+    """Image of an arbitrary closed outline (px) across an interface; see `microscope_image`.
 
     Parameters
     ----------
@@ -932,6 +967,10 @@ def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=(
         A point (x, y) of the interface line, px; default the image centre.
     interface_tilt_deg, psf, edge, liquids, interface_line, illumination, camera, dust, absorbers, supersample, seed
         As in `microscope_image`.
+    interface_curve : tuple of ndarray (w, v), optional
+        A curved interface: heights v (px, towards the upper liquid) over w (px, increasing,
+        along the line from ``interface_point``) in the frame of the straight line, which
+        it continues beyond its ends at their heights. Default: the straight line.
 
     Returns
     -------
@@ -946,7 +985,8 @@ def render(polygon, *, size, interface_point=None, interface_tilt_deg=0.0, psf=(
     edge_options = _edge_options(edge)
     line = _options(interface_line, LINE_DEFAULTS, "interface_line")
     psf = _psf_options(psf)
-    scene = _Scene(polygon, interface_point, interface_tilt_deg, edge_options, liquids, line, psf, int(supersample))
+    scene = _Scene(polygon, interface_point, interface_tilt_deg, edge_options, liquids, line, psf, int(supersample),
+                   interface_curve)
     image = _optical_image(scene, shape)
     image = image * _illumination(shape, _options(illumination, ILLUMINATION_DEFAULTS, "illumination"))
     if edge_options["spot"] and scene.outline is not None:
@@ -971,7 +1011,7 @@ def _auto_centre(r, z, rest_radius_px, size, tilt_deg):
 def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, centre=None, interface_tilt_deg=0.0,
                      size=(1024, 768), psf=("gaussian", 1.0), edge="dark", liquids=(0.78, 0.70),
                      interface_line=None, illumination=None, camera=None, dust=None, absorbers=None, supersample=4,
-                     seed=0):
+                     seed=0, interface_profile=None):
     """Bright-field side view of an axisymmetric capsule at a liquid-liquid interface, and its truth.
 
     Parameters
@@ -1032,6 +1072,12 @@ def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, 
         Sub-pixels per pixel side in the edge band.
     seed : int
         Seed of the noise and of the dust.
+    interface_profile : tuple of array_like (r, z), optional
+        A meniscus: the interface's heights z(r) outwards from the contact line (units of R0,
+        z = 0 the far-field interface, r increasing from the contact radius; the solver's
+        ``solution.meniscus`` divided by R0). The interface is then this curve on both sides,
+        level at z(r_c) across the capsule and at z = 0 beyond the last point, and the
+        outline's z = 0 is the far-field interface. Default: the straight line z = 0.
 
     Returns
     -------
@@ -1040,29 +1086,38 @@ def microscope_image(outline_r, outline_z, *, outline_psi=None, rest_radius_px, 
     truth : dict
         ``outline`` (N, 2) polygon (x, y) in px, the outline the image was made from;
         ``centre`` (x, y) where the axis meets the interface; ``interface_y`` the line's
-        y at the axis (= centre y) and ``interface_slope`` dy/dx; ``contact_points``
-        ((x, y) left, (x, y) right); ``rest_radius``, ``height_upper``,
-        ``height_lower``, ``contact_radius`` in px; ``dust`` the specks.
+        y at the axis (= centre y) and ``interface_slope`` dy/dx (of the far field);
+        ``contact_points`` ((x, y) left, (x, y) right); ``rest_radius``, ``height_upper``,
+        ``height_lower``, ``contact_radius`` in px; ``dust`` the specks; with an
+        ``interface_profile``, that profile in px as ``interface_r``, ``interface_z``.
     """
     r, z = densify_meridian(outline_r, outline_z, outline_psi, _MAX_CHORD / rest_radius_px)
     if centre is None:
         centre = _auto_centre(r, z, rest_radius_px, size, interface_tilt_deg)
     polygon = outline_polygon(r, z, rest_radius_px, centre, interface_tilt_deg)
+    profile = None if interface_profile is None else [np.asarray(a, float) * rest_radius_px for a in interface_profile]
+    curve = None if profile is None else (np.concatenate([-profile[0][::-1], profile[0]]),
+                                          np.concatenate([profile[1][::-1], profile[1]]))
     image, extra = render(polygon, size=size, interface_point=centre, interface_tilt_deg=interface_tilt_deg, psf=psf,
                           edge=edge, liquids=liquids, interface_line=interface_line, illumination=illumination,
-                          camera=camera, dust=dust, absorbers=absorbers, supersample=supersample, seed=seed)
-    return image, _truth(r, z, rest_radius_px, centre, interface_tilt_deg, polygon, extra)
+                          camera=camera, dust=dust, absorbers=absorbers, supersample=supersample, seed=seed,
+                          interface_curve=curve)
+    return image, _truth(r, z, rest_radius_px, centre, interface_tilt_deg, polygon, extra, profile)
 
 
-def _truth(r, z, rest_radius_px, centre, tilt_deg, polygon, extra):
-    """The truth dictionary of `microscope_image`."""
-    c, along, _ = _frame(centre, tilt_deg)
-    contact = _contact_radius(r, z) * rest_radius_px
-    points = tuple(tuple(map(float, c + sign * contact * along)) for sign in (-1, 1))
-    return dict(outline=polygon, centre=tuple(map(float, c)), interface_y=float(c[1]),
-                interface_slope=math.tan(math.radians(tilt_deg)), contact_points=points,
-                rest_radius=float(rest_radius_px), height_upper=float(z.max() * rest_radius_px),
-                height_lower=float(-z.min() * rest_radius_px), contact_radius=float(contact), dust=extra["dust"])
+def _truth(r, z, rest_radius_px, centre, tilt_deg, polygon, extra, profile=None):
+    """The truth dictionary of `microscope_image` (``profile``: the meniscus (r, z) in px, or None)."""
+    c, along, up = _frame(centre, tilt_deg)
+    contact, level = (_contact_radius(r, z) * rest_radius_px, 0.0) if profile is None else (profile[0][0],
+                                                                                            profile[1][0])
+    points = tuple(tuple(map(float, c + sign * contact * along + level * up)) for sign in (-1, 1))
+    truth = dict(outline=polygon, centre=tuple(map(float, c)), interface_y=float(c[1]),
+                 interface_slope=math.tan(math.radians(tilt_deg)), contact_points=points,
+                 rest_radius=float(rest_radius_px), height_upper=float(z.max() * rest_radius_px),
+                 height_lower=float(-z.min() * rest_radius_px), contact_radius=float(contact), dust=extra["dust"])
+    if profile is not None:
+        truth.update(interface_r=profile[0], interface_z=profile[1])
+    return truth
 
 
 def _contact_radius(r, z):
