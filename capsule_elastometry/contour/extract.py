@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from . import background as background_module
-from . import edges, interface, profile as profile_module, segmentation
+from . import edges, interface, meniscus as meniscus_module, profile as profile_module, segmentation
 from .loading import load_image
 from .result import ContourResult
 
@@ -150,7 +150,9 @@ def _extract(image, hint, slope, stages):
                                                              _divide_line(normalized, line, columns))
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
-    return _package(outline_x, outline_y, line, model, missing, seg, correction, fits)
+    traced = (meniscus_module.trace_line(image / upper, line, seg.mask, model.blur)
+              if line.kind == "dark" and math.isfinite(line.width) else None)
+    return _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
 
 
 def _keeping_slope(line, slope, width):
@@ -340,7 +342,7 @@ def _line_model(relative, line, mask, model):
     return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
 
 
-def _package(outline_x, outline_y, line, model, missing, seg, correction, fits):
+def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced=None):
     u, z = profile_module.to_interface_frame(outline_x, outline_y, line)
     found = {"interface": line, "interface_tilt": line.tilt}
     crossings = _line_crossings(z)
@@ -354,10 +356,11 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits):
                                    f"noise (limit {limit:.2g} px)", **found)
     axis_x, interface_y = profile_module.from_interface_frame(folded.axis_u, 0.0, line)
     warnings = _warnings(folded, missing, outline_x.size, model, fits)
+    meniscus = None if traced is None else meniscus_module.meniscus_trace(*traced, line, folded)
     return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
-                         extra={"edge_model": model, "correction_rms": correction,
-                                "ignored_objects": seg.ignored})
+                         meniscus, extra={"edge_model": model, "correction_rms": correction,
+                                          "ignored_objects": seg.ignored})
 
 
 def _line_crossings(z):

@@ -44,6 +44,11 @@ class ContourResult:
         Fitted Gaussian point-spread sd, px.
     missing_points : int
         Outline points with no edge crossing in the image (filled from neighbours).
+    meniscus : MeniscusTrace or None
+        Where the interface line curves near the capsule (a meniscus under
+        gravity): the traced line and the contact points where the outline meets
+        it, in the profile's frame (`capsule_elastometry.contour.meniscus`); None
+        for a straight line.
     """
 
     success: bool
@@ -60,6 +65,7 @@ class ContourResult:
     appearance: str | None = None
     blur: float = math.nan
     missing_points: int = 0
+    meniscus: object = None
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __bool__(self) -> bool:
@@ -72,7 +78,8 @@ class ContourResult:
         edge_curvature (1/px or 1/m), edge_radius, edge_resolved,
         interface_tilt (rad), axis_x, interface_y, asymmetry, units ('px' or
         'm'), warnings, plus success, message, source, appearance, blur,
-        pixel_size, missing_points.
+        pixel_size, missing_points; with a meniscus also meniscus_depth and
+        meniscus_contact_radius (from the traced line's contact points).
         """
         if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
             raise ValueError(f"`pixel_size` must be a positive number of m, got {pixel_size!r}")
@@ -103,4 +110,7 @@ class ContourResult:
         record["units"] = "px" if pixel_size is None else "m"
         record["pixel_size"] = pixel_size
         record["warnings"] = list(self.warnings)
+        if self.meniscus is not None:
+            record["meniscus_depth"] = self.meniscus.depth * scale
+            record["meniscus_contact_radius"] = self.meniscus.contact_radius * scale
         return record

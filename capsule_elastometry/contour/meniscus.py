@@ -1,0 +1,238 @@
+"""The interface line where it curves near the capsule: a meniscus under gravity.
+
+A millimetre capsule sinks into the interface (or lifts it) and the line bends into a
+meniscus near it. The straight line of `interface` is then the far field, found from
+the image's outer columns (the image must show the interface flat well away from
+the capsule). This module traces the line's centre from each side of the image
+inwards, in blocks of `BLOCK` columns: each block's profile across the line (sampled
+along the normal of the line traced so far) is fitted with the band model of
+`interface.fit_line_profile`, the model the straight line is located with. The trace
+stops where the profile's window would reach the capsule. Where the outline meets
+the traced line (extended over that last gap, `_contact_point`) are the contact points.
+
+Coordinates of a `MeniscusTrace` are those of the contour's profile: r from the
+symmetry axis, z up from the far-field line, px. Only a dark line is traced (the
+band model is for a dark line); a bright line or a plain step gives no trace.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import interface
+from .profile import to_interface_frame
+
+#: columns per traced block (the profile is the median over them)
+BLOCK = 4
+#: half length (px) of each block's profile across the line; the trace stops before it would reach the capsule
+REACH = 8.0
+#: blocks in a row the band fit may miss (a speck, noise) before the side's trace stops
+MAX_MISSES = 3
+#: a line whose traced points near the capsule lie this many px (and `DEPARTURE_NOISE` times the trace's
+#: scatter) from the straight line is curved: a meniscus
+DEPARTURE_PX, DEPARTURE_NOISE = 1.0, 6.0
+#: points nearest the capsule that tell the departure, and those the quadratic through the contact gap uses
+NEAR_POINTS, CONTACT_POINTS = 5, 12
+
+
+@dataclass(frozen=True)
+class MeniscusTrace:
+    """The interface line traced near the capsule, in the contour's frame (px).
+
+    Attributes
+    ----------
+    r, z : ndarray of shape (N,)
+        Points of the line's centre: r from the symmetry axis (>= the contact radius),
+        z up from the far-field line (z = 0 there, negative where the meniscus descends).
+    side : ndarray of int, shape (N,)
+        +1 right of the axis, -1 left.
+    contact_r, contact_z : ndarray of shape (2,)
+        Where the outline meets the line, (left, right).
+    """
+
+    r: np.ndarray
+    z: np.ndarray
+    side: np.ndarray
+    contact_r: np.ndarray
+    contact_z: np.ndarray
+
+    @property
+    def contact_radius(self) -> float:
+        """Mean r of the two contact points, px."""
+        return float(np.mean(self.contact_r))
+
+    @property
+    def depth(self) -> float:
+        """Meniscus depth h_m = -z at the contact points (mean), px: > 0 below the far-field line."""
+        return float(-np.mean(self.contact_z))
+
+
+def trace_line(relative, line, capsule, blur):
+    """Centre of the interface line per block of columns, traced inwards from both image borders.
+
+    Parameters
+    ----------
+    relative : ndarray of shape (height, width)
+        Image divided by the upper liquid's background.
+    line : InterfaceLine
+        The far-field line (a dark one, with its band fitted).
+    capsule : ndarray of bool, shape (height, width)
+        The capsule's region.
+    blur : float
+        Point-spread sd of the image, px.
+
+    Returns
+    -------
+    tuple of ndarray (x, y, side) of shape (N,), or None
+        Image points (px) of the line's centre, ordered outwards from the capsule on
+        each side, and the side (-1 left of the capsule, +1 right). None, without
+        tracing, when the line lies on the straight line next to the capsule on both
+        sides (`_straight_next_to`): the cost of the trace falls on meniscus images only.
+    """
+    import cv2
+
+    margin = int(math.ceil(3.0 * blur)) + 2
+    near = cv2.dilate(capsule.astype(np.uint8), np.ones((2 * margin + 1,) * 2, np.uint8)).astype(bool)
+    fit = _BlockFit(relative, blur)
+    if all(_straight_next_to(fit, line, near, side) for side in (-1, 1)):
+        return None
+    found = [_trace_side(fit, line, near, side) for side in (-1, 1)]
+    x = np.concatenate([f[0] for f in found])
+    y = np.concatenate([f[1] for f in found])
+    return x, y, np.concatenate([np.full(f[0].size, side) for f, side in zip(found, (-1, 1))])
+
+
+class _BlockFit:
+    """The line's centre in one block of columns: the band model fitted across a local straight line."""
+
+    def __init__(self, relative, blur):
+        self.relative = relative
+        # the profile is sampled unsmoothed: blur plus the pixel's own area
+        self.blur = math.sqrt(blur**2 + 1.0 / 12.0)
+
+    def __call__(self, line, start):
+        """y (px) of the line's centre at the block's middle column, or None where the band is not found."""
+        columns = np.arange(start, start + BLOCK)
+        offsets, profile = interface.line_profile(self.relative, line, columns, reach=REACH)
+        fitted = interface.fit_line_profile(line, offsets, profile, self.blur)
+        shift = (fitted.intercept - line.intercept) / math.hypot(1.0, line.slope)
+        if not math.isfinite(fitted.width) or abs(shift) > 2.5 or fitted.darkness < 0.02:
+            return None
+        return float(fitted.y_at(columns.mean()))
+
+
+def _block_starts(width, side):
+    """First columns of the blocks of one side, from the image border inwards."""
+    starts = np.arange(2, width - BLOCK - 2, BLOCK)
+    return starts if side < 0 else starts[::-1]
+
+
+def _straight_next_to(fit, line, near, side):
+    """Whether the `NEAR_POINTS` blocks nearest the capsule on one side find the line on the straight line."""
+    starts = []
+    for start in _block_starts(near.shape[1], side):
+        if _reaches(near, np.arange(start, start + BLOCK), line.y_at(start + 0.5 * (BLOCK - 1)), line.slope):
+            break
+        starts.append(start)
+    for start in starts[-NEAR_POINTS:]:
+        y = fit(line, start)
+        if y is None or abs(y - line.y_at(start + 0.5 * (BLOCK - 1))) > 0.5 * DEPARTURE_PX:
+            return False
+    return True
+
+
+def _trace_side(fit, line, near, side):
+    """Block centres (x, y) of one side, from the border towards the capsule, returned outwards from it."""
+    points_x, points_y, misses = [], [], 0
+    slope = line.slope
+    for start in _block_starts(near.shape[1], side):
+        centre_x = start + 0.5 * (BLOCK - 1)
+        predicted = line.y_at(centre_x) if not points_y else points_y[-1] + slope * (centre_x - points_x[-1])
+        if _reaches(near, np.arange(start, start + BLOCK), predicted, slope):
+            break
+        y = fit(replace(line, intercept=predicted - slope * centre_x, slope=slope), start)
+        if y is None:
+            misses += 1
+            if misses > MAX_MISSES:
+                break
+            continue
+        misses = 0
+        points_x.append(centre_x)
+        points_y.append(y)
+        if len(points_x) >= 3:
+            slope = float(np.polyfit(points_x[-3:], points_y[-3:], 1)[0])
+    return np.array(points_x[::-1]), np.array(points_y[::-1])
+
+
+def _reaches(near, columns, y, slope):
+    """Whether the profile window of a block at line height ``y`` touches the region ``near`` the capsule."""
+    half = REACH * math.hypot(1.0, slope) + 2
+    top, bottom = int(max(math.floor(y - half), 0)), int(min(math.ceil(y + half) + 1, near.shape[0]))
+    return bool(near[top:bottom, columns[0]:columns[-1] + 1].any())
+
+
+def meniscus_trace(x, y, side, line, folded):
+    """The traced line in the contour's frame with its contact points; None where the line is straight.
+
+    Parameters
+    ----------
+    x, y, side : ndarray of shape (N,)
+        From `trace_line`.
+    line : InterfaceLine
+        The far-field line (the frame's z = 0).
+    folded : Profile
+        The capsule's folded profile (its axis and halves).
+
+    Returns
+    -------
+    MeniscusTrace or None
+        None when the line near the capsule stays within `DEPARTURE_PX` (and
+        `DEPARTURE_NOISE` times the trace's scatter) of the straight line, or when
+        a side has too few points for the contact point.
+    """
+    u, z = to_interface_frame(x, y, line)
+    r = np.abs(u - folded.axis_u)
+    sides = [(side == s) for s in (-1, 1)]
+    if any(np.sum(chosen) < CONTACT_POINTS for chosen in sides):
+        return None
+    scatter = _scatter(z, side)
+    departure = min(abs(float(np.mean(z[chosen][:NEAR_POINTS]))) for chosen in sides)
+    if departure < max(DEPARTURE_PX, DEPARTURE_NOISE * scatter):
+        return None
+    contacts = [_contact_point(r[chosen], z[chosen], folded, s) for chosen, s in zip(sides, (-1, 1))]
+    if any(contact is None for contact in contacts):
+        return None
+    return MeniscusTrace(r, z, side.astype(int), np.array([c[0] for c in contacts]),
+                         np.array([c[1] for c in contacts]))
+
+
+def _scatter(z, side):
+    """Robust sd (px) of the trace about a smooth line: second differences of neighbouring points."""
+    pieces = [np.diff(z[side == s], 2) for s in (-1, 1)]
+    second = np.concatenate(pieces)
+    # a second difference of independent points has sd sqrt(6) times theirs
+    return 1.4826 * float(np.median(np.abs(second))) / math.sqrt(6.0) if second.size else 0.0
+
+
+def _contact_point(r, z, folded, side):
+    """(r, z) where the outline's half meets the traced line extended inwards; None if they do not meet.
+
+    The extension is a quadratic in ln r through the `CONTACT_POINTS` traced points
+    nearest the capsule: the meniscus steepens towards the contact line as K0(r/L_c),
+    whose expansion leads with ln r. Over the ~15 px gap left next to the capsule,
+    a quadratic in r misses a Bond-number-1 meniscus by ~0.8 px, this by ~0.05 px.
+    """
+    coefficients = np.polyfit(np.log(r[:CONTACT_POINTS]), z[:CONTACT_POINTS], 2)
+    chosen = (folded.side == side) & (folded.r > 0.5 * float(np.min(r)))
+    half_r, half_z = folded.r[chosen], folded.z[chosen]
+    gap = half_z - np.polyval(coefficients, np.log(half_r))
+    change = np.flatnonzero(np.signbit(gap[:-1]) != np.signbit(gap[1:]))
+    if not change.size:
+        return None
+    k = change[np.argmax(half_r[change])]
+    fraction = gap[k] / (gap[k] - gap[k + 1])
+    contact_r = half_r[k] + fraction * (half_r[k + 1] - half_r[k])
+    return float(contact_r), float(np.polyval(coefficients, math.log(contact_r)))

@@ -1,0 +1,109 @@
+"""The extractor traces the interface line where it curves near a capsule under gravity (issue 13, part 3).
+
+Images from the independent microscope model, whose interface is the solver's meniscus;
+the truth is that meniscus. Two cases: a heavy shell at Bond number (R0/L_c)^2 = 1 (the
+meniscus descends to it, 13 px deep) and a light one at 0.3 (it rises to it, 7 px).
+
+Tolerance of the traced points: the noise floor of locating a Gaussian line is the
+Cramer-Rao bound `line_position_bound` (0.046 px here, per block of 4 columns). The fit
+of the band model over a median of 4 columns is less efficient than that bound (its
+scatter is ~1.8 times it), so the RMS error must be within 3 bounds and the largest of
+~200 points within 8 (3 sd of the fit's scatter plus margin). The mean error must be
+within 0.05 px: systematics (the band model against a Gaussian line, the line's
+curvature across the profile, ~0.01 px) and the mean's noise (~0.01 px).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.contour.profile import from_interface_frame
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_shape
+from independent.microscope import LINE_DEFAULTS, microscope_image
+
+SHELL = dict(model="shell", sigma=0.1, surface_tension=0.05, young_modulus=1.0, bending_modulus=1e-2, gravity=1.0)
+#: (densities, R0 in px, image size): rho_A - rho_B = Bond number x sigma at g = R0 = 1
+CASES = {
+    "heavy, Bond 1": (dict(density_lower=0.1, density_upper=0.0, density_inside=0.14), 60.0, (800, 300)),
+    "light, Bond 0.3": (dict(density_lower=0.13, density_upper=0.10, density_inside=0.08), 40.0, (1000, 300)),
+}
+LIQUIDS = (0.78, 0.70)
+PSF_SD, READ_NOISE = 1.0, 2.0
+
+
+def line_position_bound(columns=4):
+    """Cramer-Rao sd (px) of the centre of a Gaussian dip of amplitude A and sd s under white noise sd n per pixel:
+    var = 2 s n^2 / (columns A^2 sqrt(pi)); s the line's sd with the PSF and the pixel, A in grey levels."""
+    s = math.sqrt(LINE_DEFAULTS["width"] ** 2 + PSF_SD**2 + 1.0 / 12.0)
+    amplitude = LINE_DEFAULTS["contrast"] * np.mean(LIQUIDS) * 255.0
+    noise2 = READ_NOISE**2 + 1.0 / 12.0  # read noise and 8-bit quantisation
+    return math.sqrt(2.0 * s * noise2 / (columns * amplitude**2 * math.sqrt(math.pi)))
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request):
+    densities, radius_px, size = CASES[request.param]
+    solution = solve_shape(ShapeParameters(**SHELL, **densities))
+    assert solution.success, solution.message
+    image, truth = microscope_image(solution.contour.r, solution.contour.z, outline_psi=solution.contour.psi,
+                                    rest_radius_px=radius_px, size=size, liquids=LIQUIDS, psf=("gaussian", PSF_SD),
+                                    camera=dict(read_noise=READ_NOISE),
+                                    interface_profile=(solution.meniscus.r, solution.meniscus.z), seed=1)
+    result = extract_contour(image)
+    assert result.success, result.message
+    return solution, image, truth, result
+
+
+def traced_image_points(result):
+    trace = result.meniscus
+    return from_interface_frame(result.profile.axis_u + trace.side * trace.r, trace.z, result.interface)
+
+
+def test_traced_line_is_the_meniscus(case):
+    _, _, truth, result = case
+    assert result.meniscus is not None
+    x, y = traced_image_points(result)
+    axis_x, interface_y = truth["centre"]
+    error = y - (interface_y - np.interp(np.abs(x - axis_x), truth["interface_r"], truth["interface_z"]))
+    bound = line_position_bound()
+    assert math.sqrt(np.mean(error**2)) < 3 * bound
+    assert np.max(np.abs(error)) < 8 * bound
+    assert abs(np.mean(error)) < 0.05
+    # both sides, from near the capsule out to the image's borders
+    for side in (-1, 1):
+        r = result.meniscus.r[result.meniscus.side == side]
+        assert r.min() < truth["contact_radius"] + 20 and r.max() > axis_x - 20
+
+
+def test_contact_points_are_where_the_outline_meets_the_meniscus(case):
+    # The traced line stops ~15 px from the capsule and is extended by a quadratic in ln r through its 12
+    # nearest points (systematic ~0.05 px on these menisci). Extending 12 points of sd ~0.09 px by ~30 % of
+    # their span beyond it amplifies their noise ~4 times: ~0.35 px sd in height, 1 px is 3 sd. Across, the
+    # outline is steep where the line meets it, so the radius is good to a few tenths of a px.
+    _, _, truth, result = case
+    trace = result.meniscus
+    x, y = from_interface_frame(result.profile.axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z,
+                                result.interface)
+    expected = np.array(truth["contact_points"])
+    assert np.max(np.abs(x - expected[:, 0])) < 0.3
+    assert np.max(np.abs(y - expected[:, 1])) < 1.0
+    record = result.record()
+    # the depth below the extractor's far-field line; that line is off the true far field by the
+    # meniscus' tails within the image (< 0.5 px here), so 1.5 px
+    assert record["meniscus_depth"] == pytest.approx(-truth["interface_z"][0], abs=1.5)
+
+
+def test_a_straight_line_gives_no_meniscus(case):
+    # the same capsule and conditions with a flat interface: the line near the capsule stays on the straight
+    # line within the trace's noise, far below DEPARTURE_PX
+    solution, _, truth, _ = case
+    image, _ = microscope_image(solution.contour.r, solution.contour.z, outline_psi=solution.contour.psi,
+                                rest_radius_px=truth["rest_radius"], size=(600, 300), liquids=LIQUIDS,
+                                psf=("gaussian", PSF_SD), camera=dict(read_noise=READ_NOISE), seed=1)
+    result = extract_contour(image)
+    assert result.success, result.message
+    assert result.meniscus is None
+    assert "meniscus_depth" not in result.record()
