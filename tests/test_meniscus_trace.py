@@ -20,41 +20,15 @@ import pytest
 
 from capsule_elastometry.contour import extract_contour
 from capsule_elastometry.contour.profile import from_interface_frame
-from capsule_elastometry.shape.parameters import ShapeParameters
-from capsule_elastometry.shape.solver import solve_shape
-from independent.microscope import LINE_DEFAULTS, microscope_image
-
-SHELL = dict(model="shell", sigma=0.1, surface_tension=0.05, young_modulus=1.0, bending_modulus=1e-2, gravity=1.0)
-#: (densities, R0 in px, image size): rho_A - rho_B = Bond number x sigma at g = R0 = 1
-CASES = {
-    "heavy, Bond 1": (dict(density_lower=0.1, density_upper=0.0, density_inside=0.14), 60.0, (800, 300)),
-    "light, Bond 0.3": (dict(density_lower=0.13, density_upper=0.10, density_inside=0.08), 40.0, (1000, 300)),
-}
-LIQUIDS = (0.78, 0.70)
-PSF_SD, READ_NOISE = 1.0, 2.0
-
-
-def line_position_bound(columns=4):
-    """Cramer-Rao sd (px) of the centre of a Gaussian dip of amplitude A and sd s under white noise sd n per pixel:
-    var = 2 s n^2 / (columns A^2 sqrt(pi)); s the line's sd with the PSF and the pixel, A in grey levels."""
-    s = math.sqrt(LINE_DEFAULTS["width"] ** 2 + PSF_SD**2 + 1.0 / 12.0)
-    amplitude = LINE_DEFAULTS["contrast"] * np.mean(LIQUIDS) * 255.0
-    noise2 = READ_NOISE**2 + 1.0 / 12.0  # read noise and 8-bit quantisation
-    return math.sqrt(2.0 * s * noise2 / (columns * amplitude**2 * math.sqrt(math.pi)))
+from meniscus_cases import CASES, line_position_bound, meniscus_image
 
 
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request):
-    densities, radius_px, size = CASES[request.param]
-    solution = solve_shape(ShapeParameters(**SHELL, **densities))
-    assert solution.success, solution.message
-    image, truth = microscope_image(solution.contour.r, solution.contour.z, outline_psi=solution.contour.psi,
-                                    rest_radius_px=radius_px, size=size, liquids=LIQUIDS, psf=("gaussian", PSF_SD),
-                                    camera=dict(read_noise=READ_NOISE),
-                                    interface_profile=(solution.meniscus.r, solution.meniscus.z), seed=1)
+    _, image, truth = meniscus_image(request.param)
     result = extract_contour(image)
     assert result.success, result.message
-    return solution, image, truth, result
+    return request.param, truth, result
 
 
 def traced_image_points(result):
@@ -63,7 +37,7 @@ def traced_image_points(result):
 
 
 def test_traced_line_is_the_meniscus(case):
-    _, _, truth, result = case
+    _, truth, result = case
     assert result.meniscus is not None
     x, y = traced_image_points(result)
     axis_x, interface_y = truth["centre"]
@@ -83,7 +57,7 @@ def test_contact_points_are_where_the_outline_meets_the_meniscus(case):
     # nearest points (systematic ~0.05 px on these menisci). Extending 12 points of sd ~0.09 px by ~30 % of
     # their span beyond it amplifies their noise ~4 times: ~0.35 px sd in height, 1 px is 3 sd. Across, the
     # outline is steep where the line meets it, so the radius is good to a few tenths of a px.
-    _, _, truth, result = case
+    _, truth, result = case
     trace = result.meniscus
     x, y = from_interface_frame(result.profile.axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z,
                                 result.interface)
@@ -99,10 +73,7 @@ def test_contact_points_are_where_the_outline_meets_the_meniscus(case):
 def test_a_straight_line_gives_no_meniscus(case):
     # the same capsule and conditions with a flat interface: the line near the capsule stays on the straight
     # line within the trace's noise, far below DEPARTURE_PX
-    solution, _, truth, _ = case
-    image, _ = microscope_image(solution.contour.r, solution.contour.z, outline_psi=solution.contour.psi,
-                                rest_radius_px=truth["rest_radius"], size=(600, 300), liquids=LIQUIDS,
-                                psf=("gaussian", PSF_SD), camera=dict(read_noise=READ_NOISE), seed=1)
+    _, image, _ = meniscus_image(case[0], flat=True)
     result = extract_contour(image)
     assert result.success, result.message
     assert result.meniscus is None

@@ -163,6 +163,8 @@ def _straight_and_long(found, smooth, usable, kind, threshold, width):
         # the trimming may have kept points that shared the vote's window, such as the blocks that hold a
         # contact point (they see the line 2.5 px off next to a halo)
         line = _robust_line(*found, centred=True)
+    if line is not None and line.residual > MAX_RESIDUAL:
+        line = _far_field_line(*found, width)
     if line is None or line.residual > MAX_RESIDUAL or not _spans(line, *found[:2], width):
         return None
     return line
@@ -468,6 +470,21 @@ def _parabola_peak(response, best):
     curvature = left - 2 * middle + right
     shift = np.where(curvature < 0, 0.5 * (left - right) / np.where(curvature < 0, curvature, -1.0), 0.0)
     return np.clip(shift, -0.5, 0.5) + (index - best)
+
+
+def _far_field_line(x, y, weight, columns):
+    """The line through the detections in the image's outer thirds, both of which must hold some; None if not.
+
+    Where a meniscus curves the line near the capsule (in the middle of the image),
+    the detections there are not on one straight line with the far field's; the
+    outer thirds are the far field. Used only where all detections together fail
+    `MAX_RESIDUAL`, so a line found straight is found as before.
+    """
+    left, right = x < columns / 3, x > 2 * columns / 3
+    if np.sum(left) < MIN_DETECTIONS or np.sum(right) < MIN_DETECTIONS:
+        return None
+    outer = left | right
+    return _robust_line(x[outer], y[outer], weight[outer])
 
 
 def _robust_line(x, y, weight, centred=False):
