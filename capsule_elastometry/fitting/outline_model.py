@@ -140,17 +140,21 @@ class ImageModel:
     def size(self) -> int:
         return self.points_x.size
 
-    def solve(self, load, gamma, bending):
-        """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None."""
+    def solve(self, load, gamma, bending, gravity=None):
+        """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None.
+
+        ``gravity``: the `ShapeParameters` gravity fields in these units
+        (`fitting.gravity.Gravity.solver_fields`), or None.
+        """
         from capsule_elastometry.shape.parameters import ShapeParameters
         from capsule_elastometry.shape.solver import solve_shape
 
-        key = (load, gamma, bending)
+        key = (load, gamma, bending) if gravity is None else (load, gamma, bending, *sorted(gravity.items()))
         if key in self.cache:
             return self.cache[key]
         parameters = ShapeParameters(model=self.model, sigma=load, surface_tension=gamma, young_modulus=1.0,
                                      bending_modulus=bending if self.model == "shell" else 0.0,
-                                     poisson=self.poisson, radius=1.0, **self.material)
+                                     poisson=self.poisson, radius=1.0, **self.material, **(gravity or {}))
         solution = solve_shape(parameters, self.settings, start=self.last)
         if not solution.success and self.last is not None:
             # a warm start far from the target (another candidate start) can fail where the sphere does not
@@ -172,9 +176,14 @@ class ImageModel:
 
         The mesh is the first solve's (subdivided); a solve with another segment
         count starts a new mesh, and the cache is emptied so no two meshes mix.
+        A solve under gravity (the two-branch path, no shooting state to replay)
+        is kept as solved: its outline moves smoothly with the parameters down to
+        relative steps of 1e-7 as it is.
         """
         from capsule_elastometry.shape.solver import output_mesh, resolve_on_mesh
 
+        if solution.warm_start is None:
+            return solution
         replayed = None if self.mesh is None else resolve_on_mesh(solution, self.mesh)
         if replayed is None:
             self.mesh = output_mesh(solution)

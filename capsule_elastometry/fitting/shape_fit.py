@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import systematic as extractor_systematic
+from .gravity import Gravity
 from .outline_model import ImageModel
 
 __all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time", "cramer_rao_covariance"]
@@ -347,10 +348,11 @@ class _Layout:
 
 
 class _JointProblem:
-    """Residuals and Jacobian of the fit of one or more images with shared moduli."""
+    """Residuals and Jacobian of the fit of one or more images with shared moduli (under gravity, if given)."""
 
-    def __init__(self, contours, sigmas, gamma, bending, layout, model, poisson, settings, material):
+    def __init__(self, contours, sigmas, gamma, bending, layout, model, poisson, settings, material, gravity=None):
         self.layout = layout
+        self.gravity = gravity
         self.ratios = np.array(sigmas) / sigmas[0]
         self.sigma_ref = sigmas[0]
         self.gamma, self.bending = gamma, bending
@@ -378,16 +380,19 @@ class _JointProblem:
         axis_x, interface_y, scale = (float(v) for v in x[self.layout.moduli + 3 * image:][:3])
         return (axis_x, interface_y), scale
 
-    def solve(self, image, q, bending, gamma_ratio):
+    def solve(self, image, q, bending, gamma_ratio, scale=None):
+        """The model shape of an image; under gravity it depends on R0 (``scale``, px) and Y_2D too."""
         load = self.ratios[image] * math.exp(q)
-        return self.images[image].solve(load, gamma_ratio, bending)
+        weight = None if self.gravity is None else self.gravity.solver_fields(scale, self.sigma_ref * math.exp(-q))
+        return self.images[image].solve(load, gamma_ratio, bending, weight)
 
-    def image_distances(self, x, image, moduli=None):
+    def image_distances(self, x, image, moduli=None, solve_scale=None):
+        """Distances of an image's points to its model; ``solve_scale`` (px) the R0 of the solve, if not x's."""
         q, bending, gamma_ratio = self.moduli(x) if moduli is None else moduli
-        solution = self.solve(image, q, bending, gamma_ratio)
+        centre, scale = self.placement(x, image)
+        solution = self.solve(image, q, bending, gamma_ratio, scale if solve_scale is None else solve_scale)
         if solution is None:
             return None
-        centre, scale = self.placement(x, image)
         return self.images[image].distances(solution, centre, scale)
 
     def residuals(self, x):
@@ -420,6 +425,12 @@ class _JointProblem:
                 jacobian[block, column] = (stepped[0] - base[0]) / MODULUS_STEP
             first = layout.moduli + 3 * image
             jacobian[block, first:first + 3] = np.column_stack(model.geometric_columns(base, centre, scale))
+            if self.gravity is not None:
+                # under gravity R0 also changes the shape (the hydrostatic groups grow as R0^2)
+                stepped = self.image_distances(x, image, solve_scale=scale * (1.0 + MODULUS_STEP))
+                if stepped is None:
+                    return np.zeros((rows, layout.size))
+                jacobian[block, first + 2] += (stepped[0] - base[0]) / (scale * MODULUS_STEP)
             row += model.size
         return jacobian
 
@@ -567,7 +578,7 @@ def _starting_moduli(contours, sigmas, gamma, model, start, poisson):
 
 
 def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, **deprecated) -> ShapeFit:
+              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, gravity=None, **deprecated) -> ShapeFit:
     """Fit the solver's outline to one extracted contour (stage 2).
 
     Parameters
@@ -594,6 +605,11 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
         small-strain 2D Young's modulus.
     mooney_rivlin_psi : float
         The Mooney-Rivlin fraction psi (law 'mooney-rivlin').
+    gravity : fitting.gravity.Gravity, optional
+        Fit with gravity: the model shapes carry the hydrostatic pressures and the
+        meniscus, and depend on R0 in m (px x its pixel size) and on Y_2D itself;
+        ``sigma`` must then be in N/m. The extracted outline's z = 0 (the
+        ``interface_y`` parameter) is the far-field interface.
 
     Returns
     -------
@@ -608,11 +624,11 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
     """
     return fit_joint([contour_result], [sigma], gamma=gamma, model=model, start=start, poisson=poisson,
                      settings=settings, reduced_bending=_renamed_keyword(reduced_bending, deprecated), law=law,
-                     mooney_rivlin_psi=mooney_rivlin_psi)
+                     mooney_rivlin_psi=mooney_rivlin_psi, gravity=gravity)
 
 
 def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, **deprecated) -> ShapeFit:
+              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, gravity=None, **deprecated) -> ShapeFit:
     """Fit several images of one capsule at different interface tensions with shared moduli.
 
     Y_2D, E_B / (Y_2D R0^2) and gamma are shared; each image keeps its own axis,
@@ -624,8 +640,8 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     contours : sequence of ContourResult
     sigmas : sequence of float
         The interface tension of each image, > 0, one unit for all.
-    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi
-        As in `fit_shape`.
+    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi, gravity
+        As in `fit_shape` (under gravity one pixel size for all images).
 
     Returns
     -------
@@ -643,7 +659,9 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
                      free_gamma=gamma is None, images=len(contours))
     common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas, **material}
-    problem = _JointProblem(contours, sigmas, gamma, bending, layout, model, poisson, settings, material)
+    if gravity is not None and not isinstance(gravity, Gravity):
+        raise ValueError(f"`gravity` must be a fitting.gravity.Gravity or None, got {gravity!r}")
+    problem = _JointProblem(contours, sigmas, gamma, bending, layout, model, poisson, settings, material, gravity)
     origin = _best_start(problem, contours, sigmas, gamma, model, start, poisson)
     if origin is None:
         return _failure("the solver did not converge at the starting moduli", **common,
@@ -791,7 +809,8 @@ def _package(fit, problem, layout, common, notes=()):
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
     values, derivative, bending, gamma = _transform(fit.x, problem)
     q, _, gamma_ratio = problem.moduli(fit.x)
-    solutions = [problem.solve(i, q, bending, gamma_ratio) for i in range(layout.images)]
+    solutions = [problem.solve(i, q, bending, gamma_ratio, problem.placement(fit.x, i)[1])
+                 for i in range(layout.images)]
     parts = [problem.image_distances(fit.x, i) for i in range(layout.images)]
     if fit.status <= 0 or any(s is None for s in solutions) or any(p is None for p in parts):
         reason = message if fit.status <= 0 else "the solver failed at the fitted moduli"

@@ -1,0 +1,105 @@
+"""Gravity in the shape fit: the liquids' densities, g, and the pixel size that makes R0 physical.
+
+Without gravity the fitted shape depends on sigma / Y_2D, gamma / Y_2D and
+E_B / (Y_2D R0^2) only, and R0 in px is a pure image scale. With gravity the
+hydrostatic gradients (rho - rho_C) g R0^2 / Y_2D enter too (docs/gravity.md
+section 1), so the solve depends on R0 in m = R0 px x pixel size, and on Y_2D
+itself, not only on the ratios. The fit's model shapes are solved in the solver's
+units (R0 = Y_2D = 1), where g becomes the group g R0^2 / Y_2D (m^3 kg^-1 with the
+densities in kg m^-3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: the outputs of a gravity solve that the fit reports (`shape_output.records.GRAVITY_SCALARS`)
+REPORTED = ("meniscus_depth", "meniscus_angle", "bond_number_capillary", "bond_number_elastic", "body_force")
+
+
+@dataclass(frozen=True)
+class Gravity:
+    """g, the densities of the lower (A) and upper (B) liquid and of the capsule's content (C), and the image scale.
+
+    Attributes
+    ----------
+    gravity : float
+        g, m s^-2, > 0.
+    density_lower, density_upper, density_inside : float
+        rho_A >= rho_B and rho_C, kg m^-3, >= 0.
+    pixel_size : float
+        m per px, > 0.
+    """
+
+    gravity: float
+    density_lower: float
+    density_upper: float
+    density_inside: float
+    pixel_size: float
+
+    def __post_init__(self):
+        for name in ("gravity", "pixel_size"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"`{name}` must be a positive finite number, got {value!r}")
+        for name in ("density_lower", "density_upper", "density_inside"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"`{name}` must be a finite number >= 0 of kg m^-3, got {value!r}")
+        if self.density_upper > self.density_lower:
+            raise ValueError(f"`density_upper` ({self.density_upper!r}) must not exceed `density_lower` "
+                             f"({self.density_lower!r}): a heavier upper liquid would overturn")
+
+    def solver_fields(self, rest_radius_px: float, young_modulus: float) -> dict:
+        """The `ShapeParameters` gravity fields of a solve in the solver's units (R0 = Y_2D = 1).
+
+        Parameters
+        ----------
+        rest_radius_px : float
+            R0 in px.
+        young_modulus : float
+            Y_2D, N/m.
+        """
+        radius = rest_radius_px * self.pixel_size
+        return {"gravity": self.gravity * radius**2 / young_modulus, "density_lower": self.density_lower,
+                "density_upper": self.density_upper, "density_inside": self.density_inside}
+
+    def physical_fields(self) -> dict:
+        """The `ShapeParameters` gravity fields in SI."""
+        return {"gravity": self.gravity, "density_lower": self.density_lower, "density_upper": self.density_upper,
+                "density_inside": self.density_inside}
+
+
+def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float) -> dict:
+    """The gravity outputs of the fitted capsule in SI, from one solve at the fitted values.
+
+    Parameters
+    ----------
+    fit : ShapeFit
+        A converged fit under gravity (sigma in N/m).
+    sigma : float
+        The interface tension the fit used, N/m.
+    gravity : Gravity
+    poisson : float
+
+    Returns
+    -------
+    dict
+        name -> (value, unit) for the names of `REPORTED`; {} if the solve fails.
+    """
+    from capsule_elastometry.shape.parameters import ShapeParameters
+    from capsule_elastometry.shape.solver import solve_shape
+    from capsule_elastometry.shape_output.records import scalar_quantities
+
+    radius = fit.value("rest_radius") * gravity.pixel_size
+    young = fit.young_modulus
+    parameters = ShapeParameters(model=fit.model, sigma=sigma, surface_tension=fit.gamma, young_modulus=young,
+                                 bending_modulus=fit.reduced_bending * young * radius**2 if fit.model == "shell"
+                                 else 0.0, poisson=poisson, radius=radius, law=fit.law,
+                                 mooney_rivlin_psi=fit.mooney_rivlin_psi, **gravity.physical_fields())
+    solution = solve_shape(parameters)
+    if not solution.success:
+        return {}
+    quantities = scalar_quantities(solution)
+    return {name: quantities[name] for name in REPORTED}
