@@ -7,8 +7,9 @@ sigma) run as a batch over ``--jobs`` processes; with one ``--sigma`` per image
 (or ``--joint``) the images are also fitted jointly with shared moduli.
 
 Exit codes: 0 success; 1 an image without a usable contour or a fit that did
-not converge (in a batch: any image that failed); 2 bad input (missing or
-unreadable file, not an image, bad options, an output that cannot be written).
+not converge (in a batch: any image that failed), and bad gravity options
+(issue 13 asks exit 1 for these); 2 other bad input (missing or unreadable
+file, not an image, bad options, an output that cannot be written).
 """
 
 from __future__ import annotations
@@ -33,12 +34,31 @@ from .common import (EXIT_NOT_CONVERGED, InputError, OutputPath, announce_compil
 STAGES = ("contour", "estimate", "full")
 MODELS = ("auto", "shell", "membrane")
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp", ".csv", ".txt")
+#: the --sigma that asks for sigma from the meniscus
+FREE = "free"
 
 
 class Failed(click.ClickException):
     """An image without a usable contour, a fit that did not converge, or a batch with failures: exit 1."""
 
     exit_code = EXIT_NOT_CONVERGED
+
+
+class GravityInputError(click.ClickException):
+    """Incomplete or bad gravity options (`pipeline.gravity_inputs`): one line, exit 1 as issue 13 asks."""
+
+    exit_code = EXIT_NOT_CONVERGED
+
+
+class Sigma(click.ParamType):
+    """An interface tension in N/m, or 'free' (under gravity: measured by the meniscus)."""
+
+    name = "FLOAT|free"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and value.strip().lower() == FREE:
+            return FREE
+        return click.FLOAT.convert(value, param, ctx)
 
 
 class FrameRange(click.ParamType):
@@ -82,8 +102,9 @@ class Region(click.ParamType):
 
 @command("capsule-fit")
 @click.argument("inputs", nargs=-1, type=click.Path())
-@click.option("--sigma", multiple=True, type=float,
-              help="Interface tension, N/m: once for all images, or once per image (then also a joint fit).")
+@click.option("--sigma", multiple=True, type=Sigma(),
+              help="Interface tension, N/m: once for all images, or once per image (then also a joint fit); "
+                   "'free' under --gravity: sigma from the meniscus.")
 @click.option("--manifest", type=click.Path(dir_okay=False), help="CSV of image,sigma rows (paths relative to it).")
 @click.option("--gamma", type=float, help="Capsule-liquid surface tension, N/m, if known (else fitted).")
 @click.option("--thickness", type=float, help="Shell thickness H (m with --pixel-size, else px): fixes E_B.")
@@ -111,6 +132,11 @@ class Region(click.ParamType):
                    "images: one file each, named after the image); drawn also when the extraction fails.")
 @click.option("--frames", type=FrameRange(), help="Frames of video inputs to fit, START:STOP:STEP (default: all).")
 @click.option("--joint", is_flag=True, help="Also fit all images jointly with shared moduli (same capsule).")
+@click.option("--gravity", type=float, metavar="G",
+              help="Fit with gravity, g in m/s^2 (millimetre capsules; needs --pixel-size and the three densities).")
+@click.option("--density-lower", type=float, metavar="RHO_A", help="Density of the lower liquid, kg/m^3.")
+@click.option("--density-upper", type=float, metavar="RHO_B", help="Density of the upper liquid, kg/m^3.")
+@click.option("--density-inside", type=float, metavar="RHO_C", help="Density of the capsule's content, kg/m^3.")
 @json_option()
 @hdf5_option("the results, appended as each image finishes (see --resume)")
 @click.option("--resume", is_flag=True, help="Skip images the --hdf5 store already holds (same file and options).")
@@ -122,22 +148,28 @@ class Region(click.ParamType):
 @quiet_option()
 @click.pass_context
 def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mooney_rivlin_psi, stage, pixel_size,
-         roi, interface_y, interface_tilt, invert, debug_plot_path, frames, joint, json_path, hdf5_path, resume,
-         plot_path, jobs, dask_address, quiet):
+         roi, interface_y, interface_tilt, invert, debug_plot_path, frames, joint, gravity, density_lower,
+         density_upper, density_inside, json_path, hdf5_path, resume, plot_path, jobs, dask_address, quiet):
     """Measure Y_2D, E_B and gamma of capsules from INPUTS (images PNG/TIFF/JPEG, CSV contours, folders, globs).
 
     Examples: capsule-fit capsule.png --sigma 0.05 --pixel-size 1e-7 --json out.json;
-    capsule-fit a.png b.png --sigma 0.05 --sigma 0.03 (joint fit); capsule-fit 'frames/*.png' --sigma 0.05 --jobs 2
+    capsule-fit a.png b.png --sigma 0.05 --sigma 0.03 (joint fit); capsule-fit 'frames/*.png' --sigma 0.05 --jobs 2;
+    capsule-fit mm.png --sigma 0.03 --gravity 9.81 --density-lower 1000 --density-upper 800 --density-inside 1100
+    --pixel-size 5e-6 (with gravity)
     """
+    weight = _gravity_options(gravity, density_lower, density_upper, density_inside, sigma)
+    given = tuple(value for value in sigma if value != FREE)
     _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, manifest)
     if law != COMPARE:
         check_law(law, poisson, mooney_rivlin_psi)
-    paths, sigmas = _inputs(inputs, manifest, sigma, stage)
+    paths, sigmas = _inputs(inputs, manifest, given, stage)
     if resume and not hdf5_path:
         raise InputError("--resume needs --hdf5 (the store to resume)")
     hints = _extraction_hints(interface_y, interface_tilt, invert)
     tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi,
-                   (plot_path, debug_plot_path), dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints), frames)
+                   (plot_path, debug_plot_path), dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints,
+                                                      **weight), frames)
+    _check_gravity(tasks, joint)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     if joint_wanted and law == COMPARE:
         raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
@@ -164,7 +196,7 @@ def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, m
     if stage != "contour" and not sigma and not manifest:
         raise InputError(f"--stage {stage} needs --sigma (the interface tension, N/m)")
     for value in sigma:
-        if not (math.isfinite(value) and value > 0):
+        if value != FREE and not (math.isfinite(value) and value > 0):
             raise InputError(f"--sigma must be a positive finite number of N/m, got {value!r}")
     if gamma is not None and not (math.isfinite(gamma) and gamma >= 0):
         raise InputError(f"--gamma must be a finite number >= 0 of N/m, got {gamma!r}")
@@ -176,6 +208,29 @@ def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, m
         raise InputError(f"--poisson must lie in (-1, 1), got {poisson!r}")
     if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size must be a positive number of m, got {pixel_size!r}")
+
+
+def _gravity_options(gravity, density_lower, density_upper, density_inside, sigma):
+    """The gravity options as `FitTask` fields ({} without any); 'free' sigma is given alone."""
+    if FREE in sigma and len(sigma) > 1:
+        raise GravityInputError("--sigma free is given alone (one sigma, measured by the meniscus)")
+    options = {"gravity": gravity, "density_lower": density_lower, "density_upper": density_upper,
+               "density_inside": density_inside, "sigma_free": FREE in sigma}
+    return {name: value for name, value in options.items() if value not in (None, False)}
+
+
+def _check_gravity(tasks, joint):
+    """Refuse incomplete or bad gravity options before anything runs (one line, exit 1)."""
+    from capsule_elastometry.fitting.pipeline import TaskError, gravity_inputs
+
+    if not tasks:
+        return
+    try:
+        weight = gravity_inputs(tasks[0])
+    except TaskError as error:
+        raise GravityInputError(str(error)) from None
+    if weight is not None and (joint or len({task.sigma for task in tasks}) > 1):
+        raise GravityInputError("a joint fit of several images is not done with --gravity; fit them one by one")
 
 
 def _extraction_hints(interface_y, interface_tilt, invert):

@@ -70,6 +70,30 @@ class Gravity:
         return {"gravity": self.gravity, "density_lower": self.density_lower, "density_upper": self.density_upper,
                 "density_inside": self.density_inside}
 
+    def record(self) -> dict:
+        """JSON record of the inputs, with their units (those of `capsule-solve`)."""
+        from capsule_elastometry.shape_output.records import GRAVITY_PARAMETER_UNITS
+
+        return {**self.physical_fields(), "pixel_size": self.pixel_size,
+                "units": {**GRAVITY_PARAMETER_UNITS, "pixel_size": "m"}}
+
+
+def meniscus_tension(contour, gravity: Gravity):
+    """Sigma from the extracted contour's traced meniscus (`MeniscusTension`; a failure where none was traced)."""
+    from .meniscus_tension import MeniscusTension, fit_meniscus_tension
+
+    if getattr(contour, "meniscus", None) is None:
+        return MeniscusTension(False, "no meniscus: the extractor found the interface line straight next to the "
+                                      "capsule (or could not trace it)")
+    return fit_meniscus_tension(contour.meniscus, gravity.pixel_size, gravity.gravity, gravity.density_lower,
+                                gravity.density_upper)
+
+
+def outputs_record(outputs: dict) -> dict:
+    """The gravity outputs of `gravity_outputs` as record entries {name: {"value", "unit"}}."""
+    return {name: {"value": float(value) if value is not None and math.isfinite(value) else None, "unit": unit}
+            for name, (value, unit) in outputs.items()}
+
 
 def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float) -> dict:
     """The gravity outputs of the fitted capsule in SI, from one solve at the fitted values.

@@ -61,11 +61,11 @@ class MeniscusTension:
     points: int = 0
 
     def record(self) -> dict:
-        """JSON record: value and stderr of sigma (N/m), L_c (m), the far-field level (m), the residual (px)."""
+        """JSON record: value and stderr of sigma (N/m, with its unit), L_c (m), the far-field level (m), the residual (px)."""
         def plain(value):
             return float(value) if math.isfinite(value) else None
 
-        return {"value": plain(self.surface_tension), "stderr": plain(self.surface_tension_error),
+        return {"value": plain(self.surface_tension), "stderr": plain(self.surface_tension_error), "unit": "N/m",
                 "capillary_length": plain(self.capillary_length),
                 "capillary_length_stderr": plain(self.capillary_length_error),
                 "far_field_level": plain(self.far_field_level), "residual_rms_px": plain(self.residual_rms),

@@ -29,6 +29,8 @@ STAGES = ("contour", "estimate", "full")
 
 #: options that help the extractor (`contour.extract_contour`), off by default
 EXTRACTION_HINTS = ("interface_y", "interface_tilt", "invert")
+#: the options of a fit with gravity, off by default
+GRAVITY_OPTIONS = ("gravity", "density_lower", "density_upper", "density_inside", "sigma_free")
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,12 @@ class FitTask:
         dark background.
     debug_plot : str or None
         PNG to draw the extractor's stages to (`contour.debug_plot`), also when it fails.
+    gravity, density_lower, density_upper, density_inside : float or None
+        Fit with gravity (docs/gravity.md section 14): g (m s^-2) and the densities of
+        the lower and the upper liquid and of the capsule's content (kg m^-3); needs
+        ``pixel_size`` and ``stage`` 'full'.
+    sigma_free : bool
+        Under gravity: take sigma from the meniscus (``sigma`` is then ignored).
     """
 
     path: str
@@ -86,17 +94,22 @@ class FitTask:
     interface_tilt: float | None = None
     invert: bool = False
     debug_plot: str | None = None
+    gravity: float | None = None
+    density_lower: float | None = None
+    density_upper: float | None = None
+    density_inside: float | None = None
+    sigma_free: bool = False
 
     def settings(self) -> dict:
         """The options that change the result (the resume key hashes these with the file).
 
-        The extraction hints are left out while unset, so that the keys of
-        stores written before they existed stay the same.
+        The extraction hints and the gravity options are left out while unset, so
+        that the keys of stores written before they existed stay the same.
         """
         options = asdict(self)
         for output in ("path", "plot", "debug_plot"):
             options.pop(output)
-        for hint in EXTRACTION_HINTS:
+        for hint in EXTRACTION_HINTS + GRAVITY_OPTIONS:
             if options[hint] in (None, False):
                 options.pop(hint)
         return options
@@ -193,7 +206,7 @@ def _failed(task, key, message, contour=None, failure="image"):
 
 def _validate(task):
     if not (isinstance(task.sigma, (int, float)) and math.isfinite(task.sigma) and task.sigma > 0) \
-            and task.stage != "contour":
+            and task.stage != "contour" and not task.sigma_free:
         raise TaskError(f"sigma must be a positive finite number of N/m, got {task.sigma!r}")
     if task.gamma is not None and not (math.isfinite(task.gamma) and task.gamma >= 0):
         raise TaskError(f"gamma must be a finite number >= 0 of N/m, got {task.gamma!r}")
@@ -207,6 +220,41 @@ def _validate(task):
     if task.pixel_size is not None and not (math.isfinite(task.pixel_size) and task.pixel_size > 0):
         raise TaskError(f"pixel size must be a positive number of m, got {task.pixel_size!r}")
     _validate_law(task)
+    if any(getattr(task, name) not in (None, False) for name in GRAVITY_OPTIONS):
+        gravity_inputs(task)
+
+
+def gravity_inputs(task):
+    """The task's `Gravity`, or None without gravity (TaskError for incomplete or bad gravity options)."""
+    from .gravity import Gravity
+
+    densities = {"density_lower": task.density_lower, "density_upper": task.density_upper,
+                 "density_inside": task.density_inside}
+    if task.gravity is None:
+        given = [name for name, value in densities.items() if value is not None] + ["sigma_free"] * task.sigma_free
+        if given:
+            raise TaskError(f"{_option(given[0])} acts only under gravity: give --gravity")
+        return None
+    missing = [name for name, value in densities.items() if value is None]
+    if missing:
+        raise TaskError(f"--gravity needs all three densities: missing {', '.join(map(_option, missing))}")
+    if task.pixel_size is None:
+        raise TaskError("--gravity needs --pixel-size: with gravity the capsule's size in m matters")
+    if task.stage != "full":
+        raise TaskError(f"--gravity applies to --stage full (the closed forms of --stage {task.stage} are "
+                        "weightless)")
+    try:
+        return Gravity(task.gravity, *densities.values(), task.pixel_size)
+    except ValueError as error:
+        text = str(error)
+        for name in ("gravity", *densities):
+            text = text.replace(f"`{name}`", _option(name))
+        raise TaskError(text.replace("`pixel_size`", "--pixel-size")) from None
+
+
+def _option(name):
+    """The command-line spelling of a `FitTask` field."""
+    return "--sigma free" if name == "sigma_free" else "--" + name.replace("_", "-")
 
 
 def _validate_law(task):
@@ -297,6 +345,9 @@ def _run(task, key):
     if not contour.success:
         return _failed(task, key, f"no usable contour: {contour.message}", contour)
     arrays = {"contour/x": contour.outline_x, "contour/y": contour.outline_y}
+    gravity = gravity_inputs(task)
+    if gravity is not None:
+        return _gravity_full(task, key, contour, arrays, gravity)
     if task.stage == "contour":
         record = dict(contour.record(task.pixel_size), kind="image", stage="contour", source=task.path)
         _overlay(task, contour, record)
@@ -335,7 +386,24 @@ def fixed_bending(task, contour):
     return (thickness_px / contour.profile.rest_radius) ** 2 / (12.0 * (1.0 - task.poisson**2))
 
 
-def _full(task, key, contour, estimate, arrays):
+def _gravity_full(task, key, contour, arrays, gravity):
+    """The fit under gravity: sigma from the meniscus (reported, or used with sigma free), then the shape fit."""
+    from dataclasses import replace
+
+    from .gravity import meniscus_tension
+
+    tension = meniscus_tension(contour, gravity)
+    if task.sigma_free and not tension.success:
+        return _failed(task, key, f"--sigma free needs sigma from the meniscus: {tension.message}", contour)
+    fitted = replace(task, sigma=tension.surface_tension) if task.sigma_free else task
+    estimate = _estimate(fitted, contour)
+    if not estimate.success:
+        return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)
+    return _full(fitted, key, contour, estimate, arrays, (gravity, tension))
+
+
+def _full(task, key, contour, estimate, arrays, gravity=None):
+    """The shape fit; ``gravity`` (Gravity, MeniscusTension) fits under gravity and reports what it adds."""
     from .law_comparison import compare_laws, comparison_record, preferred_law
     from .report import FitContext, fit_record
 
@@ -345,13 +413,16 @@ def _full(task, key, contour, estimate, arrays):
     context = FitContext(pixel_size=task.pixel_size, poisson=task.poisson,
                          rim_resolved=bool(contour.profile.edge_resolved), bending_bound=_bending_bound(estimate),
                          notes=tuple(contour.warnings) + tuple(notes))
+    weight = None if gravity is None else gravity[0]
     if task.law == COMPARE:
-        fits = compare_laws(lambda law: _fit(task, contour, estimate, model, law), task.poisson,
+        fits = compare_laws(lambda law: _fit(task, contour, estimate, model, law, weight), task.poisson,
                             task.mooney_rivlin_psi)
         fit = fits[preferred_law(fits)]
     else:
-        fits, fit = None, _fit(task, contour, estimate, model, task.law)
+        fits, fit = None, _fit(task, contour, estimate, model, task.law, weight)
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
+    if gravity is not None:
+        _add_gravity(record, task, contour, estimate, model, fit, context, *gravity)
     if fit.law != "hooke":
         record["warnings"].append(f"the stage-1 estimates are Hookean: under {fit.law} they are starting values only")
     if fits is not None:
@@ -365,13 +436,49 @@ def _full(task, key, contour, estimate, arrays):
     return TaskResult(task.path, "ok", fit.message, record, arrays, key, contour)
 
 
-def _fit(task, contour, estimate, model, law):
-    """The shape fit of the task's image under one stretching law."""
+def _fit(task, contour, estimate, model, law, gravity=None, start=None):
+    """The shape fit of the task's image under one stretching law (under ``gravity``, a `Gravity`, if given)."""
     from .shape_fit import fit_shape
 
-    return fit_shape(contour, task.sigma, task.gamma, model=model, start=_start(estimate, task, model),
+    return fit_shape(contour, task.sigma, task.gamma, model=model, start=start or _start(estimate, task, model),
                      poisson=task.poisson, reduced_bending=fixed_bending(task, contour), law=law,
-                     mooney_rivlin_psi=task.mooney_rivlin_psi)
+                     mooney_rivlin_psi=task.mooney_rivlin_psi, gravity=gravity)
+
+
+def _add_gravity(record, task, contour, estimate, model, fit, context, gravity, tension):
+    """Add to the record what gravity brings: sigma from the meniscus, sigma's source, the meniscus' outputs.
+
+    With sigma free, Y_2D, E_B and gamma also carry sigma's error: the fit is repeated
+    at sigma + its standard error, started from the first fit's values, and each value's
+    change is its ``stderr_sigma``, added in quadrature to its ``total_stderr``.
+    """
+    from .gravity import gravity_outputs, outputs_record
+    from .report import fit_record
+
+    record.update(sigma_meniscus=tension.record(), sigma_source="meniscus" if task.sigma_free else "given",
+                  gravity_parameters=gravity.record())
+    if not fit.success:
+        return
+    record.update(outputs_record(gravity_outputs(fit, task.sigma, gravity, task.poisson)))
+    if not task.sigma_free:
+        return
+    from dataclasses import replace
+
+    shifted = replace(task, sigma=task.sigma + tension.surface_tension_error)
+    start = (fit.young_modulus, fit.reduced_bending or 1e-3, fit.gamma)
+    again = fit_record(_fit(shifted, contour, estimate, model, fit.law, gravity, start), context)
+    for name in ("young_modulus", "bending_modulus", "reduced_bending", "surface_tension"):
+        _add_sigma_error(record.get(name), again.get(name) if again["converged"] else None)
+
+
+def _add_sigma_error(quantity, shifted):
+    """Put the change of a fitted value under sigma + its error into the value's record (None if unknown)."""
+    if not quantity or not quantity.get("fitted") or quantity.get("value") is None:
+        return
+    change = None if not shifted or shifted.get("value") is None else abs(shifted["value"] - quantity["value"])
+    quantity["stderr_sigma"] = change
+    if change is not None and quantity.get("total_stderr") is not None:
+        quantity["total_stderr"] = math.hypot(quantity["total_stderr"], change)
 
 
 #: stage 1 (solver table, gamma given) and the shape fit agree to ~2% on rendered images;

@@ -360,7 +360,8 @@ def format_fit(record) -> str:
     warnings = [f"  warning: {warning}" for warning in record["warnings"]]
     if not record["converged"]:
         return "\n".join([head, f"  did not converge: {record['message']}", *warnings])
-    return "\n".join([head, *_value_lines(record), *_quality_lines(record), *_comparison_lines(record), *warnings])
+    return "\n".join([head, *_value_lines(record), *_gravity_lines(record), *_quality_lines(record),
+                      *_comparison_lines(record), *warnings])
 
 
 def _value_lines(record):
@@ -381,6 +382,23 @@ def _value_lines(record):
                              ("edge curvature", "edge_curvature", f"1/{units}")):
         if record.get(key) is not None:
             lines.append(f"  {label:<24s} {record[key]:.5g} {unit}")
+    return lines
+
+
+def _gravity_lines(record):
+    """Lines of a fit under gravity: sigma used and from the meniscus, and the meniscus' outputs (none without)."""
+    if "sigma_meniscus" not in record:
+        return []
+    meniscus = record["sigma_meniscus"]
+    found = (f"{_number(meniscus)} ({meniscus['points']} traced points)" if meniscus["success"]
+             else f"n/a ({meniscus['message']})")
+    lines = [f"  {'sigma':<24s} {record['sigma']:.5g} N/m ({record['sigma_source']})",
+             f"  {'sigma from the meniscus':<24s} {found}"]
+    for label, key in (("meniscus depth", "meniscus_depth"), ("meniscus angle", "meniscus_angle"),
+                       ("Bond number (R0/L_c)^2", "bond_number_capillary"),
+                       ("Bond number (R0/L_g)^2", "bond_number_elastic"), ("body force", "body_force")):
+        if key in record:
+            lines.append(f"  {label:<24s} {_number(record[key])}")
     return lines
 
 
