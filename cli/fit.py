@@ -216,7 +216,7 @@ def _gravity_options(gravity, density_lower, density_upper, density_inside, sigm
         raise GravityInputError("--sigma free is given alone (one sigma, measured by the meniscus)")
     options = {"gravity": gravity, "density_lower": density_lower, "density_upper": density_upper,
                "density_inside": density_inside, "sigma_free": FREE in sigma}
-    return {name: value for name, value in options.items() if value not in (None, False)}
+    return {name: value for name, value in options.items() if value is not None and value is not False}
 
 
 def _check_gravity(tasks, joint):

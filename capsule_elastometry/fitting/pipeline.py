@@ -109,9 +109,12 @@ class FitTask:
         options = asdict(self)
         for output in ("path", "plot", "debug_plot"):
             options.pop(output)
-        for hint in EXTRACTION_HINTS + GRAVITY_OPTIONS:
+        for hint in EXTRACTION_HINTS:
             if options[hint] in (None, False):
                 options.pop(hint)
+        for name in GRAVITY_OPTIONS:
+            if options[name] is None or options[name] is False:
+                options.pop(name)
         return options
 
 
@@ -220,7 +223,7 @@ def _validate(task):
     if task.pixel_size is not None and not (math.isfinite(task.pixel_size) and task.pixel_size > 0):
         raise TaskError(f"pixel size must be a positive number of m, got {task.pixel_size!r}")
     _validate_law(task)
-    if any(getattr(task, name) not in (None, False) for name in GRAVITY_OPTIONS):
+    if any(getattr(task, name) is not None and getattr(task, name) is not False for name in GRAVITY_OPTIONS):
         gravity_inputs(task)
 
 

@@ -1,0 +1,132 @@
+"""capsule-fit with gravity (issue 13, part 3): millimetre capsules fitted with the gravity solver.
+
+Images from the independent microscope model of shells solved in SI under gravity,
+their interface the solver's meniscus: a 1 mm shell with Y_2D = 0.05 N/m,
+sigma = 0.1 Y_2D, gamma = 0.05 Y_2D, E_B = 1e-2 Y_2D R0^2, heavy at Bond number 1
+(60 px per mm) and light at 0.3 (40 px per mm), the cases of `meniscus_cases` in SI
+(the densities scaled by Y_2D / (g R0^2) and offset by 1000 kg m^-3, which changes
+no hydrostatic difference).
+
+Tolerances: each value within 4 of the fit's own total standard errors, and within
+a stated relative bound, so that an inflated error cannot pass alone: Y_2D 3 %
+(its SE is 0.5-1.5 %), E_B 20 % (its SE is 1-6 %: the rim of a 40 px capsule is
+~10 px), sigma from the meniscus 8 % (as in test_meniscus_tension).
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from capsule_elastometry.cli.fit import main
+from capsule_elastometry.imaging.rendering import write_image
+from capsule_elastometry.shape.parameters import ShapeParameters
+from capsule_elastometry.shape.solver import solve_shape
+from independent.microscope import microscope_image
+from meniscus_cases import CASES, LIQUIDS, PSF_SD, READ_NOISE, SHELL
+
+RADIUS, YOUNG, G = 1e-3, 0.05, 9.81
+#: kg m^-3 per unit of the dimensionless densities, and the offset of all three
+DENSITY_SCALE, DENSITY_OFFSET = YOUNG / (G * RADIUS**2), 1000.0
+GRAVITY_KEYS = ("meniscus_depth", "meniscus_angle", "bond_number_capillary", "bond_number_elastic", "body_force")
+
+
+def si_case(name):
+    """(ShapeParameters in SI, densities as options, R0 in px) of a case of `meniscus_cases`."""
+    densities, radius_px, _ = CASES[name]
+    si = {key: DENSITY_OFFSET + DENSITY_SCALE * value for key, value in densities.items()}
+    parameters = ShapeParameters(model="shell", sigma=SHELL["sigma"] * YOUNG,
+                                 surface_tension=SHELL["surface_tension"] * YOUNG, young_modulus=YOUNG,
+                                 bending_modulus=SHELL["bending_modulus"] * YOUNG * RADIUS**2, radius=RADIUS,
+                                 gravity=G, **si)
+    return parameters, si, radius_px
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def gravity_image(request, tmp_path_factory):
+    parameters, densities, radius_px = si_case(request.param)
+    solution = solve_shape(parameters)
+    assert solution.success, solution.message
+    image, _ = microscope_image(solution.contour.r / RADIUS, solution.contour.z / RADIUS,
+                                outline_psi=solution.contour.psi, rest_radius_px=radius_px,
+                                size=CASES[request.param][2], liquids=LIQUIDS, psf=("gaussian", PSF_SD),
+                                camera=dict(read_noise=READ_NOISE),
+                                interface_profile=(solution.meniscus.r / RADIUS, solution.meniscus.z / RADIUS), seed=1)
+    path = tmp_path_factory.mktemp("gravity") / "capsule.png"
+    write_image(path, image)
+    options = ["--gamma", str(parameters.surface_tension), "--model", "shell", "--gravity", str(G),
+               "--pixel-size", repr(RADIUS / radius_px)]
+    for key, value in densities.items():
+        options += ["--" + key.replace("_", "-"), repr(value)]
+    return parameters, solution, str(path), options
+
+
+def fitted(path, sigma, options, tmp_path):
+    out = tmp_path / "fit.json"
+    result = CliRunner().invoke(main, [path, "--sigma", sigma, *options, "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    return json.loads(out.read_text()), result.output
+
+
+def within(quantity, truth, relative):
+    error = quantity["value"] - truth
+    return abs(error) < 4 * quantity["total_stderr"] and abs(error) < relative * abs(truth)
+
+
+def test_fit_with_gravity_recovers_the_moduli(gravity_image, tmp_path):
+    parameters, solution, path, options = gravity_image
+    record, output = fitted(path, repr(parameters.sigma), options, tmp_path)
+    assert within(record["young_modulus"], YOUNG, 0.03)
+    assert within(record["bending_modulus"], parameters.bending_modulus, 0.20)
+    # sigma from the meniscus, next to the given one
+    meniscus = record["sigma_meniscus"]
+    assert record["sigma_source"] == "given" and record["sigma"] == parameters.sigma
+    assert meniscus["success"] and abs(meniscus["value"] - parameters.sigma) < 4 * meniscus["stderr"]
+    assert abs(meniscus["value"] / parameters.sigma - 1) < 0.08
+    # the gravity outputs of the fitted capsule, as capsule-solve gives them; they follow from the fitted
+    # moduli, good to ~1 %, so the truth's within 5 %
+    for key in GRAVITY_KEYS:
+        assert record[key]["value"] == pytest.approx(getattr(solution, key), rel=0.05), key
+    assert record["meniscus_depth"]["unit"] == "m" and record["body_force"]["unit"] == "N"
+    assert "sigma from the meniscus" in output and "meniscus depth" in output
+
+
+def test_sigma_free_is_measured_by_the_meniscus(gravity_image, tmp_path):
+    # With sigma free, sigma comes from the meniscus and its error is carried into Y_2D's (stderr_sigma): Y_2D
+    # is nearly proportional to sigma, so its total error is at least sigma's relative error
+    parameters, _, path, options = gravity_image
+    record, _ = fitted(path, "free", options, tmp_path)
+    assert record["sigma_source"] == "meniscus" and record["sigma"] == record["sigma_meniscus"]["value"]
+    young = record["young_modulus"]
+    relative_sigma = record["sigma_meniscus"]["stderr"] / record["sigma"]
+    assert young["total_stderr"] >= 0.9 * relative_sigma * young["value"]
+    assert within(young, YOUNG, 0.08)
+
+
+@pytest.mark.parametrize("arguments, words", [
+    (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900"],
+     "--gravity needs --pixel-size"),
+    (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800", "--pixel-size", "1e-5"],
+     "missing --density-inside"),
+    (["--gravity", "9.81", "--density-lower", "800", "--density-upper", "1000", "--density-inside", "900",
+      "--pixel-size", "1e-5"], "must not exceed --density-lower"),
+    (["--density-lower", "1000"], "--density-lower acts only under gravity"),
+    (["--gravity", "0", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900",
+      "--pixel-size", "1e-5"], "--gravity must be a positive"),
+])
+def test_bad_gravity_input_is_one_line_and_exit_1(arguments, words, tmp_path):
+    image = tmp_path / "blank.png"
+    write_image(image, np.full((40, 40), 200, np.uint8))
+    result = CliRunner().invoke(main, [str(image), "--sigma", "0.03", *arguments])
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and "Traceback" not in result.output
+
+
+def test_sigma_free_without_gravity_is_refused(tmp_path):
+    image = tmp_path / "blank.png"
+    write_image(image, np.full((40, 40), 200, np.uint8))
+    result = CliRunner().invoke(main, [str(image), "--sigma", "free"])
+    assert result.exit_code == 1 and "--sigma free acts only under gravity" in result.output
