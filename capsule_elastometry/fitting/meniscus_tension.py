@@ -2,7 +2,7 @@
 
 Given the liquids' densities and g, the meniscus' shape measures its capillary length
 L_c = (sigma / ((rho_A - rho_B) g))^(1/2), and with it sigma (docs/gravity.md section 3).
-The model is the solver's meniscus (`shape._meniscus.meniscus_profile`, the full
+The model is the solver's meniscus (`shape.meniscus_profile`, the full
 Young-Laplace equation, no small-slope form): the one-parameter family of menisci that
 vanish far away, z(r; a, L_c), with a its small-slope depth at the first traced radius,
 plus a free far-field level z_inf, since the extractor's straight line is fitted to
@@ -86,7 +86,7 @@ def meniscus_heights(r, depth, capillary_length, far_field_level, reference):
     reference : float
         The radius the meniscus is integrated to (the smallest r), px.
     """
-    from capsule_elastometry.shape._meniscus import meniscus_profile
+    from capsule_elastometry.shape import meniscus_profile
 
     radius, height = meniscus_profile(1.0, depth / reference, (reference / capillary_length) ** 2, subdivisions=16)
     if radius is None:

@@ -3,7 +3,8 @@
 Public modules: `parameters` (`ShapeParameters`), `laws` (stretching and
 bending laws), `models` (what distinguishes a liquid, a membrane and a
 shell), `solver` (`solve_shape`, `solve_asymmetric`, `solve_sweep`),
-`solution` (`ShapeSolution`) and `theory` (closed forms). The modules whose
+`solution` (`ShapeSolution`) and `theory` (closed forms), and `meniscus_profile`
+(the exact meniscus z(r) of `_meniscus`, which the fit of a traced meniscus uses). The modules whose
 names start with an underscore (equations, integrator, shooting,
 continuation, asymmetric shooting, contact line) are internal.
 
@@ -12,13 +13,13 @@ command-line help) does not compile the numba kernels.
 """
 
 __all__ = ["Contour", "DimensionlessParameters", "ShapeParameters", "ShapeSolution", "SolverSettings",
-           "output_mesh", "resolve_on_mesh", "solve_asymmetric", "solve_shape", "solve_sweep"]
+           "meniscus_profile", "output_mesh", "resolve_on_mesh", "solve_asymmetric", "solve_shape", "solve_sweep"]
 
 _HOMES = {
     "ShapeParameters": "parameters", "DimensionlessParameters": "parameters",
     "ShapeSolution": "solution", "Contour": "solution",
     "SolverSettings": "solver", "solve_shape": "solver", "solve_asymmetric": "solver", "solve_sweep": "solver",
-    "output_mesh": "solver", "resolve_on_mesh": "solver",
+    "output_mesh": "solver", "resolve_on_mesh": "solver", "meniscus_profile": "_meniscus",
 }
 
 
