@@ -9,8 +9,9 @@ no hydrostatic difference).
 
 Tolerances: each value within 4 of the fit's own total standard errors, and within
 a stated relative bound, so that an inflated error cannot pass alone: Y_2D 3 %
-(its SE is 0.5-1.5 %), E_B 20 % (its SE is 1-6 %: the rim of a 40 px capsule is
-~10 px), sigma from the meniscus 8 % (as in test_meniscus_tension).
+(its SE is 0.5-1.5 %), E_B 20 % (its SE is 1.5-5 %: the rim of a 40 px capsule is
+~10 px), sigma from the meniscus alone 8 % (as in test_meniscus_tension), sigma
+fitted with the capsule 2 %.
 """
 
 import json
@@ -93,16 +94,18 @@ def test_fit_with_gravity_recovers_the_moduli(gravity_image, tmp_path):
     assert "sigma from the meniscus" in output and "meniscus depth" in output
 
 
-def test_sigma_free_is_measured_by_the_meniscus(gravity_image, tmp_path):
-    # With sigma free, sigma comes from the meniscus and its error is carried into Y_2D's (stderr_sigma): Y_2D
-    # is nearly proportional to sigma, so its total error is at least sigma's relative error
+def test_sigma_free_is_fitted_with_the_meniscus(gravity_image, tmp_path):
+    # sigma is a parameter of the same least squares as the moduli: the meniscus' shape (its capillary length,
+    # with its amplitude tied to the capsule's force balance) measures it. Its SE here is 0.15-0.35 %, so the
+    # relative bound is 2 %; Y_2D's and E_B's as with sigma given
     parameters, _, path, options = gravity_image
-    record, _ = fitted(path, "free", options, tmp_path)
-    assert record["sigma_source"] == "meniscus" and record["sigma"] == record["sigma_meniscus"]["value"]
-    young = record["young_modulus"]
-    relative_sigma = record["sigma_meniscus"]["stderr"] / record["sigma"]
-    assert young["total_stderr"] >= 0.9 * relative_sigma * young["value"]
-    assert within(young, YOUNG, 0.08)
+    record, output = fitted(path, "free", options, tmp_path)
+    assert record["sigma_source"] == "fitted"
+    assert record["sigma"] == record["interface_tension"]["value"]
+    assert within(record["interface_tension"], parameters.sigma, 0.02)
+    assert within(record["young_modulus"], YOUNG, 0.03)
+    assert within(record["bending_modulus"], parameters.bending_modulus, 0.20)
+    assert "fitted with the meniscus" in output
 
 
 @pytest.mark.parametrize("arguments, words", [

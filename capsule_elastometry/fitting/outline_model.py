@@ -135,10 +135,31 @@ class ImageModel:
         self.mesh = None  # the integration mesh every solve of this image is replayed on
         self.last = None  # last converged solve: the warm start for the next
         self.cache = {}
+        self.meniscus_x = self.meniscus_y = None
 
     @property
     def size(self) -> int:
         return self.points_x.size
+
+    @property
+    def meniscus_size(self) -> int:
+        """Traced meniscus points taken as data (0 unless `use_meniscus`)."""
+        return 0 if self.meniscus_x is None else self.meniscus_x.size
+
+    @property
+    def rows(self) -> int:
+        """Residuals of this image: the outline's points, then the meniscus'."""
+        return self.size + self.meniscus_size
+
+    def use_meniscus(self, contour_result):
+        """Take the contour's traced meniscus (if any) as data too, its points in image px (fits under gravity)."""
+        from capsule_elastometry.contour.profile import from_interface_frame
+
+        trace = getattr(contour_result, "meniscus", None)
+        if trace is None:
+            return
+        along = contour_result.profile.axis_u + trace.side * trace.r
+        self.meniscus_x, self.meniscus_y = from_interface_frame(along, trace.z, contour_result.interface)
 
     def solve(self, load, gamma, bending, gravity=None):
         """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None.
@@ -204,6 +225,26 @@ class ImageModel:
         if placed is None or scale <= 0:
             return None
         return signed_distances(self.points_x, self.points_y, *placed)
+
+    def meniscus_heights(self, solution, centre, scale):
+        """Heights (px) of the traced meniscus points above the placed model meniscus, and their derivatives.
+
+        The points are read in the placed frame (along the interface from the axis,
+        up from the far field), the model meniscus z(r) at their |along| / R0px.
+        Returns (residuals, d/d axis_x, d/d interface_y, d/d R0px at a fixed shape),
+        or None when the solution has no meniscus.
+        """
+        meniscus = getattr(solution, "meniscus", None)
+        if meniscus is None or meniscus.r.size < 2:
+            return None
+        cos_t, sin_t = math.cos(self.tilt), math.sin(self.tilt)
+        dx, dy = self.meniscus_x - centre[0], self.meniscus_y - centre[1]
+        along, height = dx * cos_t + dy * sin_t, dx * sin_t - dy * cos_t
+        reach = np.abs(along) / scale
+        z = np.interp(reach, meniscus.r, meniscus.z)
+        radial = np.interp(reach, meniscus.r, np.gradient(meniscus.z, meniscus.r))  # dz/dr
+        slope = radial * np.sign(along)  # dz/d(along)
+        return height - scale * z, -sin_t + slope * cos_t, cos_t + slope * sin_t, -(z - radial * reach)
 
     def geometric_columns(self, distances, centre, scale):
         """Derivatives of the signed distances by axis_x, interface_y and R0px (the model moves by dm: -n . dm)."""

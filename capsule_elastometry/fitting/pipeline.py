@@ -74,7 +74,7 @@ class FitTask:
         the lower and the upper liquid and of the capsule's content (kg m^-3); needs
         ``pixel_size`` and ``stage`` 'full'.
     sigma_free : bool
-        Under gravity: take sigma from the meniscus (``sigma`` is then ignored).
+        Under gravity: fit sigma too, with the meniscus (``sigma`` is then ignored).
     """
 
     path: str
@@ -390,7 +390,8 @@ def fixed_bending(task, contour):
 
 
 def _gravity_full(task, key, contour, arrays, gravity):
-    """The fit under gravity: sigma from the meniscus (reported, or used with sigma free), then the shape fit."""
+    """The fit under gravity: sigma from the meniscus alone (reported; with sigma free the start), then the
+    shape fit of the outline and the meniscus together (with sigma free, sigma fitted too)."""
     from dataclasses import replace
 
     from .gravity import meniscus_tension
@@ -425,7 +426,7 @@ def _full(task, key, contour, estimate, arrays, gravity=None):
         fits, fit = None, _fit(task, contour, estimate, model, task.law, weight)
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
     if gravity is not None:
-        _add_gravity(record, task, contour, estimate, model, fit, context, *gravity)
+        _add_gravity(record, task, fit, *gravity)
     if fit.law != "hooke":
         record["warnings"].append(f"the stage-1 estimates are Hookean: under {fit.law} they are starting values only")
     if fits is not None:
@@ -439,49 +440,23 @@ def _full(task, key, contour, estimate, arrays, gravity=None):
     return TaskResult(task.path, "ok", fit.message, record, arrays, key, contour)
 
 
-def _fit(task, contour, estimate, model, law, gravity=None, start=None):
+def _fit(task, contour, estimate, model, law, gravity=None):
     """The shape fit of the task's image under one stretching law (under ``gravity``, a `Gravity`, if given)."""
     from .shape_fit import fit_shape
 
-    return fit_shape(contour, task.sigma, task.gamma, model=model, start=start or _start(estimate, task, model),
+    return fit_shape(contour, task.sigma, task.gamma, model=model, start=_start(estimate, task, model),
                      poisson=task.poisson, reduced_bending=fixed_bending(task, contour), law=law,
-                     mooney_rivlin_psi=task.mooney_rivlin_psi, gravity=gravity)
+                     mooney_rivlin_psi=task.mooney_rivlin_psi, gravity=gravity, sigma_free=task.sigma_free)
 
 
-def _add_gravity(record, task, contour, estimate, model, fit, context, gravity, tension):
-    """Add to the record what gravity brings: sigma from the meniscus, sigma's source, the meniscus' outputs.
-
-    With sigma free, Y_2D, E_B and gamma also carry sigma's error: the fit is repeated
-    at sigma + its standard error, started from the first fit's values, and each value's
-    change is its ``stderr_sigma``, added in quadrature to its ``total_stderr``.
-    """
+def _add_gravity(record, task, fit, gravity, tension):
+    """Add to the record what gravity brings: sigma from the meniscus alone, sigma's source, the meniscus' outputs."""
     from .gravity import gravity_outputs, outputs_record
-    from .report import fit_record
 
-    record.update(sigma_meniscus=tension.record(), sigma_source="meniscus" if task.sigma_free else "given",
+    record.update(sigma_meniscus=tension.record(), sigma_source="fitted" if task.sigma_free else "given",
                   gravity_parameters=gravity.record())
-    if not fit.success:
-        return
-    record.update(outputs_record(gravity_outputs(fit, task.sigma, gravity, task.poisson)))
-    if not task.sigma_free:
-        return
-    from dataclasses import replace
-
-    shifted = replace(task, sigma=task.sigma + tension.surface_tension_error)
-    start = (fit.young_modulus, fit.reduced_bending or 1e-3, fit.gamma)
-    again = fit_record(_fit(shifted, contour, estimate, model, fit.law, gravity, start), context)
-    for name in ("young_modulus", "bending_modulus", "reduced_bending", "surface_tension"):
-        _add_sigma_error(record.get(name), again.get(name) if again["converged"] else None)
-
-
-def _add_sigma_error(quantity, shifted):
-    """Put the change of a fitted value under sigma + its error into the value's record (None if unknown)."""
-    if not quantity or not quantity.get("fitted") or quantity.get("value") is None:
-        return
-    change = None if not shifted or shifted.get("value") is None else abs(shifted["value"] - quantity["value"])
-    quantity["stderr_sigma"] = change
-    if change is not None and quantity.get("total_stderr") is not None:
-        quantity["total_stderr"] = math.hypot(quantity["total_stderr"], change)
+    if fit.success:
+        record.update(outputs_record(gravity_outputs(fit, fit.sigmas[0], gravity, task.poisson)))
 
 
 #: stage 1 (solver table, gamma given) and the shape fit agree to ~2% on rendered images;

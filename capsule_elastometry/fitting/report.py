@@ -141,6 +141,8 @@ def _moduli(fit, parameters, context):
     record = {"young_modulus": _fitted(fit, "young_modulus", TENSION_UNIT),
               "surface_tension": (_fitted(fit, "surface_tension", TENSION_UNIT) if fit.fitted("surface_tension") else
                                   _quantity(fit.gamma, None, TENSION_UNIT, False, method="given"))}
+    if fit.fitted("interface_tension"):  # sigma fitted too (under gravity, with the meniscus)
+        record["interface_tension"] = _fitted(fit, "interface_tension", TENSION_UNIT)
     derived = {"thickness": None, "young_modulus_3d": None, "foppl_von_karman_number": None}
     if fit.model == "membrane":
         record.update(_membrane_bending(context.bending_bound))
@@ -392,8 +394,9 @@ def _gravity_lines(record):
     meniscus = record["sigma_meniscus"]
     found = (f"{_number(meniscus)} ({meniscus['points']} traced points)" if meniscus["success"]
              else f"n/a ({meniscus['message']})")
-    lines = [f"  {'sigma':<24s} {record['sigma']:.5g} N/m ({record['sigma_source']})",
-             f"  {'sigma from the meniscus':<24s} {found}"]
+    used = (f"{_number(record['interface_tension'])} (fitted with the meniscus)" if "interface_tension" in record
+            else f"{record['sigma']:.5g} N/m ({record['sigma_source']})")
+    lines = [f"  {'sigma':<24s} {used}", f"  {'sigma from the meniscus':<24s} {found} (the meniscus alone)"]
     for label, key in (("meniscus depth", "meniscus_depth"), ("meniscus angle", "meniscus_angle"),
                        ("Bond number (R0/L_c)^2", "bond_number_capillary"),
                        ("Bond number (R0/L_g)^2", "bond_number_elastic"), ("body force", "body_force")):

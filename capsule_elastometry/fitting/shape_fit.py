@@ -326,24 +326,37 @@ class _Layout:
     free_bending: bool
     free_gamma: bool
     images: int
+    free_sigma: bool = False
 
     @property
     def moduli(self) -> int:
-        return 1 + self.free_bending + self.free_gamma
+        return 1 + self.free_bending + self.free_gamma + self.free_sigma
+
+    @property
+    def gamma_index(self) -> int:
+        """Where gamma / sigma_1 sits (when free)."""
+        return 1 + self.free_bending
+
+    @property
+    def sigma_index(self) -> int:
+        """Where ln(sigma / sigma_start) sits (when free)."""
+        return self.moduli - 1
 
     @property
     def size(self) -> int:
         return self.moduli + 3 * self.images
 
     def names(self):
-        names = ["young_modulus"] + ["reduced_bending"] * self.free_bending + ["surface_tension"] * self.free_gamma
+        names = (["young_modulus"] + ["reduced_bending"] * self.free_bending + ["surface_tension"] * self.free_gamma
+                 + ["interface_tension"] * self.free_sigma)
         suffixes = [""] if self.images == 1 else [f"[{i}]" for i in range(self.images)]
         for suffix in suffixes:
             names += [f"axis_x{suffix}", f"interface_y{suffix}", f"rest_radius{suffix}"]
         return tuple(names)
 
     def units(self):
-        units = ["unit of sigma"] + ["E_B/(Y_2D R0^2)"] * self.free_bending + ["unit of sigma"] * self.free_gamma
+        units = (["unit of sigma"] + ["E_B/(Y_2D R0^2)"] * self.free_bending + ["unit of sigma"] * self.free_gamma
+                 + ["unit of sigma"] * self.free_sigma)
         return tuple(units + ["px"] * (3 * self.images))
 
 
@@ -357,6 +370,9 @@ class _JointProblem:
         self.sigma_ref = sigmas[0]
         self.gamma, self.bending = gamma, bending
         self.images = [ImageModel(contour, model, poisson, settings, material) for contour in contours]
+        if gravity is not None:  # the model meniscus is then part of the model: the traced one is data too
+            for image, contour in zip(self.images, contours):
+                image.use_meniscus(contour)
         self.mode_amplitudes = [extractor_systematic.mode_amplitudes(c.appearance, c.source) for c in contours]
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
 
@@ -367,40 +383,72 @@ class _JointProblem:
             moduli.append(math.log(bending))
         if self.layout.free_gamma:
             moduli.append(gamma / self.sigma_ref)
+        if self.layout.free_sigma:
+            moduli.append(0.0)
         return np.concatenate([moduli, self.geometry.ravel()])
 
     def moduli(self, x):
-        """(q, E_B/(Y R0^2), gamma/Y) from the fit vector."""
+        """(q, E_B/(Y R0^2), gamma/Y, Y_2D) from the fit vector; q = ln(sigma / Y_2D)."""
         layout, q = self.layout, float(x[0])
         bending = math.exp(float(x[1])) if layout.free_bending else (self.bending or 0.0)
-        gamma = float(x[layout.moduli - 1]) * self.sigma_ref if layout.free_gamma else self.gamma
-        return q, bending, gamma * math.exp(q) / self.sigma_ref
+        gamma = float(x[layout.gamma_index]) * self.sigma_ref if layout.free_gamma else self.gamma
+        sigma = self.sigma_ref * math.exp(float(x[layout.sigma_index])) if layout.free_sigma else self.sigma_ref
+        return q, bending, gamma * math.exp(q) / sigma, sigma * math.exp(-q)
 
     def placement(self, x, image):
         axis_x, interface_y, scale = (float(v) for v in x[self.layout.moduli + 3 * image:][:3])
         return (axis_x, interface_y), scale
 
-    def solve(self, image, q, bending, gamma_ratio, scale=None):
-        """The model shape of an image; under gravity it depends on R0 (``scale``, px) and Y_2D too."""
+    def solve(self, image, moduli, scale=None):
+        """The model shape of an image at `moduli`; under gravity it depends on R0 (``scale``, px) and Y_2D too."""
+        q, bending, gamma_ratio, young = moduli
         load = self.ratios[image] * math.exp(q)
-        weight = None if self.gravity is None else self.gravity.solver_fields(scale, self.sigma_ref * math.exp(-q))
+        weight = None if self.gravity is None else self.gravity.solver_fields(scale, young)
         return self.images[image].solve(load, gamma_ratio, bending, weight)
 
     def image_distances(self, x, image, moduli=None, solve_scale=None):
         """Distances of an image's points to its model; ``solve_scale`` (px) the R0 of the solve, if not x's."""
-        q, bending, gamma_ratio = self.moduli(x) if moduli is None else moduli
         centre, scale = self.placement(x, image)
-        solution = self.solve(image, q, bending, gamma_ratio, scale if solve_scale is None else solve_scale)
+        solution = self.solve(image, self.moduli(x) if moduli is None else moduli,
+                              scale if solve_scale is None else solve_scale)
         if solution is None:
             return None
         return self.images[image].distances(solution, centre, scale)
 
-    def residuals(self, x):
+    def image_meniscus(self, x, image, moduli=None, solve_scale=None):
+        """`ImageModel.meniscus_heights` of an image's traced meniscus at x, or None (the solve failed)."""
+        centre, scale = self.placement(x, image)
+        solution = self.solve(image, self.moduli(x) if moduli is None else moduli,
+                              scale if solve_scale is None else solve_scale)
+        return None if solution is None else self.images[image].meniscus_heights(solution, centre, scale)
+
+    def residual_parts(self, x):
+        """The residuals in row order: per image its outline's, then its meniscus' (if it has one)."""
         parts = []
         for image, model in enumerate(self.images):
             distances = self.image_distances(x, image)
             parts.append(np.full(model.size, FAILED_RESIDUAL) if distances is None else distances[0])
-        return np.concatenate(parts)
+            if model.meniscus_size:
+                heights = self.image_meniscus(x, image)
+                parts.append(np.full(model.meniscus_size, FAILED_RESIDUAL) if heights is None else heights[0])
+        return parts
+
+    def residuals(self, x):
+        return np.concatenate(self.residual_parts(x))
+
+    def outline_parts(self, parts):
+        """The outlines' parts of a sequence of parts in row order (`residual_parts`), without the menisci's."""
+        kinds = [flag for model in self.images for flag in ([True, False] if model.meniscus_size else [True])]
+        return [part for part, outline in zip(parts, kinds) if outline]
+
+    def outline_rows(self, blocks):
+        """Per-image blocks of outline rows stacked in row order, with zero rows for the meniscus points."""
+        stacked = []
+        for block, model in zip(blocks, self.images):
+            stacked.append(block)
+            if model.meniscus_size:
+                stacked.append(np.zeros((model.meniscus_size,) + block.shape[1:]))
+        return np.concatenate(stacked)
 
     def _stepped_moduli(self, x, column):
         stepped = np.array(x, dtype=float)
@@ -409,30 +457,44 @@ class _JointProblem:
 
     def jacobian(self, x):
         layout = self.layout
-        rows = sum(model.size for model in self.images)
+        rows = sum(model.rows for model in self.images)
         jacobian = np.zeros((rows, layout.size))
         row = 0
         for image, model in enumerate(self.images):
-            base = self.image_distances(x, image)
-            if base is None:
-                return np.zeros((rows, layout.size))
-            centre, scale = self.placement(x, image)
-            block = slice(row, row + model.size)
-            for column in range(layout.moduli):
-                stepped = self.image_distances(x, image, self._stepped_moduli(x, column))
-                if stepped is None:
+            pieces = [(self.image_distances, slice(row, row + model.size), model.geometric_columns)]
+            if model.meniscus_size:
+                pieces.append((self.image_meniscus, slice(row + model.size, row + model.rows),
+                               lambda heights, centre, scale: heights[1:]))
+            for evaluate, block, geometric in pieces:
+                if not self._fill_columns(jacobian, block, x, image, evaluate, geometric):
                     return np.zeros((rows, layout.size))
-                jacobian[block, column] = (stepped[0] - base[0]) / MODULUS_STEP
-            first = layout.moduli + 3 * image
-            jacobian[block, first:first + 3] = np.column_stack(model.geometric_columns(base, centre, scale))
-            if self.gravity is not None:
-                # under gravity R0 also changes the shape (the hydrostatic groups grow as R0^2)
-                stepped = self.image_distances(x, image, solve_scale=scale * (1.0 + MODULUS_STEP))
-                if stepped is None:
-                    return np.zeros((rows, layout.size))
-                jacobian[block, first + 2] += (stepped[0] - base[0]) / (scale * MODULUS_STEP)
-            row += model.size
+            row += model.rows
         return jacobian
+
+    def _fill_columns(self, jacobian, block, x, image, evaluate, geometric):
+        """One block of rows of the Jacobian (an image's outline or meniscus); False if a solve fails.
+
+        The moduli columns are forward differences; the geometric ones analytic; under
+        gravity the R0 column adds the shape's change with R0 (the hydrostatic groups
+        grow as R0^2), a forward difference too.
+        """
+        base = evaluate(x, image)
+        if base is None:
+            return False
+        centre, scale = self.placement(x, image)
+        for column in range(self.layout.moduli):
+            stepped = evaluate(x, image, self._stepped_moduli(x, column))
+            if stepped is None:
+                return False
+            jacobian[block, column] = (stepped[0] - base[0]) / MODULUS_STEP
+        first = self.layout.moduli + 3 * image
+        jacobian[block, first:first + 3] = np.column_stack(geometric(base, centre, scale))
+        if self.gravity is not None:
+            stepped = evaluate(x, image, solve_scale=scale * (1.0 + MODULUS_STEP))
+            if stepped is None:
+                return False
+            jacobian[block, first + 2] += (stepped[0] - base[0]) / (scale * MODULUS_STEP)
+        return True
 
 
 # -------------------------------------------------------------------------- statistics
@@ -483,7 +545,8 @@ def _tilt_columns(problem, x, parts):
     Returns
     -------
     ndarray of shape (N, images)
-        Zero on the rows of the other images.
+        Zero on the rows of the other images, and on the meniscus' rows (the tilt is held for them too,
+        its pattern there left out).
     """
     sizes = [part[0].size for part in parts]
     columns = np.zeros((sum(sizes), len(parts)))
@@ -492,7 +555,7 @@ def _tilt_columns(problem, x, parts):
         (axis_x, interface_y), _ = problem.placement(x, image)
         columns[row:row + sizes[image], image] = nx * (foot_y - interface_y) - ny * (foot_x - axis_x)
         row += sizes[image]
-    return columns
+    return problem.outline_rows(np.split(columns, np.cumsum(sizes)[:-1]))
 
 
 def _edge_noise(jacobian, residual_parts, held):
@@ -578,7 +641,8 @@ def _starting_moduli(contours, sigmas, gamma, model, start, poisson):
 
 
 def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, gravity=None, **deprecated) -> ShapeFit:
+              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, gravity=None, sigma_free=False,
+              **deprecated) -> ShapeFit:
     """Fit the solver's outline to one extracted contour (stage 2).
 
     Parameters
@@ -609,7 +673,13 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
         Fit with gravity: the model shapes carry the hydrostatic pressures and the
         meniscus, and depend on R0 in m (px x its pixel size) and on Y_2D itself;
         ``sigma`` must then be in N/m. The extracted outline's z = 0 (the
-        ``interface_y`` parameter) is the far-field interface.
+        ``interface_y`` parameter) is the far-field interface. The contour's traced
+        meniscus (`ContourResult.meniscus`), if any, is data too: its heights above
+        the model's meniscus are residuals (px) next to the outline's distances.
+    sigma_free : bool
+        Under gravity: fit sigma too, as 'interface_tension' (``sigma`` is then its
+        starting value). The meniscus' shape, through its capillary length, is what
+        determines it, so the contour needs a traced meniscus.
 
     Returns
     -------
@@ -624,11 +694,12 @@ def fit_shape(contour_result, sigma, gamma=None, model="shell", start=None, pois
     """
     return fit_joint([contour_result], [sigma], gamma=gamma, model=model, start=start, poisson=poisson,
                      settings=settings, reduced_bending=_renamed_keyword(reduced_bending, deprecated), law=law,
-                     mooney_rivlin_psi=mooney_rivlin_psi, gravity=gravity)
+                     mooney_rivlin_psi=mooney_rivlin_psi, gravity=gravity, sigma_free=sigma_free)
 
 
 def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0.5, settings=None,
-              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, gravity=None, **deprecated) -> ShapeFit:
+              reduced_bending=None, law="hooke", mooney_rivlin_psi=1.0, gravity=None, sigma_free=False,
+              **deprecated) -> ShapeFit:
     """Fit several images of one capsule at different interface tensions with shared moduli.
 
     Y_2D, E_B / (Y_2D R0^2) and gamma are shared; each image keeps its own axis,
@@ -640,8 +711,8 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     contours : sequence of ContourResult
     sigmas : sequence of float
         The interface tension of each image, > 0, one unit for all.
-    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi, gravity
-        As in `fit_shape` (under gravity one pixel size for all images).
+    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi, gravity, sigma_free
+        As in `fit_shape` (under gravity one pixel size for all images; sigma free for one image only).
 
     Returns
     -------
@@ -656,11 +727,14 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     bending = _renamed_keyword(reduced_bending, deprecated)
     sigmas, gamma, poisson, bending = _validate(contours, list(sigmas), gamma, model, poisson, bending)
     material = _material(law, mooney_rivlin_psi, poisson)
-    layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
-                     free_gamma=gamma is None, images=len(contours))
-    common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas, **material}
     if gravity is not None and not isinstance(gravity, Gravity):
         raise ValueError(f"`gravity` must be a fitting.gravity.Gravity or None, got {gravity!r}")
+    if sigma_free and (gravity is None or len(contours) != 1 or getattr(contours[0], "meniscus", None) is None):
+        raise ValueError("`sigma_free` needs `gravity` and one contour with a traced meniscus (its shape measures "
+                         "sigma)")
+    layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
+                     free_gamma=gamma is None, images=len(contours), free_sigma=bool(sigma_free))
+    common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas, **material}
     problem = _JointProblem(contours, sigmas, gamma, bending, layout, model, poisson, settings, material, gravity)
     origin = _best_start(problem, contours, sigmas, gamma, model, start, poisson)
     if origin is None:
@@ -764,7 +838,7 @@ def _least_squares(problem, origin):
     lower[logs] = origin[logs] - MODULUS_REACH
     upper[logs] = origin[logs] + MODULUS_REACH
     if layout.free_gamma:
-        lower[layout.moduli - 1] = 0.0
+        lower[layout.gamma_index] = 0.0
     # the fit works in offsets to the start, so that least_squares' first trust
     # region is one x_scale wide rather than as wide as the start vector
     fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
@@ -786,10 +860,9 @@ def _failure(message, iterations=0, jacobian_evaluations=0, **common):
 
 
 def _transform(x, problem):
-    """Reported values and d value / d fit coordinate (Y = sigma_1 e^-q, b = e^p, gamma = g sigma_1)."""
+    """Reported values and d value / d fit coordinate (Y = sigma e^-q, b = e^p, gamma = g sigma_1, sigma = sigma_1 e^s)."""
     layout = problem.layout
-    q, bending, gamma_ratio = problem.moduli(x)
-    young = problem.sigma_ref * math.exp(-q)
+    _, bending, gamma_ratio, young = problem.moduli(x)
     derivative = np.eye(layout.size)
     values = np.array(x, dtype=float)
     values[0] = young
@@ -798,9 +871,14 @@ def _transform(x, problem):
         values[1] = bending
         derivative[1, 1] = bending
     if layout.free_gamma:
-        g = layout.moduli - 1
+        g = layout.gamma_index
         values[g] = gamma_ratio * young
         derivative[g, g] = problem.sigma_ref
+    if layout.free_sigma:
+        s = layout.sigma_index
+        values[s] = young * math.exp(float(x[0]))
+        derivative[s, s] = values[s]
+        derivative[0, s] = young
     return values, derivative, bending, gamma_ratio * young
 
 
@@ -808,8 +886,9 @@ def _package(fit, problem, layout, common, notes=()):
     message = _MESSAGES.get(fit.status, fit.message)
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
     values, derivative, bending, gamma = _transform(fit.x, problem)
-    q, _, gamma_ratio = problem.moduli(fit.x)
-    solutions = [problem.solve(i, q, bending, gamma_ratio, problem.placement(fit.x, i)[1])
+    if layout.free_sigma:
+        common = dict(common, sigmas=(float(values[layout.sigma_index]),))
+    solutions = [problem.solve(i, problem.moduli(fit.x), problem.placement(fit.x, i)[1])
                  for i in range(layout.images)]
     parts = [problem.image_distances(fit.x, i) for i in range(layout.images)]
     if fit.status <= 0 or any(s is None for s in solutions) or any(p is None for p in parts):
@@ -817,7 +896,8 @@ def _package(fit, problem, layout, common, notes=()):
         return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
     residuals = tuple(part[0] for part in parts)
     held = _tilt_columns(problem, fit.x, parts)
-    covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size, held=held)
+    fitted_parts = problem.residual_parts(fit.x)  # the outlines' residuals, and the menisci's under gravity
+    covariance_fit, rank, condition = _uncertainty(fit.jac, fitted_parts, layout.size, held=held)
     if rank < layout.size:
         return _failure(f"no unique fit: the Jacobian is rank deficient ({rank} of {layout.size}), so some "
                         f"parameters are not determined and have no error bars; {_remedy(layout)}",
@@ -833,7 +913,8 @@ def _package(fit, problem, layout, common, notes=()):
     systematic_covariance = _systematic_covariance(fit, problem, derivative)
     systematic = np.sqrt(np.diag(systematic_covariance))
     modes = tuple(dict(zip(extractor_systematic.MODES, map(float, a))) for a in problem.mode_amplitudes)
-    warnings = (_identifiability(values, stderr, condition, layout) + _misfit(_edge_noise(fit.jac, residuals, held))
+    noise = problem.outline_parts(_edge_noise(fit.jac, fitted_parts, held))
+    warnings = (_identifiability(values, stderr, condition, layout) + _misfit(noise)
                 + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
@@ -909,7 +990,7 @@ def bias_patterns(problem, x):
         for k in range(1, BIAS_HARMONICS + 1):
             harmonics += [np.cos(k * phi), np.sin(k * phi)]
         columns.append(np.column_stack(harmonics))
-    return np.vstack(columns)
+    return problem.outline_rows(columns)
 
 
 def _edge_bias_shift(fit, problem, derivative):
@@ -934,7 +1015,7 @@ def _systematic_covariance(fit, problem, derivative):
         centre, _ = problem.placement(fit.x, image)
         patterns = extractor_systematic.mode_patterns(model.points_x, model.points_y, centre, model.tilt)
         displacements.append(patterns * problem.mode_amplitudes[image])
-    return extractor_systematic.systematic_covariance(fit.jac, np.vstack(displacements), derivative)
+    return extractor_systematic.systematic_covariance(fit.jac, problem.outline_rows(displacements), derivative)
 
 
 def _bias_warnings(values, total, bias, layout):
