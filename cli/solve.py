@@ -160,8 +160,6 @@ def main(ctx, model, sigma, gamma, gamma_a, gamma_b, young, bending, poisson, la
     if render_path:
         if sweep:
             raise InputError("--render needs a single --sigma value, not a sweep")
-        if weight:
-            raise InputError("--render draws a flat interface line, not a meniscus: not with --gravity")
         render_settings = _render_settings(render_radius, render_size, render_appearance, render_rim_width,
                                            render_blur, render_noise, render_tilt, render_line_width,
                                            render_illumination, render_specks, render_bit_depth, render_seed)

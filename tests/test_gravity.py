@@ -361,6 +361,43 @@ def test_cli_gravity_json_hdf5_and_plot(tmp_path):
     assert plot_path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def darkest_rows(image, columns, top, rows=60):
+    """Sub-pixel row of each column's darkest point in rows [top, top + rows): a parabola through the three."""
+    band = image[top:top + rows, columns]
+    best = np.clip(np.argmin(band, axis=0), 1, band.shape[0] - 2)
+    k = np.arange(columns.size)
+    low, mid, high = band[best - 1, k], band[best, k], band[best + 1, k]
+    return top + best + 0.5 * (low - high) / (low - 2 * mid + high)
+
+
+def test_cli_render_draws_the_meniscus(tmp_path):
+    # Under gravity the rendered interface line is the meniscus: each column's darkest row outside the capsule
+    # (noise-free, 16 bit) lies on the meniscus profile written to HDF5, scaled to the rendered R0 of 150 px.
+    # The darkest point of the line's band sits off its centre by the step between the liquids' levels; that
+    # offset is measured on the flat line of the same render without gravity and taken off. The rest is the
+    # parabola's error on a 2 px band blurred by 1.5 px, ~0.05 px: 0.1 px. The meniscus is 7.6 px deep here.
+    import cv2
+
+    render = ["--render-noise", "0", "--render-bit-depth", "16"]
+    flat_path, image_path, hdf5_path = tmp_path / "flat.png", tmp_path / "mm.png", tmp_path / "mm.h5"
+    assert run(*MILLIMETRE, "--render", str(flat_path), *render).exit_code == 0
+    result = run(*MILLIMETRE, *WATER_OIL, "--density-inside", "1100", "--render", str(image_path), "--hdf5",
+                 str(hdf5_path), *render)
+    assert result.exit_code == 0, result.output
+    with h5py.File(hdf5_path, "r") as file:
+        r, z = (file["solution_000/meniscus/" + name][()] / 1e-3 * 150.0 for name in ("r", "z"))
+    axis_x, interface_y = (640 - 1) / 2 + 0.27, (400 - 1) / 2 + 0.41  # the renderer's default centre
+    borders = np.concatenate([np.arange(5, 40), np.arange(600, 635)])
+    flat = cv2.imread(str(flat_path), cv2.IMREAD_UNCHANGED).astype(float)
+    offset = float(np.mean(darkest_rows(flat, borders, int(interface_y) - 30) - interface_y))
+    image = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED).astype(float)
+    columns = np.concatenate([np.arange(10, int(axis_x - r[0]) - 6), np.arange(int(axis_x + r[0]) + 7, 630)])
+    found = darkest_rows(image, columns, int(interface_y) - 5)
+    expected = interface_y - np.interp(np.abs(columns - axis_x), r, z) + offset
+    assert np.max(np.abs(found - expected)) < 0.1
+    assert -z[0] > 5.0 and abs(offset) < 0.5
+
+
 def test_cli_without_gravity_has_no_gravity_outputs(tmp_path):
     path = tmp_path / "plain.json"
     assert run(*MILLIMETRE, "--json", str(path), "-q").exit_code == 0
@@ -380,7 +417,6 @@ def test_cli_no_equilibrium_exits_1_and_says_why():
     (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800"], "missing --density-inside"),
     ([*WATER_OIL[:2], "--density-lower", "800", "--density-upper", "1000", "--density-inside", "900"],
      "--density-lower 800.0 < --density-upper 1000.0"),
-    ([*WATER_OIL, "--density-inside", "900", "--render", "x.png"], "not with --gravity"),
 ])
 def test_cli_bad_gravity_options_are_one_line_errors(args, words, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
