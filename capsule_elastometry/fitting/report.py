@@ -148,12 +148,13 @@ def _moduli(fit, parameters, context):
     free = fit.fitted("reduced_bending")
     reduced = (_fitted(fit, "reduced_bending", REDUCED_BENDING_UNIT) if free
                else _quantity(fit.reduced_bending, None, REDUCED_BENDING_UNIT, False))
-    record["reduced_bending"] = dict(reduced, **_bending_extra(reduced, free, context))
+    unresolved = not context.rim_resolved or fit.bending_at_floor
+    record["reduced_bending"] = dict(reduced, **_bending_extra(reduced, free, unresolved))
     if metric:
         value, stderr, systematic = parameters.derived(
             lambda get: get("reduced_bending") * get("young_modulus") * radius(get) ** 2)
         bending = _quantity(value, stderr, BENDING_UNIT, free, systematic=systematic)
-        record["bending_modulus"] = dict(bending, **_bending_extra(bending, free, context))
+        record["bending_modulus"] = dict(bending, **_bending_extra(bending, free, unresolved))
     else:
         record["bending_modulus"] = _quantity(None, None, BENDING_UNIT, free, method=NEEDS_PIXEL_SIZE)
     factor = 12.0 * (1.0 - context.poisson**2)
@@ -173,10 +174,10 @@ def _derived(parameters, function, unit, method):
     return _quantity(value, stderr, unit, False, systematic=systematic, method=method)
 
 
-def _bending_extra(bending, free, context) -> dict:
+def _bending_extra(bending, free, unresolved) -> dict:
     """How E_B was obtained: given (a thickness), or an upper bound (value + 2 total errors) where the rim is not
-    resolved."""
-    if not context.rim_resolved:
+    resolved (``unresolved``: in the extraction, or the fit ended on its E_B floor)."""
+    if unresolved:
         error = bending["total_stderr"] if bending["total_stderr"] is not None else bending["stderr"]
         return {"bound": "upper", "upper_bound": _finite(bending["value"] + 2 * (error or 0))}
     return {} if free else {"method": "given thickness"}

@@ -43,6 +43,7 @@ rank-deficient Jacobian makes the fit a failure (no unique answer, no error bars
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -84,12 +85,22 @@ RESTARTS = 3
 STOPPED_SHORT = 0.1
 #: shift of the log moduli for the second restart of a fit that stopped short
 RESTART_SHIFT = 0.05
+#: E_B / (Y_2D R0^2) is kept above the value at which eq. EBkappa1 puts the rim radius at this many px in
+#: every image: a sharper rim than that is not resolved (the blur is ~1 px), and the solves grow costly
+#: (a kappa_s R0 of ~800 takes 2 s, ~1000 fails after 17 s); a membrane fitted as a shell walked there
+#: for minutes
+RIM_FLOOR_PX = 0.5
+#: a fit whose log E_B ends within this of the floor is on it
+AT_FLOOR = 1e-3
+#: wall time (s) per image a fit may take before it stops, saying so (a fit takes 0.2-6 s per image)
+TIME_PER_IMAGE_S = 60.0
 
 #: how the moduli are named in messages
 LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma"}
 
 _MESSAGES = {
     -1: "improper input to least_squares",
+    -2: "the time budget was exceeded",
     0: "the maximum number of function evaluations was exceeded",
     1: "gtol termination condition is satisfied",
     2: "ftol termination condition is satisfied",
@@ -152,6 +163,9 @@ class ShapeFit:
     systematic_modes : tuple of dict
         Per image the amplitude (px) of each mode of `fitting.systematic.MODES` used.
     warnings : tuple of str
+    bending_at_floor : bool
+        Whether E_B ended on its floor, where the rim radius is `RIM_FLOOR_PX`: E_B is
+        then not resolved, an upper bound.
     """
 
     success: bool
@@ -181,6 +195,7 @@ class ShapeFit:
     systematic_covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     systematic_modes: tuple = ()
     warnings: tuple = ()
+    bending_at_floor: bool = False
 
     def __bool__(self) -> bool:
         return self.success
@@ -346,6 +361,10 @@ class _Layout:
         return tuple(units + ["px"] * (3 * self.images))
 
 
+class _OutOfTime(Exception):
+    """Raised by an evaluation of `_JointProblem` after its deadline."""
+
+
 class _JointProblem:
     """Residuals and Jacobian of the fit of one or more images with shared moduli."""
 
@@ -357,6 +376,8 @@ class _JointProblem:
         self.images = [ImageModel(contour, model, poisson, settings, material) for contour in contours]
         self.mode_amplitudes = [extractor_systematic.mode_amplitudes(c.appearance, c.source) for c in contours]
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
+        self.deadline = math.inf  # time.monotonic() after which an evaluation raises `_OutOfTime`
+        self.best = (math.inf, None)  # (cost, fit vector) of the best evaluation
 
     def origin(self, young, bending, gamma):
         """Fit coordinates of the starting point (the fit works in offsets to it)."""
@@ -390,12 +411,21 @@ class _JointProblem:
         centre, scale = self.placement(x, image)
         return self.images[image].distances(solution, centre, scale)
 
+    def _check_time(self):
+        if time.monotonic() > self.deadline:
+            raise _OutOfTime
+
     def residuals(self, x):
+        self._check_time()
         parts = []
         for image, model in enumerate(self.images):
             distances = self.image_distances(x, image)
             parts.append(np.full(model.size, FAILED_RESIDUAL) if distances is None else distances[0])
-        return np.concatenate(parts)
+        residuals = np.concatenate(parts)
+        cost = 0.5 * float(residuals @ residuals)
+        if cost < self.best[0]:
+            self.best = (cost, np.array(x, dtype=float))
+        return residuals
 
     def _stepped_moduli(self, x, column):
         stepped = np.array(x, dtype=float)
@@ -403,6 +433,7 @@ class _JointProblem:
         return self.moduli(stepped)
 
     def jacobian(self, x):
+        self._check_time()
         layout = self.layout
         rows = sum(model.size for model in self.images)
         jacobian = np.zeros((rows, layout.size))
@@ -648,14 +679,14 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     if origin is None:
         return _failure("the solver did not converge at the starting moduli", **common,
                         gamma=math.nan if gamma is None else gamma)
+    problem.deadline = time.monotonic() + TIME_PER_IMAGE_S * layout.images
     fit = _least_squares(problem, origin)
     for _ in range(RESTARTS):
-        if not _on_bound(fit, origin, layout) or fit.status <= 0:
+        if not _on_bound(fit, layout) or fit.status <= 0:
             break
         # the reach around the start is a guard against wild solver inputs, not a prior:
         # a fit that ends on it moves its window and goes on
-        origin = fit.x.copy()
-        fit = _least_squares(problem, origin)
+        fit = _least_squares(problem, fit.x.copy())
     fit, notes = _confirmed_minimum(problem, fit, layout)
     return _package(fit, problem, layout, common, notes)
 
@@ -664,10 +695,12 @@ def _stopped_short(fit) -> float:
     """How far a full Gauss-Newton step from the fit's end would move it, in standard errors (0 at a minimum).
 
     The step's cost reduction is (1/2) |J step|^2; a step of k standard errors
-    reduces the cost by (1/2) k^2 times the residual variance.
+    reduces the cost by (1/2) k^2 times the residual variance. A log E_B on its
+    floor is held there: the step may not cross it.
     """
-    step = np.linalg.lstsq(fit.jac, fit.fun, rcond=None)[0]
-    predicted = fit.jac @ step
+    jacobian = np.delete(fit.jac, 1, axis=1) if _at_floor(fit) else fit.jac
+    step = np.linalg.lstsq(jacobian, fit.fun, rcond=None)[0]
+    predicted = jacobian @ step
     variance = float(fit.fun @ fit.fun) / max(fit.fun.size - fit.x.size, 1)
     return math.sqrt(float(predicted @ predicted) / max(variance, 1e-300))
 
@@ -698,10 +731,10 @@ def _confirmed_minimum(problem, fit, layout):
                   f"points {short:.2g} standard errors on",)
 
 
-def _on_bound(fit, origin, layout):
-    """Whether a log modulus ended on the edge of its reach around ``origin``."""
+def _on_bound(fit, layout):
+    """Whether a log modulus ended on the edge of its reach around the fit's start."""
     logs = slice(0, 1 + layout.free_bending)
-    return bool(np.any(np.abs(np.abs(fit.x[logs] - origin[logs]) - MODULUS_REACH) < 1e-6))
+    return bool(np.any(np.abs(np.abs(fit.x[logs] - fit.origin[logs]) - MODULUS_REACH) < 1e-6))
 
 
 def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
@@ -735,27 +768,67 @@ def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
 
 
 def _least_squares(problem, origin):
-    """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute."""
-    from scipy.optimize import least_squares
+    """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute.
+
+    The log moduli are bounded to `MODULUS_REACH` around the start and log E_B from
+    below by `_bending_floor` (a start below it is raised to it). The result carries
+    ``origin`` (the start used) and ``floor`` (None without a free E_B). An evaluation
+    past the problem's deadline ends the fit with status -2 at the best point evaluated.
+    """
+    from scipy.optimize import OptimizeResult, least_squares
 
     layout = problem.layout
+    origin = np.array(origin, dtype=float)
+    floor = _bending_floor(problem, origin) if layout.free_bending else None
+    if floor is not None:
+        origin[1] = max(origin[1], floor)
     scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
     lower = origin.copy() - np.inf
     upper = origin.copy() + np.inf
     logs = slice(0, 1 + layout.free_bending)
     lower[logs] = origin[logs] - MODULUS_REACH
     upper[logs] = origin[logs] + MODULUS_REACH
+    if floor is not None:
+        lower[1] = max(lower[1], floor)
     if layout.free_gamma:
         lower[layout.moduli - 1] = 0.0
-    # the fit works in offsets to the start, so that least_squares' first trust
-    # region is one x_scale wide rather than as wide as the start vector
-    fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
-                        jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
-                        bounds=(lower - origin, upper - origin), method="trf",
-                        max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
-                        ftol=1e-10, xtol=1e-10, gtol=1e-10)
-    fit.x = fit.x + origin
+    problem.best = (math.inf, None)
+    try:
+        # the fit works in offsets to the start, so that least_squares' first trust
+        # region is one x_scale wide rather than as wide as the start vector
+        fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
+                            jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
+                            bounds=(lower - origin, upper - origin), method="trf",
+                            max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
+                            ftol=1e-10, xtol=1e-10, gtol=1e-10)
+        fit.x = fit.x + origin
+    except _OutOfTime:
+        cost, x = problem.best
+        fit = OptimizeResult(x=origin if x is None else x, cost=cost, status=-2, nfev=0, njev=0, jac=None,
+                             message=_MESSAGES[-2])
+    fit.origin, fit.floor = origin, floor
     return fit
+
+
+def _bending_floor(problem, x):
+    """The smallest log(E_B / (Y_2D R0^2)) a fit from ``x`` may reach (`RIM_FLOOR_PX`).
+
+    Eq. EBkappa1 puts the rim radius at R0px (b / C_E)^(1/2) s^(-2/3) px at the load
+    s = sigma / Y_2D; the floor is the b where it is `RIM_FLOOR_PX` in every image
+    (at the loads and scales of ``x``).
+    """
+    from capsule_elastometry.shape.theory import MEASURED_CURVATURE_PREFACTOR
+
+    layout = problem.layout
+    loads = problem.ratios * math.exp(float(x[0]))
+    scales = np.array([problem.placement(x, image)[1] for image in range(layout.images)])
+    floors = MEASURED_CURVATURE_PREFACTOR * (RIM_FLOOR_PX / scales) ** 2 * loads ** (4.0 / 3.0)
+    return math.log(float(np.min(floors)))
+
+
+def _at_floor(fit) -> bool:
+    """Whether the fit's log E_B ended on its floor (`_bending_floor`)."""
+    return fit.floor is not None and float(fit.x[1]) - fit.floor < AT_FLOOR
 
 
 def _failure(message, iterations=0, jacobian_evaluations=0, **common):
@@ -786,8 +859,19 @@ def _transform(x, problem):
     return values, derivative, bending, gamma_ratio * young
 
 
+def _floor_notes(fit, values):
+    """The warning of a fit whose E_B ended on its floor (`RIM_FLOOR_PX`): E_B is then an upper bound."""
+    if not _at_floor(fit):
+        return ()
+    return (f"E_B is not resolved: the fit ended on its floor E_B/(Y_2D R0^2) = {values[1]:.3g}, where the rim "
+            f"radius is {RIM_FLOOR_PX} px, below what the image resolves; the outline asks for a sharper rim, so "
+            f"E_B is an upper bound (fit a membrane, or take a sharper image of the rim)",)
+
+
 def _package(fit, problem, layout, common, notes=()):
     message = _MESSAGES.get(fit.status, fit.message)
+    if fit.status == -2:
+        message = f"the time budget of {TIME_PER_IMAGE_S * layout.images:.0f} s was exceeded"
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
     values, derivative, bending, gamma = _transform(fit.x, problem)
     q, _, gamma_ratio = problem.moduli(fit.x)
@@ -815,14 +899,15 @@ def _package(fit, problem, layout, common, notes=()):
     systematic = np.sqrt(np.diag(systematic_covariance))
     modes = tuple(dict(zip(extractor_systematic.MODES, map(float, a))) for a in problem.mode_amplitudes)
     warnings = (_identifiability(values, stderr, condition, layout) + _misfit(_edge_noise(fit.jac, residuals, held))
-                + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes))
+                + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes)
+                + _floor_notes(fit, values))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
                     edge_bias_shift=bias, systematic=systematic,
                     systematic_covariance=systematic_covariance, systematic_modes=modes, warnings=warnings,
-                    **counters, **common)
+                    bending_at_floor=_at_floor(fit), **counters, **common)
 
 
 def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model="shell", poisson=0.5,
