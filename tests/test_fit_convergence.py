@@ -1,4 +1,4 @@
-"""The fit ends everywhere in parameter space, with a named reason where it cannot (issue 11, part 2).
+"""The fit ends everywhere in parameter space, with a named reason where it cannot, from good starts (issue 11).
 
 A membrane fitted as a shell has no rim to resolve: the cost keeps falling as E_B
 goes to 0, and without a floor the fit walked E_B / (Y_2D R0^2) down to ~1e-6,
@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from capsule_elastometry.contour import extract_contour
-from capsule_elastometry.fitting import shape_fit
+from capsule_elastometry.fitting import pipeline, shape_fit
+from capsule_elastometry.fitting.pipeline import FitTask, run_task
 from capsule_elastometry.fitting.report import FitContext, fit_record
 from capsule_elastometry.fitting.shape_fit import fit_shape
-from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape, write_image
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import solve_shape
 
@@ -59,3 +60,35 @@ def test_a_fit_out_of_time_says_so_and_reports_no_numbers(membrane, monkeypatch)
     assert "did not converge: the time budget of 0 s was exceeded" in fit.message
     assert np.all(np.isnan(fit.values)) and np.all(np.isnan(fit.stderr))
     assert math.isnan(fit.young_modulus)
+
+
+@pytest.fixture(scope="module")
+def thick_shell(tmp_path_factory):
+    """(image path, truth) of a rendered shell with gamma = Y_2D / 2 and E_B / (Y_2D R0^2) = 1e-3 at R0 = 150 px."""
+    truth = {"sigma": 0.5, "gamma": 0.5, "bending": 1e-3}
+    solution = solve_shape(ShapeParameters(model="shell", sigma=truth["sigma"], surface_tension=truth["gamma"],
+                                           young_modulus=1.0, bending_modulus=truth["bending"]))
+    geometry = ImageGeometry(rest_radius=REST_RADIUS_PX, width=480, height=380)
+    path = tmp_path_factory.mktemp("thickness") / "shell.png"
+    write_image(path, render_shape(solution, geometry, Appearance(blur=1.5, noise=0.02, seed=5)).image)
+    # eq. eb: H = R0 (12 (1 - nu^2) E_B / (Y_2D R0^2))^(1/2), in px without a pixel size
+    truth["thickness"] = REST_RADIUS_PX * math.sqrt(12 * (1 - 0.25) * truth["bending"])
+    return path, truth
+
+
+def test_with_a_thickness_the_start_is_the_height_based_young_modulus(thick_shell):
+    path, truth = thick_shell
+    task = FitTask(str(path), truth["sigma"], gamma=truth["gamma"], model="shell", thickness=truth["thickness"])
+    contour = pipeline.extract(task)
+    estimate = pipeline._estimate(task, contour)
+    young, bending = pipeline._start(estimate, task, "shell", contour)
+    # the solver table inverted at the fixed E_B is within -5%..+2% of the truth on exact geometry (section 10 of
+    # docs/fit_statistics.md); 6% leaves 1% for the extracted height. Eq. EBkappa's Y_2D, the start before, ignores
+    # gamma: it is 4x too large here, and the test checks that it still is (so that it tests something)
+    assert young == pytest.approx(1.0, rel=0.06)
+    assert estimate.young_modulus.value > 2.0
+    assert bending == pytest.approx(pipeline.fixed_bending(task, contour))
+    fit = run_task(task)
+    assert fit.status == "ok", fit.message
+    # the fit itself: Y_2D within 1%, as the rendered shell of tests/test_shape_fit.py with E_B free
+    assert fit.record["young_modulus"]["value"] == pytest.approx(1.0, rel=0.01)

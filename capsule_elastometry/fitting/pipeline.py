@@ -366,7 +366,7 @@ def _fit(task, contour, estimate, model, law):
     """The shape fit of the task's image under one stretching law."""
     from .shape_fit import fit_shape
 
-    return fit_shape(contour, task.sigma, task.gamma, model=model, start=_start(estimate, task, model),
+    return fit_shape(contour, task.sigma, task.gamma, model=model, start=_start(estimate, task, model, contour),
                      poisson=task.poisson, reduced_bending=fixed_bending(task, contour), law=law,
                      mooney_rivlin_psi=task.mooney_rivlin_psi)
 
@@ -400,10 +400,22 @@ def _bending_bound(estimate):
     return reduced.value, None if physical is None else physical.value
 
 
-def _start(estimate, task, model):
-    """Starting moduli from stage 1 when gamma is given; None lets the fit scan gamma itself."""
+def _start(estimate, task, model, contour):
+    """Starting moduli from stage 1 when gamma is given; None lets the fit scan gamma itself.
+
+    With a thickness, stage 1's Y_2D comes from the rim curvature alone (eq. EBkappa), which
+    ignores gamma (-78% to +473% at 0 < gamma <= Y_2D, docs/fit_statistics.md section 10); the
+    start is then the solver table's Y_2D from the height at the E_B / (Y_2D R0^2) the thickness
+    fixes (-5% to +2% there), and None (the fit's own start) where the table does not reach.
+    """
     if task.gamma is None:
         return None
+    fixed = fixed_bending(task, contour)
+    if fixed is not None:
+        from .estimates import young_from_height
+
+        young = young_from_height(contour, task.sigma, task.gamma, fixed, task.poisson)
+        return (young, fixed) if math.isfinite(young) and young > 0 else None
     young = estimate.young_modulus.value if estimate.young_modulus else math.nan
     if not (math.isfinite(young) and young > 0):
         return None

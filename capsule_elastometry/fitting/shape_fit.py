@@ -749,8 +749,9 @@ def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     else:
         from .estimates import young_from_height
 
-        # E_B from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
+        # E_B as fixed, else from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
         _, bending, _ = _starting_moduli(contours, sigmas, GAMMA_STARTS[1] * sigmas[0], model, None, poisson)
+        bending = bending if problem.bending is None else problem.bending
         trials = []
         for ratio in GAMMA_STARTS:
             youngs = [young_from_height(c, s, ratio * sigmas[0], bending, poisson) for c, s in zip(contours, sigmas)]
