@@ -6,7 +6,9 @@ A fixed Latin-hypercube design of shells (2/3 of the points) and membranes over
 sigma/Y_2D in [0.05, 2], gamma/Y_2D in {0} and [0.01, 10], E_B/(Y_2D R0^2) in
 [1e-4, 0.1] (shells), R0 in [60, 300] px and camera read noise in [1, 8] grey
 levels, cycling through three edge profiles (dark, exponential rim, uniform
-band) and Gaussian blurs of 0.8-1.8 px. Every image comes from the independent
+band; each with shells and membranes) and Gaussian blurs of 0.8-1.8 px. Where the
+extractor finds no interface line, it is given the true line's height
+(`--interface-y`, as a user would): the grid measures the fit, not the line search. Every image comes from the independent
 microscope model of tests/independent/microscope.py, not from the renderer the
 extractor was designed with; the truth is the solver's outline.
 
@@ -36,7 +38,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from independent.microscope import microscope_image  # noqa: E402
 
 from capsule_elastometry.contour import extract_contour  # noqa: E402
-from capsule_elastometry.fitting.shape_fit import cramer_rao_covariance, fit_shape  # noqa: E402
+from capsule_elastometry.fitting.shape_fit import UNDETERMINED, cramer_rao_covariance, fit_shape  # noqa: E402
 from capsule_elastometry.shape.parameters import ShapeParameters  # noqa: E402
 from capsule_elastometry.shape.solver import solve_shape  # noqa: E402
 
@@ -56,7 +58,7 @@ def design(count, seed=2026):
         gamma = 0.0 if index % 4 == 0 else 10 ** (-2 + 3 * b)
         points.append({"index": index, "model": "shell" if shell else "membrane", "sigma": 10 ** (math.log10(0.05) + a * math.log10(40)),
                        "gamma": gamma, "bending": 10 ** (-4 + 3 * c) if shell else 0.0, "rest_radius_px": 60 + 240 * d,
-                       "noise": 1 + 7 * e, "edge": EDGES[index % 3], "blur": 0.8 + 1.0 * ((index * 7) % 10) / 9})
+                       "noise": 1 + 7 * e, "edge": EDGES[(index // 3) % 3], "blur": 0.8 + 1.0 * ((index * 7) % 10) / 9})
     return points
 
 
@@ -79,7 +81,7 @@ def fit_point(point, contour, truth, gamma_free):
     names, covariance = cramer_rao_covariance(contour, point["sigma"], truth, gamma_free=gamma_free,
                                               model=point["model"])
     outcome = {"gamma_free": gamma_free, "converged": bool(fit.success), "message": fit.message, "seconds": elapsed,
-               "quantities": {}}
+               "warnings": list(fit.warnings), "at_floor": bool(fit.bending_at_floor), "quantities": {}}
     for name in names:
         if name not in LABELS:
             continue
@@ -92,6 +94,8 @@ def fit_point(point, contour, truth, gamma_free):
                          error_over_se=(value - true) / stderr if stderr > 0 else math.nan,
                          error_over_bound=(value - true) / bound if bound > 0 else math.nan)
         outcome["quantities"][name] = entry
+    # relative bounds (absolute, in units of Y_2D = 1, for a true gamma of 0); NaN: the Jacobian is rank deficient
+    outcome["identifiable"] = all(q["bound"] < UNDETERMINED for q in outcome["quantities"].values())
     return outcome
 
 
@@ -102,12 +106,15 @@ def run_point(point):
         return dict(point, error=f"no forward solution: {solution.message}")
     image, truth_image = render(point, solution)
     contour = extract_contour(image)
+    hinted = not contour.success and contour.message.startswith("interface line")
+    if hinted:
+        contour = extract_contour(image, interface_y=truth_image["interface_y"])
     if not contour.success:
         return dict(point, error=f"extraction failed: {contour.message}")
     truth = {"young_modulus": 1.0, "reduced_bending": point["bending"], "surface_tension": point["gamma"],
              "axis_x": truth_image["centre"][0], "interface_y": truth_image["interface_y"],
              "rest_radius": truth_image["rest_radius"]}
-    return dict(point, fits=[fit_point(point, contour, truth, free) for free in (False, True)])
+    return dict(point, interface_hint=hinted, fits=[fit_point(point, contour, truth, free) for free in (False, True)])
 
 
 def describe(result):
@@ -119,20 +126,30 @@ def describe(result):
     lines = [head]
     for fit in result["fits"]:
         label = "gamma free " if fit["gamma_free"] else "gamma given"
+        region = "identifiable" if fit["identifiable"] else "unidentifiable"
         if not fit["converged"]:
-            lines.append(f"      {label}: NOT CONVERGED ({fit['message']}) {fit['seconds']:.1f} s")
+            lines.append(f"      {label}: NOT CONVERGED ({fit['message']}; the bound calls the point {region}) "
+                         f"{fit['seconds']:.1f} s")
             continue
-        parts = [f"{LABELS[n]} err {q['relative_error']:+.2%} ({q['error_over_se']:+.1f} SE, bound {q['bound']:.2%})"
-                 for n, q in fit["quantities"].items()]
-        lines.append(f"      {label}: " + "; ".join(parts) + f"  {fit['seconds']:.1f} s")
+        parts = [f"{LABELS[n]} err {100 * q['relative_error']:+.2g}% ({q['error_over_se']:+.1f} SE, bound "
+                 f"{100 * q['bound']:.2g}%)" for n, q in fit["quantities"].items()]
+        floor = " [E_B on its floor]" if fit["at_floor"] else ""
+        lines.append(f"      {label}: " + "; ".join(parts) + f"  {fit['seconds']:.1f} s{floor}")
     return "\n".join(lines)
 
 
 def summary(results):
     fits = [fit for r in results if "fits" in r for fit in r["fits"]]
     converged = [fit for fit in fits if fit["converged"]]
-    lines = [f"{len(results)} points, {sum('error' in r for r in results)} without a contour or solution; "
-             f"{len(converged)} of {len(fits)} fits converged"]
+    failed = [fit for fit in fits if not fit["converged"]]
+    floored = [fit for fit in converged if fit["at_floor"]]
+    lines = [f"{len(results)} points, {sum('error' in r for r in results)} without a contour or solution, "
+             f"{sum(r.get('interface_hint', False) for r in results)} with the interface line given; "
+             f"{len(converged)} of {len(fits)} fits converged",
+             f"not converged: {len(failed)}, of them {sum(f['identifiable'] for f in failed)} where the bound calls "
+             f"the point identifiable; reasons: {sorted(set(f['message'] for f in failed))}",
+             f"converged on the E_B floor: {len(floored)}, of them {sum(f['identifiable'] for f in floored)} "
+             f"identifiable"]
     for name, target in TARGETS.items():
         allowed = [f for f in converged if not f["gamma_free"] and name in f["quantities"]
                    and f["quantities"][name]["bound"] < target / 3]

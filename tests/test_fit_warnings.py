@@ -114,7 +114,8 @@ def test_a_fit_that_stopped_short_is_restarted_to_the_minimum(monkeypatch):
 
 
 def test_a_converged_fit_is_not_restarted(monkeypatch):
-    # at a minimum the last step promises ~1e-12 of the cost: no second least squares
+    # at a minimum the last step promises ~1e-12 of the cost: no restart for stopping short, only the two of the
+    # minimum check (`_checked_minimum`), which come back to the same cost
     import scipy.optimize
 
     from capsule_elastometry.contour import extract_contour
@@ -126,5 +127,7 @@ def test_a_converged_fit_is_not_restarted(monkeypatch):
                                            Appearance(noise=0.01, seed=6)).image)
     original, calls = scipy.optimize.least_squares, []
     monkeypatch.setattr(scipy.optimize, "least_squares", lambda *a, **k: calls.append(1) or original(*a, **k))
-    assert shape_fit.fit_shape(contour, 0.5, 0.1, model="shell").success
-    assert len(calls) == 1
+    fit = shape_fit.fit_shape(contour, 0.5, 0.1, model="shell")
+    assert fit.success
+    assert len(calls) == 3
+    assert fit.minimum_check.endswith(": the same minimum"), fit.minimum_check

@@ -242,7 +242,8 @@ def _fit_details(fit):
                                        "extractor_commit": systematic_calibration.EXTRACTOR_COMMIT},
             "correlation": [[_finite(c) for c in row] for row in fit.correlation[:count, :count]],
             "correlation_names": moduli, "rank": fit.rank, "condition_number": _finite(fit.condition_number),
-            "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations}
+            "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations,
+            "minimum_check": fit.minimum_check}
 
 
 def fit_record(fit, context: FitContext, image: int = 0) -> dict:

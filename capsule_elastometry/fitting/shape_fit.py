@@ -92,6 +92,11 @@ RESTART_SHIFT = 0.05
 RIM_FLOOR_PX = 0.5
 #: a fit whose log E_B ends within this of the floor is on it
 AT_FLOOR = 1e-3
+#: the minimum check restarts a converged fit from this many standard errors either side of its end along
+#: the least determined direction (`_weakest_direction`)
+CHECK_STEP = 3.0
+#: restarts that end within this many residual variances of the fit's cost reached the same minimum
+SAME_COST = 0.1
 #: wall time (s) per image a fit may take before it stops, saying so (a fit takes 0.2-6 s per image)
 TIME_PER_IMAGE_S = 60.0
 
@@ -166,6 +171,8 @@ class ShapeFit:
     bending_at_floor : bool
         Whether E_B ended on its floor, where the rim radius is `RIM_FLOOR_PX`: E_B is
         then not resolved, an upper bound.
+    minimum_check : str
+        What restarts from either side of the end found (`_checked_minimum`).
     """
 
     success: bool
@@ -196,6 +203,7 @@ class ShapeFit:
     systematic_modes: tuple = ()
     warnings: tuple = ()
     bending_at_floor: bool = False
+    minimum_check: str = ""
 
     def __bool__(self) -> bool:
         return self.success
@@ -682,13 +690,15 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     problem.deadline = time.monotonic() + TIME_PER_IMAGE_S * layout.images
     fit = _least_squares(problem, origin)
     for _ in range(RESTARTS):
-        if not _on_bound(fit, layout) or fit.status <= 0:
+        if not (_on_bound(fit, layout) and fit.status > 0 or fit.status == 0):
             break
-        # the reach around the start is a guard against wild solver inputs, not a prior:
-        # a fit that ends on it moves its window and goes on
+        # the reach around the start is a guard against wild solver inputs, not a prior: a fit that
+        # ends on it moves its window and goes on; one that used up its evaluations crawling along
+        # a valley goes on from its end with a fresh trust region
         fit = _least_squares(problem, fit.x.copy())
     fit, notes = _confirmed_minimum(problem, fit, layout)
-    return _package(fit, problem, layout, common, notes)
+    fit, check = _checked_minimum(problem, fit)
+    return _package(fit, problem, layout, common, notes, check)
 
 
 def _stopped_short(fit) -> float:
@@ -729,6 +739,47 @@ def _confirmed_minimum(problem, fit, layout):
         return best, ()
     return best, (f"the fit may have stopped short of the minimum: after two restarts its last step still "
                   f"points {short:.2g} standard errors on",)
+
+
+def _weakest_direction(fit):
+    """One standard error along the least determined combination of the parameters, in fit coordinates.
+
+    The principal axis of the largest eigenvalue of the correlation matrix (independent of the
+    parameters' units), scaled so that it spans one standard deviation of that combination.
+    """
+    covariance, rank, _ = _uncertainty(fit.jac, (fit.fun,), fit.x.size)
+    if rank < fit.x.size:
+        return None
+    deviation = np.sqrt(np.diag(covariance))
+    eigenvalues, eigenvectors = np.linalg.eigh(covariance / np.outer(deviation, deviation))
+    return deviation * eigenvectors[:, -1] * math.sqrt(eigenvalues[-1])
+
+
+def _checked_minimum(problem, fit):
+    """The fit, checked to be a minimum by restarts from `CHECK_STEP` standard errors either side of it.
+
+    The restarts go along `_weakest_direction`, where a valley can hide a second minimum.
+    A restart that ends lower by more than `SAME_COST` residual variances replaces the
+    fit. Returns the fit and a sentence saying what the restarts found (empty if the fit
+    did not converge or its Jacobian is rank deficient).
+    """
+    step = _weakest_direction(fit) if fit.status > 0 else None
+    if step is None:
+        return fit, ""
+    variance = float(fit.fun @ fit.fun) / max(fit.fun.size - fit.x.size, 1)
+    best, differences = fit, []
+    for sign in (1.0, -1.0):
+        trial = _least_squares(problem, fit.x + sign * CHECK_STEP * step)
+        differences.append((trial.cost - fit.cost) / variance if trial.status > 0 else math.nan)
+        if trial.status > 0 and trial.cost < best.cost - SAME_COST * variance:
+            best = trial
+    found = ", ".join("did not converge" if math.isnan(d) else f"{d:+.2g}" for d in differences)
+    lead = (f"restarts from {CHECK_STEP:g} standard errors either side along the least determined direction ended "
+            f"at cost differences of {found} residual variances")
+    if best is not fit:
+        return best, lead + "; the fit goes on from the lower one"
+    same = all(abs(d) <= SAME_COST for d in differences)
+    return fit, lead + (": the same minimum" if same else ": none lower, so the fit's is the lowest minimum found")
 
 
 def _on_bound(fit, layout):
@@ -783,6 +834,8 @@ def _least_squares(problem, origin):
     floor = _bending_floor(problem, origin) if layout.free_bending else None
     if floor is not None:
         origin[1] = max(origin[1], floor)
+    if layout.free_gamma:
+        origin[layout.moduli - 1] = max(origin[layout.moduli - 1], 0.0)
     scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
     lower = origin.copy() - np.inf
     upper = origin.copy() + np.inf
@@ -869,7 +922,7 @@ def _floor_notes(fit, values):
             f"E_B is an upper bound (fit a membrane, or take a sharper image of the rim)",)
 
 
-def _package(fit, problem, layout, common, notes=()):
+def _package(fit, problem, layout, common, notes=(), check=""):
     message = _MESSAGES.get(fit.status, fit.message)
     if fit.status == -2:
         message = f"the time budget of {TIME_PER_IMAGE_S * layout.images:.0f} s was exceeded"
@@ -908,7 +961,7 @@ def _package(fit, problem, layout, common, notes=()):
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
                     edge_bias_shift=bias, systematic=systematic,
                     systematic_covariance=systematic_covariance, systematic_modes=modes, warnings=warnings,
-                    bending_at_floor=_at_floor(fit), **counters, **common)
+                    bending_at_floor=_at_floor(fit), minimum_check=check, **counters, **common)
 
 
 def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model="shell", poisson=0.5,
@@ -917,8 +970,9 @@ def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model=
 
     The Cramer-Rao bound of the outline model: (J^T J)^-1 times the edge noise
     variance, with J the Jacobian of the distances of the extracted points at
-    the truth and the noise taken from those distances themselves (their
-    variance times their correlation time, as the fit's own standard errors).
+    the truth and the noise taken from those distances themselves, without their
+    components along the Jacobian and the held tilt (their variance times their
+    correlation time, as the fit's own standard errors, `_edge_noise`).
     It is the floor the fit's errors are compared with (benchmarks/fit_grid.py).
 
     Parameters
@@ -952,7 +1006,10 @@ def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model=
     parts = problem.image_distances(x, 0)
     if parts is None:
         return layout.names(), nan
-    covariance_fit, rank, _ = _uncertainty(problem.jacobian(x), (parts[0],), layout.size)
+    # the noise is what no parameter and no tilt explains: at the truth the distances also hold the
+    # extractor's bias, which moves the fit rather than scattering it
+    held = _tilt_columns(problem, x, (parts,))
+    covariance_fit, rank, _ = _uncertainty(problem.jacobian(x), (parts[0],), layout.size, held=held)
     if rank < layout.size:
         return layout.names(), nan
     _, derivative, _, _ = _transform(x, problem)
