@@ -92,3 +92,13 @@ def test_with_a_thickness_the_start_is_the_height_based_young_modulus(thick_shel
     assert fit.status == "ok", fit.message
     # the fit itself: Y_2D within 1%, as the rendered shell of tests/test_shape_fit.py with E_B free
     assert fit.record["young_modulus"]["value"] == pytest.approx(1.0, rel=0.01)
+
+
+def test_a_fit_that_stops_unconverged_says_whether_the_data_determine_its_moduli_there(membrane, monkeypatch):
+    # two evaluations stop the fit before its minimum, on a membrane whose Y_2D is determined to ~0.1%:
+    # the stopping point's own covariance says so, rather than leaving the reader to guess
+    monkeypatch.setattr(shape_fit, "EVALUATIONS_PER_PARAMETER", 0.5)
+    fit = fit_shape(membrane, SIGMA, GAMMA, model="membrane", start=(0.5, 1e-3))
+    assert not fit.success and "maximum number of function evaluations" in fit.message
+    (note,) = fit.warnings
+    assert note.startswith("where the fit stopped, the data determine every modulus"), note

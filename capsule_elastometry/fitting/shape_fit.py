@@ -386,6 +386,7 @@ class _JointProblem:
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
         self.deadline = math.inf  # time.monotonic() after which an evaluation raises `_OutOfTime`
         self.best = (math.inf, None)  # (cost, fit vector) of the best evaluation
+        self.last_jacobian = None  # (fit vector, Jacobian, residuals) of the last Jacobian evaluated
 
     def origin(self, young, bending, gamma):
         """Fit coordinates of the starting point (the fit works in offsets to it)."""
@@ -445,11 +446,12 @@ class _JointProblem:
         layout = self.layout
         rows = sum(model.size for model in self.images)
         jacobian = np.zeros((rows, layout.size))
-        row = 0
+        row, bases = 0, []
         for image, model in enumerate(self.images):
             base = self.image_distances(x, image)
             if base is None:
                 return np.zeros((rows, layout.size))
+            bases.append(base[0])
             centre, scale = self.placement(x, image)
             block = slice(row, row + model.size)
             for column in range(layout.moduli):
@@ -460,6 +462,7 @@ class _JointProblem:
             first = layout.moduli + 3 * image
             jacobian[block, first:first + 3] = np.column_stack(model.geometric_columns(base, centre, scale))
             row += model.size
+        self.last_jacobian = (np.array(x, dtype=float), jacobian, np.concatenate(bases))
         return jacobian
 
 
@@ -922,6 +925,32 @@ def _floor_notes(fit, values):
             f"E_B is an upper bound (fit a membrane, or take a sharper image of the rim)",)
 
 
+def _stopping_notes(problem, layout):
+    """What the last Jacobian of a fit that did not converge says of the parameters where it stopped.
+
+    Its covariance there (a local Cramer-Rao bound) tells a region the data do not
+    determine, where a fit may wander (`_identifiability`'s warnings, or a rank-deficient
+    Jacobian), from one where every modulus is determined and the fit should have converged.
+    """
+    if problem.last_jacobian is None:
+        return ()
+    x, jacobian, residuals = problem.last_jacobian
+    covariance, rank, condition = _uncertainty(jacobian, (residuals,), layout.size)
+    where = "where the fit stopped, "
+    if rank < layout.size:
+        return (f"{where}the Jacobian is rank deficient ({rank} of {layout.size}): the data do not determine the "
+                f"parameters there; {_remedy(layout)}",)
+    values, derivative, _, _ = _transform(x, problem)
+    stderr = np.sqrt(np.diag(derivative @ covariance @ derivative.T))
+    notes = _identifiability(values, stderr, condition, layout)
+    if notes:
+        return tuple(where + note for note in notes)
+    relative = ", ".join(f"{LABELS[name]} {stderr[i] / abs(values[i]):.2g}"
+                         for i, name in enumerate(layout.names()[:layout.moduli]) if values[i] != 0)
+    return (f"{where}the data determine every modulus (relative standard errors {relative}): a fit that does not "
+            f"converge there is a fault of the fit, please report it",)
+
+
 def _package(fit, problem, layout, common, notes=(), check=""):
     message = _MESSAGES.get(fit.status, fit.message)
     if fit.status == -2:
@@ -933,7 +962,8 @@ def _package(fit, problem, layout, common, notes=(), check=""):
     parts = [problem.image_distances(fit.x, i) for i in range(layout.images)]
     if fit.status <= 0 or any(s is None for s in solutions) or any(p is None for p in parts):
         reason = message if fit.status <= 0 else "the solver failed at the fitted moduli"
-        return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
+        return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma,
+                        warnings=_stopping_notes(problem, layout))
     residuals = tuple(part[0] for part in parts)
     held = _tilt_columns(problem, fit.x, parts)
     covariance_fit, rank, condition = _uncertainty(fit.jac, residuals, layout.size, held=held)
