@@ -97,6 +97,9 @@ AT_FLOOR = 1e-3
 CHECK_STEP = 3.0
 #: restarts that end within this many residual variances of the fit's cost reached the same minimum
 SAME_COST = 0.1
+#: tolerances of those restarts: the cost is ~N/2 residual variances (N ~ 10^3), so an ftol of 1e-6 stops
+#: them within ~1e-3 variances of their minimum, far inside SAME_COST (the fit itself uses 1e-10)
+CHECK_TOLERANCE = 1e-6
 #: wall time (s) per image a fit may take before it stops, saying so (a fit takes 0.2-6 s per image)
 TIME_PER_IMAGE_S = 60.0
 
@@ -772,7 +775,7 @@ def _checked_minimum(problem, fit):
     variance = float(fit.fun @ fit.fun) / max(fit.fun.size - fit.x.size, 1)
     best, differences = fit, []
     for sign in (1.0, -1.0):
-        trial = _least_squares(problem, fit.x + sign * CHECK_STEP * step)
+        trial = _least_squares(problem, fit.x + sign * CHECK_STEP * step, CHECK_TOLERANCE)
         differences.append((trial.cost - fit.cost) / variance if trial.status > 0 else math.nan)
         if trial.status > 0 and trial.cost < best.cost - SAME_COST * variance:
             best = trial
@@ -822,10 +825,10 @@ def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     return best
 
 
-def _least_squares(problem, origin):
+def _least_squares(problem, origin, tolerance=1e-10):
     """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute.
 
-    The log moduli are bounded to `MODULUS_REACH` around the start and log E_B from
+    ``tolerance`` is its ftol, xtol and gtol. The log moduli are bounded to `MODULUS_REACH` around the start and log E_B from
     below by `_bending_floor` (a start below it is raised to it). The result carries
     ``origin`` (the start used) and ``floor`` (None without a free E_B). An evaluation
     past the problem's deadline ends the fit with status -2 at the best point evaluated.
@@ -857,7 +860,7 @@ def _least_squares(problem, origin):
                             jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
                             bounds=(lower - origin, upper - origin), method="trf",
                             max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
-                            ftol=1e-10, xtol=1e-10, gtol=1e-10)
+                            ftol=tolerance, xtol=tolerance, gtol=tolerance)
         fit.x = fit.x + origin
     except _OutOfTime:
         cost, x = problem.best
