@@ -94,18 +94,32 @@ def fit_point(point, contour, truth, gamma_free):
 
 def run_point(point):
     """The point with its two fits (gamma given, gamma free), or with ``error`` if it has no solution or contour."""
+    prepared = extracted(point)
+    if "error" in prepared:
+        return dict(point, error=prepared["error"])
+    contour, truth = prepared["contour"], prepared["truth"]
+    return dict(point, interface_hint=prepared["interface_hint"],
+                fits=[fit_point(point, contour, truth, free) for free in (False, True)])
+
+
+def extracted(point):
+    """The point's extracted contour, the truth (moduli and image geometry) and whether the line was given.
+
+    A dict with ``contour``, ``truth`` and ``interface_hint``, or with ``error`` if the point
+    has no forward solution or no contour.
+    """
     solution = solve_shape(ShapeParameters(point["model"], point["sigma"], surface_tension=point["gamma"],
                                            young_modulus=1.0, bending_modulus=point["bending"]))
     if not solution.success:
-        return dict(point, error=f"no forward solution: {solution.message}")
+        return {"error": f"no forward solution: {solution.message}"}
     image, truth_image = render(point, solution)
     contour = extract_contour(image)
     hinted = not contour.success and contour.message.startswith("interface line")
     if hinted:
         contour = extract_contour(image, interface_y=truth_image["interface_y"])
     if not contour.success:
-        return dict(point, error=f"extraction failed: {contour.message}")
+        return {"error": f"extraction failed: {contour.message}"}
     truth = {"young_modulus": 1.0, "reduced_bending": point["bending"], "surface_tension": point["gamma"],
              "axis_x": truth_image["centre"][0], "interface_y": truth_image["interface_y"],
              "rest_radius": truth_image["rest_radius"]}
-    return dict(point, interface_hint=hinted, fits=[fit_point(point, contour, truth, free) for free in (False, True)])
+    return {"contour": contour, "truth": truth, "interface_hint": hinted}

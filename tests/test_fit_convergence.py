@@ -12,6 +12,8 @@ import time
 import numpy as np
 import pytest
 
+from grid_trials import design, extracted, fit_point
+
 from capsule_elastometry.contour import extract_contour
 from capsule_elastometry.fitting import pipeline, shape_fit
 from capsule_elastometry.fitting.pipeline import FitTask, run_task
@@ -102,3 +104,17 @@ def test_a_fit_that_stops_unconverged_says_whether_the_data_determine_its_moduli
     assert not fit.success and "maximum number of function evaluations" in fit.message
     (note,) = fit.warnings
     assert note.startswith("where the fit stopped, the data determine every modulus"), note
+
+
+def test_a_thick_shell_whose_rim_stage_one_misreads_starts_from_the_best_bending():
+    # point 12 of the issue-11 grid: a shell at sigma/Y_2D = 0.15, E_B/(Y_2D R0^2) = 0.094 (eq. EBkappa1: a rim radius ~0.8 R0) with
+    # a 3 px rim edge. Stage 1 reads its rim as 8.6e-5, and from there the fit walked to the E_B floor with Y_2D 3.2x
+    # the truth; among the starts of BENDING_STARTS the outline at 1e-2 fits best, and the fit finds the truth
+    point = design(60)[12]
+    prepared = extracted(point)
+    outcome = fit_point(point, prepared["contour"], prepared["truth"], gamma_free=False)
+    assert outcome["converged"] and not outcome["at_floor"], outcome["message"]
+    # within 3 Cramer-Rao bounds (2.3% for Y_2D, 3.5% for E_B here; the error is 0.3 of them): a fit in the right
+    # minimum, which the walk to the floor (errors of 95 and 28 bounds) was not
+    for name in ("young_modulus", "reduced_bending"):
+        assert abs(outcome["quantities"][name]["error_over_bound"]) < 3.0, (name, outcome["quantities"][name])

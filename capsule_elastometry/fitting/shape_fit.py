@@ -78,6 +78,10 @@ EDGE_BIAS = 0.01
 BIAS_HARMONICS = 12
 #: gamma / sigma tried as starting points when gamma is free (the best residual wins)
 GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
+#: E_B / (Y_2D R0^2) tried as starting points beside stage 1's, over the paper's range (the best residual
+#: wins): stage 1's rim curvature can be far off (a thick shell's wide rim read as 8.6e-5 for a true 0.094,
+#: from which the fit walked to its floor with Y_2D 3x too large; from 1e-2 it finds the truth)
+BENDING_STARTS = (1e-4, 1e-3, 1e-2, 1e-1)
 #: fits that end on a log-modulus bound are restarted there, at most this often
 RESTARTS = 3
 #: a converged fit whose last Gauss-Newton step would move it by more than this many standard errors
@@ -797,31 +801,47 @@ def _on_bound(fit, layout):
 def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     """Fit coordinates of the starting point with the smallest residual, or None if none solves.
 
-    With gamma given (or an explicit ``start``) there is one candidate, the
-    stage-1 estimate. With gamma free, stage 1 is inverted at each gamma / sigma
+    With gamma given (or an explicit ``start``) the first candidate is the stage-1
+    estimate (or ``start``). With gamma free, stage 1 is inverted at each gamma / sigma
     in `GAMMA_STARTS` and the candidate whose outline fits best is kept (one solve each).
+    With E_B free, that candidate is then compared with starts at each E_B / (Y_2D R0^2)
+    in `BENDING_STARTS`, Y_2D from the height at that E_B (`_bending_starts`).
     """
     if start is not None or gamma is not None:
         trials = [_starting_moduli(contours, sigmas, gamma, model, start, poisson)]
     else:
-        from .estimates import young_from_height
-
         # E_B as fixed, else from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
         _, bending, _ = _starting_moduli(contours, sigmas, GAMMA_STARTS[1] * sigmas[0], model, None, poisson)
         bending = bending if problem.bending is None else problem.bending
-        trials = []
-        for ratio in GAMMA_STARTS:
-            youngs = [young_from_height(c, s, ratio * sigmas[0], bending, poisson) for c, s in zip(contours, sigmas)]
-            youngs = [y for y in youngs if math.isfinite(y) and y > 0]
-            if youngs:
-                trials.append((float(np.median(youngs)), bending, ratio * sigmas[0]))
+        trials = [trial for ratio in GAMMA_STARTS
+                  for trial in _height_starts(contours, sigmas, ratio * sigmas[0], bending, poisson)]
+    best = _cheapest(problem, trials, gamma)
+    if best is None or not problem.layout.free_bending:
+        return None if best is None else problem.origin(*best[:2], best[2] if gamma is None else 0.0)
+    _, _, start_gamma = best
+    variants = [trial for bending in BENDING_STARTS
+                for trial in _height_starts(contours, sigmas, start_gamma, bending, poisson)]
+    young, bending, start_gamma = _cheapest(problem, [best] + variants, gamma)
+    return problem.origin(young, bending, start_gamma if gamma is None else 0.0)
+
+
+def _height_starts(contours, sigmas, gamma, bending, poisson):
+    """[(Y_2D, E_B / (Y_2D R0^2), gamma)] with Y_2D from the heights at that gamma and E_B ([] outside the table)."""
+    from .estimates import young_from_height
+
+    youngs = [young_from_height(c, s, gamma, bending, poisson) for c, s in zip(contours, sigmas)]
+    youngs = [y for y in youngs if math.isfinite(y) and y > 0]
+    return [(float(np.median(youngs)), bending, gamma)] if youngs else []
+
+
+def _cheapest(problem, trials, gamma):
+    """The trial (Y_2D, E_B / (Y_2D R0^2), gamma) whose outline fits best (one solve each), or None if none solves."""
     best, best_cost = None, math.inf
     for young, bending, start_gamma in trials:
-        origin = problem.origin(young, bending, start_gamma if gamma is None else 0.0)
-        residuals = problem.residuals(origin)
+        residuals = problem.residuals(problem.origin(young, bending, start_gamma if gamma is None else 0.0))
         cost = math.inf if np.any(residuals == FAILED_RESIDUAL) else float(residuals @ residuals)
         if cost < best_cost:
-            best, best_cost = origin, cost
+            best, best_cost = (young, bending, start_gamma), cost
     return best
 
 
