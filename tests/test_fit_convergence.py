@@ -107,9 +107,10 @@ def test_a_fit_that_stops_unconverged_says_whether_the_data_determine_its_moduli
 
 
 def test_a_thick_shell_whose_rim_stage_one_misreads_starts_from_the_best_bending():
-    # point 12 of the issue-11 grid: a shell at sigma/Y_2D = 0.15, E_B/(Y_2D R0^2) = 0.094 (eq. EBkappa1: a rim radius ~0.8 R0) with
-    # a 3 px rim edge. Stage 1 reads its rim as 8.6e-5, and from there the fit walked to the E_B floor with Y_2D 3.2x
-    # the truth; among the starts of BENDING_STARTS the outline at 1e-2 fits best, and the fit finds the truth
+    # point 12 of the issue-11 grid: a shell at sigma/Y_2D = 0.15, E_B/(Y_2D R0^2) = 0.094 (eq. EBkappa1: a rim
+    # radius ~0.8 R0) with a 3 px rim edge. Stage 1 reads its rim as 8.6e-5, and from there the fit walked to the
+    # E_B floor with Y_2D 3.2x the truth; among the starts of BENDING_STARTS the outline at 1e-2 fits best, and the
+    # fit finds the truth
     point = design(60)[12]
     prepared = extracted(point)
     outcome = fit_point(point, prepared["contour"], prepared["truth"], gamma_free=False)

@@ -848,8 +848,8 @@ def _cheapest(problem, trials, gamma):
 def _least_squares(problem, origin, tolerance=1e-10):
     """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute.
 
-    ``tolerance`` is its ftol, xtol and gtol. The log moduli are bounded to `MODULUS_REACH` around the start and log E_B from
-    below by `_bending_floor` (a start below it is raised to it). The result carries
+    ``tolerance`` is its ftol, xtol and gtol. The log moduli are bounded to `MODULUS_REACH`
+    around the start and log E_B from below by `_bending_floor` (a start below it is raised to it). The result carries
     ``origin`` (the start used) and ``floor`` (None without a free E_B). An evaluation
     past the problem's deadline ends the fit with status -2 at the best point evaluated.
     """
