@@ -44,6 +44,7 @@ def describe(result):
         if not fit["converged"]:
             lines.append(f"      {label}: NOT CONVERGED ({fit['message']}; the bound calls the point {region}) "
                          f"{fit['seconds']:.1f} s")
+            lines += [f"        warning: {warning}" for warning in fit["warnings"]]
             continue
         parts = [f"{LABELS[n]} err {100 * q['relative_error']:+.2g}% ({q['error_over_se']:+.1f} SE, bound "
                  f"{100 * q['bound']:.2g}%)" for n, q in fit["quantities"].items()]
