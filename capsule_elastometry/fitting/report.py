@@ -150,12 +150,13 @@ def _moduli(fit, parameters, context):
     free = fit.fitted("reduced_bending")
     reduced = (_fitted(fit, "reduced_bending", REDUCED_BENDING_UNIT) if free
                else _quantity(fit.reduced_bending, None, REDUCED_BENDING_UNIT, False))
-    record["reduced_bending"] = dict(reduced, **_bending_extra(reduced, free, context))
+    unresolved = not context.rim_resolved or fit.bending_at_floor
+    record["reduced_bending"] = dict(reduced, **_bending_extra(reduced, free, unresolved))
     if metric:
         value, stderr, systematic = parameters.derived(
             lambda get: get("reduced_bending") * get("young_modulus") * radius(get) ** 2)
         bending = _quantity(value, stderr, BENDING_UNIT, free, systematic=systematic)
-        record["bending_modulus"] = dict(bending, **_bending_extra(bending, free, context))
+        record["bending_modulus"] = dict(bending, **_bending_extra(bending, free, unresolved))
     else:
         record["bending_modulus"] = _quantity(None, None, BENDING_UNIT, free, method=NEEDS_PIXEL_SIZE)
     factor = 12.0 * (1.0 - context.poisson**2)
@@ -175,10 +176,10 @@ def _derived(parameters, function, unit, method):
     return _quantity(value, stderr, unit, False, systematic=systematic, method=method)
 
 
-def _bending_extra(bending, free, context) -> dict:
+def _bending_extra(bending, free, unresolved) -> dict:
     """How E_B was obtained: given (a thickness), or an upper bound (value + 2 total errors) where the rim is not
-    resolved."""
-    if not context.rim_resolved:
+    resolved (``unresolved``: in the extraction, or the fit ended on its E_B floor)."""
+    if unresolved:
         error = bending["total_stderr"] if bending["total_stderr"] is not None else bending["stderr"]
         return {"bound": "upper", "upper_bound": _finite(bending["value"] + 2 * (error or 0))}
     return {} if free else {"method": "given thickness"}
@@ -243,7 +244,8 @@ def _fit_details(fit):
                                        "extractor_commit": systematic_calibration.EXTRACTOR_COMMIT},
             "correlation": [[_finite(c) for c in row] for row in fit.correlation[:count, :count]],
             "correlation_names": moduli, "rank": fit.rank, "condition_number": _finite(fit.condition_number),
-            "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations}
+            "iterations": fit.iterations, "jacobian_evaluations": fit.jacobian_evaluations,
+            "minimum_check": fit.minimum_check}
 
 
 def fit_record(fit, context: FitContext, image: int = 0) -> dict:

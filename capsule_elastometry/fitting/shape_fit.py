@@ -43,6 +43,7 @@ rank-deficient Jacobian makes the fit a failure (no unique answer, no error bars
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -78,6 +79,10 @@ EDGE_BIAS = 0.01
 BIAS_HARMONICS = 12
 #: gamma / sigma tried as starting points when gamma is free (the best residual wins)
 GAMMA_STARTS = (0.0, 0.2, 0.5, 1.0, 2.0)
+#: E_B / (Y_2D R0^2) tried as starting points when the fit from stage 1's goes astray (`_suspect`), over the
+#: paper's range (the best residual wins): stage 1's rim curvature can be far off (a thick shell's wide rim read as 8.6e-5 for a true 0.094,
+#: from which the fit walked to its floor with Y_2D 3x too large; from 1e-2 it finds the truth)
+BENDING_STARTS = (1e-4, 1e-3, 1e-2, 1e-1)
 #: fits that end on a log-modulus bound are restarted there, at most this often
 RESTARTS = 3
 #: a converged fit whose last Gauss-Newton step would move it by more than this many standard errors
@@ -85,12 +90,32 @@ RESTARTS = 3
 STOPPED_SHORT = 0.1
 #: shift of the log moduli for the second restart of a fit that stopped short
 RESTART_SHIFT = 0.05
+#: E_B / (Y_2D R0^2) is kept above the value at which eq. EBkappa1 puts the rim radius at this many px in
+#: every image: a sharper rim than that is not resolved (the blur is ~1 px), and the solves grow costly
+#: (a kappa_s R0 of ~800 takes 2 s, ~1000 fails after 17 s); a membrane fitted as a shell walked there
+#: for minutes
+RIM_FLOOR_PX = 0.5
+#: a fit whose log E_B ends within this of the floor is on it
+AT_FLOOR = 1e-3
+#: the minimum check restarts a converged fit from this many standard errors either side of its end along
+#: the least determined direction (`_weakest_direction`)
+CHECK_STEP = 3.0
+#: restarts that end within this many residual variances of the fit's cost reached the same minimum
+SAME_COST = 0.1
+#: tolerances of those restarts: the cost is ~N/2 residual variances (N ~ 10^3), so an ftol of 1e-6 stops
+#: them within ~1e-3 variances of their minimum, far inside SAME_COST (the fit itself uses 1e-10)
+CHECK_TOLERANCE = 1e-6
+#: Gauss-Newton steps with the minimum's Jacobian that a restart of the minimum check tries first (`_chord_restart`)
+CHORD_STEPS = 2
+#: wall time (s) per image a fit may take before it stops, saying so (a fit takes 0.2-6 s per image)
+TIME_PER_IMAGE_S = 60.0
 
 #: how the moduli are named in messages
 LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma"}
 
 _MESSAGES = {
     -1: "improper input to least_squares",
+    -2: "the time budget was exceeded",
     0: "the maximum number of function evaluations was exceeded",
     1: "gtol termination condition is satisfied",
     2: "ftol termination condition is satisfied",
@@ -153,6 +178,11 @@ class ShapeFit:
     systematic_modes : tuple of dict
         Per image the amplitude (px) of each mode of `fitting.systematic.MODES` used.
     warnings : tuple of str
+    bending_at_floor : bool
+        Whether E_B ended on its floor, where the rim radius is `RIM_FLOOR_PX`: E_B is
+        then not resolved, an upper bound.
+    minimum_check : str
+        What restarts from either side of the end found (`_checked_minimum`).
     """
 
     success: bool
@@ -182,6 +212,8 @@ class ShapeFit:
     systematic_covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     systematic_modes: tuple = ()
     warnings: tuple = ()
+    bending_at_floor: bool = False
+    minimum_check: str = ""
 
     def __bool__(self) -> bool:
         return self.success
@@ -360,6 +392,10 @@ class _Layout:
         return tuple(units + ["px"] * (3 * self.images))
 
 
+class _OutOfTime(Exception):
+    """Raised by an evaluation of `_JointProblem` after its deadline."""
+
+
 class _JointProblem:
     """Residuals and Jacobian of the fit of one or more images with shared moduli (under gravity, if given)."""
 
@@ -375,6 +411,9 @@ class _JointProblem:
                 image.use_meniscus(contour)
         self.mode_amplitudes = [extractor_systematic.mode_amplitudes(c.appearance, c.source) for c in contours]
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
+        self.deadline = math.inf  # time.monotonic() after which an evaluation raises `_OutOfTime`
+        self.best = (math.inf, None)  # (cost, fit vector) of the best evaluation
+        self.last_jacobian = None  # (fit vector, Jacobian, residuals) of the last Jacobian evaluated
 
     def origin(self, young, bending, gamma):
         """Fit coordinates of the starting point (the fit works in offsets to it)."""
@@ -422,6 +461,10 @@ class _JointProblem:
                               scale if solve_scale is None else solve_scale)
         return None if solution is None else self.images[image].meniscus_heights(solution, centre, scale)
 
+    def _check_time(self):
+        if time.monotonic() > self.deadline:
+            raise _OutOfTime
+
     def residual_parts(self, x):
         """The residuals in row order: per image its outline's, then its meniscus' (if it has one)."""
         parts = []
@@ -434,7 +477,12 @@ class _JointProblem:
         return parts
 
     def residuals(self, x):
-        return np.concatenate(self.residual_parts(x))
+        self._check_time()
+        residuals = np.concatenate(self.residual_parts(x))
+        cost = 0.5 * float(residuals @ residuals)
+        if cost < self.best[0]:
+            self.best = (cost, np.array(x, dtype=float))
+        return residuals
 
     def outline_parts(self, parts):
         """The outlines' parts of a sequence of parts in row order (`residual_parts`), without the menisci's."""
@@ -456,23 +504,27 @@ class _JointProblem:
         return self.moduli(stepped)
 
     def jacobian(self, x):
+        self._check_time()
         layout = self.layout
         rows = sum(model.rows for model in self.images)
         jacobian = np.zeros((rows, layout.size))
-        row = 0
+        row, bases = 0, []
         for image, model in enumerate(self.images):
             pieces = [(self.image_distances, slice(row, row + model.size), model.geometric_columns)]
             if model.meniscus_size:
                 pieces.append((self.image_meniscus, slice(row + model.size, row + model.rows),
                                lambda heights, centre, scale: heights[1:]))
             for evaluate, block, geometric in pieces:
-                if not self._fill_columns(jacobian, block, x, image, evaluate, geometric):
+                base = self._fill_columns(jacobian, block, x, image, evaluate, geometric)
+                if base is None:
                     return np.zeros((rows, layout.size))
+                bases.append(base)
             row += model.rows
+        self.last_jacobian = (np.array(x, dtype=float), jacobian, np.concatenate(bases))
         return jacobian
 
     def _fill_columns(self, jacobian, block, x, image, evaluate, geometric):
-        """One block of rows of the Jacobian (an image's outline or meniscus); False if a solve fails.
+        """One block of rows of the Jacobian (an image's outline or meniscus); its residuals, None if a solve fails.
 
         The moduli columns are forward differences; the geometric ones analytic; under
         gravity the R0 column adds the shape's change with R0 (the hydrostatic groups
@@ -480,21 +532,21 @@ class _JointProblem:
         """
         base = evaluate(x, image)
         if base is None:
-            return False
+            return None
         centre, scale = self.placement(x, image)
         for column in range(self.layout.moduli):
             stepped = evaluate(x, image, self._stepped_moduli(x, column))
             if stepped is None:
-                return False
+                return None
             jacobian[block, column] = (stepped[0] - base[0]) / MODULUS_STEP
         first = self.layout.moduli + 3 * image
         jacobian[block, first:first + 3] = np.column_stack(geometric(base, centre, scale))
         if self.gravity is not None:
             stepped = evaluate(x, image, solve_scale=scale * (1.0 + MODULUS_STEP))
             if stepped is None:
-                return False
+                return None
             jacobian[block, first + 2] += (stepped[0] - base[0]) / (scale * MODULUS_STEP)
-        return True
+        return base[0]
 
 
 # -------------------------------------------------------------------------- statistics
@@ -740,26 +792,70 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     if origin is None:
         return _failure("the solver did not converge at the starting moduli", **common,
                         gamma=math.nan if gamma is None else gamma)
+    problem.deadline = time.monotonic() + TIME_PER_IMAGE_S * layout.images
+    fit = _fit_from(problem, origin, layout)
+    if layout.free_bending and _suspect(fit, layout):
+        fit = _lower(fit, _bending_multistart(problem, contours, sigmas, gamma, poisson, origin, layout))
+    fit, notes = _confirmed_minimum(problem, fit, layout)
+    fit, check = _checked_minimum(problem, fit)
+    return _package(fit, problem, layout, common, notes, check)
+
+
+def _fit_from(problem, origin, layout):
+    """`_least_squares` from ``origin``, gone on from its end while it ends on its reach or out of evaluations."""
     fit = _least_squares(problem, origin)
     for _ in range(RESTARTS):
-        if not _on_bound(fit, origin, layout) or fit.status <= 0:
+        if not (_on_bound(fit, layout) and fit.status > 0 or fit.status == 0):
             break
-        # the reach around the start is a guard against wild solver inputs, not a prior:
-        # a fit that ends on it moves its window and goes on
-        origin = fit.x.copy()
-        fit = _least_squares(problem, origin)
-    fit, notes = _confirmed_minimum(problem, fit, layout)
-    return _package(fit, problem, layout, common, notes)
+        # the reach around the start is a guard against wild solver inputs, not a prior: a fit that
+        # ends on it moves its window and goes on; one that used up its evaluations crawling along
+        # a valley goes on from its end with a fresh trust region
+        fit = _least_squares(problem, fit.x.copy())
+    return fit
+
+
+def _suspect(fit, layout) -> bool:
+    """Whether a fit from stage 1's start may have gone astray: not converged, on its reach or on the E_B floor.
+
+    Stage 1 reads E_B from the rim, which can be far off (a thick shell's wide rim read
+    as 8.6e-5 for a true 0.094), and from a start that far the fit can walk to the
+    floor; a fit that converges in the interior was not led astray that way.
+    """
+    return fit.status <= 0 or _on_bound(fit, layout) or _at_floor(fit)
+
+
+def _bending_multistart(problem, contours, sigmas, gamma, poisson, origin, layout):
+    """The fit from the best-fitting start among `BENDING_STARTS` (Y_2D from the height at each), or None.
+
+    gamma starts where ``origin`` has it (the gamma given, or stage 1's scan).
+    """
+    start_gamma = gamma if gamma is not None else float(origin[layout.gamma_index]) * problem.sigma_ref
+    variants = [trial for bending in BENDING_STARTS
+                for trial in _height_starts(contours, sigmas, start_gamma, bending, poisson)]
+    best = _cheapest(problem, variants, gamma)
+    if best is None:
+        return None
+    young, bending, trial_gamma = best
+    return _fit_from(problem, problem.origin(young, bending, trial_gamma if gamma is None else 0.0), layout)
+
+
+def _lower(fit, other):
+    """Of two fits, the converged one with the lower cost (``fit`` if ``other`` is None or no better)."""
+    if other is None or other.status <= 0:
+        return fit
+    return other if fit.status <= 0 or other.cost < fit.cost else fit
 
 
 def _stopped_short(fit) -> float:
     """How far a full Gauss-Newton step from the fit's end would move it, in standard errors (0 at a minimum).
 
     The step's cost reduction is (1/2) |J step|^2; a step of k standard errors
-    reduces the cost by (1/2) k^2 times the residual variance.
+    reduces the cost by (1/2) k^2 times the residual variance. A log E_B on its
+    floor is held there: the step may not cross it.
     """
-    step = np.linalg.lstsq(fit.jac, fit.fun, rcond=None)[0]
-    predicted = fit.jac @ step
+    jacobian = np.delete(fit.jac, 1, axis=1) if _at_floor(fit) else fit.jac
+    step = np.linalg.lstsq(jacobian, fit.fun, rcond=None)[0]
+    predicted = jacobian @ step
     variance = float(fit.fun @ fit.fun) / max(fit.fun.size - fit.x.size, 1)
     return math.sqrt(float(predicted @ predicted) / max(variance, 1e-300))
 
@@ -790,64 +886,198 @@ def _confirmed_minimum(problem, fit, layout):
                   f"points {short:.2g} standard errors on",)
 
 
-def _on_bound(fit, origin, layout):
-    """Whether a log modulus ended on the edge of its reach around ``origin``."""
+def _weakest_direction(fit):
+    """One standard error along the least determined combination of the parameters, in fit coordinates.
+
+    The principal axis of the largest eigenvalue of the correlation matrix (independent of the
+    parameters' units), scaled so that it spans one standard deviation of that combination.
+    """
+    covariance, rank, _ = _uncertainty(fit.jac, (fit.fun,), fit.x.size)
+    if rank < fit.x.size:
+        return None
+    deviation = np.sqrt(np.diag(covariance))
+    eigenvalues, eigenvectors = np.linalg.eigh(covariance / np.outer(deviation, deviation))
+    return deviation * eigenvectors[:, -1] * math.sqrt(eigenvalues[-1])
+
+
+def _checked_minimum(problem, fit):
+    """The fit, checked to be a minimum by restarts from `CHECK_STEP` standard errors either side of it.
+
+    The restarts go along `_weakest_direction`, where a valley can hide a second minimum.
+    A restart that ends lower by more than `SAME_COST` residual variances replaces the
+    fit. Returns the fit and a sentence saying what the restarts found (empty if the fit
+    did not converge or its Jacobian is rank deficient).
+    """
+    step = _weakest_direction(fit) if fit.status > 0 else None
+    if step is None:
+        return fit, ""
+    variance = float(fit.fun @ fit.fun) / max(fit.fun.size - fit.x.size, 1)
+    best, differences = fit, []
+    for sign in (1.0, -1.0):
+        start = fit.x + sign * CHECK_STEP * step
+        trial = _chord_restart(problem, fit, start, variance) or _least_squares(problem, start, CHECK_TOLERANCE)
+        differences.append((trial.cost - fit.cost) / variance if trial.status > 0 else math.nan)
+        if trial.status > 0 and trial.cost < best.cost - SAME_COST * variance:
+            best = trial
+    found = ", ".join("did not converge" if math.isnan(d) else f"{d:+.2g}" for d in differences)
+    lead = (f"restarts from {CHECK_STEP:g} standard errors either side along the least determined direction ended "
+            f"at cost differences of {found} residual variances")
+    if best is not fit:
+        return best, lead + "; the fit goes on from the lower one"
+    same = all(abs(d) <= SAME_COST for d in differences)
+    return fit, lead + (": the same minimum" if same else ": none lower, so the fit's is the lowest minimum found")
+
+
+def _chord_restart(problem, fit, start, variance):
+    """A restart from ``start`` by Gauss-Newton steps with the fit's own Jacobian (a chord method), if it is enough.
+
+    From a few standard errors away the outline is still linear in the parameters
+    to a good approximation, so one or two steps with the Jacobian of the minimum
+    return to it, at one solve each, where a full restart (`_least_squares`) takes
+    ~5 evaluations and as many Jacobians. Returns the end (status 1) if its cost is
+    within `SAME_COST` residual variances of the fit's; else None, and the caller
+    restarts fully: the chord steps found a lower point or did not get back.
+    """
+    from scipy.optimize import OptimizeResult
+
+    x = np.array(start, dtype=float)
+    try:
+        for _ in range(CHORD_STEPS + 1):
+            if not _within_bounds(x, fit, problem.layout):
+                return None
+            residuals = problem.residuals(x)
+            if np.any(residuals == FAILED_RESIDUAL):
+                return None
+            cost = 0.5 * float(residuals @ residuals)
+            if abs(cost - fit.cost) <= SAME_COST * variance:
+                return OptimizeResult(x=x, cost=cost, status=1)
+            x = x - np.linalg.lstsq(fit.jac, residuals, rcond=None)[0]
+    except _OutOfTime:
+        return None
+    return None
+
+
+def _within_bounds(x, fit, layout) -> bool:
+    """Whether fit coordinates ``x`` lie within the bounds of `_least_squares` for ``fit`` (its reach, floor, gamma >= 0)."""
     logs = slice(0, 1 + layout.free_bending)
-    return bool(np.any(np.abs(np.abs(fit.x[logs] - origin[logs]) - MODULUS_REACH) < 1e-6))
+    if np.any(np.abs(x[logs] - fit.origin[logs]) > MODULUS_REACH):
+        return False
+    if fit.floor is not None and x[1] < fit.floor:
+        return False
+    return not (layout.free_gamma and x[layout.gamma_index] < 0.0)
+
+
+def _on_bound(fit, layout):
+    """Whether a log modulus ended on the edge of its reach around the fit's start."""
+    logs = slice(0, 1 + layout.free_bending)
+    return bool(np.any(np.abs(np.abs(fit.x[logs] - fit.origin[logs]) - MODULUS_REACH) < 1e-6))
 
 
 def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     """Fit coordinates of the starting point with the smallest residual, or None if none solves.
 
-    With gamma given (or an explicit ``start``) there is one candidate, the
-    stage-1 estimate. With gamma free, stage 1 is inverted at each gamma / sigma
+    With gamma given (or an explicit ``start``) the candidate is the stage-1
+    estimate (or ``start``). With gamma free, stage 1 is inverted at each gamma / sigma
     in `GAMMA_STARTS` and the candidate whose outline fits best is kept (one solve each).
+    Starts at other E_B are tried only if the fit from this one goes astray
+    (`_suspect`, `_bending_multistart`).
     """
     if start is not None or gamma is not None:
         trials = [_starting_moduli(contours, sigmas, gamma, model, start, poisson)]
     else:
-        from .estimates import young_from_height
-
-        # E_B from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
+        # E_B as fixed, else from one full stage-1 estimate; Y_2D at each starting gamma from the height alone
         _, bending, _ = _starting_moduli(contours, sigmas, GAMMA_STARTS[1] * sigmas[0], model, None, poisson)
-        trials = []
-        for ratio in GAMMA_STARTS:
-            youngs = [young_from_height(c, s, ratio * sigmas[0], bending, poisson) for c, s in zip(contours, sigmas)]
-            youngs = [y for y in youngs if math.isfinite(y) and y > 0]
-            if youngs:
-                trials.append((float(np.median(youngs)), bending, ratio * sigmas[0]))
+        bending = bending if problem.bending is None else problem.bending
+        trials = [trial for ratio in GAMMA_STARTS
+                  for trial in _height_starts(contours, sigmas, ratio * sigmas[0], bending, poisson)]
+    best = _cheapest(problem, trials, gamma)
+    return None if best is None else problem.origin(*best[:2], best[2] if gamma is None else 0.0)
+
+
+def _height_starts(contours, sigmas, gamma, bending, poisson):
+    """[(Y_2D, E_B / (Y_2D R0^2), gamma)] with Y_2D from the heights at that gamma and E_B ([] outside the table)."""
+    from .estimates import young_from_height
+
+    youngs = [young_from_height(c, s, gamma, bending, poisson) for c, s in zip(contours, sigmas)]
+    youngs = [y for y in youngs if math.isfinite(y) and y > 0]
+    return [(float(np.median(youngs)), bending, gamma)] if youngs else []
+
+
+def _cheapest(problem, trials, gamma):
+    """The trial (Y_2D, E_B / (Y_2D R0^2), gamma) whose outline fits best (one solve each), or None if none solves."""
     best, best_cost = None, math.inf
     for young, bending, start_gamma in trials:
-        origin = problem.origin(young, bending, start_gamma if gamma is None else 0.0)
-        residuals = problem.residuals(origin)
+        residuals = problem.residuals(problem.origin(young, bending, start_gamma if gamma is None else 0.0))
         cost = math.inf if np.any(residuals == FAILED_RESIDUAL) else float(residuals @ residuals)
         if cost < best_cost:
-            best, best_cost = origin, cost
+            best, best_cost = (young, bending, start_gamma), cost
     return best
 
 
-def _least_squares(problem, origin):
-    """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute."""
-    from scipy.optimize import least_squares
+def _least_squares(problem, origin, tolerance=1e-10):
+    """scipy least_squares from ``origin`` (fit coordinates); the result's ``x`` is absolute.
+
+    ``tolerance`` is its ftol, xtol and gtol. The log moduli are bounded to `MODULUS_REACH`
+    around the start and log E_B from below by `_bending_floor` (a start below it is raised to it). The result carries
+    ``origin`` (the start used) and ``floor`` (None without a free E_B). An evaluation
+    past the problem's deadline ends the fit with status -2 at the best point evaluated.
+    """
+    from scipy.optimize import OptimizeResult, least_squares
 
     layout = problem.layout
+    origin = np.array(origin, dtype=float)
+    floor = _bending_floor(problem, origin) if layout.free_bending else None
+    if floor is not None:
+        origin[1] = max(origin[1], floor)
+    if layout.free_gamma:
+        origin[layout.moduli - 1] = max(origin[layout.moduli - 1], 0.0)
     scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
     lower = origin.copy() - np.inf
     upper = origin.copy() + np.inf
     logs = slice(0, 1 + layout.free_bending)
     lower[logs] = origin[logs] - MODULUS_REACH
     upper[logs] = origin[logs] + MODULUS_REACH
+    if floor is not None:
+        lower[1] = max(lower[1], floor)
     if layout.free_gamma:
         lower[layout.gamma_index] = 0.0
-    # the fit works in offsets to the start, so that least_squares' first trust
-    # region is one x_scale wide rather than as wide as the start vector
-    fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
-                        jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
-                        bounds=(lower - origin, upper - origin), method="trf",
-                        max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
-                        ftol=1e-10, xtol=1e-10, gtol=1e-10)
-    fit.x = fit.x + origin
+    problem.best = (math.inf, None)
+    try:
+        # the fit works in offsets to the start, so that least_squares' first trust
+        # region is one x_scale wide rather than as wide as the start vector
+        fit = least_squares(lambda p: problem.residuals(p + origin), np.zeros(layout.size),
+                            jac=lambda p: problem.jacobian(p + origin), x_scale=scale,
+                            bounds=(lower - origin, upper - origin), method="trf",
+                            max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
+                            ftol=tolerance, xtol=tolerance, gtol=tolerance)
+        fit.x = fit.x + origin
+    except _OutOfTime:
+        cost, x = problem.best
+        fit = OptimizeResult(x=origin if x is None else x, cost=cost, status=-2, nfev=0, njev=0, jac=None,
+                             message=_MESSAGES[-2])
+    fit.origin, fit.floor = origin, floor
     return fit
+
+
+def _bending_floor(problem, x):
+    """The smallest log(E_B / (Y_2D R0^2)) a fit from ``x`` may reach (`RIM_FLOOR_PX`).
+
+    Eq. EBkappa1 puts the rim radius at R0px (b / C_E)^(1/2) s^(-2/3) px at the load
+    s = sigma / Y_2D; the floor is the b where it is `RIM_FLOOR_PX` in every image
+    (at the loads and scales of ``x``).
+    """
+    from capsule_elastometry.shape.theory import MEASURED_CURVATURE_PREFACTOR
+
+    layout = problem.layout
+    loads = problem.ratios * math.exp(float(x[0]))
+    scales = np.array([problem.placement(x, image)[1] for image in range(layout.images)])
+    floors = MEASURED_CURVATURE_PREFACTOR * (RIM_FLOOR_PX / scales) ** 2 * loads ** (4.0 / 3.0)
+    return math.log(float(np.min(floors)))
+
+
+def _at_floor(fit) -> bool:
+    """Whether the fit's log E_B ended on its floor (`_bending_floor`)."""
+    return fit.floor is not None and float(fit.x[1]) - fit.floor < AT_FLOOR
 
 
 def _failure(message, iterations=0, jacobian_evaluations=0, **common):
@@ -882,8 +1112,45 @@ def _transform(x, problem):
     return values, derivative, bending, gamma_ratio * young
 
 
-def _package(fit, problem, layout, common, notes=()):
+def _floor_notes(fit, values):
+    """The warning of a fit whose E_B ended on its floor (`RIM_FLOOR_PX`): E_B is then an upper bound."""
+    if not _at_floor(fit):
+        return ()
+    return (f"E_B is not resolved: the fit ended on its floor E_B/(Y_2D R0^2) = {values[1]:.3g}, where the rim "
+            f"radius is {RIM_FLOOR_PX} px, below what the image resolves; the outline asks for a sharper rim, so "
+            f"E_B is an upper bound (fit a membrane, or take a sharper image of the rim)",)
+
+
+def _stopping_notes(problem, layout):
+    """What the last Jacobian of a fit that did not converge says of the parameters where it stopped.
+
+    Its covariance there (a local Cramer-Rao bound) tells a region the data do not
+    determine, where a fit may wander (`_identifiability`'s warnings, or a rank-deficient
+    Jacobian), from one where every modulus is determined and the fit should have converged.
+    """
+    if problem.last_jacobian is None:
+        return ()
+    x, jacobian, residuals = problem.last_jacobian
+    covariance, rank, condition = _uncertainty(jacobian, (residuals,), layout.size)
+    where = "where the fit stopped, "
+    if rank < layout.size:
+        return (f"{where}the Jacobian is rank deficient ({rank} of {layout.size}): the data do not determine the "
+                f"parameters there; {_remedy(layout)}",)
+    values, derivative, _, _ = _transform(x, problem)
+    stderr = np.sqrt(np.diag(derivative @ covariance @ derivative.T))
+    notes = _identifiability(values, stderr, condition, layout)
+    if notes:
+        return tuple(where + note for note in notes)
+    relative = ", ".join(f"{LABELS[name]} {stderr[i] / abs(values[i]):.2g}"
+                         for i, name in enumerate(layout.names()[:layout.moduli]) if values[i] != 0)
+    return (f"{where}the data determine every modulus (relative standard errors {relative}): a fit that does not "
+            f"converge there is a fault of the fit, please report it",)
+
+
+def _package(fit, problem, layout, common, notes=(), check=""):
     message = _MESSAGES.get(fit.status, fit.message)
+    if fit.status == -2:
+        message = f"the time budget of {TIME_PER_IMAGE_S * layout.images:.0f} s was exceeded"
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
     values, derivative, bending, gamma = _transform(fit.x, problem)
     if layout.free_sigma:
@@ -893,7 +1160,8 @@ def _package(fit, problem, layout, common, notes=()):
     parts = [problem.image_distances(fit.x, i) for i in range(layout.images)]
     if fit.status <= 0 or any(s is None for s in solutions) or any(p is None for p in parts):
         reason = message if fit.status <= 0 else "the solver failed at the fitted moduli"
-        return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma)
+        return _failure(f"the shape fit did not converge: {reason}", **counters, **common, gamma=gamma,
+                        warnings=_stopping_notes(problem, layout))
     residuals = tuple(part[0] for part in parts)
     held = _tilt_columns(problem, fit.x, parts)
     fitted_parts = problem.residual_parts(fit.x)  # the outlines' residuals, and the menisci's under gravity
@@ -915,14 +1183,15 @@ def _package(fit, problem, layout, common, notes=()):
     modes = tuple(dict(zip(extractor_systematic.MODES, map(float, a))) for a in problem.mode_amplitudes)
     noise = problem.outline_parts(_edge_noise(fit.jac, fitted_parts, held))
     warnings = (_identifiability(values, stderr, condition, layout) + _misfit(noise)
-                + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes))
+                + _bias_warnings(values, np.hypot(stderr, systematic), bias, layout) + tuple(notes)
+                + _floor_notes(fit, values))
     return ShapeFit(success=True, message=message, values=values, stderr=stderr, covariance=covariance,
                     correlation=correlation, rank=rank, condition_number=condition,
                     residual_rms_px=float(np.sqrt(np.mean(everything**2))), gamma=gamma, reduced_bending=bending,
                     solutions=tuple(solutions), residuals=residuals, model_outlines=outlines,
                     edge_bias_shift=bias, systematic=systematic,
                     systematic_covariance=systematic_covariance, systematic_modes=modes, warnings=warnings,
-                    **counters, **common)
+                    bending_at_floor=_at_floor(fit), minimum_check=check, **counters, **common)
 
 
 def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model="shell", poisson=0.5,
@@ -931,8 +1200,9 @@ def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model=
 
     The Cramer-Rao bound of the outline model: (J^T J)^-1 times the edge noise
     variance, with J the Jacobian of the distances of the extracted points at
-    the truth and the noise taken from those distances themselves (their
-    variance times their correlation time, as the fit's own standard errors).
+    the truth and the noise taken from those distances themselves, without their
+    components along the Jacobian and the held tilt (their variance times their
+    correlation time, as the fit's own standard errors, `_edge_noise`).
     It is the floor the fit's errors are compared with (benchmarks/fit_grid.py).
 
     Parameters
@@ -966,7 +1236,10 @@ def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model=
     parts = problem.image_distances(x, 0)
     if parts is None:
         return layout.names(), nan
-    covariance_fit, rank, _ = _uncertainty(problem.jacobian(x), (parts[0],), layout.size)
+    # the noise is what no parameter and no tilt explains: at the truth the distances also hold the
+    # extractor's bias, which moves the fit rather than scattering it
+    held = _tilt_columns(problem, x, (parts,))
+    covariance_fit, rank, _ = _uncertainty(problem.jacobian(x), (parts[0],), layout.size, held=held)
     if rank < layout.size:
         return layout.names(), nan
     _, derivative, _, _ = _transform(x, problem)
