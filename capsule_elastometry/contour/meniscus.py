@@ -97,7 +97,8 @@ def trace_line(relative, line, capsule, blur):
     margin = int(math.ceil(3.0 * blur)) + 2
     near = cv2.dilate(capsule.astype(np.uint8), np.ones((2 * margin + 1,) * 2, np.uint8)).astype(bool)
     fit = _BlockFit(relative, blur)
-    if all(_straight_next_to(fit, line, near, side) for side in (-1, 1)):
+    # `meniscus_trace` asks both sides to depart, so one straight side settles it
+    if any(_straight_next_to(fit, line, near, side) for side in (-1, 1)):
         return None
     found = [_trace_side(fit, line, near, side) for side in (-1, 1)]
     x = np.concatenate([f[0] for f in found])
@@ -131,13 +132,21 @@ def _block_starts(width, side):
 
 
 def _straight_next_to(fit, line, near, side):
-    """Whether the `NEAR_POINTS` blocks nearest the capsule on one side find the line on the straight line."""
+    """Whether the block nearest the capsule on one side finds the line on the straight line.
+
+    A meniscus departs from the straight line most next to the capsule, and
+    `meniscus_trace` takes it for one only where the mean departure of the
+    `NEAR_POINTS` traced points nearest the capsule exceeds `DEPARTURE_PX`: a
+    nearest block within half of that (a band's centre is fitted to ~0.1 px)
+    leaves no meniscus to find, and the trace is not run (one band fit, ~10 ms,
+    instead of a trace across the image).
+    """
     starts = []
     for start in _block_starts(near.shape[1], side):
         if _reaches(near, np.arange(start, start + BLOCK), line.y_at(start + 0.5 * (BLOCK - 1)), line.slope):
             break
         starts.append(start)
-    for start in starts[-NEAR_POINTS:]:
+    for start in starts[-1:]:
         y = fit(line, start)
         if y is None or abs(y - line.y_at(start + 0.5 * (BLOCK - 1))) > 0.5 * DEPARTURE_PX:
             return False
