@@ -49,7 +49,7 @@ SWITCH = "CAPSULE_ELASTOMETRY_SERVER"
 IDLE_SECONDS = 900.0
 #: environment variables that take effect when the libraries load, not when a command runs
 LOAD_TIME_VARIABLES = ("PYTHONPATH", "PYTHONHASHSEED", "PYTHONWARNINGS", "LANG", "LC_ALL", "LC_CTYPE", "XDG_CACHE_HOME")
-LOAD_TIME_PREFIXES = ("NUMBA_", "OMP_", "OPENBLAS_", "MKL_", "CAPSULE_ELASTOMETRY_")
+LOAD_TIME_PREFIXES = ("NUMBA_", "OMP_", "OPENBLAS_", "MKL_")
 #: the commands a server runs: name -> module of `capsule_elastometry.cli`
 COMMANDS = {"fit": "fit", "solve": "solve", "study": "study"}
 _CODE = struct.Struct("!i")

@@ -120,8 +120,9 @@ def test_the_fingerprint_follows_sources_and_load_time_settings(tmp_path, monkey
     source.write_text("x = 1\n")
     first = resident.fingerprint([str(tmp_path)])
     assert resident.fingerprint([str(tmp_path)]) == first
-    monkeypatch.setenv("SOME_UNRELATED_SETTING", "1")
-    assert resident.fingerprint([str(tmp_path)]) == first
+    for name in ("SOME_UNRELATED_SETTING", "CAPSULE_ELASTOMETRY_SERVER", "CAPSULE_ELASTOMETRY_SERVER_IDLE"):
+        monkeypatch.setenv(name, "1")  # read when a command runs, not when the libraries load
+        assert resident.fingerprint([str(tmp_path)]) == first
     os.utime(source, ns=(0, 10**9))
     touched = resident.fingerprint([str(tmp_path)])
     assert touched != first
