@@ -86,9 +86,10 @@ def fingerprint(roots=None) -> str:
     if roots is None:
         import capsule_elastometry
 
-        roots = {os.path.dirname(capsule_elastometry.__file__), os.path.dirname(os.path.abspath(__file__))}
-    digest = hashlib.sha256(sys.executable.encode())
-    for root in sorted(roots):
+        roots = {os.path.dirname(capsule_elastometry.__file__), os.path.dirname(__file__)}
+    digest = hashlib.sha256(os.path.realpath(sys.executable).encode())
+    # real paths: a package reached through a symbolic link is the same installation
+    for root in sorted({os.path.realpath(root) for root in roots}):
         for folder, subfolders, files in os.walk(root):
             subfolders.sort()
             for name in sorted(files):

@@ -123,6 +123,9 @@ def test_the_fingerprint_follows_sources_and_load_time_settings(tmp_path, monkey
     for name in ("SOME_UNRELATED_SETTING", "CAPSULE_ELASTOMETRY_SERVER", "CAPSULE_ELASTOMETRY_SERVER_IDLE"):
         monkeypatch.setenv(name, "1")  # read when a command runs, not when the libraries load
         assert resident.fingerprint([str(tmp_path)]) == first
+    link = tmp_path.parent / f"{tmp_path.name}-link"
+    link.symlink_to(tmp_path)
+    assert resident.fingerprint([str(link)]) == first  # one installation, however it is reached
     os.utime(source, ns=(0, 10**9))
     touched = resident.fingerprint([str(tmp_path)])
     assert touched != first
