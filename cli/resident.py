@@ -124,6 +124,12 @@ def run_on_server(command: str, argv: list) -> int | None:
         listening (the caller then runs the command itself).
     """
     folder = runtime_directory()
+    try:
+        cwd = os.getcwd()
+        for descriptor in (0, 1, 2):  # a closed one cannot be passed: the run goes its own way
+            os.fstat(descriptor)
+    except OSError:
+        return None
     if folder is None:
         return None
     connection = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -135,7 +141,7 @@ def run_on_server(command: str, argv: list) -> int | None:
     with connection:
         umask = os.umask(0o022)
         os.umask(umask)
-        header = json.dumps({"command": command, "argv": list(argv), "cwd": os.getcwd(), "env": dict(os.environ),
+        header = json.dumps({"command": command, "argv": list(argv), "cwd": cwd, "env": dict(os.environ),
                              "umask": umask}).encode()
         socket.send_fds(connection, [_CODE.pack(len(header))], [0, 1, 2])
         connection.sendall(header)
