@@ -770,8 +770,9 @@ def _checked_minimum(problem, fit):
 
     The restarts go along `_weakest_direction`, where a valley can hide a second minimum.
     A restart that ends lower by more than `SAME_COST` residual variances replaces the
-    fit. Returns the fit and a sentence saying what the restarts found (empty if the fit
-    did not converge or its Jacobian is rank deficient).
+    fit; one that does not converge (the time budget, or a region where the solver fails)
+    is said to. Returns the fit and a sentence saying what the restarts found (empty if
+    the fit did not converge or its Jacobian is rank deficient).
     """
     step = _weakest_direction(fit) if fit.status > 0 else None
     if step is None:
@@ -780,8 +781,10 @@ def _checked_minimum(problem, fit):
     best, differences = fit, []
     for sign in (1.0, -1.0):
         trial = _least_squares(problem, fit.x + sign * CHECK_STEP * step, CHECK_TOLERANCE)
-        differences.append((trial.cost - fit.cost) / variance if trial.status > 0 else math.nan)
-        if trial.status > 0 and trial.cost < best.cost - SAME_COST * variance:
+        # a restart stranded where the solver fails (an image of FAILED_RESIDUAL) has not converged
+        converged = trial.status > 0 and not np.any(trial.fun == FAILED_RESIDUAL)
+        differences.append((trial.cost - fit.cost) / variance if converged else math.nan)
+        if converged and trial.cost < best.cost - SAME_COST * variance:
             best = trial
     found = ", ".join("did not converge" if math.isnan(d) else f"{d:+.2g}" for d in differences)
     lead = (f"restarts from {CHECK_STEP:g} standard errors either side along the least determined direction ended "
