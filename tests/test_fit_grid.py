@@ -4,7 +4,8 @@ The full grid is `benchmarks/fit_grid.py` (its measured summary: docs/fit_statis
 section 12). These three of its 60 points are a shell at gamma = 0 and sigma/Y_2D = 1.36
 with a dark edge (R0 235 px, read noise 7.5), a membrane at gamma/Y_2D = 0.3 (R0 90 px) and
 a thick shell at gamma/Y_2D = 0.26 with a 3 px rim edge (R0 162 px), the three cheapest of
-the first four; together ~15 s on an idle 2-core machine, ~45 s on a loaded one. Each image comes from the independent microscope model.
+the first four; together ~15 s on an idle 2-core machine, ~45 s on a loaded one. Each image
+comes from the independent microscope model.
 """
 
 import math

@@ -34,6 +34,15 @@ The extractor's systematic error is not in the standard errors: its calibrated
 displacement modes (`fitting.systematic`) are propagated through the final
 Jacobian into `ShapeFit.systematic` and `ShapeFit.systematic_covariance`.
 
+Everywhere in parameter space the fit ends, or says why not (docs/fit_statistics.md
+sections 2 and 12): it starts from the best-fitting of stage 1's moduli and a scan over
+gamma (gamma free) and E_B (`BENDING_STARTS`); log E_B is bounded below where the rim
+radius is `RIM_FLOOR_PX` (a fit ending there says E_B is not resolved); evaluations
+(`EVALUATIONS_PER_PARAMETER`) and wall time (`TIME_PER_IMAGE_S`) are budgeted, and a fit
+stopped by either says what its last Jacobian makes of the moduli there; every converged
+fit is restarted from either side along its least determined direction, and what that
+found is part of the result (`ShapeFit.minimum_check`).
+
 Identifiability is reported, not hidden: a free modulus whose relative standard
 error exceeds `UNDETERMINED` or a near-singular Jacobian (column-scaled condition
 number above `NEAR_SINGULAR`) adds a warning that says what would fix it; a
@@ -104,7 +113,9 @@ SAME_COST = 0.1
 #: tolerances of those restarts: the cost is ~N/2 residual variances (N ~ 10^3), so an ftol of 1e-6 stops
 #: them within ~1e-3 variances of their minimum, far inside SAME_COST (the fit itself uses 1e-10)
 CHECK_TOLERANCE = 1e-6
-#: wall time (s) per image a fit may take before it stops, saying so (a fit takes 0.2-6 s per image)
+#: wall time (s) per image a fit may take before it stops, saying so: over the grid of docs/fit_statistics.md
+#: section 12 the median fit took 1.2 s (gamma given) and 3.8 s (gamma free), 12 of 112 more than 30 s, and
+#: the 4 stopped by it wandered where the data do not determine E_B
 TIME_PER_IMAGE_S = 60.0
 
 #: how the moduli are named in messages
@@ -808,7 +819,7 @@ def _best_start(problem, contours, sigmas, gamma, model, start, poisson):
     estimate (or ``start``). With gamma free, stage 1 is inverted at each gamma / sigma
     in `GAMMA_STARTS` and the candidate whose outline fits best is kept (one solve each).
     With E_B free, that candidate is then compared with starts at each E_B / (Y_2D R0^2)
-    in `BENDING_STARTS`, Y_2D from the height at that E_B (`_bending_starts`).
+    in `BENDING_STARTS`, Y_2D from the height at that E_B (`_height_starts`).
     """
     if start is not None or gamma is not None:
         trials = [_starting_moduli(contours, sigmas, gamma, model, start, poisson)]
