@@ -119,3 +119,26 @@ def test_a_thick_shell_whose_rim_stage_one_misreads_starts_from_the_best_bending
     # minimum, which the walk to the floor (errors of 95 and 28 bounds) was not
     for name in ("young_modulus", "reduced_bending"):
         assert abs(outcome["quantities"][name]["error_over_bound"]) < 3.0, (name, outcome["quantities"][name])
+
+
+def test_the_minimum_check_confirms_a_minimum_and_replaces_a_point_that_is_not_one(membrane):
+    from scipy.optimize import OptimizeResult
+
+    layout = shape_fit._Layout(shell=False, free_bending=False, free_gamma=False, images=1)
+    problem = shape_fit._JointProblem([membrane], [SIGMA], GAMMA, None, layout, "membrane", 0.5, None,
+                                      shape_fit._material("hooke", 1.0, 0.5))
+    fit = shape_fit._least_squares(problem, problem.origin(1.0, 0.0, 0.0))
+    same, sentence = shape_fit._checked_minimum(problem, fit)
+    assert same is fit and sentence.endswith(": the same minimum"), sentence
+    # a point 20 standard errors of Y_2D away posing as converged: restarts 3 standard errors either side of it
+    # reach the true minimum, lower by at least 200 residual variances (20^2 / 2), far beyond SAME_COST
+    x = fit.x.copy()
+    x[0] += 20 * math.sqrt(shape_fit._uncertainty(fit.jac, (fit.fun,), layout.size)[0][0, 0])
+    residuals = problem.residuals(x)
+    posing = OptimizeResult(x=x, fun=residuals, jac=problem.jacobian(x), cost=0.5 * float(residuals @ residuals),
+                            status=3, origin=x, floor=None)
+    better, sentence = shape_fit._checked_minimum(problem, posing)
+    assert better is not posing and sentence.endswith("the fit goes on from the lower one"), sentence
+    # back at the minimum: the restarts stop at ftol 1e-6 of a cost of ~N/2 ~ 10^3 residual variances, so within
+    # ~1e-3 variances of it, which is sqrt(2e-3) ~ 0.05 standard errors
+    assert better.x[0] == pytest.approx(fit.x[0], abs=0.05 * (x[0] - fit.x[0]) / 20)
