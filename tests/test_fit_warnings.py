@@ -114,8 +114,8 @@ def test_a_fit_that_stopped_short_is_restarted_to_the_minimum(monkeypatch):
 
 
 def test_a_converged_fit_is_not_restarted(monkeypatch):
-    # at a minimum the last step promises ~1e-12 of the cost: no restart for stopping short, only the two of the
-    # minimum check (`_checked_minimum`), which come back to the same cost
+    # at a minimum the last step promises ~1e-12 of the cost: no restart for stopping short; the two restarts
+    # of the minimum check (`_checked_minimum`) come back to the same cost by chord steps, with no least squares
     import scipy.optimize
 
     from capsule_elastometry.contour import extract_contour
@@ -129,5 +129,5 @@ def test_a_converged_fit_is_not_restarted(monkeypatch):
     monkeypatch.setattr(scipy.optimize, "least_squares", lambda *a, **k: calls.append(1) or original(*a, **k))
     fit = shape_fit.fit_shape(contour, 0.5, 0.1, model="shell")
     assert fit.success
-    assert len(calls) == 3
+    assert len(calls) == 1
     assert fit.minimum_check.endswith(": the same minimum"), fit.minimum_check

@@ -34,6 +34,16 @@ The extractor's systematic error is not in the standard errors: its calibrated
 displacement modes (`fitting.systematic`) are propagated through the final
 Jacobian into `ShapeFit.systematic` and `ShapeFit.systematic_covariance`.
 
+Everywhere in parameter space the fit ends, or says why not (docs/fit_statistics.md
+sections 2 and 12): it starts from the best-fitting of stage 1's moduli and a scan over
+gamma (gamma free), and a fit that goes astray is fitted again from the best of a scan
+over E_B (`BENDING_STARTS`); log E_B is bounded below where the rim
+radius is `RIM_FLOOR_PX` (a fit ending there says E_B is not resolved); evaluations
+(`EVALUATIONS_PER_PARAMETER`) and wall time (`TIME_PER_IMAGE_S`) are budgeted, and a fit
+stopped by either says what its last Jacobian makes of the moduli there; every converged
+fit is restarted from either side along its least determined direction, and what that
+found is part of the result (`ShapeFit.minimum_check`).
+
 Identifiability is reported, not hidden: a free modulus whose relative standard
 error exceeds `UNDETERMINED` or a near-singular Jacobian (column-scaled condition
 number above `NEAR_SINGULAR`) adds a warning that says what would fix it; a
@@ -107,7 +117,9 @@ SAME_COST = 0.1
 CHECK_TOLERANCE = 1e-6
 #: Gauss-Newton steps with the minimum's Jacobian that a restart of the minimum check tries first (`_chord_restart`)
 CHORD_STEPS = 2
-#: wall time (s) per image a fit may take before it stops, saying so (a fit takes 0.2-6 s per image)
+#: wall time (s) per image a fit may take before it stops, saying so: over the grid of docs/fit_statistics.md
+#: section 12 the median fit took 1.2 s (gamma given) and 3.8 s (gamma free), 12 of 112 more than 30 s, and
+#: the 4 stopped by it wandered where the data do not determine E_B
 TIME_PER_IMAGE_S = 60.0
 
 #: how the moduli are named in messages
@@ -905,8 +917,9 @@ def _checked_minimum(problem, fit):
 
     The restarts go along `_weakest_direction`, where a valley can hide a second minimum.
     A restart that ends lower by more than `SAME_COST` residual variances replaces the
-    fit. Returns the fit and a sentence saying what the restarts found (empty if the fit
-    did not converge or its Jacobian is rank deficient).
+    fit; one that does not converge (the time budget, or a region where the solver fails)
+    is said to. Returns the fit and a sentence saying what the restarts found (empty if
+    the fit did not converge or its Jacobian is rank deficient).
     """
     step = _weakest_direction(fit) if fit.status > 0 else None
     if step is None:
@@ -916,8 +929,10 @@ def _checked_minimum(problem, fit):
     for sign in (1.0, -1.0):
         start = fit.x + sign * CHECK_STEP * step
         trial = _chord_restart(problem, fit, start, variance) or _least_squares(problem, start, CHECK_TOLERANCE)
-        differences.append((trial.cost - fit.cost) / variance if trial.status > 0 else math.nan)
-        if trial.status > 0 and trial.cost < best.cost - SAME_COST * variance:
+        # a restart stranded where the solver fails (an image of FAILED_RESIDUAL) has not converged
+        converged = trial.status > 0 and not np.any(trial.fun == FAILED_RESIDUAL)
+        differences.append((trial.cost - fit.cost) / variance if converged else math.nan)
+        if converged and trial.cost < best.cost - SAME_COST * variance:
             best = trial
     found = ", ".join("did not converge" if math.isnan(d) else f"{d:+.2g}" for d in differences)
     lead = (f"restarts from {CHECK_STEP:g} standard errors either side along the least determined direction ended "
@@ -950,7 +965,7 @@ def _chord_restart(problem, fit, start, variance):
                 return None
             cost = 0.5 * float(residuals @ residuals)
             if abs(cost - fit.cost) <= SAME_COST * variance:
-                return OptimizeResult(x=x, cost=cost, status=1)
+                return OptimizeResult(x=x, cost=cost, status=1, fun=residuals)
             x = x - np.linalg.lstsq(fit.jac, residuals, rcond=None)[0]
     except _OutOfTime:
         return None
