@@ -47,7 +47,8 @@ def timed_fit(video, store, frames=None):
     if frames is not None:
         command += ["--frames", frames]
     start = time.perf_counter()
-    subprocess.run(command, check=True)
+    # in its own interpreter: the start is the cold one, not a resident server's (cli/resident.py)
+    subprocess.run(command, check=True, env=dict(os.environ, CAPSULE_ELASTOMETRY_SERVER="0"))
     return time.perf_counter() - start
 
 
