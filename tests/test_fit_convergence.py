@@ -55,9 +55,11 @@ def test_a_membrane_fitted_as_a_shell_ends_on_the_bending_floor_saying_so(membra
     assert record["reduced_bending"]["bound"] == "upper"
 
 
-def test_a_fit_out_of_time_says_so_and_reports_no_numbers(membrane, monkeypatch):
+@pytest.mark.parametrize("model", ["membrane", "shell"])
+def test_a_fit_out_of_time_says_so_and_reports_no_numbers(membrane, monkeypatch, model):
+    # as a shell, the fit out of time is one gone astray, whose E_B scan must not run past the budget either
     monkeypatch.setattr(shape_fit, "TIME_PER_IMAGE_S", 0.0)
-    fit = fit_shape(membrane, SIGMA, GAMMA, model="membrane")
+    fit = fit_shape(membrane, SIGMA, GAMMA, model=model)
     assert not fit.success
     assert "did not converge: the time budget of 0 s was exceeded" in fit.message
     assert np.all(np.isnan(fit.values)) and np.all(np.isnan(fit.stderr))

@@ -844,7 +844,10 @@ def _bending_multistart(problem, contours, sigmas, gamma, poisson, origin, layou
     start_gamma = gamma if gamma is not None else float(origin[layout.gamma_index]) * problem.sigma_ref
     variants = [trial for bending in BENDING_STARTS
                 for trial in _height_starts(contours, sigmas, start_gamma, bending, poisson)]
-    best = _cheapest(problem, variants, gamma)
+    try:
+        best = _cheapest(problem, variants, gamma)
+    except _OutOfTime:  # the first fit used the time budget up
+        return None
     if best is None:
         return None
     young, bending, trial_gamma = best
