@@ -109,6 +109,36 @@ def test_outline_on_target_for_every_profile_and_psf(contours, case):
     _check(case, _measured(contours[case[0]], case, seed=50 + SLOW_CASES.index(case)))
 
 
+#: seeds of the R0 = 60 px images: one image's bias scatters by sd 0.009 px (~700 outline points, the rim's
+#: levels trading off against the step), their mean by 0.0037 px, so a mean over the target is the extractor's
+SMALL_SEEDS = range(1, 7)
+#: the estimated rim's interior level, averaged over those images, against the model's (edge_cases.EDGES):
+#: within 3 standard errors of the mean (one image's scatters by sd 0.0008, measured), 0.001; each 0.001 moves
+#: the step by ~0.003 px (`edges._typical`)
+INTERIOR_LEVEL = 0.001
+
+
+def test_a_small_rimmed_capsule_is_unbiased(contours):
+    # R0 = 60 px, a 4 px exponential rim: near the contact points the profiles' deep samples, which read the
+    # interior, would read the interface line and the other liquid (the interior level 0.0023 low on average)
+    contour = contours["shell"]
+    margin = 0.4 * 60 + 30
+    size = (int(2 * contour.r.max() * 60 + 2 * margin), int((contour.z.max() - contour.z.min()) * 60 + 2 * margin))
+    biases, interiors = [], []
+    for seed in SMALL_SEEDS:
+        image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=60.0, size=size,
+                                        psf=PSFS["gauss1.5"], edge=EDGES["rim4"], camera=CAMERA, seed=seed)
+        result = extract_contour(image)
+        assert result.success, result.message
+        points = np.column_stack([result.outline_x, result.outline_y])
+        biases.append(np.mean(-signed_distance(truth["outline"], points)[0]))
+        estimate = result.extra["edge_model"].profile
+        assert estimate.hypothesis == "rim"
+        interiors.append(estimate.levels[1] / estimate.levels[0])  # the columns: background, interior, rim
+    assert abs(np.mean(biases)) <= BIAS_PX
+    assert np.mean(interiors) == pytest.approx(EDGES["rim4"]["interior"], abs=INTERIOR_LEVEL)
+
+
 #: the estimated step against the truth: its error is the outline's bias, so the bias target bounds it
 STEP_PX = 0.02
 

@@ -46,6 +46,8 @@ PRESMOOTH = 1.0
 SPACING = 0.5
 #: profile sampling step along the normals, px
 STEP = 0.2
+#: how far (px) inside and outside the outline the edge model's profiles reach
+PROFILE_REACH = (25.0, 10.0)
 #: rounds of forward-model correction
 ROUNDS = 4
 #: sd of the smoothing along the outline of the image-model mismatch, in points
@@ -375,7 +377,7 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
     EdgeModel
         Kind, blur and rim width from all points; levels per side.
     """
-    offsets = np.arange(-25.0, 10.0 + STEP / 2, STEP)
+    offsets = np.arange(-PROFILE_REACH[0], PROFILE_REACH[1] + STEP / 2, STEP)
     coefficients, origin = spline_window(normalized, x, y, 30.0)
     profiles = sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin)
     both = upper | lower

@@ -140,8 +140,7 @@ def _extract(image, hint, slope, stages):
     removed = _divide_line(normalized, line, columns)
     x, y, nx, ny = _first_pass(removed, seg, line)
     stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
-    offset = line.offset(x, y)
-    model = edges.estimate_edge_model(normalized, x, y, nx, ny, offset < -15.0, offset > 15.0)
+    model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
     stages.update(edge_model=model)
     line = _line_model(image / upper, line, seg.mask, model)
     background = background_module.join(upper, lower, line)
@@ -288,6 +287,32 @@ def _first_pass(normalized, seg, line):
     position = edges.fill_gaps(np.where(dust, np.nan, found))
     x, y = edges.bridge_gaps(np.where(dust, np.nan, x + position * nx), y + position * ny, 1.0)
     return edges.resample(x, y, spacing=edges.SPACING, smoothing=1.0)
+
+
+#: the points whose profiles estimate the edge model lie this far (px) from the interface line, and so do
+#: their profiles' deepest samples (on the same side): the line, a few px wide and blurred, stays out of them
+LINE_CLEARANCE, SAMPLES_CLEARANCE = 15.0, 5.0
+#: fewest such points (50 px of outline): below, those near the line whose profiles cross it are used too
+MIN_PROFILED = 100
+
+
+def _profiled_points(line, x, y, normal_x, normal_y):
+    """Which points' profiles estimate the edge model: (upper, lower) masks, above and below the line.
+
+    Not those whose profile, `edges.PROFILE_REACH` deep, crosses the line: near a
+    contact point the inward normal runs towards the line, and the deep samples
+    that read the interior read the line (seen through the capsule) and the
+    other liquid instead; a rim's interior level moves the step by ~2.7 px per
+    unit level (at R0 = 60 px, 0.025 px outward).
+    """
+    offset = line.offset(x, y)
+    depth = edges.PROFILE_REACH[0]
+    deepest = line.offset(x - depth * normal_x, y - depth * normal_y)
+    clear = (np.sign(deepest) == np.sign(offset)) & (np.abs(deepest) > SAMPLES_CLEARANCE)
+    upper, lower = offset < -LINE_CLEARANCE, offset > LINE_CLEARANCE
+    if np.sum((upper | lower) & clear) < MIN_PROFILED:
+        return upper, lower
+    return upper & clear, lower & clear
 
 
 def _near_specks(specks, line, x, y):
