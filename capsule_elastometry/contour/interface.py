@@ -90,7 +90,9 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     - fine: blocks of `BLOCK` columns, averaged along each candidate, locate
       the line near it to a fraction of a px; the candidate with the most
       evidence over the widest span wins (`_evidence`), and a vote and trimmed
-      least squares (`_robust_line`) give the line.
+      least squares (`_robust_line`) give the line; if it is not straight and
+      long enough to be the interface (`_straight_and_long`), the next
+      `CANDIDATES` are tried, up to `CANDIDATE_ROUNDS` times.
 
     Parameters
     ----------
@@ -128,14 +130,14 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     # the best candidate is the interface, or (the bright responses of a halo along a capsule's flat top
     # and bottom, at several slopes, can take all the first candidates) the best of the next ones; not for
     # a step, which every edge of a dark object makes (a pendant drop's would pass for the interface)
-    for _ in range(CANDIDATE_ROUNDS if kinds == KINDS else 1):
+    for attempt in range(CANDIDATE_ROUNDS if kinds == KINDS else 1):
+        located = located if attempt == 0 else _locate(smooth, grouped, candidates, kinds, threshold)
+        if not located:
+            return None
         x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
         line = _straight_and_long((x, y, strength), smooth, grouped, kind, threshold, columns)
         if line is not None:
             return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
-        located = _locate(smooth, grouped, candidates, kinds, threshold)
-        if not located:
-            return None
     return None
 
 
