@@ -8,10 +8,10 @@ sigma = 0.1 Y_2D, gamma = 0.05 Y_2D, E_B = 1e-2 Y_2D R0^2, heavy at Bond number 
 no hydrostatic difference).
 
 Tolerances: each value within 4 of the fit's own total standard errors, and within
-a stated relative bound, so that an inflated error cannot pass alone: Y_2D 3 %
-(its SE is 0.5-1.5 %), E_B 20 % (its SE is 1.5-5 %: the rim of a 40 px capsule is
+a stated relative bound, so that an inflated error cannot pass alone: Y_2D 1.5 %
+(its total SE is 0.24-0.6 %), E_B 6 % (0.8-2 %: the rim of a 40 px capsule is
 ~10 px), sigma from the meniscus alone 8 % (as in test_meniscus_tension), sigma
-fitted with the capsule 2 %.
+fitted with the capsule 1 % (0.13-0.22 %).
 """
 
 import json
@@ -79,8 +79,8 @@ def within(quantity, truth, relative):
 def test_fit_with_gravity_recovers_the_moduli(gravity_image, tmp_path):
     parameters, solution, path, options = gravity_image
     record, output = fitted(path, repr(parameters.sigma), options, tmp_path)
-    assert within(record["young_modulus"], YOUNG, 0.03)
-    assert within(record["bending_modulus"], parameters.bending_modulus, 0.20)
+    assert within(record["young_modulus"], YOUNG, 0.015)
+    assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
     # sigma from the meniscus, next to the given one
     meniscus = record["sigma_meniscus"]
     assert record["sigma_source"] == "given" and record["sigma"] == parameters.sigma
@@ -96,15 +96,14 @@ def test_fit_with_gravity_recovers_the_moduli(gravity_image, tmp_path):
 
 def test_sigma_free_is_fitted_with_the_meniscus(gravity_image, tmp_path):
     # sigma is a parameter of the same least squares as the moduli: the meniscus' shape (its capillary length,
-    # with its amplitude tied to the capsule's force balance) measures it. Its SE here is 0.15-0.35 %, so the
-    # relative bound is 2 %; Y_2D's and E_B's as with sigma given
+    # with its amplitude tied to the capsule's force balance) measures it; the bounds as in the module docstring
     parameters, _, path, options = gravity_image
     record, output = fitted(path, "free", options, tmp_path)
     assert record["sigma_source"] == "fitted"
     assert record["sigma"] == record["interface_tension"]["value"]
-    assert within(record["interface_tension"], parameters.sigma, 0.02)
-    assert within(record["young_modulus"], YOUNG, 0.03)
-    assert within(record["bending_modulus"], parameters.bending_modulus, 0.20)
+    assert within(record["interface_tension"], parameters.sigma, 0.01)
+    assert within(record["young_modulus"], YOUNG, 0.015)
+    assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
     assert "fitted with the meniscus" in output
 
 

@@ -78,3 +78,17 @@ def test_a_straight_line_gives_no_meniscus(case):
     assert result.success, result.message
     assert result.meniscus is None
     assert "meniscus_depth" not in result.record()
+
+
+def test_unmodelled_points_are_where_the_outline_is_off(case):
+    # The points the extractor's edge model misdescribes next to a meniscus (the straight line's band, the
+    # contact points) hold the outline's largest errors: outside them the outline is within 0.2 px of the
+    # truth, inside them it is off by up to ~0.45 px (noise alone ~0.05 px)
+    from independent.microscope import signed_distance
+
+    _, truth, result = case
+    unmodelled = result.meniscus.unmodelled
+    assert unmodelled.shape == result.outline_x.shape and 0 < np.sum(unmodelled) < 0.3 * unmodelled.size
+    distance, _ = signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))
+    assert np.max(np.abs(distance[~unmodelled])) < 0.2
+    assert np.max(np.abs(distance[unmodelled])) > 0.25

@@ -382,6 +382,11 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
     axis_x, interface_y = profile_module.from_interface_frame(folded.axis_u, 0.0, line)
     warnings = _warnings(folded, missing, outline_x.size, model, fits)
     meniscus = None if traced is None else meniscus_module.meniscus_trace(*traced, line, folded)
+    if meniscus is not None:
+        from dataclasses import replace
+
+        meniscus = replace(meniscus, unmodelled=meniscus_module.unmodelled_points(
+            meniscus, outline_x, outline_y, line, folded, model.blur))
     return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
                          meniscus, extra={"edge_model": model, "correction_rms": correction,

@@ -36,6 +36,9 @@ MAX_MISSES = 3
 DEPARTURE_PX, DEPARTURE_NOISE = 1.0, 6.0
 #: points nearest the capsule that tell the departure, and those the quadratic through the contact gap uses
 NEAR_POINTS, CONTACT_POINTS = 5, 12
+#: outline points within this many px of the contact radius (inwards) may be where the edge model's straight
+#: line is not the image's (`unmodelled`)
+CONTACT_REACH = 20.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,12 @@ class MeniscusTrace:
         +1 right of the axis, -1 left.
     contact_r, contact_z : ndarray of shape (2,)
         Where the outline meets the line, (left, right).
+    unmodelled : ndarray of bool, shape (M,)
+        Per point of the contour's outline: whether the extractor's edge model,
+        which draws the straight line, misdescribes the image there. These are the
+        points next to the contact points within reach of the straight line's band, or of
+        the meniscus' band where it meets the outline (`unmodelled_points`). There
+        the outline is off by up to ~0.4 px; a fit under gravity leaves them out.
     """
 
     r: np.ndarray
@@ -58,6 +67,7 @@ class MeniscusTrace:
     side: np.ndarray
     contact_r: np.ndarray
     contact_z: np.ndarray
+    unmodelled: np.ndarray = None
 
     @property
     def contact_radius(self) -> float:
@@ -216,6 +226,20 @@ def meniscus_trace(x, y, side, line, folded):
         return None
     return MeniscusTrace(r, z, side.astype(int), np.array([c[0] for c in contacts]),
                          np.array([c[1] for c in contacts]))
+
+
+def unmodelled_points(trace, outline_x, outline_y, line, folded, blur):
+    """`MeniscusTrace.unmodelled` of an outline: the points whose edges the straight line's model misdescribes.
+
+    Within `CONTACT_REACH` px inside the contact radius, the points within reach of the straight line's
+    band (its half width, 3 blur sd and a px) and within 3 blur sd (and a px) of the contact points' height.
+    """
+    u, z = to_interface_frame(outline_x, outline_y, line)
+    r = np.abs(u - folded.axis_u)
+    band = 0.5 * (line.width if math.isfinite(line.width) else 0.0) + 3.0 * blur + 1.0
+    contact = 3.0 * blur + 1.0
+    near = r > trace.contact_radius - CONTACT_REACH
+    return near & ((np.abs(z) < band) | (np.abs(z + trace.depth) < contact))
 
 
 def _scatter(z, side):

@@ -136,6 +136,7 @@ class ImageModel:
         self.last = None  # last converged solve: the warm start for the next
         self.cache = {}
         self.meniscus_x = self.meniscus_y = None
+        self.kept = np.ones(self.points_x.size, bool)  # which of the contour's outline points are data
 
     @property
     def size(self) -> int:
@@ -152,7 +153,12 @@ class ImageModel:
         return self.size + self.meniscus_size
 
     def use_meniscus(self, contour_result):
-        """Take the contour's traced meniscus (if any) as data too, its points in image px (fits under gravity)."""
+        """Take the contour's traced meniscus (if any) as data too, its points in image px (fits under gravity).
+
+        The outline's points that the extractor's edge model misdescribes next to a
+        meniscus (`MeniscusTrace.unmodelled`) are left out of the data: `kept` says
+        which of the contour's points remain.
+        """
         from capsule_elastometry.contour.profile import from_interface_frame
 
         trace = getattr(contour_result, "meniscus", None)
@@ -160,6 +166,9 @@ class ImageModel:
             return
         along = contour_result.profile.axis_u + trace.side * trace.r
         self.meniscus_x, self.meniscus_y = from_interface_frame(along, trace.z, contour_result.interface)
+        if trace.unmodelled is not None:
+            self.kept = ~np.asarray(trace.unmodelled, bool)
+            self.points_x, self.points_y = self.points_x[self.kept], self.points_y[self.kept]
 
     def solve(self, load, gamma, bending, gravity=None):
         """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None.
