@@ -64,9 +64,9 @@ def gravity_image(request, tmp_path_factory):
     return parameters, solution, str(path), options
 
 
-def fitted(path, sigma, options, tmp_path):
+def fitted(path, sigma, options, tmp_path, *more):
     out = tmp_path / "fit.json"
-    result = CliRunner().invoke(main, [path, "--sigma", sigma, *options, "--json", str(out)])
+    result = CliRunner().invoke(main, [path, "--sigma", sigma, *options, "--json", str(out), *more])
     assert result.exit_code == 0, result.output
     return json.loads(out.read_text()), result.output
 
@@ -78,7 +78,9 @@ def within(quantity, truth, relative):
 
 def test_fit_with_gravity_recovers_the_moduli(gravity_image, tmp_path):
     parameters, solution, path, options = gravity_image
-    record, output = fitted(path, repr(parameters.sigma), options, tmp_path)
+    plot = tmp_path / "fit.png"  # the overlay draws the outline points the fit used with their residuals
+    record, output = fitted(path, repr(parameters.sigma), options, tmp_path, "--plot", str(plot))
+    assert record["plot"] == str(plot) and plot.read_bytes()[:4] == b"\x89PNG"
     assert within(record["young_modulus"], YOUNG, 0.015)
     assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
     # sigma from the meniscus, next to the given one
