@@ -35,14 +35,16 @@ def solved(name):
     return _SOLVED[name]
 
 
-def meniscus_image(name, seed=1, flat=False):
-    """(solution, image, truth) of a case; ``flat``: the same scene with a straight interface."""
+def meniscus_image(name, seed=1, flat=False, tilt_deg=0.0):
+    """(solution, image, truth) of a case; ``flat``: the same scene with a straight interface; ``tilt_deg``: the
+    interface (and the capsule with it) turned clockwise on screen."""
     _, radius_px, size = CASES[name]
     solution = solved(name)
     profile = None if flat else (solution.meniscus.r, solution.meniscus.z)
     image, truth = microscope_image(solution.contour.r, solution.contour.z, outline_psi=solution.contour.psi,
                                     rest_radius_px=radius_px, size=size, liquids=LIQUIDS, psf=("gaussian", PSF_SD),
-                                    camera=dict(read_noise=READ_NOISE), interface_profile=profile, seed=seed)
+                                    camera=dict(read_noise=READ_NOISE), interface_profile=profile,
+                                    interface_tilt_deg=tilt_deg, seed=seed)
     return solution, image, truth
 
 

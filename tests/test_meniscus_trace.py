@@ -92,3 +92,17 @@ def test_unmodelled_points_are_where_the_outline_is_off(case):
     distance, _ = signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))
     assert np.max(np.abs(distance[~unmodelled])) < 0.2
     assert np.max(np.abs(distance[unmodelled])) > 0.25
+
+
+def test_traced_line_follows_a_tilted_interface():
+    # the interface and the capsule turned by 3 degrees: the trace follows the line's normal as it goes, so the
+    # same noise bound holds, measured in the tilted frame of the truth
+    _, image, truth = meniscus_image("heavy, Bond 1", tilt_deg=3.0)
+    result = extract_contour(image)
+    assert result.success and result.meniscus is not None, result.message
+    x, y = traced_image_points(result)
+    angle = math.radians(3.0)
+    dx, dy = x - truth["centre"][0], y - truth["centre"][1]
+    along, height = dx * math.cos(angle) + dy * math.sin(angle), dx * math.sin(angle) - dy * math.cos(angle)
+    error = height - np.interp(np.abs(along), truth["interface_r"], truth["interface_z"])
+    assert math.sqrt(np.mean(error**2)) < 3 * line_position_bound()
