@@ -3,7 +3,10 @@
 Shared by the tests of the traced meniscus and of sigma from the meniscus. In the
 solver's units (R0 = 1, Y_2D = 1, g = 1) a density difference is a Bond number times
 sigma: a heavy shell at Bond number (R0/L_c)^2 = 1 (the meniscus descends to it, 13 px
-deep at R0 = 60 px) and a light one at 0.3 (it rises to it, 7 px at R0 = 40 px).
+deep at R0 = 60 px), a light one at 0.3 (it rises to it, 7 px at R0 = 40 px), and a
+heavy one at 0.05, the Bond number of a 1 mm capsule between water and oil (9 px at
+R0 = 40 px; L_c = 4.5 R0, so the image, 30 R0 wide, holds only 3.3 L_c on each side
+and the meniscus' tails reach its borders).
 """
 
 import math
@@ -19,6 +22,7 @@ SHELL = dict(model="shell", sigma=0.1, surface_tension=0.05, young_modulus=1.0, 
 CASES = {
     "heavy, Bond 1": (dict(density_lower=0.1, density_upper=0.0, density_inside=0.14), 60.0, (800, 300)),
     "light, Bond 0.3": (dict(density_lower=0.13, density_upper=0.10, density_inside=0.08), 40.0, (1000, 300)),
+    "heavy, Bond 0.05": (dict(density_lower=0.1, density_upper=0.095, density_inside=0.12), 40.0, (1200, 300)),
 }
 LIQUIDS = (0.78, 0.70)
 PSF_SD, READ_NOISE = 1.0, 2.0

@@ -3,13 +3,13 @@
 Images from the independent microscope model of shells solved in SI under gravity,
 their interface the solver's meniscus: a 1 mm shell with Y_2D = 0.05 N/m,
 sigma = 0.1 Y_2D, gamma = 0.05 Y_2D, E_B = 1e-2 Y_2D R0^2, heavy at Bond number 1
-(60 px per mm) and light at 0.3 (40 px per mm), the cases of `meniscus_cases` in SI
+(60 px per mm), light at 0.3 and heavy at 0.05 (40 px per mm), the cases of `meniscus_cases` in SI
 (the densities scaled by Y_2D / (g R0^2) and offset by 1000 kg m^-3, which changes
 no hydrostatic difference).
 
 Tolerances: each value within 4 of the fit's own total standard errors, and within
 a stated relative bound, so that an inflated error cannot pass alone: Y_2D 1.5 %
-(its total SE is 0.24-0.6 %), E_B 6 % (0.8-2 %: the rim of a 40 px capsule is
+(its total SE is 0.24-0.6 %), E_B 6 % (0.8-2.1 %: the rim of a 40 px capsule is
 ~10 px), sigma from the meniscus alone 8 % (as in test_meniscus_tension), sigma
 fitted with the capsule 1 % (0.13-0.22 %).
 """

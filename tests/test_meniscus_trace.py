@@ -1,8 +1,9 @@
 """The extractor traces the interface line where it curves near a capsule under gravity (issue 13, part 3).
 
 Images from the independent microscope model, whose interface is the solver's meniscus;
-the truth is that meniscus. Two cases: a heavy shell at Bond number (R0/L_c)^2 = 1 (the
-meniscus descends to it, 13 px deep) and a light one at 0.3 (it rises to it, 7 px).
+the truth is that meniscus. The cases of `meniscus_cases`: shells at Bond numbers
+(R0/L_c)^2 = 1, 0.3 and 0.05, the meniscus descending to them, rising, and reaching the
+image's borders.
 
 Tolerance of the traced points: the noise floor of locating a Gaussian line is the
 Cramer-Rao bound `line_position_bound` (0.046 px here, per block of 4 columns). The fit
