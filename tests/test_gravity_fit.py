@@ -109,6 +109,23 @@ def test_sigma_free_is_fitted_with_the_meniscus(gravity_image, tmp_path):
     assert "fitted with the meniscus" in output
 
 
+def test_stage_contour_reports_the_meniscus_and_sigma_from_it(gravity_image, tmp_path):
+    # --stage contour with gravity: the contour, the traced meniscus and sigma from the meniscus alone (its
+    # tolerance as in test_meniscus_tension); the depth is below the extractor's far-field line, off the
+    # true far field by the meniscus' tails (< 1 px here), and the contact points' height is good to ~0.5 px
+    parameters, solution, path, options = gravity_image
+    out = tmp_path / "contour.json"
+    gravity_only = options[4:]  # without --gamma and --model, which --stage contour does not take
+    result = CliRunner().invoke(main, [path, "--stage", "contour", *gravity_only, "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    record = json.loads(out.read_text())
+    pixel = float(options[options.index("--pixel-size") + 1])
+    assert record["meniscus_depth"] == pytest.approx(solution.meniscus_depth, abs=1.5 * pixel)
+    meniscus = record["sigma_meniscus"]
+    assert meniscus["success"] and abs(meniscus["value"] / parameters.sigma - 1) < 0.08
+    assert "sigma from the meniscus" in result.output and "meniscus depth" in result.output
+
+
 @pytest.mark.parametrize("arguments, words", [
     (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900"],
      "--gravity needs --pixel-size"),
@@ -119,6 +136,8 @@ def test_sigma_free_is_fitted_with_the_meniscus(gravity_image, tmp_path):
     (["--density-lower", "1000"], "--density-lower acts only under gravity"),
     (["--gravity", "0", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900",
       "--pixel-size", "1e-5"], "--gravity must be a positive"),
+    (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900",
+      "--pixel-size", "1e-5", "--stage", "estimate"], "--stage estimate are weightless"),
 ])
 def test_bad_gravity_input_is_one_line_and_exit_1(arguments, words, tmp_path):
     image = tmp_path / "blank.png"

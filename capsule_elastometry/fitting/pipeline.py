@@ -72,7 +72,8 @@ class FitTask:
     gravity, density_lower, density_upper, density_inside : float or None
         Fit with gravity (docs/gravity.md section 14): g (m s^-2) and the densities of
         the lower and the upper liquid and of the capsule's content (kg m^-3); needs
-        ``pixel_size`` and ``stage`` 'full'.
+        ``pixel_size`` and ``stage`` 'full' (or 'contour': the contour and sigma from
+        its meniscus).
     sigma_free : bool
         Under gravity: fit sigma too, with the meniscus (``sigma`` is then ignored).
     """
@@ -243,9 +244,12 @@ def gravity_inputs(task):
         raise TaskError(f"--gravity needs all three densities: missing {', '.join(map(_option, missing))}")
     if task.pixel_size is None:
         raise TaskError("--gravity needs --pixel-size: with gravity the capsule's size in m matters")
-    if task.stage != "full":
-        raise TaskError(f"--gravity applies to --stage full (the closed forms of --stage {task.stage} are "
+    if task.stage == "estimate":
+        raise TaskError("--gravity applies to --stage full or contour (the closed forms of --stage estimate are "
                         "weightless)")
+    if task.sigma_free and task.stage != "full":
+        raise TaskError("--sigma free applies to --stage full (at --stage contour sigma from the meniscus is "
+                        "reported anyway)")
     try:
         return Gravity(task.gravity, *densities.values(), task.pixel_size)
     except ValueError as error:
@@ -349,12 +353,17 @@ def _run(task, key):
         return _failed(task, key, f"no usable contour: {contour.message}", contour)
     arrays = {"contour/x": contour.outline_x, "contour/y": contour.outline_y}
     gravity = gravity_inputs(task)
-    if gravity is not None:
-        return _gravity_full(task, key, contour, arrays, gravity)
     if task.stage == "contour":
         record = dict(contour.record(task.pixel_size), kind="image", stage="contour", source=task.path)
+        if gravity is not None:
+            from .gravity import meniscus_tension
+
+            record.update(sigma_meniscus=meniscus_tension(contour, gravity).record(),
+                          gravity_parameters=gravity.record())
         _overlay(task, contour, record)
         return TaskResult(task.path, "ok", contour.message, record, arrays, key, contour)
+    if gravity is not None:
+        return _gravity_full(task, key, contour, arrays, gravity)
     estimate = _estimate(task, contour)
     if not estimate.success:
         return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)

@@ -586,8 +586,16 @@ def format_contour(record) -> str:
             ("edge curvature", "edge_curvature", f"1/{units}"), ("interface tilt", "interface_tilt", "rad"),
             ("axis x", "axis_x", units), ("interface y at axis", "interface_y", units),
             ("asymmetry (RMS)", "asymmetry", units)]
+    # a traced meniscus (an interface that curves near the capsule), and sigma from it under gravity
+    rows += [(label, key, units) for label, key in (("meniscus depth", "meniscus_depth"),
+                                                    ("meniscus contact radius", "meniscus_contact_radius"))
+             if key in record]
     for label, key, unit in rows:
         value = record[key]
         lines.append(f"  {label:<24s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
+    if "sigma_meniscus" in record:
+        meniscus = record["sigma_meniscus"]
+        found = _number(meniscus) if meniscus["success"] else f"n/a ({meniscus['message']})"
+        lines.append(f"  {'sigma from the meniscus':<24s} {found}")
     lines += [f"  warning: {warning}" for warning in record["warnings"]]
     return "\n".join(lines)
