@@ -107,3 +107,21 @@ def test_traced_line_follows_a_tilted_interface():
     along, height = dx * math.cos(angle) + dy * math.sin(angle), dx * math.sin(angle) - dy * math.cos(angle)
     error = height - np.interp(np.abs(along), truth["interface_r"], truth["interface_z"])
     assert math.sqrt(np.mean(error**2)) < 3 * line_position_bound()
+
+
+def test_overlay_draws_the_traced_meniscus(tmp_path):
+    # the contour overlay marks the traced line and the contact points in magenta, which nothing else is drawn in
+    import cv2
+
+    from capsule_elastometry.contour.overlay import plot_overlay
+
+    _, image, _ = meniscus_image("heavy, Bond 1")
+    result = extract_contour(image)
+    path = tmp_path / "overlay.png"
+    plot_overlay(result, image, path)
+    blue, green, red = np.moveaxis(cv2.imread(str(path)).astype(int), -1, 0)
+    magenta = (red > 170) & (blue > 170) & (green < 90)
+    assert np.sum(magenta) > 100
+    plot_overlay(extract_contour(meniscus_image("heavy, Bond 1", flat=True)[1]), image, path)
+    blue, green, red = np.moveaxis(cv2.imread(str(path)).astype(int), -1, 0)
+    assert np.sum((red > 170) & (blue > 170) & (green < 90)) == 0

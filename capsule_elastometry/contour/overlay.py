@@ -1,4 +1,4 @@
-"""Overlay figure: detected outline, interface line and symmetry axis drawn on the image."""
+"""Overlay figure: detected outline, interface line, traced meniscus and symmetry axis drawn on the image."""
 
 from __future__ import annotations
 
@@ -11,6 +11,9 @@ from capsule_elastometry.io.atomic import write_figure
 
 def plot_overlay(result, image, path) -> None:
     """Write a PNG of the image with the outline (red), interface line (cyan) and axis (yellow).
+
+    Where the line curves near the capsule, the traced meniscus is drawn too
+    (magenta dots) with its contact points (magenta crosses).
 
     Parameters
     ----------
@@ -44,6 +47,8 @@ def _draw_image(axis, result, image):
     axis.plot(x, y, "r-", lw=0.8, label="outline")
     columns = np.array([0.0, gray.shape[1] - 1.0])
     axis.plot(columns, result.interface.y_at(columns), "c-", lw=0.6, label="interface line")
+    if result.meniscus is not None:
+        _draw_meniscus(axis, result)
     height = max(result.profile.height_upper, result.profile.height_lower) * 1.2
     tilt = result.interface_tilt
     # the axis is perpendicular to the interface line: direction up is (sin, -cos)
@@ -54,6 +59,16 @@ def _draw_image(axis, result, image):
     axis.set_ylim(gray.shape[0] - 0.5, -0.5)
     axis.legend(loc="lower right", fontsize=8)
     axis.set_title(f"R0 = {result.profile.rest_radius:.2f} px, asymmetry {result.profile.asymmetry:.2g} px")
+
+
+def _draw_meniscus(axis, result):
+    from .profile import from_interface_frame
+
+    trace, axis_u = result.meniscus, result.profile.axis_u
+    x, y = from_interface_frame(axis_u + trace.side * trace.r, trace.z, result.interface)
+    axis.plot(x, y, "m.", ms=1.5, label="traced meniscus")
+    x, y = from_interface_frame(axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z, result.interface)
+    axis.plot(x, y, "mx", ms=6, label="contact points")
 
 
 def _draw_profile(axis, result):
