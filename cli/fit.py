@@ -104,7 +104,7 @@ class Region(click.ParamType):
 @click.argument("inputs", nargs=-1, type=click.Path())
 @click.option("--sigma", multiple=True, type=Sigma(),
               help="Interface tension, N/m: once for all images, or once per image (then also a joint fit); "
-                   "'free' under --gravity: sigma from the meniscus.")
+                   "'free' under --gravity: sigma fitted too, measured by the meniscus.")
 @click.option("--manifest", type=click.Path(dir_okay=False), help="CSV of image,sigma rows (paths relative to it).")
 @click.option("--gamma", type=float, help="Capsule-liquid surface tension, N/m, if known (else fitted).")
 @click.option("--thickness", type=float, help="Shell thickness H (m with --pixel-size, else px): fixes E_B.")
