@@ -8,10 +8,11 @@ sigma = 0.1 Y_2D, gamma = 0.05 Y_2D, E_B = 1e-2 Y_2D R0^2, heavy at Bond number 
 no hydrostatic difference).
 
 Tolerances: each value within 4 of the fit's own total standard errors, and within
-a stated relative bound, so that an inflated error cannot pass alone: Y_2D 1.5 %
-(its total SE is 0.24-0.6 %), E_B 6 % (0.8-2.1 %: the rim of a 40 px capsule is
-~10 px), sigma from the meniscus alone 8 % (as in test_meniscus_tension), sigma
-fitted with the capsule 1 % (0.13-0.22 %).
+a stated relative bound of about 3 of the largest of those errors here, so that an
+inflated error cannot pass alone. With sigma given: Y_2D 1.5 % (its total SE is
+0.23-0.44 %), E_B 6 % (0.8-2.1 %: the rim of a 40 px capsule is ~10 px). With sigma
+free: Y_2D 4 % (0.8-1.6 %), E_B 6 %, sigma 3 % (0.5-1 %). Sigma from the meniscus
+alone 8 % (as in test_meniscus_tension).
 """
 
 import json
@@ -98,13 +99,14 @@ def test_fit_with_gravity_recovers_the_moduli(gravity_image, tmp_path):
 
 def test_sigma_free_is_fitted_with_the_meniscus(gravity_image, tmp_path):
     # sigma is a parameter of the same least squares as the moduli: the meniscus' shape (its capillary length,
-    # with its amplitude tied to the capsule's force balance) measures it; the bounds as in the module docstring
+    # its amplitude tied to the capsule's force balance, its level free) measures it; the bounds as in the
+    # module docstring
     parameters, _, path, options = gravity_image
     record, output = fitted(path, "free", options, tmp_path)
     assert record["sigma_source"] == "fitted"
     assert record["sigma"] == record["interface_tension"]["value"]
-    assert within(record["interface_tension"], parameters.sigma, 0.01)
-    assert within(record["young_modulus"], YOUNG, 0.015)
+    assert within(record["interface_tension"], parameters.sigma, 0.03)
+    assert within(record["young_modulus"], YOUNG, 0.04)
     assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
     assert "fitted with the meniscus" in output
 

@@ -236,12 +236,21 @@ class ImageModel:
         return signed_distances(self.points_x, self.points_y, *placed)
 
     def meniscus_heights(self, solution, centre, scale):
-        """Heights (px) of the traced meniscus points above the placed model meniscus, and their derivatives.
+        """Heights (px) of the traced meniscus points above the placed model meniscus, up to a constant.
 
         The points are read in the placed frame (along the interface from the axis,
         up from the far field), the model meniscus z(r) at their |along| / R0px.
-        Returns (residuals, d/d axis_x, d/d interface_y, d/d R0px at a fixed shape),
-        or None when the solution has no meniscus.
+        The constant is a free offset of the traced line, profiled out (the mean is
+        taken off the heights and off each derivative): the line's centre need not
+        sit where the edge model puts the liquids' boundary (a JPEG round trip moved
+        it by 0.1 px, which a shared level turned into a 4 % error of E_B). So the
+        meniscus measures the shape of the interface, not its far-field level.
+
+        Returns
+        -------
+        tuple of ndarray or None
+            (residuals, d/d axis_x, d/d interface_y, d/d R0px at a fixed shape), or
+            None when the solution has no meniscus.
         """
         meniscus = getattr(solution, "meniscus", None)
         if meniscus is None or meniscus.r.size < 2:
@@ -253,7 +262,8 @@ class ImageModel:
         z = np.interp(reach, meniscus.r, meniscus.z)
         radial = np.interp(reach, meniscus.r, np.gradient(meniscus.z, meniscus.r))  # dz/dr
         slope = radial * np.sign(along)  # dz/d(along)
-        return height - scale * z, -sin_t + slope * cos_t, cos_t + slope * sin_t, -(z - radial * reach)
+        parts = (height - scale * z, -sin_t + slope * cos_t, cos_t + slope * sin_t, -(z - radial * reach))
+        return tuple(part - np.mean(part) for part in parts)
 
     def geometric_columns(self, distances, centre, scale):
         """Derivatives of the signed distances by axis_x, interface_y and R0px (the model moves by dm: -n . dm)."""
