@@ -4,11 +4,11 @@ Written by ``python benchmarks/extraction_systematic.py --calibrate --write``; r
 after the extractor changes rather than editing the numbers here.
 """
 
-#: when and on what the calibration ran: 32 dark, 61 rim images
+#: when and on what the calibration ran: 32 dark, 64 rim images
 CALIBRATED = "2026-12-16"
-EXTRACTOR_COMMIT = "984028f"
+EXTRACTOR_COMMIT = "4ed6c30"
 #: appearance -> mode -> RMS amplitude (px, outward) of that mode in the extraction errors
 MODE_AMPLITUDES = {
-    "dark": {"uniform": 0.011, "contact": 0.008, "corner": 0.02, "upper_cap": 0.006, "lower_cap": 0.008},
-    "rim": {"uniform": 0.007, "contact": 0.008, "corner": 0.033, "upper_cap": 0.008, "lower_cap": 0.007},
+    "dark": {"uniform": 0.009, "contact": 0.008, "corner": 0.02, "upper_cap": 0.006, "lower_cap": 0.008},
+    "rim": {"uniform": 0.007, "contact": 0.009, "corner": 0.032, "upper_cap": 0.008, "lower_cap": 0.007},
 }
