@@ -158,13 +158,11 @@ def run_on_server(command: str, argv: list) -> int | None:
 
 
 def _receive_code(connection) -> int | None:
-    data = b""
-    while len(data) < _CODE.size:
-        chunk = connection.recv(_CODE.size - len(data))
-        if not chunk:
-            return None
-        data += chunk
-    return _CODE.unpack(data)[0]
+    """The next integer the server sends (a child's pid, an exit code), None if it closed first."""
+    try:
+        return _CODE.unpack(_receive_exactly(connection, _CODE.size))[0]
+    except ConnectionError:
+        return None
 
 
 class _forwarding_signals:
@@ -285,11 +283,12 @@ def _receive_header_size(connection):
 
 
 def _receive_exactly(connection, size) -> bytes:
+    """``size`` bytes from the socket (ConnectionError if it closes first)."""
     data = b""
     while len(data) < size:
         chunk = connection.recv(size - len(data))
         if not chunk:
-            raise ConnectionError("the run closed its connection")
+            raise ConnectionError("the other end closed the connection")
         data += chunk
     return data
 
