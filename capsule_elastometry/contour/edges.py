@@ -831,59 +831,31 @@ def replaced_band(line, model):
 
 
 def _fit_contact(normalized, background, line, model, u, z, axis, side):
-    """`ContactFit` of the contact point on ``side`` of the outline (u, z: interface frame, px); None if too few
-    points or pixels.
-
-    Started from cubics fitted to the outline's branches beyond the line's
-    band; a fit that lands over ``blind + 2`` px from the outline's own
-    crossing of the line (a small capsule's branches curve within the reach,
-    and their cubics extrapolate 10 px past the contact point, into a wrong
-    minimum) is started again from quadratics. A fit is a success if it
-    converged within that of both its start and the crossing.
-    """
-    blind = replaced_band(line, model)
-    on_side = side * (u - axis) > 0
-    u, z = u[on_side], z[on_side]
-    order = np.argsort(z)
-    crossing = float(np.interp(0.0, z[order], u[order]))
-    for degree in (3, 2):
-        p0 = _contact_start(u, z, blind, degree)
-        if p0 is None:
-            return None
-        problem = _ContactProblem(normalized, background, line, model, side, p0)
-        if problem.mask.sum() < 50:
-            return None
-        p, rms, converged = _least_squares(problem, p0)
-        if abs(p[0] - crossing) < blind + 2.0:
-            break
-    success = converged and abs(p[0] - p0[0]) < blind + 2.0 and abs(p[0] - crossing) < blind + 2.0
-    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
-
-
-def _contact_start(u, z, blind, degree):
-    """Start parameters of a contact fit: polynomials of ``degree`` through each branch beyond the band (None:
-    under 8 points on a branch), meeting at the mean of their values on the line."""
-    start = []
-    for upper in (True, False):
-        chosen = ((z >= blind) if upper else (z <= -blind)) & (np.abs(z) <= CONTACT_REACH + blind)
-        if np.sum(chosen) < 8:
-            return None
-        coefficients = np.polyfit(z[chosen] / CONTACT_REACH, u[chosen], degree)[::-1]
-        start.append(np.concatenate([coefficients, np.zeros(3 - degree)]))
-    contact = 0.5 * (start[0][0] + start[1][0])
-    return np.concatenate([[contact], start[0][1:], start[1][1:]])
-
-
-def _least_squares(problem, p0):
-    """The fitted parameters, RMS residual and whether the fit converged."""
     from scipy.optimize import least_squares
 
+    reach = CONTACT_REACH
+    blind = replaced_band(line, model)
+    on_side = side * (u - axis) > 0
+    start = []
+    for upper in (True, False):
+        chosen = on_side & ((z >= blind) if upper else (z <= -blind)) & (np.abs(z) <= reach + blind)
+        if np.sum(chosen) < 8:
+            return None
+        start.append(np.polyfit(z[chosen] / reach, u[chosen], 3)[::-1])
+    contact = 0.5 * (start[0][0] + start[1][0])
+    p0 = np.concatenate([[contact], start[0][1:], start[1][1:]])
+    problem = _ContactProblem(normalized, background, line, model, side, p0)
+    if problem.mask.sum() < 50:
+        return None
     fit = least_squares(problem.residual, p0, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
     if fit.status == 0:
         # out of evaluations, creeping along a valley of the cubics' coefficients (the right contact point of
         # a rim under a 6 px halo, 700 of them): restarted with fresh damping, it converges in ~15
         fit = least_squares(problem.residual, fit.x, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
-    return fit.x, float(np.sqrt(np.mean(fit.fun**2))), bool(fit.success)
+    p = fit.x
+    rms = float(np.sqrt(np.mean(fit.fun**2)))
+    success = bool(fit.success and abs(p[0] - contact) < blind + 2.0)
+    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
 
 
 class _ContactProblem:
