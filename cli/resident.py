@@ -196,8 +196,10 @@ def start_server() -> None:
         return
     import subprocess
 
+    # started in its own folder: in a source checkout the run's directory would shadow the installed package
     subprocess.Popen([sys.executable, "-m", "capsule_elastometry.cli.resident", "serve"], start_new_session=True,
-                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
+                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True,
+                     cwd=folder)
 
 
 def answers(path) -> bool:

@@ -34,14 +34,19 @@ def runtime():
     environment = dict(os.environ, XDG_RUNTIME_DIR=folder, CAPSULE_ELASTOMETRY_SERVER="1",
                        CAPSULE_ELASTOMETRY_SERVER_IDLE="120")
     yield environment
-    subprocess.run([sys.executable, "-m", "capsule_elastometry.cli.resident", "stop"], env=environment,
+    subprocess.run([sys.executable, "-m", "capsule_elastometry.cli.resident", "stop"], env=environment, cwd=folder,
                    capture_output=True, timeout=30)
     shutil.rmtree(folder, ignore_errors=True)
 
 
 def command(name, *arguments, env, cwd=None, **options):
-    return subprocess.run([sys.executable, "-c", LAUNCH.format(name), *map(str, arguments)], env=env, cwd=cwd,
-                          capture_output=True, text=True, timeout=300, **options)
+    """Run a console script's launcher as the shell would, from ``cwd`` (default: the runtime folder).
+
+    Not from the source checkout: ``python -c`` puts its directory first on the path, and the
+    source tree's package (without the installed `cli`) would shadow the installed one.
+    """
+    return subprocess.run([sys.executable, "-c", LAUNCH.format(name), *map(str, arguments)], env=env,
+                          cwd=cwd or env["XDG_RUNTIME_DIR"], capture_output=True, text=True, timeout=300, **options)
 
 
 def served_runs(environment):
@@ -89,7 +94,7 @@ def test_a_served_run_matches_a_run_in_its_own_interpreter(runtime, tmp_path):
     assert solve.returncode == 0 and json.loads(solve.stdout)["converged"]
     assert len(served_runs(runtime)) == 4
     stop = subprocess.run([sys.executable, "-m", "capsule_elastometry.cli.resident", "stop"], env=runtime,
-                          capture_output=True, text=True, timeout=30)
+                          cwd=runtime["XDG_RUNTIME_DIR"], capture_output=True, text=True, timeout=30)
     assert "asked 1 server" in stop.stdout
     deadline = time.monotonic() + 30
     while resident.answers(socket_file) and time.monotonic() < deadline:
@@ -106,7 +111,8 @@ def test_ctrl_c_reaches_the_served_run(runtime, tmp_path):
         images.append(tmp_path / f"frame{index}.png")
         shutil.copy(SAMPLE, images[-1])
     caller = subprocess.Popen([sys.executable, "-c", LAUNCH.format("fit"), *map(str, images), "--sigma", "0.05",
-                               "-q"], env=runtime, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               "-q"], env=runtime, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
     time.sleep(3.0)  # the caller connects within ~0.2 s; the batch takes >= 15 s
     caller.send_signal(signal.SIGINT)
     _, stderr = caller.communicate(timeout=60)
