@@ -975,14 +975,24 @@ def _chord_restart(problem, fit, start, variance):
     return None
 
 
-def _within_bounds(x, fit, layout) -> bool:
-    """Whether fit coordinates ``x`` lie within the bounds of `_least_squares` for ``fit`` (its reach, floor, gamma >= 0)."""
+def _bounds(layout, origin, floor):
+    """(lower, upper) of the fit coordinates: the log moduli within `MODULUS_REACH` of ``origin``, log E_B
+    above ``floor`` (None: no floor), gamma >= 0; the rest free."""
+    lower, upper = origin - np.inf, origin + np.inf
     logs = slice(0, 1 + layout.free_bending)
-    if np.any(np.abs(x[logs] - fit.origin[logs]) > MODULUS_REACH):
-        return False
-    if fit.floor is not None and x[1] < fit.floor:
-        return False
-    return not (layout.free_gamma and x[layout.gamma_index] < 0.0)
+    lower[logs] = origin[logs] - MODULUS_REACH
+    upper[logs] = origin[logs] + MODULUS_REACH
+    if floor is not None:
+        lower[1] = max(lower[1], floor)
+    if layout.free_gamma:
+        lower[layout.gamma_index] = 0.0
+    return lower, upper
+
+
+def _within_bounds(x, fit, layout) -> bool:
+    """Whether fit coordinates ``x`` lie within the bounds (`_bounds`) of the `_least_squares` that gave ``fit``."""
+    lower, upper = _bounds(layout, fit.origin, fit.floor)
+    return bool(np.all((lower <= x) & (x <= upper)))
 
 
 def _on_bound(fit, layout):
@@ -1050,15 +1060,7 @@ def _least_squares(problem, origin, tolerance=1e-10):
     if layout.free_gamma:
         origin[layout.moduli - 1] = max(origin[layout.moduli - 1], 0.0)
     scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
-    lower = origin.copy() - np.inf
-    upper = origin.copy() + np.inf
-    logs = slice(0, 1 + layout.free_bending)
-    lower[logs] = origin[logs] - MODULUS_REACH
-    upper[logs] = origin[logs] + MODULUS_REACH
-    if floor is not None:
-        lower[1] = max(lower[1], floor)
-    if layout.free_gamma:
-        lower[layout.gamma_index] = 0.0
+    lower, upper = _bounds(layout, origin, floor)
     problem.best = (math.inf, None)
     try:
         # the fit works in offsets to the start, so that least_squares' first trust
