@@ -1058,7 +1058,7 @@ def _least_squares(problem, origin, tolerance=1e-10):
     if floor is not None:
         origin[1] = max(origin[1], floor)
     if layout.free_gamma:
-        origin[layout.moduli - 1] = max(origin[layout.moduli - 1], 0.0)
+        origin[layout.gamma_index] = max(origin[layout.gamma_index], 0.0)
     scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
     lower, upper = _bounds(layout, origin, floor)
     problem.best = (math.inf, None)
