@@ -141,10 +141,8 @@ def run_on_server(command: str, argv: list) -> int | None:
     with connection:
         umask = os.umask(0o022)
         os.umask(umask)
-        header = json.dumps({"command": command, "argv": list(argv), "cwd": cwd, "env": dict(os.environ),
-                             "umask": umask}).encode()
-        socket.send_fds(connection, [_CODE.pack(len(header))], [0, 1, 2])
-        connection.sendall(header)
+        _send_request(connection, {"command": command, "argv": list(argv), "cwd": cwd, "env": dict(os.environ),
+                                   "umask": umask})
         child = _receive_code(connection)
         if child is None:
             return None  # the server closed before forking (it is ending): run here
@@ -155,6 +153,13 @@ def run_on_server(command: str, argv: list) -> int | None:
               f"run again with {SWITCH}=0 to run in this process", file=sys.stderr)
         return 1
     return code
+
+
+def _send_request(connection, header: dict) -> None:
+    """Send a request: its header's length with this process's descriptors 0, 1 and 2, then the JSON header."""
+    data = json.dumps(header).encode()
+    socket.send_fds(connection, [_CODE.pack(len(data))], [0, 1, 2])
+    connection.sendall(data)
 
 
 def _receive_code(connection) -> int | None:
@@ -263,23 +268,25 @@ def _handle(connection, listener, log) -> bool:
             return True
         header = json.loads(_receive_exactly(connection, size))
         if header["command"] == "stop":
-            for descriptor in descriptors:
-                os.close(descriptor)
+            _close(descriptors)
             return False
         child = os.fork()
         if child == 0:
             listener.close()
             _run_child(connection, header, descriptors, log)
-        for descriptor in descriptors:
-            os.close(descriptor)
+        _close(descriptors)
     return True
+
+
+def _close(descriptors):
+    for descriptor in descriptors:
+        os.close(descriptor)
 
 
 def _receive_header_size(connection):
     message, descriptors, _, _ = socket.recv_fds(connection, _CODE.size, 3)
     if len(message) != _CODE.size or len(descriptors) != 3:
-        for descriptor in descriptors:
-            os.close(descriptor)
+        _close(descriptors)
         return None, []
     return _CODE.unpack(message)[0], descriptors
 
@@ -398,9 +405,7 @@ def stop_servers() -> int:
         connection = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         try:
             connection.connect(os.path.join(folder, name))
-            header = json.dumps({"command": "stop"}).encode()
-            socket.send_fds(connection, [_CODE.pack(len(header))], [0, 1, 2])
-            connection.sendall(header)
+            _send_request(connection, {"command": "stop"})
             asked += 1
         except OSError:
             os.unlink(os.path.join(folder, name))  # a server that died left it

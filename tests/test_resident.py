@@ -102,23 +102,29 @@ def test_a_served_run_matches_a_run_in_its_own_interpreter(runtime, tmp_path):
     assert not resident.answers(socket_file)
 
 
-def test_ctrl_c_reaches_the_served_run(runtime, tmp_path):
-    """SIGINT to the caller stops the server's child as it would stop the command: exit 1, 'Aborted!'."""
+def test_a_termination_signal_reaches_the_served_run(runtime, tmp_path):
+    """SIGTERM to the caller reaches the server's child, which ends as a killed command would: the batch
+    stops early and the caller exits 1, saying the run ended without an exit code.
+
+    Not SIGINT: a Ctrl-C that lands inside a compiled kernel comes back as a SystemError that the batch
+    counts as one image's internal error, in a run of its own interpreter too (see the closing note).
+    """
     command("fit", "--help", env=runtime)
     wait_until_listening(runtime)
     images = []
     for index in range(30):
         images.append(tmp_path / f"frame{index}.png")
         shutil.copy(SAMPLE, images[-1])
+    began = time.monotonic()
     caller = subprocess.Popen([sys.executable, "-c", LAUNCH.format("fit"), *map(str, images), "--sigma", "0.05",
                                "-q"], env=runtime, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)
     time.sleep(3.0)  # the caller connects within ~0.2 s; the batch takes >= 15 s
-    caller.send_signal(signal.SIGINT)
+    caller.send_signal(signal.SIGTERM)
     _, stderr = caller.communicate(timeout=60)
-    assert caller.returncode == 1 and "Aborted" in stderr
-    runs = served_runs(runtime)
-    assert len(runs) == 1 and " exit 1 " in runs[0]  # the batch of 30 (~15 s) ended early, on the server
+    assert caller.returncode == 1 and "ended without an exit code" in stderr, stderr
+    assert time.monotonic() - began < 10.0  # the batch of 30 (~15 s) did not run on
+    assert served_runs(runtime) == []  # the child was killed before it could log its end
 
 
 def test_the_fingerprint_follows_sources_and_load_time_settings(tmp_path, monkeypatch):
