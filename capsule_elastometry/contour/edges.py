@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ._crossings_kernel import nearest_crossings
+from ._least_squares import bounded_least_squares
 from .edge_profile import estimate_profile
 from .spline_sampling import sample_on_normals, spline_coefficients
 
@@ -521,24 +522,50 @@ def _fit_edge(offsets, profile, kind, spread=None):
 
 def _fit_levels(offsets, profile, model):
     """(dark, interior) levels of one side's median profile, blur and rim width fixed to ``model``'s."""
-    from scipy.optimize import least_squares
-
     spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
 
-    def residual(p):
+    def terms(p):
         centre, level, interior = p
-        return _model_profile(replace(model, dark_level=level, interior_level=interior), offsets, centre,
-                              spread) - profile
+        return _profile_terms(offsets, centre, spread, level, interior, model.rim_width if model.kind == "rim"
+                              else math.inf)
 
     start = [0.0, model.dark_level, model.interior_level]
-    fit = least_squares(residual, start, bounds=([-5, -0.5, -0.5], [5, 0.98, 1.5]))
+    fit = bounded_least_squares(lambda p: terms(p)[0] - profile, start, lambda p: terms(p)[1][:, [0, 2, 3]],
+                                [-5, -0.5, -0.5], [5, 0.98, 1.5])
     _, level, interior = fit.x
     return float(level), float(interior if model.kind == "rim" else level)
+
+
+def _profile_terms(offsets, centre, spread, level, interior, width):
+    """`_model_profile`'s rim profile at ``offsets`` and its partial derivatives, for the fits' Jacobians.
+
+    Returns the values (shape (K,)) and their derivatives (shape (K, 5)) with
+    respect to centre, spread, level, interior and width; ``width`` inf is a
+    silhouette (no interior step).
+    """
+    from scipy.special import ndtr
+
+    outer = (centre - offsets) / spread
+    inner = outer - min(width, 1e6) / spread
+    gauss_outer = np.exp(-0.5 * outer**2) / math.sqrt(2.0 * math.pi)
+    gauss_inner = np.exp(-0.5 * inner**2) / math.sqrt(2.0 * math.pi)
+    below_outer, below_inner = ndtr(outer), ndtr(inner)
+    contrast, interior_step = 1.0 - level, interior - level
+    values = 1.0 - contrast * below_outer + interior_step * below_inner
+    partials = np.column_stack([(interior_step * gauss_inner - contrast * gauss_outer) / spread,
+                                (contrast * gauss_outer * outer - interior_step * gauss_inner * inner) / spread,
+                                below_outer - below_inner, below_inner, -interior_step * gauss_inner / spread])
+    return values, partials
 
 
 def _free(values, spread):
     """Parameters (centre, spread, ...) without the spread when it is held (``spread`` not None)."""
     return np.asarray(values, float) if spread is None else np.delete(np.asarray(values, float), 1)
+
+
+def _free_columns(jacobian, spread):
+    """A Jacobian's columns for `_free`'s parameters (the spread's, column 1, gone when it is held)."""
+    return jacobian if spread is None else np.delete(jacobian, 1, axis=1)
 
 
 def _whole(p, spread):
@@ -547,26 +574,22 @@ def _whole(p, spread):
 
 
 def _fit_dark(offsets, profile, spread=None):
-    from scipy.optimize import least_squares
-    from scipy.special import ndtr
-
-    def residual(p):
+    def terms(p):
         centre, width, level = _whole(p, spread)
-        return level + (1.0 - level) * ndtr((offsets - centre) / width) - profile
+        values, partials = _profile_terms(offsets, centre, width, level, level, math.inf)
+        return values, _free_columns(partials[:, :3], spread)
 
-    fit = least_squares(residual, _free([0.0, 1.5, float(np.min(profile))], spread),
-                        bounds=(_free([-5, 0.3, -0.5], spread), _free([5, 20, 0.98], spread)))
+    fit = bounded_least_squares(lambda p: terms(p)[0] - profile, _free([0.0, 1.5, float(np.min(profile))], spread),
+                                lambda p: terms(p)[1], _free([-5, 0.3, -0.5], spread), _free([5, 20, 0.98], spread))
     centre, width, level = _whole(fit.x, spread)
     blur = math.sqrt(max(width**2 - 1.0 / 12.0, 0.05))
     return EdgeModel("dark", blur, float(level), float(level), math.inf), float(np.sum(fit.fun**2))
 
 
 def _fit_rim(offsets, profile, dark, spread=None):
-    from scipy.optimize import least_squares
-
-    def residual(p):
-        centre, width, level, interior, rim = _whole(p, spread)
-        return _model_profile(EdgeModel("rim", 0.0, level, interior, rim), offsets, centre, width) - profile
+    def terms(p):
+        values, partials = _profile_terms(offsets, *_whole(p, spread))
+        return values, _free_columns(partials, spread)
 
     minimum = int(np.argmin(profile))
     low, high = [-5, 0.3, -0.5, -0.5, 0.3], [5, 20, 0.98, 1.5, 20]
@@ -574,7 +597,8 @@ def _fit_rim(offsets, profile, dark, spread=None):
              max(-2.0 * offsets[minimum], 1.0)]
     start = _free(np.clip(start, low, high), spread)
     try:
-        fit = least_squares(residual, start, bounds=(_free(low, spread), _free(high, spread)))
+        fit = bounded_least_squares(lambda p: terms(p)[0] - profile, start, lambda p: terms(p)[1],
+                                    _free(low, spread), _free(high, spread))
     except ValueError:
         return None
     centre, width, level, interior, rim = _whole(fit.x, spread)

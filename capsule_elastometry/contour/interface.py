@@ -585,8 +585,9 @@ def fit_line_profile(line, offsets, profile, blur):
     `InterfaceLine` with ``width``, ``darkness`` and the intercept moved to the
     band's centre (unchanged if the fit fails).
     """
-    from scipy.optimize import least_squares
     from scipy.special import ndtr
+
+    from ._least_squares import bounded_least_squares
 
     def model(p):
         centre, width, darkness, level, ratio = p
@@ -599,8 +600,8 @@ def fit_line_profile(line, offsets, profile, blur):
     start = [float(offsets[np.argmin(profile)]), 2.0, min(max(depth, 0.05), 0.9), float(profile[0]),
              float(profile[-1] / profile[0])]
     start[0] = float(np.clip(start[0], -2.9, 2.9))
-    fit = least_squares(lambda p: model(p) - profile, start,
-                        bounds=([-3.0, 0.05, 0.0, 0.1, 0.2], [3.0, 20.0, 0.999, 10.0, 5.0]))
+    fit = bounded_least_squares(lambda p: model(p) - profile, start, lower=[-3.0, 0.05, 0.0, 0.1, 0.2],
+                                upper=[3.0, 20.0, 0.999, 10.0, 5.0])
     if not fit.success:
         return line
     centre, width, darkness, _, _ = fit.x
