@@ -144,3 +144,24 @@ def test_the_minimum_check_confirms_a_minimum_and_replaces_a_point_that_is_not_o
     # back at the minimum: the restarts stop at ftol 1e-6 of a cost of ~N/2 ~ 10^3 residual variances, so within
     # ~1e-3 variances of it, which is sqrt(2e-3) ~ 0.05 standard errors
     assert better.x[0] == pytest.approx(fit.x[0], abs=0.05 * (x[0] - fit.x[0]) / 20)
+
+
+@pytest.mark.parametrize("seed", [3, 4, 7])  # noise seeds whose fits end on the rule (others end on ftol)
+def test_a_fit_ended_where_its_trial_steps_stall_is_the_fit_run_to_its_step_tolerance(seed, monkeypatch):
+    # the stall rule (shape_fit.STALL_STEP) ends a fit whose trials, all within 1e-6 of its best point, find
+    # nothing lower: the trust region would only go on shrinking to xtol around that same point. So the
+    # values must be those of the fit with the rule off (1e-9 relative: a trial 1e-6 away that is lower by
+    # the solves' noise could still move the end), in fewer evaluations
+    solution = solve_shape(ShapeParameters(model="shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
+                                           bending_modulus=1e-3))
+    image = render_shape(solution, ImageGeometry(rest_radius=REST_RADIUS_PX, width=560, height=360),
+                         Appearance(noise=0.01, seed=seed)).image
+    contour = extract_contour(image)
+    stalled = fit_shape(contour, SIGMA, GAMMA, model="shell")
+    monkeypatch.setattr(shape_fit, "STALL_EVALUATIONS", 10**9)
+    full = fit_shape(contour, SIGMA, GAMMA, model="shell")
+    assert stalled.success and full.success, (stalled.message, full.message)
+    assert stalled.message.startswith("converged: no lower cost"), stalled.message
+    np.testing.assert_allclose(stalled.values, full.values, rtol=1e-9)
+    np.testing.assert_allclose(stalled.stderr, full.stderr, rtol=1e-6)
+    assert stalled.iterations < full.iterations

@@ -69,6 +69,13 @@ __all__ = ["ShapeFit", "fit_shape", "fit_joint", "correlation_time", "cramer_rao
 MODULUS_STEP = 1e-5
 #: residual (px) returned for every point when the solver fails at a trial point
 FAILED_RESIDUAL = 1e3
+#: a fit whose last `STALL_EVALUATIONS` trial points, all within `STALL_STEP` (fit coordinates, inf-norm) of the
+#: best point, found no lower cost has converged there: its steps are below a tenth of the Jacobian's
+#: difference step, which cannot resolve the cost's shape below them, and the cost scatters there with the
+#: solves' warm starts (~1e-9 of itself). Without this least_squares shrinks its trust region ~10 times more
+#: to its xtol of 1e-10, a solve each (~20% of a fit with gamma given)
+STALL_STEP, STALL_EVALUATIONS = 0.1 * MODULUS_STEP, 3
+
 #: least-squares evaluations allowed per fitted parameter (a thick shell started from the cap theory's
 #: E_B, a factor ~10 low, needs ~80 for its 6 parameters)
 EVALUATIONS_PER_PARAMETER = 30
@@ -133,6 +140,7 @@ _MESSAGES = {
     2: "ftol termination condition is satisfied",
     3: "xtol termination condition is satisfied",
     4: "both ftol and xtol termination conditions are satisfied",
+    5: f"converged: no lower cost within {STALL_STEP:g} (log moduli, px) of the fit",
 }
 
 
@@ -408,6 +416,10 @@ class _OutOfTime(Exception):
     """Raised by an evaluation of `_JointProblem` after its deadline."""
 
 
+class _Stalled(Exception):
+    """Raised by an evaluation of `_JointProblem` when the fit has converged at its best point (`STALL_STEP`)."""
+
+
 class _JointProblem:
     """Residuals and Jacobian of the fit of one or more images with shared moduli (under gravity, if given)."""
 
@@ -425,6 +437,9 @@ class _JointProblem:
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
         self.deadline = math.inf  # time.monotonic() after which an evaluation raises `_OutOfTime`
         self.best = (math.inf, None)  # (cost, fit vector) of the best evaluation
+        self.stalled = 0  # trial points since the best one, all near it and none lower (`STALL_STEP`)
+        self.in_least_squares = False  # only a least-squares run ends on a stall (`_Stalled`)
+        self.evaluations = self.jacobians = 0  # residual and Jacobian evaluations since `restart`
         self.last_jacobian = None  # (fit vector, Jacobian, residuals) of the last Jacobian evaluated
 
     def origin(self, young, bending, gamma):
@@ -488,12 +503,24 @@ class _JointProblem:
                 parts.append(np.full(model.meniscus_size, FAILED_RESIDUAL) if heights is None else heights[0])
         return parts
 
+    def restart(self):
+        """Forget the best point and the counts: a new least-squares run begins (`in_least_squares`)."""
+        self.best, self.stalled, self.evaluations, self.jacobians = (math.inf, None), 0, 0, 0
+        self.in_least_squares = True
+
     def residuals(self, x):
         self._check_time()
         residuals = np.concatenate(self.residual_parts(x))
+        self.evaluations += 1
         cost = 0.5 * float(residuals @ residuals)
-        if cost < self.best[0]:
-            self.best = (cost, np.array(x, dtype=float))
+        best_cost, best_x = self.best
+        if cost < best_cost:
+            self.best, self.stalled = (cost, np.array(x, dtype=float)), 0
+        elif self.in_least_squares and np.max(np.abs(np.asarray(x) - best_x)) <= STALL_STEP:
+            self.stalled += 1
+            jacobian_x = None if self.last_jacobian is None else self.last_jacobian[0]
+            if self.stalled >= STALL_EVALUATIONS and jacobian_x is not None and np.array_equal(jacobian_x, best_x):
+                raise _Stalled
         return residuals
 
     def outline_parts(self, parts):
@@ -517,6 +544,7 @@ class _JointProblem:
 
     def jacobian(self, x):
         self._check_time()
+        self.jacobians += 1
         layout = self.layout
         rows = sum(model.rows for model in self.images)
         jacobian = np.zeros((rows, layout.size))
@@ -1061,7 +1089,7 @@ def _least_squares(problem, origin, tolerance=1e-10):
         origin[layout.gamma_index] = max(origin[layout.gamma_index], 0.0)
     scale = [0.05] * layout.moduli + [0.1] * (3 * layout.images)
     lower, upper = _bounds(layout, origin, floor)
-    problem.best = (math.inf, None)
+    problem.restart()
     try:
         # the fit works in offsets to the start, so that least_squares' first trust
         # region is one x_scale wide rather than as wide as the start vector
@@ -1075,6 +1103,13 @@ def _least_squares(problem, origin, tolerance=1e-10):
         cost, x = problem.best
         fit = OptimizeResult(x=origin if x is None else x, cost=cost, status=-2, nfev=0, njev=0, jac=None,
                              message=_MESSAGES[-2])
+    except _Stalled:
+        cost, x = problem.best
+        _, jacobian, residuals = problem.last_jacobian
+        fit = OptimizeResult(x=x, cost=cost, fun=residuals, jac=jacobian, status=5, nfev=problem.evaluations,
+                             njev=problem.jacobians, message=_MESSAGES[5])
+    finally:
+        problem.in_least_squares = False
     fit.origin, fit.floor = origin, floor
     return fit
 
