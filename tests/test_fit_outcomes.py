@@ -44,6 +44,12 @@ def _rank_deficient(monkeypatch):
     monkeypatch.setattr(shape_fit, "_uncertainty", lambda j, r, p, **_: (np.full((p, p), np.nan), p - 1, np.inf))
 
 
+def _failing_jacobian(monkeypatch):
+    # a solve failing at a stepped modulus (issue 11's grid, points 22 and 27, reported a zero Jacobian as
+    # "rank deficient (0 of 5)", as if the data determined nothing there)
+    monkeypatch.setattr(shape_fit._JointProblem, "_fill_columns", lambda *args: None)
+
+
 def _run(tmp_path, *inputs, extra=()):
     json_path, hdf5_path = tmp_path / "out.json", tmp_path / "out.h5"
     result = CliRunner().invoke(main, [*map(str, inputs), "--sigma", SIGMA, "--gamma", GAMMA, "--jobs", "1",
@@ -70,8 +76,9 @@ def test_a_converged_fit_exits_0_with_its_numbers(tmp_path):
 
 
 @pytest.mark.parametrize("provoke, reason", [(_not_converging, "maximum number of function evaluations"),
-                                             (_rank_deficient, "no unique fit: the Jacobian is rank deficient")],
-                         ids=["not converged", "rank deficient"])
+                                             (_rank_deficient, "no unique fit: the Jacobian is rank deficient"),
+                                             (_failing_jacobian, "a solve of the shape equations failed next to")],
+                         ids=["not converged", "rank deficient", "solve failed in the Jacobian"])
 def test_a_fit_without_an_answer_writes_its_record_and_exits_1(tmp_path, monkeypatch, provoke, reason):
     provoke(monkeypatch)
     result, (record,), (entry,) = _run(tmp_path, SAMPLE)

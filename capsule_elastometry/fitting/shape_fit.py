@@ -141,6 +141,7 @@ _MESSAGES = {
     3: "xtol termination condition is satisfied",
     4: "both ftol and xtol termination conditions are satisfied",
     5: f"converged: no lower cost within {STALL_STEP:g} (log moduli, px) of the fit",
+    -3: "a solve of the shape equations failed next to the fit's point, while its Jacobian was evaluated",
 }
 
 
@@ -416,6 +417,10 @@ class _OutOfTime(Exception):
     """Raised by an evaluation of `_JointProblem` after its deadline."""
 
 
+class _JacobianFailed(Exception):
+    """Raised by `_JointProblem.jacobian` when a solve at the point or at a stepped modulus fails."""
+
+
 class _Stalled(Exception):
     """Raised by an evaluation of `_JointProblem` when the fit has converged at its best point (`STALL_STEP`)."""
 
@@ -556,8 +561,8 @@ class _JointProblem:
                                lambda heights, centre, scale: heights[1:]))
             for evaluate, block, geometric in pieces:
                 base = self._fill_columns(jacobian, block, x, image, evaluate, geometric)
-                if base is None:
-                    return np.zeros((rows, layout.size))
+                if base is None:  # not a zero Jacobian, which reads as "the data determine nothing here"
+                    raise _JacobianFailed
                 bases.append(base)
             row += model.rows
         self.last_jacobian = (np.array(x, dtype=float), jacobian, np.concatenate(bases))
@@ -1099,10 +1104,11 @@ def _least_squares(problem, origin, tolerance=1e-10):
                             max_nfev=max(1, int(EVALUATIONS_PER_PARAMETER * layout.size)),
                             ftol=tolerance, xtol=tolerance, gtol=tolerance)
         fit.x = fit.x + origin
-    except _OutOfTime:
+    except (_OutOfTime, _JacobianFailed) as stop:
+        status = -2 if isinstance(stop, _OutOfTime) else -3
         cost, x = problem.best
-        fit = OptimizeResult(x=origin if x is None else x, cost=cost, status=-2, nfev=0, njev=0, jac=None,
-                             message=_MESSAGES[-2])
+        fit = OptimizeResult(x=origin if x is None else x, cost=cost, status=status, nfev=problem.evaluations,
+                             njev=problem.jacobians, jac=None, message=_MESSAGES[status])
     except _Stalled:
         cost, x = problem.best
         _, jacobian, residuals = problem.last_jacobian
@@ -1294,7 +1300,11 @@ def cramer_rao_covariance(contour_result, sigma, truth, gamma_free=False, model=
     # the noise is what no parameter and no tilt explains: at the truth the distances also hold the
     # extractor's bias, which moves the fit rather than scattering it
     held = _tilt_columns(problem, x, (parts,))
-    covariance_fit, rank, _ = _uncertainty(problem.jacobian(x), (parts[0],), layout.size, held=held)
+    try:
+        jacobian = problem.jacobian(x)
+    except _JacobianFailed:
+        return layout.names(), nan
+    covariance_fit, rank, _ = _uncertainty(jacobian, (parts[0],), layout.size, held=held)
     if rank < layout.size:
         return layout.names(), nan
     _, derivative, _, _ = _transform(x, problem)
