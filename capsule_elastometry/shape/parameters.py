@@ -9,6 +9,7 @@ the two descriptions.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import asdict, dataclass
@@ -276,10 +277,8 @@ class DimensionlessParameters:
         return self.gamma if self.gamma_b is None else self.gamma_b
 
     def replace(self, **changes) -> "DimensionlessParameters":
-        """Copy with some fields changed."""
-        values = asdict(self)
-        values.update(changes)
-        return DimensionlessParameters(**values)
+        """Copy with some fields changed (`dataclasses.replace`: no deep copy of the fields, all plain values)."""
+        return dataclasses.replace(self, **changes)
 
 
 def _require_finite(name: str, value: float) -> None:
