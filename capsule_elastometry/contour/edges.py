@@ -680,9 +680,10 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     position = smooth_periodic(fill_gaps(measured_start), RESIDUAL_SMOOTHING)
     start = position.copy()
     local_background = background[top:bottom, left:right]
+    scene = model_scene(local_background.shape, line, model, origin)
     for _ in range(ROUNDS):
         outline_x, outline_y = x + position * normal_x, y + position * normal_y
-        synthetic = render_model(outline_x - left, outline_y - top, local_background, line, model, origin)
+        synthetic = render_model(outline_x - left, outline_y - top, local_background, model, scene)
         synthetic = cv2.GaussianBlur(synthetic, (0, 0), PRESMOOTH)
         found = _locate(sample_profiles(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets,
                                         origin), offsets, inside, outside, model)
@@ -713,10 +714,26 @@ def _window(x, y, shape, margin):
     return top, bottom, left, right
 
 
-def render_model(outline_x, outline_y, background, line, model, origin):
-    """Model of the normalised image in a window: outline (window px), line, levels, blur.
+def model_scene(shape, line, model, origin):
+    """The model's scene in a window without the capsule: (transmission, dark level, interior level) per pixel.
 
-    ``origin`` is the full-image (x, y) of the window's pixel [0, 0], to place the line.
+    The transmission holds the interface line (if drawn), the levels each
+    liquid's side of it; none of them depends on the outline, so `refine`'s
+    rounds share them. ``origin`` is the full-image (x, y) of the window's pixel [0, 0].
+    """
+    transmission = np.ones(shape)
+    if np.isfinite(line.width) and line.darkness > 0:
+        transmission -= line.darkness * _band(line, origin, shape)
+    below = line.below(shape, origin)
+    (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
+    dark = np.where(below, dark_low, dark_up)
+    interior = None if model.kind == "dark" else np.where(below, interior_low, interior_up)
+    return transmission, dark, interior
+
+
+def render_model(outline_x, outline_y, background, model, scene):
+    """Model of the normalised image in a window: outline (window px), `model_scene`'s ``scene``, levels, blur.
+
     Returns the model image divided by ``background`` (shape of ``background``).
     """
     from capsule_elastometry.imaging.coverage import polygon_coverage
@@ -724,17 +741,11 @@ def render_model(outline_x, outline_y, background, line, model, origin):
     from capsule_elastometry.imaging.scene import capsule_scene, gaussian_blur
 
     shape = background.shape
-    transmission = np.ones(shape)
-    if np.isfinite(line.width) and line.darkness > 0:
-        transmission -= line.darkness * _band(line, origin, shape)
-    below = line.below(shape, origin)
-    (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
-    dark = np.where(below, dark_low, dark_up)
+    transmission, dark, interior = scene
     outer = polygon_coverage(outline_x, outline_y, shape)
     if model.kind == "dark":
         transmission = capsule_scene(transmission, outer, dark)
     else:
-        interior = np.where(below, interior_low, interior_up)
         inner = polygon_coverage(*offset_polygon(outline_x, outline_y, -model.rim_width), shape)
         transmission = capsule_scene(transmission, outer, dark, inner, interior)
     return gaussian_blur(background * transmission, model.blur) / background

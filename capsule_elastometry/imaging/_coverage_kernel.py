@@ -68,3 +68,18 @@ def accumulate(x, y, height, columns):
             xs = xe
             row += 1
     return out
+
+
+@njit(cache=True)
+def coverage_from_increments(increments, first, width):
+    """Columns [first, first + width) of the running sums along rows of `accumulate`'s increments, as
+    area fractions: |sum| clipped to 1 (numpy's cumsum, abs and clip in one pass, the same arithmetic)."""
+    rows, columns = increments.shape
+    out = np.empty((rows, width))
+    for row in range(rows):
+        total = 0.0
+        for column in range(min(first + width, columns)):
+            total += increments[row, column]
+            if column >= first:
+                out[row, column - first] = min(abs(total), 1.0)
+    return out

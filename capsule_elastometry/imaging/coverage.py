@@ -54,7 +54,5 @@ def polygon_coverage(x, y, shape) -> np.ndarray:
     cell_x, cell_y = x + 0.5, y + 0.5
     offset = int(math.floor(min(cell_x.min(), 0.0))) - 1
     columns = int(math.ceil(max(cell_x.max(), width))) - offset + 3
-    from ._coverage_kernel import accumulate
-    accumulated = accumulate(cell_x - offset, cell_y, height, columns)
-    coverage = np.abs(np.cumsum(accumulated, axis=1))[:, -offset:-offset + width]
-    return np.clip(coverage, 0.0, 1.0)
+    from ._coverage_kernel import accumulate, coverage_from_increments
+    return coverage_from_increments(accumulate(cell_x - offset, cell_y, height, columns), -offset, width)
