@@ -19,7 +19,7 @@ DEGREE = 2
 
 
 def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
-    """Background field of the image, same shape.
+    """Background surfaces of the two liquids, each the shape of the image.
 
     Parameters
     ----------
@@ -34,10 +34,9 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
 
     Returns
     -------
-    field : ndarray of shape (height, width), float64
-        The upper liquid's surface above the line, the lower one's below it.
     upper, lower : ndarray of shape (height, width), float64
-        Each liquid's surface evaluated over the whole image.
+        Each liquid's surface evaluated over the whole image (`join` makes the
+        field of both, each on its side of the line).
     """
     rows, columns = image.shape
     # about 20,000 fitting points whatever the image size
@@ -61,7 +60,7 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
             coefficients[0] = float(np.median(image))
         surfaces.append(np.maximum(_evaluate(coefficients, image.shape, degree), floor))
     upper, lower = surfaces
-    return join(upper, lower, line), upper, lower
+    return upper, lower
 
 
 def join(upper, lower, line):

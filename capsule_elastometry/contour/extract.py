@@ -128,7 +128,7 @@ def _extract(image, hint, slope, stages):
     line = _keeping_slope(interface.find_interface_line(image, **hint), slope, image.shape[1])
     if line is None:
         return _no_line(image)
-    field, _, _ = background_module.fit_background(image, line)
+    field = background_module.join(*background_module.fit_background(image, line), line)
     stages.update(line=line, background=field)
     first = image / field
     seg, columns = _segmented(first, line)
@@ -142,14 +142,15 @@ def _extract(image, hint, slope, stages):
     stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
     stages.update(edge_model=model)
-    line = _line_model(image / upper, line, seg.mask, model)
+    relative = image / upper
+    line = _line_model(relative, line, seg.mask, model)
     background = background_module.join(upper, lower, line)
     normalized = image / background
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
                                                              _divide_line(normalized, line, columns))
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
-    traced = (meniscus_module.trace_line(image / upper, line, seg.mask, model.blur)
+    traced = (meniscus_module.trace_line(relative, line, seg.mask, model.blur)
               if line.kind == "dark" and math.isfinite(line.width) else None)
     return _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
 
@@ -262,7 +263,7 @@ def _refit_without_capsule(image, line, mask, slope):
     refit = _keeping_slope(interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0),
                                                          near=line), slope, image.shape[1])
     line = refit if refit is not None else line
-    _, upper, lower = background_module.fit_background(image, line, surroundings)
+    upper, lower = background_module.fit_background(image, line, surroundings)
     return line, upper, lower, surroundings
 
 
