@@ -29,18 +29,17 @@ def observables(sol):
                                     dict(model="liquid", surface_tension=1.0)],
                          ids=["shell", "membrane", "liquid"])
 def test_symmetric_limit_of_the_asymmetric_path(kwargs):
-    # gamma_A = gamma_B through the two-branch code: both branches, the energy
-    # minimisation in l and the contact conditions must reproduce the mirrored
-    # one-branch solution. Both run at rtol 1e-12; the minimisation stops when
-    # dG/dl reaches its noise floor (3e-8), which places l within ~2e-9 of pi/2
-    # (G'' ~ 10-20; observed 1.1e-9); heights move by dh/dl ~ 1.5 times that:
-    # 1e-8 covers it.
+    # gamma_A = gamma_B through the two-branch code: both branches, l as an unknown
+    # fixed by the transversality condition and the contact conditions must reproduce
+    # the mirrored one-branch solution, with l = pi/2. Both run at rtol 1e-12 and are
+    # converged to residuals of 1e-11, so they differ by integration and Newton errors
+    # of ~1e-11 (observed 9e-12); 1e-9 leaves room for the conditioning.
     parameters = ShapeParameters(sigma=0.5, **kwargs)
     symmetric, asymmetric = solve_shape(parameters, TIGHT), solve_asymmetric(parameters, TIGHT)
     assert symmetric.success and asymmetric.success, asymmetric.message
-    assert np.allclose(observables(asymmetric), observables(symmetric), rtol=0, atol=1e-8)
+    assert np.allclose(observables(asymmetric), observables(symmetric), rtol=0, atol=1e-9)
     if kwargs["model"] != "liquid":
-        assert asymmetric.contact_arclength == pytest.approx(math.pi / 2, abs=1e-8)
+        assert asymmetric.contact_arclength == pytest.approx(math.pi / 2, abs=1e-9)
 
 
 def test_asymmetric_liquid_lens_matches_the_exact_two_caps():
@@ -57,6 +56,24 @@ def test_asymmetric_liquid_lens_matches_the_exact_two_caps():
     assert sol.volume == pytest.approx(4 * math.pi / 3, rel=1e-9)
 
 
+def test_soft_membrane_tends_to_the_liquid_lens():
+    # gamma/Y -> infinity: the membrane's tensions tend to gamma_A and gamma_B, and its
+    # shape to the exact lens of two spherical caps (theory.asymmetric_liquid_lens,
+    # independent of the shooting). The elastic correction is O(Y/gamma) (observed
+    # 1.8e-4 in the heights at Y/gamma = 1e-3), so a tenfold softer membrane is ten
+    # times closer, up to the O((Y/gamma)^2) remainder (the ratio observed 9.994).
+    lens = theory.asymmetric_liquid_lens(1.0, 1.0, 0.6)
+    exact = np.array([lens.height_upper, lens.height_lower, lens.contact_radius, lens.pressure])
+    deviations = []
+    for young in (1e-3, 1e-4):
+        sol = solve_shape(ShapeParameters(model="membrane", sigma=1.0, surface_tension=1.0, surface_tension_b=0.6,
+                                          young_modulus=young))
+        assert sol.success, sol.message
+        deviations.append(np.array([sol.height, sol.height_lower, sol.contact_radius, sol.pressure]) - exact)
+    assert np.all(np.abs(deviations[0]) < 5e-4)
+    assert np.allclose(deviations[0] / deviations[1], 10.0, rtol=1e-2)
+
+
 @pytest.fixture(scope="module")
 def shell_optimum():
     params = ShapeParameters(sigma=1.0, surface_tension=0.5, surface_tension_b=0.1, **SHELL).dimensionless()
@@ -67,30 +84,39 @@ def shell_optimum():
 
 
 def free_energy_at(params, settings, result, arc):
-    problem = AsymmetricShooting(params, settings, result.problem.lower.n_segments, arc)
-    outcome = newton(problem, result.outcome.x, inverse_jacobian=result.outcome.inverse_jacobian)
+    """G and the transversality residual solved with the contact line held at ``arc`` (l not an unknown)."""
+    problem = result.problem.moved_to(arc, params, free_arc=False)
+    outcome = newton(problem, result.outcome.x[:problem.n_unknowns])  # l is the solver's last unknown
     assert outcome.success, outcome.message
     ends = problem.evaluate(outcome.x, outcome.meshes)[1]
     return problem.free_energy(ends), problem.transversality_residual(ends)
 
 
 def test_contact_line_minimises_the_free_energy(shell_optimum):
-    # G(l) is quadratic near its minimum with G'' ~ 10: moving l by 1e-3 raises G
-    # by ~5e-6 (observed), far above the ~1e-11 accuracy of G.
+    # The solver places l where the transversality condition holds; that must be the
+    # minimum of G(l), found here without it: G solved with l held at l and l +- h.
+    # G'' ~ 10, so moving l by h = 1e-3 raises G by ~5e-6 (observed), far above the
+    # ~1e-11 accuracy of G. The parabola through the three values has its vertex at l
+    # to within its truncation error, (third derivative / G'') h^2 / 6 (observed 1.6e-7),
+    # and the noise of G over G'' h, ~1e-9; 1e-6 bounds both.
     params, settings, result = shell_optimum
-    arc = result.problem.contact_arc
-    for delta in (-1e-3, 1e-3):
-        moved, _ = free_energy_at(params, settings, result, arc + delta)
-        assert moved - result.free_energy > 1e-8
+    arc = result.problem.arc_of(result.outcome.x)
+    centre, _ = free_energy_at(params, settings, result, arc)
+    h = 1e-3
+    behind, ahead = (free_energy_at(params, settings, result, arc + delta)[0] for delta in (-h, h))
+    assert behind - centre > 1e-8 and ahead - centre > 1e-8
+    vertex = arc + 0.5 * h * (behind - ahead) / (ahead - 2 * centre + behind)
+    assert vertex == pytest.approx(arc, abs=1e-6)
 
 
-def test_transversality_holds_at_the_optimum_only(shell_optimum):
-    # eq. transversality2 is not used to place l: it vanishes at the G minimum
-    # (observed 2e-9) and grows linearly away from it (observed 1.4e-2 at l + 1e-2).
+def test_transversality_residual_grows_away_from_the_optimum(shell_optimum):
+    # The residual the solver drives to zero must tell the optimum apart: with l held
+    # 1e-2 away it is ~G'' 1e-2 (observed 1.4e-2), against < 1e-9 (the Newton
+    # tolerance, 1e-11 in units of the tension scale) at the solution.
     params, settings, result = shell_optimum
-    assert abs(result.transversality_residual) < 1e-7
-    _, away = free_energy_at(params, settings, result, result.problem.contact_arc + 1e-2)
-    assert abs(away) > 100 * abs(result.transversality_residual) and abs(away) > 1e-4
+    assert abs(result.transversality_residual) < 1e-9
+    _, away = free_energy_at(params, settings, result, result.problem.arc_of(result.outcome.x) + 1e-2)
+    assert abs(away) > 1e-4
 
 
 def test_swapping_the_liquids_mirrors_the_capsule():

@@ -37,8 +37,9 @@ def test_every_law_obeys_the_envelope_theorem(model, law, poisson, psi):
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("law, poisson, psi", LAW_CASES, ids=[case[0] for case in LAW_CASES])
 def test_every_law_solves_asymmetric_capsules(model, law, poisson, psi):
-    # the contact line is placed by minimising G; the transversality condition, not used to find it,
-    # must hold there (to the ~1e-9 of the energy differences the minimisation works with)
+    # the solver places the contact line where the transversality condition (dG/dl = 0) holds;
+    # recomputed from the returned profiles it must hold there (~1e-12 observed); a residual of
+    # 1e-7 would be l off by ~1e-8 (G'' ~ 10)
     solution = solve_asymmetric(parameters(model, 1.0, law, poisson, psi, gamma=0.3, surface_tension_b=0.1))
     assert solution.success, solution.message
     assert abs(solution.transversality_residual) < 1e-7

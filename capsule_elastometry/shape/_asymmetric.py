@@ -16,19 +16,19 @@ line (z = 0 on both branches is built in):
 - the total volume 4 pi / 3.
 
 For the liquid the branch arc lengths are the unknowns instead of the apex
-stretches (it has no rest shape), so l is part of the solution; for elastic
-capsules l is fixed per solve and chosen where the total free energy G is
-minimal (`contact_line.py`).
+stretches (it has no rest shape), so l is part of the solution. For elastic
+capsules l is an unknown too, fixed by the transversality condition (tau_s -
+gamma continuous, eq. transversality2: dG/dl = 0, the minimum of the total free
+energy G), with the inner nodes at fixed fractions of each branch's arc; it can
+also be held fixed (``free_arc=False``) to probe G(l).
 
 Under gravity (`_gravity`, docs/gravity.md) each branch has its own apex
 pressure, and the meniscus amplitude is one more unknown; the contact line then
 sits at z = -h_m on the meniscus, the radial balance has sigma cos theta, and two
 conditions are added: one inside pressure for both branches, and the vertical
 force balance (paper eq. theta) with the body force. The meniscus is integrated
-like a third branch, on a mesh frozen with the others' (`_meniscus`). For
-elastic capsules l is then an unknown too, fixed by the transversality condition
-(tau_s - gamma continuous: dG/dl = 0, docs/gravity.md section 6), with the inner
-nodes at fixed fractions of each branch's arc.
+like a third branch, on a mesh frozen with the others' (`_meniscus`). The
+transversality condition still gives dG/dl = 0 (docs/gravity.md section 6).
 """
 
 from __future__ import annotations
@@ -43,8 +43,6 @@ from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
 from ._shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
-#: contact-line moves up to this keep the inner shooting nodes in place
-KEEP_NODES_MOVE = 0.01
 #: typical magnitude of the meniscus amplitude (a depth, units of R0), for its finite-difference step
 TYPICAL_DEPTH = 1e-3
 #: finite-difference step of the contact line's rest arc length l (units of R0)
@@ -68,8 +66,7 @@ class AsymmetricShooting:
         (default: equally spaced).
     free_arc : bool, optional
         Whether l is an unknown (then ``contact_arc`` is its start); by default
-        it is for elastic capsules under gravity. False keeps l at ``contact_arc``
-        (to probe G(l)).
+        it is for elastic capsules. False keeps l at ``contact_arc`` (to probe G(l)).
     """
 
     def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
@@ -87,40 +84,36 @@ class AsymmetricShooting:
         self.n_branch_apex = self.lower.n_apex - 1  # apex unknowns of a branch besides p0
         self.pressure = 2 * self.n_branch_apex
         n_shared = 1 + sum(branch.n_unknowns - 1 for branch in self.branches)
-        # under gravity: the upper branch's own apex pressure, the meniscus amplitude and
-        # (elastic models) the contact line's rest arc, last
-        self.free_arc = (self.gravity and self.lower.spec.elastic) if free_arc is None else free_arc
+        # under gravity: the upper branch's own apex pressure and the meniscus amplitude;
+        # then (elastic models) the contact line's rest arc, last
+        self.free_arc = self.lower.spec.elastic if free_arc is None else free_arc
         self.upper_pressure, self.amplitude = (n_shared, n_shared + 1) if self.gravity else (self.pressure, None)
-        self.arc = n_shared + 2 if self.free_arc else None
+        self.arc = n_shared + (2 if self.gravity else 0) if self.free_arc else None
         self.n_unknowns = n_shared + (2 if self.gravity else 0) + (1 if self.free_arc else 0)
         self.maps = self._maps()
         self.tension_ref = max(self.lower.tension_ref, self.upper.tension_ref)
         self.inverse_length_squared = params.capillary_gradient / params.sigma if self.gravity else None
 
     def moved_to(self, contact_arc: float, params: DimensionlessParameters | None = None,
-                 free_arc: bool | None = None) -> "AsymmetricShooting":
-        """The same problem (or ``params``; ``free_arc`` as in the constructor) with the contact line at ``contact_arc``.
+                 free_arc: bool | None = None, settings: SolverSettings | None = None) -> "AsymmetricShooting":
+        """The same problem (or ``params``, ``settings``; ``free_arc`` as in the constructor) with the
+        contact line at ``contact_arc``.
 
-        For a small move (the probes of dG/dl, the last secant steps) the inner
-        nodes stay where they are, so this problem's unknowns remain a close
-        guess (the rim's boundary layer stays inside the last segment). A larger
-        move spreads the nodes evenly again, which keeps the layer at the end
-        of the last segment, where the shooting is stable.
+        The inner nodes keep their fractions of each branch's arc, so this problem's
+        unknowns remain a close guess (the rim's boundary layer stays inside the last
+        segment, where the shooting is stable).
         """
-        keep = abs(contact_arc - self.contact_arc) <= KEEP_NODES_MOVE
-        inner = [branch.nodes[1:-1] if keep and branch.n_segments > 1 else None for branch in self.branches]
-        if self.free_arc:  # the nodes follow the arc at fixed fractions
-            inner = [branch.moved_end(end).nodes[1:-1] if branch.n_segments > 1 else None
-                     for branch, end in zip(self.branches, (contact_arc, math.pi - contact_arc))]
-        return AsymmetricShooting(params or self.params, self.settings, self.lower.n_segments, contact_arc,
-                                  tuple(inner), free_arc)
+        inner = [branch.moved_end(end).nodes[1:-1] if branch.n_segments > 1 else None
+                 for branch, end in zip(self.branches, (contact_arc, math.pi - contact_arc))]
+        return AsymmetricShooting(params or self.params, settings or self.settings, self.lower.n_segments,
+                                  contact_arc, tuple(inner), free_arc)
 
     def arc_of(self, x: np.ndarray) -> float:
-        """The contact line's rest arc l at the unknowns x (an unknown itself under gravity)."""
+        """The contact line's rest arc l at the unknowns x (an unknown itself with ``free_arc``)."""
         return float(x[self.arc]) if self.free_arc else self.contact_arc
 
     def branches_at(self, x: np.ndarray) -> tuple:
-        """The two branches with the contact line at x's arc (the problem's own without gravity)."""
+        """The two branches with the contact line at x's arc (the problem's own if l is held)."""
         if not self.free_arc:
             return self.branches
         arc = x[self.arc]
@@ -214,13 +207,12 @@ class AsymmetricShooting:
             hydrostatic = [_gravity.pressure_mismatch(self.params, line, xs[:, self.pressure],
                                                      xs[:, self.upper_pressure]) / self.tension_ref,
                            _gravity.vertical_balance(self.params, line) / self.tension_ref]
-            if self.free_arc:
-                hydrostatic.append(self._transversality(lower, upper) / self.tension_ref)
+        transversality = [self._transversality(lower, upper) / self.tension_ref] if self.free_arc else []
         radial = (-upper[:, SHEAR] * np.sin(upper[:, PSI]) + upper[:, TAU] * np.cos(upper[:, PSI])
                   - lower[:, SHEAR] * np.sin(lower[:, PSI]) + lower[:, TAU] * np.cos(lower[:, PSI])
                   - radial_load) / self.tension_ref
         conditions = [lower[:, R] - upper[:, R], radial, *self.lower.spec.contact_conditions(lower, upper), volume,
-                      *hydrostatic]
+                      *hydrostatic, *transversality]
         return np.concatenate(mismatches + [np.column_stack(conditions)], axis=1)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:

@@ -1,21 +1,18 @@
-"""The asymmetric capsule: continuation in gamma_B and the contact line at the energy minimum.
+"""The asymmetric capsule: continuation in gamma_B, the contact line at the energy minimum.
 
 Starting from the symmetric solution with gamma_B = gamma_A (and l = pi/2), the
-upper tension is walked to its target. At every step of the walk the contact
-line l of an elastic capsule is moved to the minimum of the total free energy
-G(l) (eq. min-energy): Newton's method on the central differences
-dG/dl ~ (G(l + h) - G(l - h)) / 2h and d2G/dl2, each G a converged shooting solve. The
-transversality residual (eq. transversality2) is not used to find l, so it
-remains an independent check of the optimum. The liquid has no rest shape: its
-contact line is part of the shooting solution and needs no minimisation.
+upper tension is walked to its target, one shooting solve per step. The contact
+line's rest arc l of an elastic capsule is an unknown of that solve, fixed by the
+transversality condition (eq. transversality2, tau_s - gamma continuous across
+the contact line), which is dG/dl = 0 for the total free energy G (eq.
+min-energy): the contact line sits at the minimum of G(l) (checked by perturbation
+in the tests). The liquid has no rest shape: its branch arcs are unknowns of the
+shooting.
 
 Gravity is walked in along the same path: the hydrostatic gradients grow with
 gamma_B from 0 (the symmetric start has none) to their targets. G then includes
-the meniscus and the hydrostatic energies, and its minimum in l is where the
-transversality condition holds (docs/gravity.md section 6): under gravity l is
-an unknown of the shooting fixed by that condition, one solve per step of the
-walk instead of the probes of G (the minimum is checked by perturbation in the
-tests).
+the meniscus and the hydrostatic energies, and the transversality condition is
+still dG/dl = 0 (docs/gravity.md section 6).
 """
 
 from __future__ import annotations
@@ -24,29 +21,29 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
 
 from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import solve_by_continuation
 from .parameters import DimensionlessParameters
-from ._shooting import NewtonOutcome, SolverSettings, newton
+from ._shooting import NewtonOutcome, SolverSettings, jacobian_inverse, newton
 from .models import MODELS
 
-#: half-width of the central difference of G in l (G ~ 1e-12 accurate -> dG/dl ~ 1e-8)
-ENERGY_STEP = 1e-4
-#: the Newton iteration on dG/dl stops when l moves less than this (the noise floor of dG/dl,
-#: ~1e-8, divided by G'' ~ 1, makes smaller steps meaningless)
-ARC_TOLERANCE = 3e-8
-#: ... or when dG/dl is this small (its noise, ~1e-11 in G over 2h, is a few 1e-8)
-SLOPE_TOLERANCE = 3e-8
-MAX_NEWTON_STEPS = 12
-#: largest move of the contact line in one Newton step
-MAX_ARC_STEP = 0.15
 MIN_GAMMA_STEP = 1e-3
-#: first continuation step in gamma_B, as a fraction of sigma (a larger first
-#: step of a strongly asymmetric case failed and cost more than the walk)
-FIRST_GAMMA_STEP = 0.25
-#: Newton iterations per shooting solve inside the energy minimisation
+#: integration tolerance and residual of the walk's symmetric start and intermediate points
+COARSE_RTOL = 1e-8
+COARSE_TOLERANCE = 1e-6
+#: step in the walk's fraction t of the forward difference dF/dt for the tangent at its start
+TANGENT_STEP = 1e-6
+#: first continuation step in gamma_B, as a fraction of sigma: at sigma = 1 the walk to
+#: gamma_A/gamma_B = 2 and 5 is then one step; a whole first step to 10 cost more than two
+FIRST_GAMMA_STEP = 0.5
+#: Newton iterations per continuation step of the symmetric start (its default of 12 left
+#: shells at gamma_A = 0.2 and 0.5 a few iterations short of converging in one step, and the
+#: step halving then took 4-14 steps)
+START_ITERATIONS = 25
+#: Newton iterations per shooting solve of the walk (a step that needs more is retried shorter)
 SOLVE_ITERATIONS = 15
 
 
@@ -60,9 +57,7 @@ class AsymmetricSolution:
     message: str
     free_energy: float = math.nan
     transversality_residual: float = math.nan
-    energy_derivative: float = math.nan
     continuation_steps: int = 0
-    solves: int = 0
 
 
 def adsorption_failure(params: DimensionlessParameters) -> str | None:
@@ -82,24 +77,58 @@ def solve_asymmetric_dimensionless(target: DimensionlessParameters, settings: So
     if reason is not None:
         return AsymmetricSolution(None, None, False, reason)
     weightless = target.replace(hydrostatic_lower=0.0, hydrostatic_upper=0.0)
-    symmetric = solve_by_continuation(weightless.replace(gamma_b=None), settings, n_segments)
+    symmetric = solve_by_continuation(weightless.replace(gamma_b=None), _coarse(settings), n_segments,
+                                      step_iterations=START_ITERATIONS)
     if not symmetric.success:
         return AsymmetricSolution(None, symmetric.outcome, False,
                                   f"the symmetric start (gamma_B = gamma_A) failed: {symmetric.outcome.message}")
-    x_sym = symmetric.outcome.x
     start = weightless.replace(gamma_b=target.gamma)
-    problem = AsymmetricShooting(start, settings, n_segments)
-    state = _solve_at(problem, problem.global_unknowns(x_sym, x_sym))
-    return _walk_upper_gamma(start, target, state, settings, n_segments)
+    return _walk_upper_gamma(start, target, _mirrored_start(start, target, symmetric.outcome.x, settings, n_segments),
+                             settings, n_segments)
+
+
+def _mirrored_start(start, target, x_sym, settings, n_segments) -> "_State | None":
+    """The walk's first point: the symmetric solution as both branches, l = pi/2, not solved again.
+
+    It solves the two-branch problem to the symmetric solve's tolerance (the two
+    halves double the volume's residual, which a Newton step would only polish).
+    Without gravity it carries the walk's tangent for the first prediction.
+    """
+    problem = AsymmetricShooting(start, _coarse(settings), n_segments)
+    x = problem.global_unknowns(x_sym, x_sym)
+    residual, ends, meshes = problem.evaluate(x)
+    if residual is None:
+        return None
+    state = _State(problem, NewtonOutcome(x, meshes, True, "the symmetric solution", 0,
+                                          float(np.max(np.abs(residual)))), problem.free_energy(ends))
+    if target.gravity:  # gravity switches on in the first step: another layout of the unknowns
+        return state
+    return _with_tangent(state, residual, ends, _along(start, target, TANGENT_STEP))
 
 
 @dataclass
 class _State:
-    """A converged point of the walk: problem, Newton outcome and G."""
+    """A point of the walk: problem, Newton outcome and G (and the walk's tangent dx/dt, if known)."""
 
     problem: AsymmetricShooting
     outcome: NewtonOutcome
     free_energy: float
+    tangent: np.ndarray | None = None
+
+
+def _with_tangent(state: _State, residual, ends, ahead: DimensionlessParameters) -> _State:
+    """``state`` with the tangent dx/dt = -J^-1 dF/dt of the walk, and J^-1 to start the first step.
+
+    dF/dt is a forward difference to ``ahead``, the walk at t = TANGENT_STEP, on the
+    same mesh; J is the finite-difference Jacobian the first step would build anyway.
+    """
+    problem, outcome = state.problem, state.outcome
+    inverse = jacobian_inverse(problem.jacobian(outcome.x, ends, outcome.meshes))
+    shifted = problem.moved_to(problem.contact_arc, ahead).evaluate(outcome.x, outcome.meshes)[0]
+    if inverse is None or shifted is None:
+        return state
+    tangent = -(inverse @ ((shifted - residual) / TANGENT_STEP))
+    return _State(problem, dataclasses.replace(outcome, inverse_jacobian=inverse), state.free_energy, tangent)
 
 
 def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State | None:
@@ -111,32 +140,28 @@ def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State 
 
 
 def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricSolution:
-    """Continuation in gamma_B (and gravity); the contact line follows with one Newton
-    step in l per intermediate step and is minimised fully at the target."""
+    """Continuation in gamma_B (and gravity), one shooting solve per step, with an adaptive step."""
     if state is None:
         return AsymmetricSolution(None, None, False, "the asymmetric start at gamma_B = gamma_A did not converge")
     change = abs(target.upper_gamma - start.gamma)
-    t, steps, solves, curvature = 0.0, 0, 1, 1.0
+    t, steps = 0.0, 0
     dt = 1.0 if change == 0 else min(1.0, FIRST_GAMMA_STEP * abs(target.sigma) / change)
     history = [(0.0, state)]
     while True:
         t_new = min(1.0, t + dt)
-        params = _along(start, target, t_new)
-        minimiser = _minimise_energy if t_new == 1.0 else _follow_minimum
-        trial, derivative, used, curvature_new = minimiser(params, settings, n_segments,
-                                                           _predicted(history, t_new), curvature)
-        steps, solves = steps + 1, solves + used
+        trial = _solve_step(_along(start, target, t_new), settings if t_new == 1.0 else _coarse(settings),
+                            n_segments, _predicted(history, t_new))
+        steps += 1
         if trial is not None:
-            state, t, curvature = trial, t_new, curvature_new
+            state, t = trial, t_new
             history = (history + [(t, state)])[-2:]
             if t == 1.0:
-                return _finish(state, derivative, steps, solves)
+                return _finish(state, steps)
             dt = min(2.0 * dt, 1.0 - t)
             continue
         dt *= 0.25
         if dt < MIN_GAMMA_STEP:
-            return AsymmetricSolution(None, None, False, _stalled(start, target, t, state),
-                                      continuation_steps=steps, solves=solves)
+            return AsymmetricSolution(None, None, False, _stalled(start, target, t, state), continuation_steps=steps)
 
 
 def _along(start: DimensionlessParameters, target: DimensionlessParameters, t: float) -> DimensionlessParameters:
@@ -163,123 +188,47 @@ def _stalled(start, target, t, state: _State) -> str:
 
 
 def _predicted(history, t_new) -> _State:
-    """Linear extrapolation of the unknowns and the contact line from the last two states.
+    """The unknowns (the contact line's arc among them) extrapolated linearly to t_new.
 
-    Measured on shells (sigma = 1, gamma_B = 0.1): it halves the cost at
-    gamma_A/gamma_B = 10 and raises it at 5; extrapolating l alone was worse.
+    From the last two states, or from the first one along its tangent.
     """
     t1, last = history[-1]
-    t0, before = history[0]
-    if len(history) < 2 or before.outcome.x.shape != last.outcome.x.shape:  # gravity switched on in between
-        return last
-    weight = (t_new - t1) / (t1 - t0)
-    x = last.outcome.x + weight * (last.outcome.x - before.outcome.x)
-    arcs = last.problem.arc_of(last.outcome.x), before.problem.arc_of(before.outcome.x)
-    arc = arcs[0] + weight * (arcs[0] - arcs[1])
-    return _State(last.problem.moved_to(arc), dataclasses.replace(last.outcome, x=x), last.free_energy)
+    if len(history) < 2:
+        if last.tangent is None:
+            return last
+        x = last.outcome.x + (t_new - t1) * last.tangent
+    else:
+        t0, before = history[0]
+        if before.outcome.x.shape != last.outcome.x.shape:  # gravity switched on in between
+            return last
+        x = last.outcome.x + (t_new - t1) / (t1 - t0) * (last.outcome.x - before.outcome.x)
+    return _State(last.problem, dataclasses.replace(last.outcome, x=x), last.free_energy)
 
 
-class _EnergyProbe:
-    """Shooting solves at trial contact lines for fixed parameters, counting them."""
+def _solve_step(params, settings, n_segments, previous: _State) -> _State | None:
+    """One shooting solve at ``params`` from ``previous``, the contact line an unknown of it.
 
-    def __init__(self, params, settings, n_segments):
-        self.params, self.settings, self.n_segments = params, settings, n_segments
-        self.solves = 0
-
-    def solve(self, arc, guess: _State) -> _State | None:
-        self.solves += 1
-        problem = guess.problem.moved_to(arc, self.params)
-        x0 = problem.unknowns_from(guess.problem, guess.outcome.x, guess.outcome.meshes)
-        return _solve_at(problem, x0, guess.outcome.inverse_jacobian)
-
-    def local_quadratic(self, arc, guess: _State):
-        """G solved at arc and at arc +- h: (state at arc, dG/dl, d2G/dl2), or (None, nan, nan).
-
-        The probes start from the centre solution, a distance h away, and
-        converge in a few iterations.
-        """
-        centre = self.solve(arc, guess)
-        ahead = None if centre is None else self.solve(arc + ENERGY_STEP, centre)
-        behind = None if ahead is None else self.solve(arc - ENERGY_STEP, centre)
-        if behind is None:
-            return None, math.nan, math.nan
-        slope = (ahead.free_energy - behind.free_energy) / (2 * ENERGY_STEP)
-        second = (ahead.free_energy - 2 * centre.free_energy + behind.free_energy) / ENERGY_STEP**2
-        return centre, slope, second
-
-
-def _newton_step(arc, g, curvature):
-    """Step to the minimum of a parabola with slope g and curvature G'' (at most MAX_ARC_STEP in l)."""
-    step = g / curvature if curvature > 0 else math.copysign(MAX_ARC_STEP, g)
-    return arc - max(-MAX_ARC_STEP, min(MAX_ARC_STEP, step))
-
-
-def _follow_minimum(params, settings, n_segments, previous: _State, curvature: float):
-    """One Newton step of l towards the minimum of G for ``params``.
-
-    Returns (state or None, dG/dl before the step, solves, curvature).
-    """
-    if _solved_contact_line(params):
-        return _solve_with_contact_line(params, settings, n_segments, previous, curvature)
-    probe = _EnergyProbe(params, settings, n_segments)
-    arc = previous.problem.contact_arc
-    centre, g, second = probe.local_quadratic(arc, previous)
-    if centre is None:
-        return None, math.nan, probe.solves, curvature
-    curvature = second if second > 0 else curvature
-    state = probe.solve(_newton_step(arc, g, curvature), centre)
-    return state, g, probe.solves, curvature
-
-
-def _minimise_energy(params, settings, n_segments, previous: _State, curvature: float):
-    """Contact line at the minimum of G for ``params``: Newton's method on dG/dl.
-
-    dG/dl and G'' come from central differences of converged shooting solves
-    (the transversality condition is not used). Stops when dG/dl reaches its
-    noise floor or l moves less than ARC_TOLERANCE.
-
-    Returns (state or None, dG/dl at the answer, number of shooting solves, G'' estimate).
-    """
-    if _solved_contact_line(params):
-        return _solve_with_contact_line(params, settings, n_segments, previous, curvature)
-    probe = _EnergyProbe(params, settings, n_segments)
-    arc, guess = previous.problem.contact_arc, previous
-    for _ in range(MAX_NEWTON_STEPS):
-        centre, g, second = probe.local_quadratic(arc, guess)
-        if centre is None:
-            return None, math.nan, probe.solves, curvature
-        curvature = second if second > 0 else curvature
-        arc_new = _newton_step(arc, g, curvature)
-        if abs(g) < SLOPE_TOLERANCE or abs(arc_new - arc) < ARC_TOLERANCE:
-            return centre, g, probe.solves, curvature
-        arc, guess = arc_new, centre
-    return None, g, probe.solves, curvature
-
-
-def _solved_contact_line(params: DimensionlessParameters) -> bool:
-    """Whether the contact line is an unknown of the shooting: the liquid's, and any under gravity."""
-    return not MODELS[params.model].elastic or params.gravity
-
-
-def _solve_with_contact_line(params, settings, n_segments, previous: _State, curvature: float):
-    """One shooting solve that places the contact line itself.
-
-    The liquid's branch arcs are its unknowns; under gravity l is one, fixed by the
-    transversality condition (dG/dl = 0; docs/gravity.md section 6), so that no
-    probing of G is needed. Returns (state or None, dG/dl (0 for the liquid, not
-    measured under gravity), 1 solve, curvature).
+    The liquid's branch arcs are its unknowns; an elastic capsule's l is one, fixed
+    by the transversality condition (dG/dl = 0; docs/gravity.md section 6), and
+    its inner nodes are spread at the previous fractions of the arcs at the guessed l.
     """
     if not MODELS[params.model].elastic:
         problem = AsymmetricShooting(params, settings, n_segments)
     else:
-        problem = previous.problem.moved_to(previous.problem.arc_of(previous.outcome.x), params)
+        problem = previous.problem.moved_to(previous.problem.arc_of(previous.outcome.x), params, settings=settings)
     x0 = problem.unknowns_from(previous.problem, previous.outcome.x, previous.outcome.meshes)
-    state = _solve_at(problem, x0, previous.outcome.inverse_jacobian)
-    return state, (0.0 if not MODELS[params.model].elastic else math.nan), 1, curvature
+    return _solve_at(problem, x0, previous.outcome.inverse_jacobian)
 
 
-def _finish(state: _State, derivative: float, steps: int, solves: int) -> AsymmetricSolution:
+def _coarse(settings: SolverSettings) -> SolverSettings:
+    """The settings of the walk's start and intermediate points, which only seed the next step."""
+    rtol = max(settings.rtol, COARSE_RTOL)
+    return dataclasses.replace(settings, rtol=rtol, atol=settings.atol * rtol / settings.rtol,
+                               tolerance=max(settings.tolerance, COARSE_TOLERANCE))
+
+
+def _finish(state: _State, steps: int) -> AsymmetricSolution:
     ends = state.problem.evaluate(state.outcome.x, state.outcome.meshes)[1]
     return AsymmetricSolution(state.problem, state.outcome, True, "converged", free_energy=state.free_energy,
                               transversality_residual=float(state.problem.transversality_residual(ends)),
-                              energy_derivative=float(derivative), continuation_steps=steps, solves=solves)
+                              continuation_steps=steps)

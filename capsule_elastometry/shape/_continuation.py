@@ -18,6 +18,8 @@ from ._state import N_STATE, PSI, R, TAU
 from .models import MODELS
 
 MIN_STEP = 1e-4
+#: Newton iterations per continuation step before the step is retried shorter
+STEP_ITERATIONS = 12
 
 
 @dataclass
@@ -75,11 +77,13 @@ def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float
 
 
 def solve_by_continuation(target: DimensionlessParameters, settings: SolverSettings, n_segments: int,
-                          start: ShootingSolution | None = None) -> ShootingSolution:
+                          start: ShootingSolution | None = None,
+                          step_iterations: int = STEP_ITERATIONS) -> ShootingSolution:
     """Solve ``target``, continuing from ``start`` or else from the sphere.
 
     From the sphere the path runs first in sigma (at the starting gamma), then
-    in gamma and the volume to the target values.
+    in gamma and the volume to the target values. ``step_iterations`` bounds the
+    Newton iterations of each step before it is retried shorter.
     """
     inverse_jacobian, predecessors = None, ()
     if start is None:
@@ -101,7 +105,7 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         if a == b and outcome is not None:
             continue  # nothing to walk (the sphere is not solved for itself)
-        outcome, steps = _continue_leg(a, b, history, settings, n_segments, inverse_jacobian)
+        outcome, steps = _continue_leg(a, b, history, settings, n_segments, inverse_jacobian, step_iterations)
         total_steps += steps
         if not outcome.success:
             break
@@ -138,7 +142,7 @@ def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray
     return problem.unknowns_from_profile(s0, states, start.outcome.x[: old.n_apex])
 
 
-def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None):
+def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None, step_iterations=STEP_ITERATIONS):
     """Walk t from 0 to 1 on the path a -> b with an adaptive step.
 
     ``history`` holds converged points (t, x), the last one at t = 0 (it is only
@@ -153,7 +157,7 @@ def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None):
     while True:
         t_new = min(1.0, t + dt)
         problem = SymmetricShooting(interpolate(a, b, t_new), settings, n_segments)
-        trial = newton(problem, _predict(history, t_new), max_iterations=12,
+        trial = newton(problem, _predict(history, t_new), max_iterations=step_iterations,
                        inverse_jacobian=inverse_jacobian)
         steps += 1
         if trial.success:

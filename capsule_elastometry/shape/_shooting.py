@@ -400,7 +400,7 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
         if iteration == max_iterations:
             break
         if inverse is None:
-            inverse, fresh = _inverse(problem.jacobian(x, ends, meshes)), True
+            inverse, fresh = jacobian_inverse(problem.jacobian(x, ends, meshes)), True
         step = None if inverse is None else -(inverse @ residual)
         accepted = None if step is None else _line_search(problem, x, step, residual, meshes, rtol,
                                                           full_only=not fresh)
@@ -428,7 +428,7 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
                          f"(residual {norm:.2e})", max_iterations, norm)
 
 
-def _inverse(jacobian: np.ndarray) -> np.ndarray | None:
+def jacobian_inverse(jacobian: np.ndarray) -> np.ndarray | None:
     """Inverse of a shooting Jacobian, None if it is singular."""
     try:
         return np.linalg.inv(jacobian)

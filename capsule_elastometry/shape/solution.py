@@ -139,8 +139,9 @@ class ShapeSolution:
     contact_arclength : float
         Rest arc length l of the contact line from the lower apex (pi R0 / 2 when symmetric).
     transversality_residual : float
-        (tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line; zero at the
-        energy-minimising l (eq. transversality2), an independent check there.
+        (tau_s+ - gamma_B) - (tau_s- - gamma_A) at the contact line, from the returned
+        profiles; zero at the energy-minimising l (eq. transversality2), where the
+        solver imposes it.
     lambda_s_range, lambda_phi_range : tuple of float
         (min, max) stretches along the contour.
     min_tension : float
