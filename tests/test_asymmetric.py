@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from capsule_elastometry.shape import theory
+from capsule_elastometry.shape import _contact_line, theory
 from capsule_elastometry.shape._asymmetric import AsymmetricShooting
 from capsule_elastometry.shape._contact_line import solve_asymmetric_dimensionless
 from capsule_elastometry.shape.parameters import ShapeParameters
@@ -172,3 +172,26 @@ def test_sweep_of_an_asymmetric_capsule_solves_each_point_asymmetrically():
     assert all(s.success for s in sweep)
     assert sweep[-1].contact_arclength == pytest.approx(single.contact_arclength, abs=1e-9)
     assert sweep[-1].contact_arclength < math.pi / 2
+
+
+@pytest.mark.parametrize("gravity", [{}, dict(gravity=1.0, density_lower=0.1, density_upper=0.0, density_inside=0.14)],
+                         ids=["weightless", "gravity"])
+def test_continued_solve_is_the_solve_from_the_sphere(gravity, monkeypatch):
+    # A fit's solves start from the last one: one shooting solve, no symmetric start and
+    # no walk (made to fail here). The result must not depend on the start: both are
+    # converged to residuals of 1e-11, so they agree to ~1e-11 (observed 1.1e-11 without
+    # gravity, 2e-12 with it); 1e-10 allows for the conditioning. A start that cannot be
+    # continued (another model) falls back to the walk.
+    def parameters(young, model="shell"):
+        return ShapeParameters(model=model, sigma=0.1, surface_tension=0.05, surface_tension_b=0.04,
+                               young_modulus=young, bending_modulus=1e-2 if model == "shell" else 0.0, **gravity)
+    cold, nearby, membrane = (solve_shape(parameters(1.0)), solve_shape(parameters(1.02)),
+                              solve_shape(parameters(1.0, "membrane")))
+    other = solve_shape(parameters(1.0), start=membrane)
+    assert cold.success and other.success, other.message
+    assert np.allclose(observables(other), observables(cold), rtol=0, atol=1e-10)
+    monkeypatch.setattr(_contact_line, "solve_by_continuation", None)  # no walk from the sphere
+    continued = solve_shape(parameters(1.0), start=nearby)
+    assert continued.success, continued.message
+    assert np.allclose(observables(continued), observables(cold), rtol=0, atol=1e-10)
+    assert continued.contact_arclength == pytest.approx(cold.contact_arclength, abs=1e-10)

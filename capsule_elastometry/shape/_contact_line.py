@@ -70,12 +70,19 @@ def adsorption_failure(params: DimensionlessParameters) -> str | None:
             f"({params.sigma:.6g} <= {abs(gamma_a - gamma_b):.6g} in units of T); it stays in liquid {stays}")
 
 
-def solve_asymmetric_dimensionless(target: DimensionlessParameters, settings: SolverSettings,
-                                   n_segments: int) -> AsymmetricSolution:
-    """Solve the two-branch problem for ``target``, walking gamma_B from gamma_A (and gravity from 0)."""
+def solve_asymmetric_dimensionless(target: DimensionlessParameters, settings: SolverSettings, n_segments: int,
+                                   start: AsymmetricSolution | None = None) -> AsymmetricSolution:
+    """Solve the two-branch problem for ``target``, walking gamma_B from gamma_A (and gravity from 0).
+
+    With ``start``, a converged solution of nearby parameters (same model), one
+    shooting solve from it is tried first.
+    """
     reason = adsorption_failure(target) or equilibrium_failure(target)
     if reason is not None:
         return AsymmetricSolution(None, None, False, reason)
+    continued = None if start is None else _continued(start, target, settings, n_segments)
+    if continued is not None:
+        return continued
     weightless = target.replace(hydrostatic_lower=0.0, hydrostatic_upper=0.0)
     symmetric = solve_by_continuation(weightless.replace(gamma_b=None), _coarse(settings), n_segments,
                                       step_iterations=START_ITERATIONS)
@@ -218,6 +225,18 @@ def _solve_step(params, settings, n_segments, previous: _State) -> _State | None
         problem = previous.problem.moved_to(previous.problem.arc_of(previous.outcome.x), params, settings=settings)
     x0 = problem.unknowns_from(previous.problem, previous.outcome.x, previous.outcome.meshes)
     return _solve_at(problem, x0, previous.outcome.inverse_jacobian)
+
+
+def _continued(start: AsymmetricSolution, target, settings, n_segments) -> AsymmetricSolution | None:
+    """One shooting solve at ``target`` from the converged ``start``; None if it does not converge.
+
+    It needs the same segment count and unknowns (gravity on or off in both).
+    """
+    problem = start.problem
+    if problem.lower.n_segments != n_segments or problem.gravity != target.gravity:
+        return None
+    state = _solve_step(target, settings, n_segments, _State(problem, start.outcome, start.free_energy))
+    return None if state is None else _finish(state, 1)
 
 
 def _coarse(settings: SolverSettings) -> SolverSettings:

@@ -200,6 +200,8 @@ class ShapeSolution:
     n_segments: int = 0
     #: solver state for continuing from this solution (opaque; not part of the output)
     warm_start: object = field(default=None, repr=False, compare=False)
+    #: the same for an asymmetric solve (its two-branch state; opaque, not part of the output)
+    two_branch_start: object = field(default=None, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return self.success

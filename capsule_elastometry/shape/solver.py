@@ -34,8 +34,10 @@ def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = N
     settings : SolverSettings, optional
         Numerical settings; defaults are tight enough for fitting.
     start : ShapeSolution, optional
-        A converged solution of the same model to continue from (sweeps); by
-        default the continuation starts from the undeformed sphere.
+        A converged solution of the same model to continue from (sweeps, fits); by
+        default the continuation starts from the undeformed sphere. An asymmetric
+        solve (or one under gravity) continues from an asymmetric ``start`` as
+        `solve_asymmetric` does.
 
     Returns
     -------
@@ -44,12 +46,13 @@ def solve_shape(parameters: ShapeParameters, settings: SolverSettings | None = N
     """
     settings = settings or SolverSettings()
     if not parameters.symmetric:
-        return solve_asymmetric(parameters, settings)
+        return solve_asymmetric(parameters, settings, start)
     shooting = _solve_dimensionless(parameters, settings, None if start is None else start.warm_start)
     return _package(parameters, shooting)
 
 
-def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | None = None) -> ShapeSolution:
+def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | None = None,
+                     start: ShapeSolution | None = None) -> ShapeSolution:
     """Solve with both branches integrated from their apices (gamma_A != gamma_B allowed).
 
     `solve_shape` takes this path by itself when the capsule tensions differ;
@@ -61,6 +64,17 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
     path taken: the meniscus, the hydrostatic pressures and the vertical force
     balance are part of the two-branch problem (docs/gravity.md).
 
+    Parameters
+    ----------
+    parameters : ShapeParameters
+    settings : SolverSettings, optional
+    start : ShapeSolution, optional
+        A converged asymmetric solution of the same model and stretching law, of
+        nearby parameters (a fit's): one shooting solve from its state, with the
+        same segment count and with gravity on or off in both. If that fails, or
+        by default, the walk from the symmetric solution runs (docs/gravity.md
+        section 12).
+
     Returns
     -------
     ShapeSolution
@@ -71,8 +85,11 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
     settings = settings or SolverSettings()
     target = parameters.dimensionless()
     n_segments = settings.n_segments or default_segments(target.replace(gamma=max(target.gamma, target.upper_gamma)))
+    previous = None if start is None else start.two_branch_start
+    if previous is not None and not _same_material(previous.problem.params, target):
+        previous = None
     with single_threaded_blas():
-        result = solve_asymmetric_dimensionless(target, settings, n_segments)
+        result = solve_asymmetric_dimensionless(target, settings, n_segments, previous)
     counters = dict(continuation_steps=result.continuation_steps, n_segments=n_segments)
     if not result.success:
         return failed_solution(parameters, result.message, **counters)
@@ -82,7 +99,7 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
         if problem.gravity else None
     return package_solution(parameters, lower, upper, outcome.x[problem.pressure], problem.arc_of(outcome.x),
                             hydrostatics=hydrostatics, residual_norm=outcome.residual_norm,
-                            iterations=outcome.iterations, **counters)
+                            iterations=outcome.iterations, two_branch_start=result, **counters)
 
 
 def solve_sweep(parameters: ShapeParameters, sigmas: Iterable[float], settings: SolverSettings | None = None,

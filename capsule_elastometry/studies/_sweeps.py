@@ -89,7 +89,7 @@ def solve_task(task: SweepTask, progress: Callable[[ShapeSolution], None] | None
     solutions = []
 
     def collect(solution):
-        solutions.append(dataclasses.replace(solution, warm_start=None))
+        solutions.append(dataclasses.replace(solution, warm_start=None, two_branch_start=None))
         if progress is not None:
             progress(solutions[-1])
 

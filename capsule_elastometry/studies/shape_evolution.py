@@ -144,7 +144,7 @@ def solve_asymmetric_row(task: AsymmetricRowTask, progress=None) -> list:
     for ratio in task.ratios:
         parameters = dataclasses.replace(task.parameters, surface_tension=ratio * gamma_b, surface_tension_b=gamma_b)
         solution = solve_asymmetric(parameters, task.settings)
-        solutions.append(dataclasses.replace(solution, warm_start=None))
+        solutions.append(dataclasses.replace(solution, warm_start=None, two_branch_start=None))
         if progress is not None:
             progress(1)
     return solutions
