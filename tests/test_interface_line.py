@@ -124,3 +124,19 @@ def test_large_images_are_searched_binned_and_located_at_full_resolution(shell, 
     assert abs(line.y_at(truth["centre"][0]) - truth["interface_y"]) < 3.0
     monkeypatch.setattr(interface, "BINNED_SEARCH_ABOVE", image.size + 1)
     assert find_interface_line(image) == line
+
+
+def test_band_jacobian_is_the_models_derivative():
+    # the meniscus trace fits the band with the model's analytic Jacobian: it must be the
+    # model's derivative, here against central differences of step 1e-6 (truncation ~1e-12,
+    # rounding ~1e-16 / 1e-6 = 1e-10; observed <= 9e-10), over random bands
+    from capsule_elastometry.contour.interface import _band_jacobian, _band_model
+
+    rng = np.random.default_rng(1)
+    offsets = np.linspace(-8.0, 8.0, 60)
+    for _ in range(5):
+        p = np.array([rng.uniform(-2, 2), rng.uniform(0.5, 5), rng.uniform(0.05, 0.9), rng.uniform(0.5, 2),
+                      rng.uniform(0.3, 3)])
+        numeric = np.column_stack([(_band_model(p + h, offsets, 1.3) - _band_model(p - h, offsets, 1.3)) / 2e-6
+                                   for h in 1e-6 * np.eye(5)])
+        assert np.allclose(_band_jacobian(p, offsets, 1.3), numeric, rtol=0, atol=1e-8)

@@ -128,7 +128,7 @@ class _BlockFit:
         """y (px) of the line's centre at the block's middle column, or None where the band is not found."""
         columns = np.arange(start, start + BLOCK)
         offsets, profile = interface.line_profile(self.relative, line, columns, reach=REACH)
-        fitted = interface.fit_line_profile(line, offsets, profile, self.blur)
+        fitted = interface.fit_line_profile(line, offsets, profile, self.blur, exact_jacobian=True)
         shift = (fitted.intercept - line.intercept) / math.hypot(1.0, line.slope)
         if not math.isfinite(fitted.width) or abs(shift) > 2.5 or fitted.darkness < 0.02:
             return None
