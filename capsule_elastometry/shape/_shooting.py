@@ -258,7 +258,8 @@ class SymmetricShooting:
         perturbed = x + np.diag(steps)
         all_ends = np.repeat(ends[None], self.n_unknowns, axis=0)
         bounds = self.bounds(x)
-        base_starts = self.starts(x, self.par(x))
+        par = self.par(x)
+        base_starts = self.starts(x, par)
         pressure = self.pressure_index()
         for k in range(self.n_segments):
             columns = self.columns_moving[k]
@@ -266,15 +267,15 @@ class SymmetricShooting:
             if self.settings.integrator == "scipy" or not self.spec.elastic:
                 all_ends[columns, k] = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
                 continue
-            pars = np.tile(self.par(x), (len(columns), 1))
-            starts = np.tile(base_starts[k], (len(columns), 1))
-            for row, j in enumerate(columns):
-                if j == pressure:
-                    pars[row, 0] = perturbed[j, j]
-                if k == 0:
-                    starts[row] = self.starts(perturbed[j], pars[row])[0]
-                elif j != pressure:
-                    starts[row, self.coupled[(j - self.n_apex) % len(self.coupled)]] += steps[j]
+            pars = np.repeat(par[None], len(columns), axis=0)
+            pars[columns == pressure, 0] = perturbed[pressure, pressure]
+            if k == 0:
+                starts = np.array([self.starts(perturbed[j], pars[row])[0] for row, j in enumerate(columns)])
+            else:
+                starts = np.repeat(base_starts[k][None], len(columns), axis=0)
+                nodes = columns != pressure
+                entries = self.coupled[(columns[nodes] - self.n_apex) % len(self.coupled)]
+                starts[np.flatnonzero(nodes), entries] += steps[columns[nodes]]
             all_ends[columns, k] = integ.integrate_batch_on_mesh(self.model, pars, starts,
                                                                  self.segment_mesh(meshes, k, bounds))
         return all_ends
