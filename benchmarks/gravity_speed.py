@@ -2,9 +2,10 @@
 
     python benchmarks/gravity_speed.py            # the timings (~30 s)
     python benchmarks/gravity_speed.py --checks   # also the slow checks of docs/gravity.md (~1 min)
+    python benchmarks/gravity_speed.py --fit      # also the fits of the images of tests/meniscus_cases.py (~30 s)
 
 Targets of the issue: a shell solve with gravity <= 30 ms, an asymmetric solve
-without gravity <= 20 ms. The cases are dimensionless (R0 = Y_2D = 1, g = 1); the
+without gravity <= 20 ms, one image fitted with gravity <= 2 s. The cases are dimensionless (R0 = Y_2D = 1, g = 1); the
 gravity case has the groups of a 1 mm shell with Y_2D = sigma = 0.05 N/m,
 gamma = 0.005 N/m, E_B = 5e-11 N m, water (1000 kg/m^3) below an oil of 745 kg/m^3
 and a content of 1255 kg/m^3 under g = 9.81 m/s^2: (R0/L_c)^2 = 0.05, (R0/L_g)^2 = 0.1.
@@ -91,11 +92,50 @@ def floating_spheres():
         print(f"  {rho_c:4.1f} {force:+.5f} {sphere['alpha']:.5f} {np.array2string(differences, precision=3)}")
 
 
+def fits():
+    """Extraction and shape fit (sigma given and free) of the three microscope-model images under gravity."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from meniscus_cases import CASES, SHELL, meniscus_image
+
+    from capsule_elastometry.contour import extract_contour
+    from capsule_elastometry.fitting.gravity import Gravity
+    from capsule_elastometry.fitting.meniscus_tension import fit_meniscus_tension
+    from capsule_elastometry.fitting.shape_fit import fit_shape
+    from capsule_elastometry.shape import solver
+
+    solves = []
+    counted = solver.solve_asymmetric
+    solver.solve_asymmetric = lambda *args, **kwargs: solves.append(1) or counted(*args, **kwargs)
+    print("fits under gravity (tests/meniscus_cases.py, seed 1): extraction, then the shape fit with sigma given "
+          "and free, with its number of solves")
+    extract_contour(meniscus_image(next(iter(CASES)), seed=1)[1])  # imports and first calls out of the timings
+    for name, (densities, radius_px, _) in CASES.items():
+        image = meniscus_image(name, seed=1)[1]
+        start = time.perf_counter()
+        contour = extract_contour(image)
+        extraction = time.perf_counter() - start
+        gravity = Gravity(SHELL["gravity"], densities["density_lower"], densities["density_upper"],
+                          densities["density_inside"], 1.0 / radius_px)
+        alone = fit_meniscus_tension(contour.meniscus, 1.0 / radius_px, SHELL["gravity"], densities["density_lower"],
+                                     densities["density_upper"]).surface_tension
+        line = f"  {name:17s} extraction {extraction:.2f} s"
+        for label, sigma, free in (("given", SHELL["sigma"], False), ("free", alone, True)):
+            solves.clear()
+            start = time.perf_counter()
+            fit_shape(contour, sigma, SHELL["surface_tension"], model="shell", gravity=gravity, sigma_free=free)
+            line += f", sigma {label}: fit {time.perf_counter() - start:.2f} s ({len(solves)} solves)"
+        print(line)
+    solver.solve_asymmetric = counted
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checks", action="store_true", help="also run the slow checks")
+    parser.add_argument("--fit", action="store_true", help="also time the fits of three images under gravity")
     arguments = parser.parse_args()
     timings()
+    if arguments.fit:
+        fits()
     if arguments.checks:
         bond_convergence()
         floating_spheres()
