@@ -15,6 +15,7 @@ derivatives with respect to the geometric parameters are analytic
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -208,12 +209,14 @@ class ImageModel:
         count starts a new mesh, and the cache is emptied so no two meshes mix.
         A solve under gravity (the two-branch path, no shooting state to replay)
         is kept as solved: its outline moves smoothly with the parameters down to
-        relative steps of 1e-7 as it is.
+        relative steps of 1e-7 as it is. It is kept without its two-branch state:
+        only the last solve's (``last``) is continued from, and a thin shell's
+        (an inverse Jacobian of ~1500^2) would fill the cache with ~0.5 GB.
         """
         from capsule_elastometry.shape.solver import output_mesh, resolve_on_mesh
 
         if solution.warm_start is None:
-            return solution
+            return dataclasses.replace(solution, two_branch_start=None)
         replayed = None if self.mesh is None else resolve_on_mesh(solution, self.mesh)
         if replayed is None:
             self.mesh = output_mesh(solution)
