@@ -130,6 +130,27 @@ class EdgeProfile:
         fit = minimize_scalar(lambda sd: np.sum((ndtr(x / sd) - edge) ** 2), bounds=(0.3, 10.0), method="bounded")
         return math.sqrt(max(fit.x**2 - 1.0 / 12.0, 0.0))
 
+    def step_scene(self):
+        """The scene of a step hypothesis relative to the background, before the blur and the pixel.
+
+        Returns
+        -------
+        dict
+            ``halo``, ``halo_width``, ``interior``, ``rim``, ``width``, ``shape`` (levels relative to the
+            background, lengths px): the scene is ``1 + halo exp(-t / halo_width)`` at t px outside the step
+            and ``interior - rim exp(-(d / width)^shape)`` at d px inside it; a part the hypothesis lacks has
+            amplitude 0. None for the 'band' hypothesis, which has no step.
+        """
+        if self.hypothesis == "band":
+            return None
+        levels = np.asarray(self.levels) / self.levels[0]
+        parameters = {"halo_width": 1.0, "width": 1.0, "shape": 1.0,
+                      **{name: float(value) for name, value in self.parameters.items()}}
+        halo = "halo" in self.hypothesis
+        rim = "rim" in self.hypothesis
+        return dict(halo=float(levels[1]) if halo else 0.0, interior=float(levels[1 + halo]),
+                    rim=float(levels[2 + halo]) if rim else 0.0, **parameters)
+
     def image(self, offsets):
         """The model profile (blurred, pixel-integrated, not presmoothed) at ``offsets`` (px)."""
         columns = _columns(self.hypothesis, self.psf, self.psf_size, self.parameters,

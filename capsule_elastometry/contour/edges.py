@@ -111,6 +111,10 @@ class EdgeModel:
     locate : {'crossing', 'minimum'}
         What `refine` matches between the image and the model: mid-level crossings,
         or (a dark band without a step) the profiles' minima.
+    profile_interior : float
+        The interior level (the dark level of a silhouette) fitted over both sides of the interface, as
+        ``profile`` was: `fit_contacts` draws that profile on each side scaled by the side's interior level
+        over this one. NaN: the levels are that fit's.
     """
 
     kind: str
@@ -126,6 +130,7 @@ class EdgeModel:
     gain: float = 1.0
     profile: object = None
     locate: str = "crossing"
+    profile_interior: float = math.nan
 
     def levels(self, lower: bool) -> tuple:
         """(dark, interior) levels on one side of the interface."""
@@ -392,7 +397,8 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
         overall = _fit_edge(offsets, typical, None, math.sqrt(estimate.blur**2 + 1.0 / 12.0))
         overall = replace(overall, inside=_darkest(overall, estimate))
         offset, contact_offset, gain = _offsets(overall, estimate)
-        overall = replace(overall, offset=offset, contact_offset=contact_offset, gain=gain, profile=estimate)
+        overall = replace(overall, offset=offset, contact_offset=contact_offset, gain=gain, profile=estimate,
+                          profile_interior=overall.interior_level)
     if not (np.sum(upper) > 20 and np.sum(lower) > 20):
         return overall
     (dark_up, interior_up), (dark_low, interior_low) = (
@@ -450,13 +456,36 @@ def _offsets(model, estimate):
             break
     if not (np.isfinite(edge) and gain > 0.1):
         edge, gain = estimate.step, 1.0  # no crossing to match: the model's edge left at the step
+    return float(edge - estimate.step), _contact_offset(model, estimate), float(gain)
+
+
+def _contact_offset(model, estimate):
+    """How far (px) outside the outline `fit_contacts` must draw its edge to match the estimated profile.
+
+    It draws that profile itself (`ContactScene`) or, where that is None, ``model``, under a Gaussian blur
+    of ``model.blur``: in one dimension, that drawing's least-squares fit over the pixels `fit_contacts`
+    reads, minus the estimated step (0 for the profile itself under a Gaussian PSF).
+    """
+    from dataclasses import replace as replaced
+
+    from scipy.optimize import minimize_scalar
+
     inside, outside = contact_reach(model)
     pixels = np.arange(-inside, outside + STEP / 2, STEP)
     observed = estimate.image(pixels + estimate.step)
-    spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
-    fit = minimize_scalar(lambda shift: np.sum((_model_profile(model, pixels, shift, spread) - observed) ** 2),
-                          bounds=(-5.0, 5.0), method="bounded", options={"xatol": 1e-5})
-    return float(edge - estimate.step), float(fit.x), float(gain)
+    if draws_estimate(estimate, model.blur):
+        drawn = replaced(estimate, psf="gaussian", psf_size=max(model.blur, MINIMUM_BLUR))
+
+        def profile(shift):
+            return drawn.image(pixels + estimate.step - shift)
+    else:
+        spread = math.sqrt(model.blur**2 + 1.0 / 12.0)
+
+        def profile(shift):
+            return _model_profile(model, pixels, shift, spread)
+    fit = minimize_scalar(lambda shift: np.sum((profile(shift) - observed) ** 2), bounds=(-5.0, 5.0),
+                          method="bounded", options={"xatol": 1e-5})
+    return float(fit.x)
 
 
 def _presmoothed(estimate, offsets):
@@ -771,11 +800,109 @@ def _band(line, origin, shape):
 # (each branch, above and below the line, a cubic u(z) meeting the other on the line, where the
 # membrane's kink sits, at z = 0), the line behind it, the fitted levels and blur; the curve's
 # parameters are fitted to the pixels, and the fitted curve replaces the outline within the line's band.
+# The capsule's edge is drawn there as the profile estimated from the image (`ContactScene`).
 
 #: half-height (px, across the interface line) of the image region fitted around each contact point
 CONTACT_REACH = 12.0
 #: the fitted curve is drawn this many px beyond the fitted region, so that its closure stays outside
 CONTACT_OVERHANG = 6.0
+#: spacing and reach (px, each side of the step) of `ContactScene`'s tables; beyond the reach a pixel takes
+#: the table's last value
+SCENE_GRID = 1.0 / 32.0
+SCENE_REACH = 64.0
+#: the smallest Gaussian sd (px) drawn in one dimension (`_contact_offset`; the line spread needs one > 0)
+MINIMUM_BLUR = 1e-3
+
+
+def draws_estimate(estimate, blur):
+    """Whether `fit_contacts` draws the estimated profile itself (`ContactScene`) under a blur of sd ``blur`` px.
+
+    So it does for a step with a halo or with a rim that darkens over more than the blur (10% to 90% of its
+    depth), and not for a silhouette, a rim that is a uniform band to the blur, or a dark band without a
+    step: the edge model draws those as they are, by offset polygons, as the project's renderer does; at a
+    membrane's kink (a corner turning by ~100 degrees) the distance drawing's band is wider than an offset
+    polygon's, and on the renderer's images it moved the contact points 1.5 px in.
+    """
+    parts = estimate.step_scene()
+    if parts is None:
+        return False
+    if parts["halo"] > 0:
+        return True
+    exponent = 1.0 / parts["shape"]
+    darkening = parts["width"] * (math.log(10.0) ** exponent - math.log(10.0 / 9.0) ** exponent)
+    return parts["rim"] > 0 and darkening > blur
+
+
+@dataclass(frozen=True)
+class ContactScene:
+    """The estimated edge profile as `fit_contacts` draws it (see `EdgeProfile.step_scene`).
+
+    The step is drawn by the exact pixel coverage of the curve; the halo outside it and the rim's darkening
+    inside by their means over a pixel (a unit box along the normal), tabulated against the exact signed
+    distance of the pixel's centre from the curve (px, > 0 outside). The edge model's uniform band (or
+    silhouette) stood in for an exponential rim (or a halo) before, matched to the profile on a straight
+    edge only: at a contact point, where the blur mixes the two branches, that moved the contact fit's
+    curve 0.13-0.17 px out at the line (3 and 6 px exponential rims; rimmed membranes' contact radius
+    0.12-0.29% out, halos' up to 0.14% in).
+
+    Attributes
+    ----------
+    interior, halo, rim : float
+        Levels relative to the background (`EdgeProfile.step_scene`).
+    distances : ndarray of shape (K,)
+        Signed distances of the tables, px.
+    halo_mean, rim_mean : ndarray of shape (K,) or None
+        Pixel means of the halo's and the rim's unit shapes there (None: no such part).
+    """
+
+    interior: float
+    halo: float
+    rim: float
+    distances: np.ndarray
+    halo_mean: object
+    rim_mean: object
+
+    @classmethod
+    def of(cls, estimate, blur):
+        """The scene of an `EdgeProfile` under a blur of sd ``blur`` px; None where `draws_estimate` says no."""
+        if not draws_estimate(estimate, blur):
+            return None
+        parts = estimate.step_scene()
+        cells = np.arange(-SCENE_REACH - 0.5, SCENE_REACH + 0.5, SCENE_GRID) + SCENE_GRID / 2
+        count = int(round(1.0 / SCENE_GRID))
+        distances = np.convolve(cells, np.full(count, 1.0 / count), mode="valid")
+
+        def pixel_mean(values):
+            return np.convolve(values, np.full(count, 1.0 / count), mode="valid")
+
+        halo = pixel_mean(np.exp(-np.maximum(cells, 0.0) / parts["halo_width"]) * (cells > 0))
+        rim = pixel_mean(np.exp(-(np.maximum(-cells, 0.0) / parts["width"]) ** parts["shape"]) * (cells < 0))
+        return cls(parts["interior"], parts["halo"], parts["rim"], distances,
+                   halo if parts["halo"] > 0 else None, rim if parts["rim"] > 0 else None)
+
+    def draw(self, transmission, outer, scale, distance):
+        """The scene's transmission per pixel.
+
+        Parameters
+        ----------
+        transmission : ndarray
+            The scene without the capsule (liquids, interface line).
+        outer : ndarray
+            Area fraction of each pixel inside the curve.
+        scale : ndarray
+            The capsule's interior level on each pixel's side of the interface over that of both sides
+            (`EdgeModel.profile_interior`).
+        distance : ndarray
+            Signed distance of each pixel's centre from the curve, px (> 0 outside; inf beyond the curve
+            drawn: no halo or rim there).
+        """
+        outside = 1.0 - outer
+        if self.halo_mean is not None:
+            outside = outside + self.halo * np.interp(distance, self.distances, self.halo_mean)
+        inside = self.interior * outer
+        if self.rim_mean is not None:
+            inside = inside - self.rim * np.interp(distance, self.distances, self.rim_mean)
+        return transmission * outside + scale * inside
 
 
 @dataclass(frozen=True)
@@ -849,9 +976,9 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
 def contact_reach(model):
     """How far (px) inside and outside the outline the pixels that `fit_contacts` fits reach: three blurs and 2 px.
 
-    Not a rim's width more inside: the rim beyond the blur tells the position nothing (its shape is the
-    estimated profile's, which the model only approximates: a 12 px exponential rim drawn as a band
-    pulled the contact points 0.5 px in) and would pull it. A band without a step (located at its
+    Not a rim's width more inside: the rim beyond the blur tells the position nothing and would pull it
+    by the estimated profile's own error (when a 12 px exponential rim was drawn as a band, its mismatch
+    pulled the contact points 0.5 px in). A band without a step (located at its
     minimum) is the position itself: all of it, and its width more, is read (with three blurs only, the
     corner's pixels of a Gaussian band pulled its contact points 0.2-2.7 px in).
     """
@@ -866,8 +993,6 @@ def replaced_band(line, model):
 
 
 def _fit_contact(normalized, background, line, model, u, z, axis, side):
-    from scipy.optimize import least_squares
-
     reach = CONTACT_REACH
     blind = replaced_band(line, model)
     on_side = side * (u - axis) > 0
@@ -882,15 +1007,26 @@ def _fit_contact(normalized, background, line, model, u, z, axis, side):
     problem = _ContactProblem(normalized, background, line, model, side, p0)
     if problem.mask.sum() < 50:
         return None
+    fit = _least_squares(problem, p0)
+    if problem.relinearize(fit.x):
+        # the pixels' distances from the curve were linear about its start: again about the curve fitted
+        fit = _least_squares(problem, fit.x)
+    p = fit.x
+    rms = float(np.sqrt(np.mean(fit.fun**2)))
+    success = bool(fit.success and abs(p[0] - contact) < blind + 2.0)
+    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
+
+
+def _least_squares(problem, p0):
+    """Levenberg-Marquardt of the contact fit from ``p0``."""
+    from scipy.optimize import least_squares
+
     fit = least_squares(problem.residual, p0, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
     if fit.status == 0:
         # out of evaluations, creeping along a valley of the cubics' coefficients (the right contact point of
         # a rim under a 6 px halo, 700 of them): restarted with fresh damping, it converges in ~15
         fit = least_squares(problem.residual, fit.x, jac=problem.jacobian, method="lm", xtol=1e-6, ftol=1e-9)
-    p = fit.x
-    rms = float(np.sqrt(np.mean(fit.fun**2)))
-    success = bool(fit.success and abs(p[0] - contact) < blind + 2.0)
-    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
+    return fit
 
 
 class _ContactProblem:
@@ -916,6 +1052,8 @@ class _ContactProblem:
         self.observed = normalized[self.top:bottom, self.left:right][self.mask]
         self.background = background[self.top:bottom, self.left:right]
         self.below = line.offset(columns, rows) > 0
+        self.active = self._seen(np.abs(pixel_z) <= reach)
+        self.active_u, self.active_z = pixel_u[self.active], pixel_z[self.active]
         transmission = np.ones(self.shape)
         if np.isfinite(line.width) and line.darkness > 0:
             transmission -= line.darkness * _band(line, (self.left, self.top), self.shape)
@@ -923,11 +1061,15 @@ class _ContactProblem:
         (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
         self.dark = np.where(self.below, dark_low, dark_up)
         self.interior = np.where(self.below, interior_low, interior_up)
+        self.scene = None if model.profile is None else ContactScene.of(model.profile, model.blur)
+        both = model.profile_interior if math.isfinite(model.profile_interior) else model.interior_level
+        self.scale = self.interior / both
+        self.linearized = None
+        self.relinearize(p0)
 
     def image(self, p):
         from capsule_elastometry.imaging.coverage import polygon_coverage
-        from capsule_elastometry.imaging.polygons import offset_polygon
-        from capsule_elastometry.imaging.scene import capsule_scene, gaussian_blur
+        from capsule_elastometry.imaging.scene import gaussian_blur
 
         from .profile import from_interface_frame
 
@@ -938,13 +1080,65 @@ class _ContactProblem:
         x, y = from_interface_frame(u_all, z_all, self.line)
         x, y = x - self.left, y - self.top
         outer = polygon_coverage(x, y, self.shape)
-        if self.model.kind == "dark":
-            scene = capsule_scene(self.transmission, outer, self.dark)
+        if self.scene is None:
+            scene = self._band_scene(outer, x, y)
         else:
-            x, y = orient(x, y)
-            inner = polygon_coverage(*offset_polygon(x, y, -self.model.rim_width), self.shape)
-            scene = capsule_scene(self.transmission, outer, self.dark, inner, self.interior)
+            scene = self.scene.draw(self.transmission, outer, self.scale, self.signed_distance(p))
         return (gaussian_blur(self.background * scene, self.model.blur) / self.background)[self.mask]
+
+    def _band_scene(self, outer, x, y):
+        """The edge model's dark silhouette or uniform band (a dark band without a step: `_band_model`)."""
+        from capsule_elastometry.imaging.coverage import polygon_coverage
+        from capsule_elastometry.imaging.polygons import offset_polygon
+        from capsule_elastometry.imaging.scene import capsule_scene
+
+        if self.model.kind == "dark":
+            return capsule_scene(self.transmission, outer, self.dark)
+        x, y = orient(x, y)
+        inner = polygon_coverage(*offset_polygon(x, y, -self.model.rim_width), self.shape)
+        return capsule_scene(self.transmission, outer, self.dark, inner, self.interior)
+
+    def _seen(self, drawn):
+        """The window's pixels whose scene the fitted pixels see through the blur (its kernel's reach), of ``drawn``."""
+        import cv2
+
+        reach = int(math.ceil(4.0 * self.model.blur)) if self.model.blur > 0 else 0
+        kernel = np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)
+        return cv2.dilate(self.mask.astype(np.uint8), kernel).astype(bool) & drawn
+
+    def relinearize(self, p):
+        """Take the pixels' distances from the curve of parameters ``p`` exactly (`signed_distance` is linear
+        about them); whether the scene is drawn from distances (`ContactScene`) and so depends on them."""
+        if self.scene is None:
+            return False
+        from scipy.spatial import cKDTree
+
+        curve_u = _curve_u(p, self.z_curve)
+        pixels = np.column_stack([self.active_u, self.active_z])
+        _, nearest = cKDTree(np.column_stack([curve_u, self.z_curve])).query(pixels)
+        # the nearest point is on one of the two segments at the nearest vertex
+        (u_before, z_before, before), (u_after, z_after, after) = (
+            _on_segment(curve_u, self.z_curve, start, pixels)
+            for start in (np.maximum(nearest - 1, 0), np.minimum(nearest, self.z_curve.size - 2)))
+        first = before <= after
+        best_u, best_z, best = np.where(first, u_before, u_after), np.where(first, z_before, z_after), np.minimum(
+            before, after)
+        outside = np.where(self.side * (self.active_u - np.interp(self.active_z, self.z_curve, curve_u)) > 0, 1.0, -1.0)
+        # moving the curve by du at the nearest point moves the distance by -du times the normal's u-component
+        towards = -outside * (self.active_u - best_u) / np.maximum(best, 1e-9)
+        self.linearized = (np.array(p, float), outside * best, towards[:, None] * _curve_basis(best_z))
+        return True
+
+    def signed_distance(self, p):
+        """Signed distance (px, > 0 outside) of the window's pixel centres from the curve of parameters ``p``.
+
+        Exact at the parameters of the last `relinearize`, to first order in the curve's move from there (the
+        nearest points held); inf where the fitted pixels do not see the scene (`_seen`).
+        """
+        start, distance, gradient = self.linearized
+        full = np.full(self.shape, np.inf)
+        full[self.active] = distance + gradient @ (np.asarray(p, float) - start)
+        return full
 
     def residual(self, p):
         return self.image(p) - self.observed
@@ -957,6 +1151,24 @@ class _ContactProblem:
             shifted[k] += self.STEP
             columns.append((self.image(shifted) - here) / self.STEP)
         return np.column_stack(columns)
+
+
+def _on_segment(curve_u, curve_z, start, points):
+    """(u, z, distance) of the points of segments ``start`` -> ``start + 1`` of a curve nearest to ``points``."""
+    u0, z0 = curve_u[start], curve_z[start]
+    du, dz = curve_u[start + 1] - u0, curve_z[start + 1] - z0
+    along = np.clip(((points[:, 0] - u0) * du + (points[:, 1] - z0) * dz) / np.maximum(du**2 + dz**2, 1e-300), 0, 1)
+    u, z = u0 + along * du, z0 + along * dz
+    return u, z, np.hypot(points[:, 0] - u, points[:, 1] - z)
+
+
+def _curve_basis(z):
+    """d u / d p of a contact curve (`_curve_u`) at heights ``z``: shape (len(z), 7)."""
+    t = np.asarray(z, float) / CONTACT_REACH
+    upper = t >= 0
+    powers = np.column_stack([t, t**2, t**3])
+    return np.column_stack([np.ones(t.size), np.where(upper[:, None], powers, 0.0),
+                            np.where(upper[:, None], 0.0, powers)])
 
 
 def _curve_u(p, z):
