@@ -32,6 +32,7 @@ import numpy as np
 import pytest
 
 from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.contour.profile import UNRESOLVED_EDGE_RADIUS
 from capsule_elastometry.shape import ShapeParameters, solve_shape
 from independent.microscope import densify_meridian, microscope_image, outline_polygon, signed_distance
 
@@ -84,11 +85,16 @@ def check_accurate(result, truth):
     assert not result.warnings, result.warnings
 
 
-def check_robust(result, truth, tolerance=ROBUST_PX):
-    """Success, both contact points, halves that agree, and the outline and geometry within ``tolerance`` px."""
+def check_robust(result, truth, tolerance=ROBUST_PX, rim_radius=math.inf):
+    """Success, both contact points, halves that agree, and the outline and geometry within ``tolerance`` px.
+
+    A warning about the contact points fails, except that a rim whose true radius ``rim_radius`` (px) is under
+    `UNRESOLVED_EDGE_RADIUS` may be said to be unresolved.
+    """
     assert result.success, result.message
-    assert not [w for w in result.warnings if w.startswith("contact points") or "halves differ" in w], \
-        result.warnings
+    resolvable = rim_radius >= UNRESOLVED_EDGE_RADIUS
+    assert not [w for w in result.warnings if w.startswith("contact points") and (resolvable or "rim radius" not in w)
+                or "halves differ" in w], result.warnings
     distance = distances(result, truth)
     assert abs(np.mean(distance)) <= tolerance
     assert np.max(np.abs(distance)) <= tolerance + 1.0
@@ -309,18 +315,16 @@ COMBINED = {
 }
 
 
-#: with the edge profile estimated from the image, the 3 px rim of a 40 px capsule under JPEG 70 gives halves
-#: 1.3 px apart (a warning; the test wants none)
-HALVES_APART = pytest.mark.xfail(strict=True, reason="edges.estimate_edge_model: a 3 px rim at R0 40 under JPEG 70, "
-                                                     "halves 1.3 px apart since the profile is estimated")
-
-
-def _combined_mark(case):
-    return HALVES_APART if case.endswith("rim 3 px, JPEG 70") else ()
-
-
-@pytest.mark.parametrize("case", [pytest.param(case, marks=_combined_mark(case)) for case in COMBINED])
+@pytest.mark.parametrize("case", COMBINED)
 def test_conditions_together(shell, case):
     options, edge = COMBINED[case]
     image, truth = render(shell, seed=4, **options)
-    (check_accurate if edge == "dark" else check_robust)(extract_contour(image), truth)
+    result = extract_contour(image)
+    if edge == "dark":
+        check_accurate(result, truth)
+    else:
+        # the shell's rim radius, 1 / kappa_s at the contact point, is 1.8 px at R0 = 40: a 3 px rim's corner is
+        # rightly called unresolved there (measured 0.56 px; a dark capsule's, rounded by the blur, 2.4 px). The
+        # halves of this 3 px rim under JPEG 70 were 1.3 px apart while its contact fits drew the rim as a band
+        # (strict xfail until then), 0.24 px since they draw the estimated profile
+        check_robust(result, truth, rim_radius=truth["rest_radius"] / np.max(np.abs(shell.kappa_s)))
