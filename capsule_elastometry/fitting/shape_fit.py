@@ -860,17 +860,16 @@ def _fit_from(problem, origin, layout):
 
 
 def _suspect(fit, layout) -> bool:
-    """Whether a fit from stage 1's start may have gone astray: not converged, on its reach or on the E_B floor,
-    or stopped where its Jacobian vanished.
+    """Whether a fit from stage 1's start may have gone astray: not converged, on its reach or on the E_B floor.
 
     Stage 1 reads E_B from the rim, which can be far off (a thick shell's wide rim read
     as 8.6e-5 for a true 0.094), and from a start that far the fit can walk to the
-    floor; a fit that converges in the interior was not led astray that way. A Jacobian of
-    zeros is a solve that failed inside it, not a minimum: from a rim radius read as 5.5 px
-    for a true 33 px (grid point 3 under read noise, gamma free) the fit walked to Y_2D 0.15
-    of the truth and stopped there.
+    floor; a fit that converges in the interior was not led astray that way. Not converged
+    includes a solve failing inside the Jacobian (status -3), not a minimum either: from a
+    rim radius read as 5.5 px for a true 33 px (grid point 3 under read noise, gamma free)
+    the fit walked to Y_2D 0.15 of the truth and stopped there.
     """
-    return fit.status <= 0 or _on_bound(fit, layout) or _at_floor(fit) or not np.any(fit.jac)
+    return fit.status <= 0 or _on_bound(fit, layout) or _at_floor(fit)
 
 
 def _bending_multistart(problem, contours, sigmas, gamma, poisson, origin, layout):
