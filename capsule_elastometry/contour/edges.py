@@ -37,6 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ._crossings_kernel import nearest_crossings
+from ._grid_interpolation import interpolate_on_grid
 from ._least_squares import bounded_least_squares
 from .edge_profile import estimate_profile
 from .spline_sampling import sample_on_normals, spline_coefficients
@@ -880,6 +881,11 @@ class ContactScene:
         return cls(parts["interior"], parts["halo"], parts["rim"], distances,
                    halo if parts["halo"] > 0 else None, rim if parts["rim"] > 0 else None)
 
+    def _lookup(self, distance, table):
+        """A table's values at the pixels' ``distance`` (px): linear interpolation on the uniform grid `distances`."""
+        return interpolate_on_grid(np.ascontiguousarray(distance, dtype=float), float(self.distances[0]),
+                                   SCENE_GRID, table)
+
     def draw(self, transmission, outer, scale, distance):
         """The scene's transmission per pixel.
 
@@ -898,10 +904,10 @@ class ContactScene:
         """
         outside = 1.0 - outer
         if self.halo_mean is not None:
-            outside = outside + self.halo * np.interp(distance, self.distances, self.halo_mean)
+            outside = outside + self.halo * self._lookup(distance, self.halo_mean)
         inside = self.interior * outer
         if self.rim_mean is not None:
-            inside = inside - self.rim * np.interp(distance, self.distances, self.rim_mean)
+            inside = inside - self.rim * self._lookup(distance, self.rim_mean)
         return transmission * outside + scale * inside
 
 
