@@ -100,7 +100,8 @@ class EdgeModel:
         level (see `level_offsets`); NaN: by the kind.
     offset, contact_offset : float
         How far outside the outline this model's edge must be drawn (px) for its
-        crossings (`refine`) and its pixel fit (`fit_contacts`) to match the
+        crossings (`refine`) and the pixel fit (`fit_contacts`, which draws this
+        model or the estimated profile itself: `_contact_offset`) to match the
         image: the edge is where the profile estimated from the image
         (`edge_profile`) steps, which a Gaussian-blurred dark or rimmed model
         places at its own edge only for such a profile. Default 0.
