@@ -816,11 +816,18 @@ SCENE_REACH = 64.0
 MINIMUM_BLUR = 1e-3
 
 
+#: the smallest halo `fit_contacts` draws itself, as its amplitude times its width (px, relative to the background).
+#: The edge model's stand-in put the contact curve 0.13-0.17 px out for halos of 0.6-1.8 px; in proportion, one
+#: below 0.1 px moves it by <= ~0.02 px, while the profile estimate finds halos of 0.03-0.06 px (1 px wide, 3-5%)
+#: on silhouettes that have none (JPEG ringing, the renderer's blur), which would triple the contact fits' cost
+HALO_AREA = 0.1
+
+
 def draws_estimate(estimate, blur):
     """Whether `fit_contacts` draws the estimated profile itself (`ContactScene`) under a blur of sd ``blur`` px.
 
-    So it does for a step with a halo or with a rim that darkens over more than the blur (10% to 90% of its
-    depth), and not for a silhouette, a rim that is a uniform band to the blur, or a dark band without a
+    So it does for a step with a halo of more than `HALO_AREA` or with a rim that darkens over more than
+    the blur (10% to 90% of its depth), and not for a silhouette, a rim that is a uniform band to the blur, or a dark band without a
     step: the edge model draws those as they are, by offset polygons, as the project's renderer does; at a
     membrane's kink (a corner turning by ~100 degrees) the distance drawing's band is wider than an offset
     polygon's, and on the renderer's images it moved the contact points 1.5 px in.
@@ -828,7 +835,7 @@ def draws_estimate(estimate, blur):
     parts = estimate.step_scene()
     if parts is None:
         return False
-    if parts["halo"] > 0:
+    if parts["halo"] * parts["halo_width"] > HALO_AREA:
         return True
     exponent = 1.0 / parts["shape"]
     darkening = parts["width"] * (math.log(10.0) ** exponent - math.log(10.0 / 9.0) ** exponent)
