@@ -107,14 +107,13 @@ def bounded_least_squares(residual, start, jacobian=None, lower=-np.inf, upper=n
     lower = np.broadcast_to(np.asarray(lower, dtype=float), x.shape)
     upper = np.broadcast_to(np.asarray(upper, dtype=float), x.shape)
     scale = np.ones_like(x) if scale is None else np.asarray(scale, dtype=float)
-    jacobian = jacobian or _forward_differences(residual, upper)
     budget = max_evaluations or 100 * x.size
     x = np.clip(x, lower, upper)
     f = np.asarray(residual(x), dtype=float)
     if not np.all(np.isfinite(f)):
         raise ValueError("the residuals are not finite at the start")
     cost, evaluations = 0.5 * float(f @ f), 1
-    J = jacobian(x)
+    J = jacobian(x) if jacobian else _forward_differences(residual, x, f, upper)
     column_scale = np.linalg.norm(J, axis=0)
     damping, growth, status = 1e-3, 2.0, 0
     while evaluations < budget:
@@ -137,7 +136,7 @@ def bounded_least_squares(residual, start, jacobian=None, lower=-np.inf, upper=n
             ratio = (cost - cost_trial) / predicted
             reduction = cost - cost_trial
             x, f, cost_before, cost = trial, f_trial, cost, cost_trial
-            J = jacobian(x)
+            J = jacobian(x) if jacobian else _forward_differences(residual, x, f, upper)
             damping *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
             growth = 2.0
             if reduction <= ftol * cost_before and ratio > 0.25:
@@ -175,15 +174,10 @@ def _gradient_vanished(gradient, column_scale, cost, gtol):
     return bool(np.max(np.abs(gradient) / norm) <= gtol)
 
 
-def _forward_differences(residual, upper):
-    """A forward-difference Jacobian of ``residual``, its steps taken backwards where they would pass ``upper``."""
-    root_eps = math.sqrt(np.finfo(float).eps)
-
-    def jacobian(x):
-        steps = root_eps * np.maximum(1.0, np.abs(x))
-        steps = np.where(x + steps > upper, -steps, steps)
-        base = np.asarray(residual(x), dtype=float)
-        return np.column_stack([(np.asarray(residual(x + np.eye(x.size)[k] * steps[k]), dtype=float) - base)
-                                / steps[k] for k in range(x.size)])
-
-    return jacobian
+def _forward_differences(residual, x, f, upper):
+    """The forward-difference Jacobian of ``residual`` at ``x``, where it is ``f``; a step is taken backwards
+    where it would pass ``upper``."""
+    steps = math.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(x))
+    steps = np.where(x + steps > upper, -steps, steps)
+    return np.column_stack([(np.asarray(residual(x + np.eye(x.size)[k] * steps[k]), dtype=float) - f) / steps[k]
+                            for k in range(x.size)])

@@ -468,15 +468,13 @@ def _contact_offset(model, estimate):
     of ``model.blur``: in one dimension, that drawing's least-squares fit over the pixels `fit_contacts`
     reads, minus the estimated step (0 for the profile itself under a Gaussian PSF).
     """
-    from dataclasses import replace as replaced
-
     from scipy.optimize import minimize_scalar
 
     inside, outside = contact_reach(model)
     pixels = np.arange(-inside, outside + STEP / 2, STEP)
     observed = estimate.image(pixels + estimate.step)
     if draws_estimate(estimate, model.blur):
-        drawn = replaced(estimate, psf="gaussian", psf_size=max(model.blur, MINIMUM_BLUR))
+        drawn = replace(estimate, psf="gaussian", psf_size=max(model.blur, MINIMUM_BLUR))
 
         def profile(shift):
             return drawn.image(pixels + estimate.step - shift)
@@ -827,8 +825,8 @@ def draws_estimate(estimate, blur):
     """Whether `fit_contacts` draws the estimated profile itself (`ContactScene`) under a blur of sd ``blur`` px.
 
     So it does for a step with a halo of more than `HALO_AREA` or with a rim that darkens over more than
-    the blur (10% to 90% of its depth), and not for a silhouette, a rim that is a uniform band to the blur, or a dark band without a
-    step: the edge model draws those as they are, by offset polygons, as the project's renderer does; at a
+    the blur (10% to 90% of its depth), and not for a silhouette, a rim that is a uniform band to the
+    blur, or a dark band without a step: the edge model draws those as they are, by offset polygons, as the project's renderer does; at a
     membrane's kink (a corner turning by ~100 degrees) the distance drawing's band is wider than an offset
     polygon's, and on the renderer's images it moved the contact points 1.5 px in.
     """
@@ -858,8 +856,8 @@ class ContactScene:
     ----------
     interior, halo, rim : float
         Levels relative to the background (`EdgeProfile.step_scene`).
-    distances : ndarray of shape (K,)
-        Signed distances of the tables, px.
+    table_start : float
+        Signed distance (px) of the tables' first entry; they step by `SCENE_GRID`.
     halo_mean, rim_mean : ndarray of shape (K,) or None
         Pixel means of the halo's and the rim's unit shapes there (None: no such part).
     """
@@ -867,7 +865,7 @@ class ContactScene:
     interior: float
     halo: float
     rim: float
-    distances: np.ndarray
+    table_start: float
     halo_mean: object
     rim_mean: object
 
@@ -886,13 +884,12 @@ class ContactScene:
 
         halo = pixel_mean(np.exp(-np.maximum(cells, 0.0) / parts["halo_width"]) * (cells > 0))
         rim = pixel_mean(np.exp(-(np.maximum(-cells, 0.0) / parts["width"]) ** parts["shape"]) * (cells < 0))
-        return cls(parts["interior"], parts["halo"], parts["rim"], distances,
+        return cls(parts["interior"], parts["halo"], parts["rim"], float(distances[0]),
                    halo if parts["halo"] > 0 else None, rim if parts["rim"] > 0 else None)
 
     def _lookup(self, distance, table):
-        """A table's values at the pixels' ``distance`` (px): linear interpolation on the uniform grid `distances`."""
-        return interpolate_on_grid(np.ascontiguousarray(distance, dtype=float), float(self.distances[0]),
-                                   SCENE_GRID, table)
+        """A table's values at the pixels' ``distance`` (px), interpolated linearly on its uniform grid."""
+        return interpolate_on_grid(np.ascontiguousarray(distance, dtype=float), self.table_start, SCENE_GRID, table)
 
     def draw(self, transmission, outer, scale, distance):
         """The scene's transmission per pixel.
