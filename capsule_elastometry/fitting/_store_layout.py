@@ -196,17 +196,34 @@ def _growing(group, name: str, dtype, chunks: tuple, fillvalue=None):
 
 def _extend(dataset, values: np.ndarray) -> int:
     """Append ``values`` to a 1-D dataset; where they start."""
-    start = dataset.shape[0]
+    start = dataset.id.shape[0]
     if values.size:
-        dataset.resize((start + values.size,))
-        dataset[start:] = values
+        _write_rows(dataset, start, values)
     return start
 
 
 def _set_row(dataset, row: int, value) -> None:
-    if dataset.shape[0] <= row:
-        dataset.resize((row + 1,) + dataset.shape[1:])
-    dataset[row] = value
+    """Write row ``row`` of a dataset growing along its first axis, growing it to hold the row if needed."""
+    _write_rows(dataset, row, np.reshape(value, (1,) + dataset.id.shape[1:]))
+
+
+def _write_rows(dataset, start: int, values: np.ndarray) -> None:
+    """Write ``values`` (rows along the first axis) from row ``start``, growing the dataset to hold them.
+
+    Through h5py's low-level interface: its high-level indexing costs ~70 us a
+    call, and an append makes ~35 of them.
+    """
+    from h5py import h5s
+
+    values = np.ascontiguousarray(values, dtype=dataset.dtype)
+    identifier = dataset.id
+    shape = identifier.shape
+    if shape[0] < start + values.shape[0]:
+        shape = (start + values.shape[0],) + shape[1:]
+        identifier.set_extent(shape)
+    selected = identifier.get_space()
+    selected.select_hyperslab((start,) + (0,) * (len(shape) - 1), values.shape)
+    identifier.write(h5s.create_simple(values.shape), selected, values)
 
 
 def _write_summary_row(summary: dict, slot: int, row: int, status: str, record: dict) -> None:
