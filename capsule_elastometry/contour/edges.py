@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._crossings_kernel import nearest_crossings
+from ._crossings_kernel import crossings_on_normals, nearest_crossings
 from ._grid_interpolation import interpolate_on_grid
 from ._least_squares import bounded_least_squares
 from .edge_profile import estimate_profile
@@ -48,6 +48,8 @@ PRESMOOTH = 1.0
 SPACING = 0.5
 #: profile sampling step along the normals, px
 STEP = 0.2
+#: a profile whose inside and outside levels differ by less (normalised units) has no crossing
+WEAK_STEP = 0.03
 #: how far (px) inside and outside the outline the edge model's profiles reach
 PROFILE_REACH = (25.0, 10.0)
 #: rounds of forward-model correction
@@ -249,7 +251,7 @@ def crossings(profiles, offsets, inside, outside, search=None):
     direction = np.sign(level_out - level_in)
     found = nearest_crossings(np.ascontiguousarray(profiles, dtype=float), np.ascontiguousarray(offsets, dtype=float),
                               middle, direction, float(low), float(high))
-    weak = np.abs(level_out - level_in) < 0.03
+    weak = np.abs(level_out - level_in) < WEAK_STEP
     return np.where(np.isfinite(found) & ~weak, found, np.nan)
 
 
@@ -276,11 +278,15 @@ def minima(profiles, offsets):
     return np.where(inner, offsets[at] + shift * (offsets[1] - offsets[0]), np.nan)
 
 
-def _locate(profiles, offsets, inside, outside, model):
-    """Where each profile is, as ``model.locate`` says: its crossing (`crossings`) or its minimum (`minima`)."""
+def _locate(coefficients, x, y, normal_x, normal_y, offsets, origin, inside, outside, model):
+    """Where each profile along the normals is, as ``model.locate`` says: its crossing (`crossings`) or its
+    minimum (`minima`); the arguments as `sample_profiles`'s and `crossings`'s."""
     if model.locate == "minimum":
-        return minima(profiles, offsets)
-    return crossings(profiles, offsets, inside, outside)
+        return minima(sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin), offsets)
+    inner, outer = (np.flatnonzero(np.abs(offsets - level) <= 0.5 + 1e-9) for level in (inside, outside))
+    return crossings_on_normals(coefficients, *(np.ascontiguousarray(v, dtype=float) for v in (x, y, normal_x, normal_y)),
+                                np.ascontiguousarray(offsets, dtype=float), float(origin[0]), float(origin[1]),
+                                inner, outer, float(inside), float(outside), WEAK_STEP)
 
 
 def fill_gaps(values):
@@ -690,8 +696,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     top, bottom, left, right = window
     origin = (left, top)
     observed = cv2.GaussianBlur(normalized[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
-    measured = _locate(sample_profiles(spline_coefficients(observed), x, y, normal_x, normal_y, offsets, origin),
-                       offsets, inside, outside, model)
+    measured = _locate(spline_coefficients(observed), x, y, normal_x, normal_y, offsets, origin, inside, outside,
+                       model)
     missing = int(np.sum(~np.isfinite(measured)))
     measured = reject_outliers(measured, SPACING, np.abs(line.offset(x, y)) < CONTACT_REACH)
     # along the line the crossings see the line more than the outline: their mismatch is not used,
@@ -699,8 +705,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     blind = _along_line(x, y, normal_x, normal_y, line, model)
     if line_removed is not None and np.any(blind):
         cleaned = cv2.GaussianBlur(line_removed[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
-        start = _locate(sample_profiles(spline_coefficients(cleaned), x, y, normal_x, normal_y, offsets, origin),
-                        offsets, inside, outside, model)
+        start = _locate(spline_coefficients(cleaned), x, y, normal_x, normal_y, offsets, origin, inside, outside,
+                        model)
         measured_start = np.where(blind, start, measured)
     else:
         measured_start = measured
@@ -714,8 +720,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
         outline_x, outline_y = x + position * normal_x, y + position * normal_y
         synthetic = render_model(outline_x - left, outline_y - top, local_background, model, scene)
         synthetic = cv2.GaussianBlur(synthetic, (0, 0), PRESMOOTH)
-        found = _locate(sample_profiles(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets,
-                                        origin), offsets, inside, outside, model)
+        found = _locate(spline_coefficients(synthetic), x, y, normal_x, normal_y, offsets, origin, inside, outside,
+                        model)
         mismatch = np.where(blind, np.nan, measured - found)
         position = position + DAMPING / model.gain * smooth_periodic(fill_gaps(mismatch), RESIDUAL_SMOOTHING)
     correction = float(np.sqrt(np.mean((position - start) ** 2)))
