@@ -274,16 +274,23 @@ def _fit_boundary_layer(sigma, r, z, contact, reach, shared):
     # the shared form (one tangent, one peak) is the kinked one with equal up and low entries
     expand = [0, 1, 2, 2, 3, 3, 4, 5, 6] if shared else list(range(9))
 
+    last = {}
+
     def residual(p):
         batch = np.atleast_2d(p)[:, expand]
         values = normal_residuals(np.ascontiguousarray(batch), s, CURVE_STEP, right, weight, r, z)
-        return values if np.ndim(p) == 2 else values[0]
+        if np.ndim(p) == 2:
+            return values
+        last.update(at=np.array(p), values=values[0])
+        return values[0]
 
     def jacobian(p):
+        # scipy asks for the Jacobian where it has just evaluated the residuals
+        at_p = last["values"] if "at" in last and np.array_equal(last["at"], p) else residual(p)
         steps = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(p))
         steps = np.where(p + steps > upper_bounds, -steps, steps)
         shifted = p[None, :] + np.diag(steps)
-        return ((residual(shifted) - residual(p)[None, :]) / steps[:, None]).T
+        return ((residual(shifted) - at_p[None, :]) / steps[:, None]).T
 
     def tangent(chosen):
         slope = np.polyfit(z[chosen], r[chosen], 1)[0] if np.sum(chosen) >= 3 else 0.0
