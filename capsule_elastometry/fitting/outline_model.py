@@ -28,6 +28,14 @@ __all__ = ["ImageModel", "signed_distances"]
 POINTS_PER_PX = 4.0
 #: solves kept per image (keyed by the dimensionless moduli) before the cache is emptied
 CACHE_SIZE = 32
+#: an image's first solve continues from the solution at the nearest node of a logarithmic grid of its
+#: moduli, this many nodes a decade (within 7.5% of each, one or two continuation steps away), instead of
+#: walking ~5 legs from the sphere; the nodes' solutions, solved from the sphere, are kept per process, so
+#: a fit's result does not depend on which images its process fitted before
+ANCHOR_NODES_PER_DECADE = 8
+#: anchor solutions kept per process
+ANCHOR_CACHE_SIZE = 16
+_anchors = {}
 
 
 def _resample(solution, counts):
@@ -111,6 +119,35 @@ def signed_distances(points_x, points_y, model_x, model_y):
     return best[1:]
 
 
+def anchor_solution(parameters, settings):
+    """The converged solution at the grid node nearest to ``parameters`` (`ANCHOR_NODES_PER_DECADE`), or None.
+
+    Only for symmetric solves without gravity (the others continue from their own kind of start).
+    The node moves sigma, gamma and E_B (the positive ones) to the grid; its
+    solution is solved from the sphere once per process and kept.
+    """
+    from capsule_elastometry.shape.solver import solve_shape
+
+    if not parameters.symmetric or parameters.has_gravity:
+        return None
+    node = dataclasses.replace(parameters, **{name: _grid_node(getattr(parameters, name))
+                                              for name in ("sigma", "surface_tension", "bending_modulus")})
+    key = (node, settings)
+    if key not in _anchors:
+        if len(_anchors) >= ANCHOR_CACHE_SIZE:
+            _anchors.clear()
+        solution = solve_shape(node, settings)
+        _anchors[key] = solution if solution.success else None
+    return _anchors[key]
+
+
+def _grid_node(value):
+    """The node of the logarithmic grid nearest to a positive ``value`` (others are kept)."""
+    if not value > 0:
+        return value
+    return float(10.0 ** (round(math.log10(value) * ANCHOR_NODES_PER_DECADE) / ANCHOR_NODES_PER_DECADE))
+
+
 class ImageModel:
     """One image's extracted outline and the solves of its model shape (warm-started, cached).
 
@@ -186,8 +223,9 @@ class ImageModel:
         parameters = ShapeParameters(model=self.model, sigma=load, surface_tension=gamma, young_modulus=1.0,
                                      bending_modulus=bending if self.model == "shell" else 0.0,
                                      poisson=self.poisson, radius=1.0, **self.material, **(gravity or {}))
-        solution = solve_shape(parameters, self.settings, start=self.last)
-        if not solution.success and self.last is not None:
+        start = self.last if self.last is not None else anchor_solution(parameters, self.settings)
+        solution = solve_shape(parameters, self.settings, start=start)
+        if not solution.success and start is not None:
             # a warm start far from the target (another candidate start) can fail where the sphere does not
             solution = solve_shape(parameters, self.settings)
         if not solution.success or solution.contour is None:
