@@ -39,16 +39,28 @@ def solved(name):
     return _SOLVED[name]
 
 
-def meniscus_image(name, seed=1, flat=False, tilt_deg=0.0):
+#: the interface's looks besides the default dark line: (the microscope model's ``interface_line``, ``liquids``);
+#: a step with the lower liquid darker too, since the straight line's search misses the step of the default
+#: liquids at Bond number 0.05 (its tails reach the image's borders)
+LOOKS = {
+    "bright line": (dict(kind="bright"), LIQUIDS),
+    "step": (dict(kind="none"), LIQUIDS),
+    "step, lower liquid darker": (dict(kind="none"), LIQUIDS[::-1]),
+}
+
+
+def meniscus_image(name, seed=1, flat=False, tilt_deg=0.0, look=None):
     """(solution, image, truth) of a case; ``flat``: the same scene with a straight interface; ``tilt_deg``: the
-    interface (and the capsule with it) turned clockwise on screen."""
+    interface (and the capsule with it) turned clockwise on screen; ``look``: a key of `LOOKS` (default: the
+    dark line)."""
     _, radius_px, size = CASES[name]
     solution = solved(name)
     profile = None if flat else (solution.meniscus.r, solution.meniscus.z)
+    line, liquids = LOOKS[look] if look else (None, LIQUIDS)
     image, truth = microscope_image(solution.contour.r, solution.contour.z, outline_psi=solution.contour.psi,
-                                    rest_radius_px=radius_px, size=size, liquids=LIQUIDS, psf=("gaussian", PSF_SD),
+                                    rest_radius_px=radius_px, size=size, liquids=liquids, psf=("gaussian", PSF_SD),
                                     camera=dict(read_noise=READ_NOISE), interface_profile=profile,
-                                    interface_tilt_deg=tilt_deg, seed=seed)
+                                    interface_tilt_deg=tilt_deg, interface_line=line, seed=seed)
     return solution, image, truth
 
 
@@ -59,3 +71,13 @@ def line_position_bound(columns=4):
     amplitude = LINE_DEFAULTS["contrast"] * np.mean(LIQUIDS) * 255.0
     noise2 = READ_NOISE**2 + 1.0 / 12.0  # read noise and 8-bit quantisation
     return math.sqrt(2.0 * s * noise2 / (columns * amplitude**2 * math.sqrt(math.pi)))
+
+
+def step_position_bound(columns=4):
+    """Cramer-Rao sd (px) of the position of a step of height D, blurred by a Gaussian of sd s, under white noise
+    sd n per pixel: the Fisher information is columns D^2 / n^2 times the integral of the blur's density squared,
+    1 / (2 s sqrt(pi)); s the PSF with the pixel, D the liquids' difference in grey levels."""
+    s = math.sqrt(PSF_SD**2 + 1.0 / 12.0)
+    step = abs(LIQUIDS[0] - LIQUIDS[1]) * 255.0
+    noise2 = READ_NOISE**2 + 1.0 / 12.0
+    return math.sqrt(2.0 * s * math.sqrt(math.pi) * noise2 / (columns * step**2))

@@ -17,6 +17,7 @@ alone 8 % (as in test_meniscus_tension).
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ from capsule_elastometry.imaging.rendering import write_image
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import solve_shape
 from independent.microscope import microscope_image
-from meniscus_cases import CASES, LIQUIDS, PSF_SD, READ_NOISE, SHELL
+from meniscus_cases import CASES, LIQUIDS, LOOKS, PSF_SD, READ_NOISE, SHELL
 
 RADIUS, YOUNG, G = 1e-3, 0.05, 9.81
 #: kg m^-3 per unit of the dimensionless densities, and the offset of all three
@@ -46,23 +47,33 @@ def si_case(name):
     return parameters, si, radius_px
 
 
-@pytest.fixture(scope="module", params=list(CASES))
-def gravity_image(request, tmp_path_factory):
-    parameters, densities, radius_px = si_case(request.param)
+def case_image(name, folder, look=None, sigma=None, seed=1):
+    """(parameters, solution, path, options) of a case's image written to ``folder``: the interface's look a key
+    of `meniscus_cases.LOOKS` (default the dark line), sigma in N/m (default the case's)."""
+    parameters, densities, radius_px = si_case(name)
+    if sigma is not None:
+        parameters = replace(parameters, sigma=sigma)
     solution = solve_shape(parameters)
     assert solution.success, solution.message
+    line, liquids = LOOKS[look] if look else (None, LIQUIDS)
     image, _ = microscope_image(solution.contour.r / RADIUS, solution.contour.z / RADIUS,
                                 outline_psi=solution.contour.psi, rest_radius_px=radius_px,
-                                size=CASES[request.param][2], liquids=LIQUIDS, psf=("gaussian", PSF_SD),
-                                camera=dict(read_noise=READ_NOISE),
-                                interface_profile=(solution.meniscus.r / RADIUS, solution.meniscus.z / RADIUS), seed=1)
-    path = tmp_path_factory.mktemp("gravity") / "capsule.png"
+                                size=CASES[name][2], liquids=liquids, psf=("gaussian", PSF_SD),
+                                camera=dict(read_noise=READ_NOISE), interface_line=line,
+                                interface_profile=(solution.meniscus.r / RADIUS, solution.meniscus.z / RADIUS),
+                                seed=seed)
+    path = folder / f"capsule_{seed}_{parameters.sigma:.6g}.png"
     write_image(path, image)
     options = ["--gamma", str(parameters.surface_tension), "--model", "shell", "--gravity", str(G),
                "--pixel-size", repr(RADIUS / radius_px)]
     for key, value in densities.items():
         options += ["--" + key.replace("_", "-"), repr(value)]
     return parameters, solution, str(path), options
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def gravity_image(request, tmp_path_factory):
+    return case_image(request.param, tmp_path_factory.mktemp("gravity"))
 
 
 def fitted(path, sigma, options, tmp_path, *more):
@@ -126,6 +137,24 @@ def test_stage_contour_reports_the_meniscus_and_sigma_from_it(gravity_image, tmp
     meniscus = record["sigma_meniscus"]
     assert meniscus["success"] and abs(meniscus["value"] / parameters.sigma - 1) < 0.08
     assert "sigma from the meniscus" in result.output and "meniscus depth" in result.output
+
+
+#: (case, look of `meniscus_cases.LOOKS`): the pairs `test_meniscus_trace` traces
+OTHER_LOOKS = [(name, "bright line") for name in CASES] + [
+    ("heavy, Bond 1", "step"), ("light, Bond 0.3", "step"), ("heavy, Bond 0.05", "step, lower liquid darker")]
+
+
+@pytest.mark.parametrize("name, look", OTHER_LOOKS, ids=[" / ".join(pair) for pair in OTHER_LOOKS])
+def test_fit_with_gravity_through_a_bright_line_or_a_step(name, look, tmp_path):
+    # the meniscus traced as a bright line or a plain step serves the fit as the dark line does: the bounds of
+    # the dark line's fit (the module docstring) and of sigma from the meniscus alone
+    parameters, _, path, options = case_image(name, tmp_path, look)
+    record, _ = fitted(path, repr(parameters.sigma), options, tmp_path)
+    assert within(record["young_modulus"], YOUNG, 0.015)
+    assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
+    meniscus = record["sigma_meniscus"]
+    assert meniscus["success"] and abs(meniscus["value"] - parameters.sigma) < 4 * meniscus["stderr"]
+    assert abs(meniscus["value"] / parameters.sigma - 1) < 0.08
 
 
 @pytest.mark.parametrize("arguments, words", [

@@ -140,3 +140,22 @@ def test_band_jacobian_is_the_models_derivative():
         numeric = np.column_stack([(_band_model(p + h, offsets, 1.3) - _band_model(p - h, offsets, 1.3)) / 2e-6
                                    for h in 1e-6 * np.eye(5)])
         assert np.allclose(_band_jacobian(p, offsets, 1.3), numeric, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("kind", ["dark", "bright", "step"])
+def test_band_fit_finds_the_centre_of_each_kind(kind):
+    # noise-free profiles drawn with scipy's erf, not the module's model: the liquids' levels 1 above and 0.9
+    # below, times 0.7 (dark) or 1.3 (bright) within a sharp band of 2 px, or no band (step), blurred by a
+    # Gaussian: each sharp jump of the scene becomes an erf. The band model is exact for these, so the centre
+    # is found to the least squares' tolerance (observed < 1e-6 px); 1e-4 px is far below the trace's noise
+    from scipy.special import erf
+
+    blur, centre, offsets = 1.2, 0.37, np.arange(-8.0, 8.01, 0.25)
+    band = {"dark": 0.7, "bright": 1.3, "step": 1.0}[kind]
+    levels = [1.0, band, 0.9 * band, 0.9]  # above, the band's upper and lower halves, below
+    profile = levels[0] + sum((after - before) * 0.5 * (1.0 + erf((offsets - edge) / (math.sqrt(2.0) * blur)))
+                              for before, after, edge in zip(levels, levels[1:], centre + np.array([-1.0, 0, 1.0])))
+    line = interface.InterfaceLine(100.0, 0.0, 0, math.nan, kind=kind)
+    fitted = interface.fit_line_profile(line, offsets, profile, blur, exact_jacobian=True)
+    assert fitted.intercept == pytest.approx(100.0 + centre, abs=1e-4)
+    assert fitted.darkness == pytest.approx({"dark": 0.3, "bright": -0.3, "step": 0.0}[kind], abs=1e-4)

@@ -11,7 +11,9 @@ of the band model over a median of 4 columns is less efficient than that bound (
 scatter is ~1.8 times it), so the RMS error must be within 3 bounds and the largest of
 ~200 points within 8 (3 sd of the fit's scatter plus margin). The mean error must be
 within 0.05 px: systematics (the band model against a Gaussian line, the line's
-curvature across the profile, ~0.01 px) and the mean's noise (~0.01 px).
+curvature across the profile, ~0.01 px) and the mean's noise (~0.01 px). A bright
+line has the dark one's bound; a plain step's is `step_position_bound` (0.095 px
+for the liquids' 8 % difference), and the same multiples of it hold.
 """
 
 import math
@@ -21,7 +23,7 @@ import pytest
 
 from capsule_elastometry.contour import extract_contour
 from capsule_elastometry.contour.profile import from_interface_frame
-from meniscus_cases import CASES, line_position_bound, meniscus_image
+from meniscus_cases import CASES, line_position_bound, meniscus_image, step_position_bound
 
 
 @pytest.fixture(scope="module", params=list(CASES))
@@ -125,3 +127,48 @@ def test_overlay_draws_the_traced_meniscus(tmp_path):
     plot_overlay(extract_contour(meniscus_image("heavy, Bond 1", flat=True)[1]), image, path)
     blue, green, red = np.moveaxis(cv2.imread(str(path)).astype(int), -1, 0)
     assert np.sum((red > 170) & (blue > 170) & (green < 90)) == 0
+
+
+#: (case, look of `meniscus_cases.LOOKS`): a bright line on the three cases, a plain step on three (at Bond
+#: number 0.05 the one the straight line's search finds, the lower liquid darker)
+OTHER_LOOKS = [(name, "bright line") for name in CASES] + [
+    ("heavy, Bond 1", "step"), ("light, Bond 0.3", "step"), ("heavy, Bond 0.05", "step, lower liquid darker")]
+
+
+@pytest.fixture(scope="module", params=OTHER_LOOKS, ids=[" / ".join(pair) for pair in OTHER_LOOKS])
+def other_look(request):
+    name, look = request.param
+    _, image, truth = meniscus_image(name, look=look)
+    result = extract_contour(image)
+    assert result.success, result.message
+    return name, look, truth, result
+
+
+def test_a_bright_line_and_a_step_are_traced_as_what_they_are(other_look):
+    # the trace follows the line as the kind the straight line was found as, with the tolerances of the dark
+    # line in units of the kind's own bound (the module docstring), and its contact points as the dark line's
+    _, look, truth, result = other_look
+    assert result.interface.kind == ("bright" if look == "bright line" else "step")
+    assert result.meniscus is not None
+    x, y = traced_image_points(result)
+    axis_x, interface_y = truth["centre"]
+    error = y - (interface_y - np.interp(np.abs(x - axis_x), truth["interface_r"], truth["interface_z"]))
+    bound = line_position_bound() if look == "bright line" else step_position_bound()
+    assert math.sqrt(np.mean(error**2)) < 3 * bound
+    assert np.max(np.abs(error)) < 8 * bound
+    assert abs(np.mean(error)) < 0.05
+    trace = result.meniscus
+    x, y = from_interface_frame(result.profile.axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z,
+                                result.interface)
+    expected = np.array(truth["contact_points"])
+    assert np.max(np.abs(x - expected[:, 0])) < 0.3
+    assert np.max(np.abs(y - expected[:, 1])) < 1.0
+
+
+def test_a_straight_bright_line_or_step_gives_no_meniscus(other_look):
+    # the line search places a bright line ~1 px off its centre (its detector's peak on the liquids' step): the
+    # departure is measured from the band fitted to the far field, so a straight line stays straight
+    name, look, _, _ = other_look
+    result = extract_contour(meniscus_image(name, flat=True, look=look)[1])
+    assert result.success, result.message
+    assert result.meniscus is None

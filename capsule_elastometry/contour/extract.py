@@ -150,9 +150,18 @@ def _extract(image, hint, slope, stages):
                                                              _divide_line(normalized, line, columns))
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
-    traced = (meniscus_module.trace_line(relative, line, seg.mask, model.blur)
-              if line.kind == "dark" and math.isfinite(line.width) else None)
-    return _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
+    return _package(outline_x, outline_y, line, model, missing, seg, correction, fits,
+                    _traced(relative, line, seg.mask, model))
+
+
+def _traced(relative, line, mask, model):
+    """(`meniscus.trace_line`'s points, the far-field line traced from), the line's band fitted (`_line_band`;
+    a dark line's is fitted already); None where nothing is traced (a dark line whose band could not be fitted)."""
+    if line.kind == "dark" and not math.isfinite(line.width):
+        return None
+    far_field = line if line.kind == "dark" else _line_band(relative, line, mask, model)
+    points = meniscus_module.trace_line(relative, far_field, mask, model.blur)
+    return None if points is None else (points, None if far_field is line else far_field)
 
 
 def _keeping_slope(line, slope, width):
@@ -348,15 +357,19 @@ def _fixed_level_crossing(profiles, offsets, level):
 
 
 def _line_model(relative, line, mask, model):
-    """Fit the line's band on ``relative`` (image / upper liquid's background) outside the capsule.
+    """The line the edges are modelled with: a dark line's band fitted (`_line_band`; the forward model of the
+    edges draws it), a bright line or a plain step as found."""
+    return _line_band(relative, line, mask, model) if line.kind == "dark" else line
 
-    Only a dark line is modelled as a band (the forward model of the edges
-    draws it); a bright line or a plain step is left as found.
+
+def _line_band(relative, line, mask, model):
+    """Fit the line's band (or step) on ``relative`` (image / upper liquid's background) outside the capsule.
+
+    A bright line and a plain step are located by the line search's detector to
+    ~1 px (its response peaks off a bright band's centre on a liquid step); the
+    band model's fit centres them as it does a dark line.
     """
     import cv2
-
-    if line.kind != "dark":
-        return line
 
     surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)
     columns = np.flatnonzero(~surroundings.any(axis=0))
@@ -382,7 +395,7 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
                                    f"noise (limit {limit:.2g} px)", **found)
     axis_x, interface_y = profile_module.from_interface_frame(folded.axis_u, 0.0, line)
     warnings = _warnings(folded, missing, outline_x.size, model, fits)
-    meniscus = None if traced is None else meniscus_module.meniscus_trace(*traced, line, folded)
+    meniscus = None if traced is None else meniscus_module.meniscus_trace(*traced[0], line, folded, traced[1])
     if meniscus is not None:
         from dataclasses import replace
 

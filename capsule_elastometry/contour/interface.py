@@ -576,32 +576,63 @@ def line_samples(normalized, line, columns, reach=10.0, step=0.25):
 
 
 def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False):
-    """Centre, width and darkness of a sharp dark band on a sharp liquid step, blurred by ``blur`` px.
+    """Centre, width and darkness of a sharp band on a sharp liquid step, blurred by ``blur`` px.
 
     The model of ``profile`` (sampled along the downward normal, the upper
     liquid's level scaled to about 1) is: level ``a`` above the centre and
     ``a * ratio`` below it, times ``1 - darkness`` within ``width / 2`` of the
-    centre, convolved with a Gaussian of sd ``blur``. Returns a new
-    `InterfaceLine` with ``width``, ``darkness`` and the intercept moved to the
-    band's centre (unchanged if the fit fails). ``exact_jacobian`` gives the least
-    squares the model's analytic Jacobian (the meniscus trace's many fits: a third
-    faster, the same centres to 1e-6 px); the straight line's fits keep the finite
-    differences their results were established with.
+    centre, convolved with a Gaussian of sd ``blur``. ``line.kind`` sets the band:
+    'dark' (darkness in [0, 1)), 'bright' (darkness negative: the band is brighter
+    by -darkness), or 'step' (no band: the step alone, its centre fitted, width and
+    darkness 0). Returns a new `InterfaceLine` with ``width``, ``darkness`` and the
+    intercept moved to the band's centre (unchanged if the fit fails). ``exact_jacobian``
+    gives the least squares the model's analytic Jacobian (the meniscus trace's many
+    fits: a third faster, the same centres to 1e-6 px); the straight line's fits (of
+    a dark line only) keep the finite differences their results were established with.
     """
     from ._least_squares import bounded_least_squares
 
+    if line.kind == STEP:
+        return _fit_step_profile(line, offsets, profile, blur)
     depth = float(np.max(profile) - np.min(profile))
-    start = [float(offsets[np.argmin(profile)]), 2.0, min(max(depth, 0.05), 0.9), float(profile[0]),
-             float(profile[-1] / profile[0])]
+    polarity = 1.0 if line.kind == "dark" else -1.0
+    start = [float(offsets[np.argmin(polarity * profile)]), 2.0, polarity * min(max(depth, 0.05), 0.9),
+             float(profile[0]), float(profile[-1] / profile[0])]
     start[0] = float(np.clip(start[0], -2.9, 2.9))
+    darkness = (0.0, 0.999) if line.kind == "dark" else (-MAX_BRIGHTNESS, 0.0)
     fit = bounded_least_squares(lambda p: _band_model(p, offsets, blur) - profile, start,
                                 (lambda p: _band_jacobian(p, offsets, blur)) if exact_jacobian else None,
-                                [-3.0, 0.05, 0.0, 0.1, 0.2], [3.0, 20.0, 0.999, 10.0, 5.0])
+                                [-3.0, 0.05, darkness[0], 0.1, 0.2], [3.0, 20.0, darkness[1], 10.0, 5.0])
     if not fit.success:
         return line
     centre, width, darkness, _, _ = fit.x
-    norm = math.hypot(1.0, line.slope)
-    return replace(line, intercept=line.intercept + centre * norm, width=float(width), darkness=float(darkness))
+    return _moved(line, centre, width=float(width), darkness=float(darkness))
+
+
+#: the most a bright band's level may exceed the liquids' (as -darkness)
+MAX_BRIGHTNESS = 5.0
+
+
+def _fit_step_profile(line, offsets, profile, blur):
+    """`fit_line_profile` of a plain step: the band model without a band, p = (centre, level, ratio)."""
+    from ._least_squares import bounded_least_squares
+
+    def expanded(p):
+        return np.array([p[0], 0.0, 0.0, p[1], p[2]])
+
+    start = [float(np.clip(offsets[np.argmax(np.abs(np.gradient(profile)))], -2.9, 2.9)), float(profile[0]),
+             float(profile[-1] / profile[0])]
+    fit = bounded_least_squares(lambda p: _band_model(expanded(p), offsets, blur) - profile, start,
+                                lambda p: _band_jacobian(expanded(p), offsets, blur)[:, [0, 3, 4]],
+                                [-3.0, 0.1, 0.2], [3.0, 10.0, 5.0])
+    if not fit.success:
+        return line
+    return _moved(line, fit.x[0], width=0.0, darkness=0.0)
+
+
+def _moved(line, centre, **fields):
+    """The line moved by ``centre`` px along its downward normal, with ``fields`` replaced."""
+    return replace(line, intercept=line.intercept + centre * math.hypot(1.0, line.slope), **fields)
 
 
 def _band_model(p, offsets, blur):

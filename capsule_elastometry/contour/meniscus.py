@@ -11,8 +11,9 @@ stops where the profile's window would reach the capsule. Where the outline meet
 the traced line (extended over that last gap, `_contact_point`) are the contact points.
 
 Coordinates of a `MeniscusTrace` are those of the contour's profile: r from the
-symmetry axis, z up from the far-field line, px. Only a dark line is traced (the
-band model is for a dark line); a bright line or a plain step gives no trace.
+symmetry axis, z up from the far-field line, px. The line is traced as the kind the
+straight line was found as (its ``kind``): a dark band, a bright band, or the plain
+step between the liquids' grey levels.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ MAX_MISSES = 3
 DEPARTURE_PX, DEPARTURE_NOISE = 1.0, 6.0
 #: points nearest the capsule that tell the departure, and those the quadratic through the contact gap uses
 NEAR_POINTS, CONTACT_POINTS = 5, 12
+#: least contrast (relative) of a block's band (its darkness or brightness) or step for the line to count as found
+MIN_CONTRAST = 0.02
 #: outline points within this many px of the contact radius (inwards) may be where the edge model's straight
 #: line is not the image's (`unmodelled`)
 CONTACT_REACH = 20.0
@@ -88,7 +91,7 @@ def trace_line(relative, line, capsule, blur):
     relative : ndarray of shape (height, width)
         Image divided by the upper liquid's background.
     line : InterfaceLine
-        The far-field line (a dark one, with its band fitted).
+        The far-field line with its band fitted: a dark one, a bright one, or a step.
     capsule : ndarray of bool, shape (height, width)
         The capsule's region.
     blur : float
@@ -117,7 +120,8 @@ def trace_line(relative, line, capsule, blur):
 
 
 class _BlockFit:
-    """The line's centre in one block of columns: the band model fitted across a local straight line."""
+    """The line's centre in one block of columns: the band model of the line's kind fitted across a local
+    straight line."""
 
     def __init__(self, relative, blur):
         self.relative = relative
@@ -130,9 +134,17 @@ class _BlockFit:
         offsets, profile = interface.line_profile(self.relative, line, columns, reach=REACH)
         fitted = interface.fit_line_profile(line, offsets, profile, self.blur, exact_jacobian=True)
         shift = (fitted.intercept - line.intercept) / math.hypot(1.0, line.slope)
-        if not math.isfinite(fitted.width) or abs(shift) > 2.5 or fitted.darkness < 0.02:
+        if not math.isfinite(fitted.width) or abs(shift) > 2.5 or _contrast(fitted, profile) < MIN_CONTRAST:
             return None
         return float(fitted.y_at(columns.mean()))
+
+
+def _contrast(fitted, profile):
+    """How clearly a block shows the line: a band's darkness (bright: its brightness), a step's relative height."""
+    if fitted.kind == interface.STEP:
+        ends = profile.size // 4  # a quarter at each end: the two liquids, 4 px from the step
+        return abs(float(np.mean(profile[-ends:]) / np.mean(profile[:ends])) - 1.0)
+    return fitted.darkness if fitted.kind == "dark" else -fitted.darkness
 
 
 def _block_starts(width, side):
@@ -193,7 +205,7 @@ def _reaches(near, columns, y, slope):
     return bool(near[top:bottom, columns[0]:columns[-1] + 1].any())
 
 
-def meniscus_trace(x, y, side, line, folded):
+def meniscus_trace(x, y, side, line, folded, far_field=None):
     """The traced line in the contour's frame with its contact points; None where the line is straight.
 
     Parameters
@@ -201,15 +213,18 @@ def meniscus_trace(x, y, side, line, folded):
     x, y, side : ndarray of shape (N,)
         From `trace_line`.
     line : InterfaceLine
-        The far-field line (the frame's z = 0).
+        The straight line of the contour (the frame's z = 0).
     folded : Profile
         The capsule's folded profile (its axis and halves).
+    far_field : InterfaceLine, optional
+        The line `trace_line` was given, if not ``line``: the straight line with its
+        band fitted, which the departure is measured from.
 
     Returns
     -------
     MeniscusTrace or None
         None when the line near the capsule stays within `DEPARTURE_PX` (and
-        `DEPARTURE_NOISE` times the trace's scatter) of the straight line, or when
+        `DEPARTURE_NOISE` times the trace's scatter) of the far-field line, or when
         a side has too few points for the contact point.
     """
     u, z = to_interface_frame(x, y, line)
@@ -218,7 +233,8 @@ def meniscus_trace(x, y, side, line, folded):
     if any(np.sum(chosen) < CONTACT_POINTS for chosen in sides):
         return None
     scatter = _scatter(z, side)
-    departure = min(abs(float(np.mean(z[chosen][:NEAR_POINTS]))) for chosen in sides)
+    level = 0.0 if far_field is None else to_interface_frame(x, far_field.y_at(x), line)[1]
+    departure = min(abs(float(np.mean((z - level)[chosen][:NEAR_POINTS]))) for chosen in sides)
     if departure < max(DEPARTURE_PX, DEPARTURE_NOISE * scatter):
         return None
     contacts = [_contact_point(r[chosen], z[chosen], folded, s) for chosen, s in zip(sides, (-1, 1))]
