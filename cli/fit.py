@@ -229,8 +229,9 @@ def _check_gravity(tasks, joint):
         weight = gravity_inputs(tasks[0])
     except TaskError as error:
         raise GravityInputError(str(error)) from None
-    if weight is not None and (joint or len({task.sigma for task in tasks}) > 1):
-        raise GravityInputError("a joint fit of several images is not done with --gravity; fit them one by one")
+    if weight is not None and tasks[0].sigma_free and joint and len(tasks) > 1:
+        raise GravityInputError("--sigma free fits the images one by one; a joint fit with --gravity takes a given "
+                                "--sigma (once, or once per image)")
 
 
 def _extraction_hints(interface_y, interface_tilt, invert):

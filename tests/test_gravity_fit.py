@@ -157,6 +157,48 @@ def test_fit_with_gravity_through_a_bright_line_or_a_step(name, look, tmp_path):
     assert abs(meniscus["value"] / parameters.sigma - 1) < 0.08
 
 
+def test_joint_fit_with_gravity(tmp_path):
+    # two images of the heavy Bond-number-1 shell at sigma = 0.1 and 0.07 Y_2D (other noise seeds), fitted
+    # jointly with shared moduli, each image's meniscus part of the fit: the bounds with sigma given (the module
+    # docstring); the joint values lie within 3 of each single fit's total errors (the joint errors are smaller);
+    # and each image's entry carries sigma from its meniscus (8 %) and its gravity outputs (5 %, as for one fit)
+    first = case_image("heavy, Bond 1", tmp_path)
+    second = case_image("heavy, Bond 1", tmp_path, sigma=0.7 * first[0].sigma, seed=2)
+    out = tmp_path / "joint.json"
+    result = CliRunner().invoke(main, [first[2], second[2], "--sigma", repr(first[0].sigma), "--sigma",
+                                       repr(second[0].sigma), *first[3], "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    *singles, joint = json.loads(out.read_text())
+    assert joint["kind"] == "joint" and joint["converged"], joint["message"]
+    bending = first[0].bending_modulus
+    assert within(joint["young_modulus"], YOUNG, 0.015)
+    assert within(joint["bending_modulus"], bending, 0.06)
+    for key in ("young_modulus", "bending_modulus"):
+        for single in singles:
+            assert abs(joint[key]["value"] - single[key]["value"]) < 3 * single[key]["total_stderr"], key
+    assert joint["sigma_source"] == "given" and joint["gravity_parameters"]["pixel_size"] == pytest.approx(1 / 60e3)
+    for image, (parameters, solution, _, _) in zip(joint["images"], (first, second)):
+        assert image["sigma"] == parameters.sigma
+        assert abs(image["sigma_meniscus"]["value"] / parameters.sigma - 1) < 0.08
+        for key in GRAVITY_KEYS:
+            assert image[key]["value"] == pytest.approx(getattr(solution, key), rel=0.05), key
+    assert "sigma from the meniscus" in result.output.split("joint fit")[1]
+
+
+def test_joint_fit_with_sigma_free_is_refused(tmp_path):
+    # sigma free is fitted image by image: with --joint it is one line and exit 1 before anything runs
+    images = []
+    for name in ("a.png", "b.png"):
+        write_image(tmp_path / name, np.full((40, 40), 200, np.uint8))
+        images.append(str(tmp_path / name))
+    result = CliRunner().invoke(main, [*images, "--sigma", "free", "--joint", "--gravity", "9.81", "--density-lower",
+                                       "1000", "--density-upper", "800", "--density-inside", "900", "--pixel-size",
+                                       "1e-5"])
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "--sigma free fits the images one by one" in lines[0]
+
+
 @pytest.mark.parametrize("arguments, words", [
     (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900"],
      "--gravity needs --pixel-size"),

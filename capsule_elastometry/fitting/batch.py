@@ -115,14 +115,17 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
         The per-image results (their contours are reused; resumed ones are extracted again).
     gamma, model, thickness, poisson, pixel_size
         As for the single fits; model 'auto' is a shell unless any image's rim is
-        not resolved.
+        not resolved. With the tasks' gravity options, the fit is under gravity
+        (each image's traced meniscus is data too) and the record adds what
+        gravity brings (`gravity.add_joint_gravity`).
 
     Returns
     -------
     TaskResult
         Path 'joint', record from `report.joint_record`.
     """
-    from .pipeline import choose_model, fixed_bending
+    from .gravity import add_joint_gravity
+    from .pipeline import choose_model, fixed_bending, gravity_inputs
     from .report import FitContext, joint_record
     from .shape_fit import fit_joint
 
@@ -138,12 +141,15 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
         model = "membrane" if any(m == "membrane" for m, _ in chosen) else "shell"
         notes = sorted({note for _, n in chosen for note in n})
     first = replace(used[0][0], thickness=thickness, pixel_size=pixel_size, poisson=poisson)
+    weight = gravity_inputs(first)
     fit = fit_joint(contours, [task.sigma for task, _ in used], gamma=gamma, model=model, poisson=poisson,
                     reduced_bending=fixed_bending(first, contours[0]), law=first.law,
-                    mooney_rivlin_psi=first.mooney_rivlin_psi)
+                    mooney_rivlin_psi=first.mooney_rivlin_psi, gravity=weight)
     resolved = all(bool(c.profile.edge_resolved) for c in contours)
     record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
                                           notes=tuple(notes)), [task.path for task, _ in used])
+    if weight is not None:
+        add_joint_gravity(record, fit, contours, weight, poisson)
     status = "ok" if fit.success else "not_converged"
     arrays = {"values": fit.values, "stderr": fit.stderr, "systematic": fit.systematic,
               "covariance": fit.covariance, "systematic_covariance": fit.systematic_covariance,

@@ -95,7 +95,7 @@ def outputs_record(outputs: dict) -> dict:
             for name, (value, unit) in outputs.items()}
 
 
-def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float) -> dict:
+def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float, image: int = 0) -> dict:
     """The gravity outputs of the fitted capsule in SI, from one solve at the fitted values.
 
     Parameters
@@ -106,6 +106,8 @@ def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float) -> dict
         The interface tension the fit used, N/m.
     gravity : Gravity
     poisson : float
+    image : int
+        Which image of a joint fit (its own R0 in px; 0 for a single one).
 
     Returns
     -------
@@ -116,7 +118,7 @@ def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float) -> dict
     from capsule_elastometry.shape.solver import solve_shape
     from capsule_elastometry.shape_output.records import scalar_quantities
 
-    radius = fit.value("rest_radius") * gravity.pixel_size
+    radius = fit.value("rest_radius" if len(fit.sigmas) == 1 else f"rest_radius[{image}]") * gravity.pixel_size
     young = fit.young_modulus
     parameters = ShapeParameters(model=fit.model, sigma=sigma, surface_tension=fit.gamma, young_modulus=young,
                                  bending_modulus=fit.reduced_bending * young * radius**2 if fit.model == "shell"
@@ -127,3 +129,16 @@ def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float) -> dict
         return {}
     quantities = scalar_quantities(solution)
     return {name: quantities[name] for name in REPORTED}
+
+
+def add_joint_gravity(record: dict, fit, contours, gravity: Gravity, poisson: float) -> None:
+    """Add to a joint fit's record (`report.joint_record`) what gravity brings, per image as for a single fit.
+
+    The inputs and sigma's source at the top; in each image's entry, sigma from that
+    image's meniscus alone (`meniscus_tension`) and the outputs of one solve in SI at
+    the shared moduli, that image's sigma and R0 (`gravity_outputs`).
+    """
+    record.update(sigma_source="given", gravity_parameters=gravity.record())
+    for image, entry in enumerate(record.get("images", [])):
+        entry["sigma_meniscus"] = meniscus_tension(contours[image], gravity).record()
+        entry.update(outputs_record(gravity_outputs(fit, fit.sigmas[image], gravity, poisson, image)))

@@ -407,10 +407,20 @@ def _gravity_lines(record):
     return lines
 
 
+def _image_gravity(image):
+    """What gravity adds to an image's line of a joint fit: sigma from its meniscus, its depth ('' without)."""
+    if "sigma_meniscus" not in image:
+        return ""
+    meniscus = image["sigma_meniscus"]
+    found = _number(meniscus) if meniscus["success"] else f"n/a ({meniscus['message']})"
+    return f", sigma from the meniscus {found}, meniscus depth {_number(image.get('meniscus_depth'))}"
+
+
 def _quality_lines(record):
     """Lines of each image of a joint fit, the edge-bias shifts and the residual RMS."""
     lines = [f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
-             f"residual RMS {_formatted(image['residual_rms_px'], '.3f', 'px')}" for image in record.get("images", [])]
+             f"residual RMS {_formatted(image['residual_rms_px'], '.3f', 'px')}{_image_gravity(image)}"
+             for image in record.get("images", [])]
     fit = record["fit"]
     lines.append(f"  {'edge bias ' + str(fit['edge_bias_px']) + ' px moves':<24s} "
                  + ", ".join(f"{LABELS[k]} {abs(v):.2%}" for k, v in fit["edge_bias_relative_shift"].items()
