@@ -172,3 +172,29 @@ def test_a_straight_bright_line_or_step_gives_no_meniscus(other_look):
     result = extract_contour(meniscus_image(name, flat=True, look=look)[1])
     assert result.success, result.message
     assert result.meniscus is None
+
+
+def test_debug_plot_draws_the_traced_meniscus(tmp_path):
+    # the outline panel of --debug-plot draws the traced points and the contact points (converted to image px
+    # here as the tests above do, from the result); a straight line draws neither
+    from capsule_elastometry.contour import debug_plot
+
+    _, image, _ = meniscus_image("heavy, Bond 1")
+    stages = {}
+    result = extract_contour(image, stages=stages)
+    drawn = {line.get_label(): line for line in debug_plot.stages_figure(stages, result).axes[3].get_lines()}
+    x, y = traced_image_points(result)
+    assert np.array_equal(drawn[debug_plot.TRACED_MENISCUS].get_xdata(), x)
+    assert np.array_equal(drawn[debug_plot.TRACED_MENISCUS].get_ydata(), y)
+    trace = result.meniscus
+    contact_x, contact_y = from_interface_frame(result.profile.axis_u + np.array([-1.0, 1.0]) * trace.contact_r,
+                                                trace.contact_z, result.interface)
+    assert np.array_equal(drawn[debug_plot.MENISCUS_CONTACTS].get_xdata(), contact_x)
+    assert np.array_equal(drawn[debug_plot.MENISCUS_CONTACTS].get_ydata(), contact_y)
+    path = tmp_path / "stages.png"
+    debug_plot.plot_stages(stages, result, path)
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    stages = {}
+    flat = extract_contour(meniscus_image("heavy, Bond 1", flat=True)[1], stages=stages)
+    labels = {line.get_label() for line in debug_plot.stages_figure(stages, flat).axes[3].get_lines()}
+    assert "outline" in labels and not labels & {debug_plot.TRACED_MENISCUS, debug_plot.MENISCUS_CONTACTS}

@@ -2,7 +2,8 @@
 
 Four panels on the image (or region) the extractor read: the interface line it
 found; the background it fitted to the liquids; the capsule region; and the
-first-pass and final outlines with the contact points. Below them, the edge
+first-pass and final outlines with the contact points (and, where the line curves
+into a meniscus, the traced meniscus and where it meets the outline). Below them, the edge
 profile estimated from the image (`edge_profile`): the mean profile across the
 outline, the model fitted to it (its hypothesis and PSF named) and where it puts
 the edge. A stage the extraction did not reach is left blank with a note, so a
@@ -19,6 +20,8 @@ from capsule_elastometry.io.atomic import write_figure
 
 #: title of the edge profile's panel
 EDGE_PROFILE = "edge profile"
+#: labels of the traced meniscus and of its contact points with the outline
+TRACED_MENISCUS, MENISCUS_CONTACTS = "traced meniscus", "meniscus meets the outline"
 
 
 def plot_stages(stages, result, path) -> None:
@@ -125,5 +128,9 @@ def _outline(axis, image, stages):
         line = stages["line"]
         near = np.abs(line.offset(x, y)) < 1.0
         axis.plot(x[near], y[near], "m.", ms=3, label="at the interface")
+    if "meniscus" in stages:
+        (x, y), (contact_x, contact_y) = stages["meniscus"]
+        axis.plot(x, y, "c.", ms=2, label=TRACED_MENISCUS)
+        axis.plot(contact_x, contact_y, "cx", ms=7, label=MENISCUS_CONTACTS)
     axis.legend(loc="lower right", fontsize=7)
     return True

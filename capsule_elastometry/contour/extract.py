@@ -68,7 +68,9 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         (InterfaceLine), ``background`` (the liquids' fitted field), ``mask``
         (the capsule region), ``first_pass`` ((x, y) in region px),
         ``edge_model`` (`edges.EdgeModel`, its ``profile`` the estimated edge
-        profile) and ``outline`` ((x, y) in region px).
+        profile), ``outline`` ((x, y) in region px) and, where a meniscus is
+        traced, ``meniscus`` (`MeniscusTrace.image_points`: the traced points and
+        the contact points, region px).
 
     Returns
     -------
@@ -150,8 +152,11 @@ def _extract(image, hint, slope, stages):
                                                              _divide_line(normalized, line, columns))
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
-    return _package(outline_x, outline_y, line, model, missing, seg, correction, fits,
-                    _traced(relative, line, seg.mask, model))
+    result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits,
+                      _traced(relative, line, seg.mask, model))
+    if result.meniscus is not None:
+        stages.update(meniscus=result.meniscus.image_points(result.profile.axis_u, line))
+    return result
 
 
 def _traced(relative, line, mask, model):

@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import interface
-from .profile import to_interface_frame
+from .profile import from_interface_frame, to_interface_frame
 
 #: columns per traced block (the profile is the median over them)
 BLOCK = 4
@@ -81,6 +81,24 @@ class MeniscusTrace:
     def depth(self) -> float:
         """Meniscus depth h_m = -z at the contact points (mean), px: > 0 below the far-field line."""
         return float(-np.mean(self.contact_z))
+
+    def image_points(self, axis_u, line):
+        """The traced points and the contact points in image px.
+
+        Parameters
+        ----------
+        axis_u : float
+            The symmetry axis along the line (the contour's ``profile.axis_u``), px.
+        line : InterfaceLine
+            The contour's straight line (its ``interface``), the frame's z = 0.
+
+        Returns
+        -------
+        tuple ((x, y), (contact_x, contact_y)) of ndarray, shapes (N,) and (2,)
+        """
+        points = from_interface_frame(axis_u + self.side * self.r, self.z, line)
+        contacts = from_interface_frame(axis_u + np.array([-1.0, 1.0]) * self.contact_r, self.contact_z, line)
+        return points, contacts
 
 
 def trace_line(relative, line, capsule, blur):

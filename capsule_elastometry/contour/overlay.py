@@ -62,13 +62,9 @@ def _draw_image(axis, result, image):
 
 
 def _draw_meniscus(axis, result):
-    from .profile import from_interface_frame
-
-    trace, axis_u = result.meniscus, result.profile.axis_u
-    x, y = from_interface_frame(axis_u + trace.side * trace.r, trace.z, result.interface)
+    (x, y), (contact_x, contact_y) = result.meniscus.image_points(result.profile.axis_u, result.interface)
     axis.plot(x, y, "m.", ms=1.5, label="traced meniscus")
-    x, y = from_interface_frame(axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z, result.interface)
-    axis.plot(x, y, "mx", ms=6, label="contact points")
+    axis.plot(contact_x, contact_y, "mx", ms=6, label="contact points")
 
 
 def _draw_profile(axis, result):

@@ -197,13 +197,11 @@ class ImageModel:
         meniscus (`MeniscusTrace.unmodelled`) are left out of the data: `kept` says
         which of the contour's points remain.
         """
-        from capsule_elastometry.contour.profile import from_interface_frame
-
         trace = getattr(contour_result, "meniscus", None)
         if trace is None:
             return
-        along = contour_result.profile.axis_u + trace.side * trace.r
-        self.meniscus_x, self.meniscus_y = from_interface_frame(along, trace.z, contour_result.interface)
+        (self.meniscus_x, self.meniscus_y), _ = trace.image_points(contour_result.profile.axis_u,
+                                                                   contour_result.interface)
         if trace.unmodelled is not None:
             self.kept = ~np.asarray(trace.unmodelled, bool)
             self.points_x, self.points_y = self.points_x[self.kept], self.points_y[self.kept]
