@@ -587,8 +587,8 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False):
     darkness 0). Returns a new `InterfaceLine` with ``width``, ``darkness`` and the
     intercept moved to the band's centre (unchanged if the fit fails). ``exact_jacobian``
     gives the least squares the model's analytic Jacobian (the meniscus trace's many
-    fits: a third faster, the same centres to 1e-6 px); the straight line's fits (of
-    a dark line only) keep the finite differences their results were established with.
+    fits: a third faster, the same centres to 1e-6 px); the straight line's fits keep
+    the finite differences their results were established with.
     """
     from ._least_squares import bounded_least_squares
 
