@@ -155,6 +155,12 @@ def test_fit_with_gravity_through_a_bright_line_or_a_step(name, look, tmp_path):
     meniscus = record["sigma_meniscus"]
     assert meniscus["success"] and abs(meniscus["value"] - parameters.sigma) < 4 * meniscus["stderr"]
     assert abs(meniscus["value"] / parameters.sigma - 1) < 0.08
+    # and with sigma free, the bounds of `test_sigma_free_is_fitted_with_the_meniscus` (on the heavy case's
+    # bright line the edge-bias warning names the fitted sigma, which once raised a KeyError)
+    record, _ = fitted(path, "free", options, tmp_path)
+    assert within(record["interface_tension"], parameters.sigma, 0.03)
+    assert within(record["young_modulus"], YOUNG, 0.04)
+    assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
 
 
 def test_joint_fit_with_gravity(tmp_path):

@@ -130,7 +130,8 @@ CHORD_STEPS = 2
 TIME_PER_IMAGE_S = 60.0
 
 #: how the moduli are named in messages
-LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma"}
+LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma",
+          "interface_tension": "sigma"}
 
 _MESSAGES = {
     -1: "improper input to least_squares",
