@@ -129,8 +129,11 @@ def test_stage_contour_reports_the_meniscus_and_sigma_from_it(gravity_image, tmp
     parameters, solution, path, options = gravity_image
     out = tmp_path / "contour.json"
     gravity_only = options[4:]  # without --gamma and --model, which --stage contour does not take
-    result = CliRunner().invoke(main, [path, "--stage", "contour", *gravity_only, "--json", str(out)])
+    stages = tmp_path / "stages.png"  # the debug plot, which draws the traced meniscus (test_meniscus_trace)
+    result = CliRunner().invoke(main, [path, "--stage", "contour", *gravity_only, "--json", str(out),
+                                       "--debug-plot", str(stages)])
     assert result.exit_code == 0, result.output
+    assert stages.read_bytes()[:4] == b"\x89PNG"
     record = json.loads(out.read_text())
     pixel = float(options[options.index("--pixel-size") + 1])
     assert record["meniscus_depth"] == pytest.approx(solution.meniscus_depth, abs=1.5 * pixel)
