@@ -152,7 +152,8 @@ class _BlockFit:
         offsets, profile = interface.line_profile(self.relative, line, columns, reach=REACH)
         fitted = interface.fit_line_profile(line, offsets, profile, self.blur, exact_jacobian=True)
         shift = (fitted.intercept - line.intercept) / math.hypot(1.0, line.slope)
-        if not math.isfinite(fitted.width) or abs(shift) > 2.5 or _contrast(fitted, profile) < MIN_CONTRAST:
+        # a failed fit returns the line it was given: the far field's band, whose width is finite
+        if fitted is line or abs(shift) > 2.5 or _contrast(fitted, profile) < MIN_CONTRAST:
             return None
         return float(fitted.y_at(columns.mean()))
 
