@@ -251,6 +251,7 @@ class _Problem:
         self.names = [name for name, _, _ in HYPOTHESES[hypothesis]]
         linear = {"dark": 2, "halo": 3, "rim": 3, "halo rim": 4, "band": 3}[hypothesis]
         self.count = 2 + len(self.names) + linear
+        self.signed = np.isin(np.arange(4), SIGNED[hypothesis])
 
     def bounds(self):
         size_low, size_high = PSF_SIZES[self.psf]
@@ -265,8 +266,7 @@ class _Problem:
     def _batch(self, batch):
         from ._edge_profile_kernel import residuals
 
-        signed = np.isin(np.arange(4), SIGNED[self.hypothesis])
-        return residuals(np.atleast_2d(batch), HYPOTHESIS_CODES[self.hypothesis], PSF_CODES[self.psf], signed,
+        return residuals(np.atleast_2d(batch), HYPOTHESIS_CODES[self.hypothesis], PSF_CODES[self.psf], self.signed,
                          self.offsets, self.profile, GRID, _pixel(), *_airy_line_spread())
 
     def residual(self, p):
@@ -284,7 +284,7 @@ class _Problem:
 
         step, size, parameters = self._unpack(p)
         columns = _columns(self.hypothesis, self.psf, size, parameters, self.offsets - step)
-        levels = signed_levels(columns, self.profile, np.isin(np.arange(4), SIGNED[self.hypothesis]))
+        levels = signed_levels(columns, self.profile, self.signed)
         return EdgeProfile(self.hypothesis, self.psf, size, step, parameters, tuple(map(float, levels)), aic,
                            self.offsets, self.profile)
 
