@@ -83,18 +83,55 @@ def test_a_straight_line_gives_no_meniscus(case):
     assert "meniscus_depth" not in result.record()
 
 
-def test_unmodelled_points_are_where_the_outline_is_off(case):
-    # The points the extractor's edge model misdescribes next to a meniscus (the straight line's band, the
-    # contact points) hold the outline's largest errors: outside them the outline is within 0.2 px of the
-    # truth, inside them it is off by up to ~0.45 px (noise alone ~0.05 px)
+def test_outline_next_to_the_meniscus_is_as_good_as_elsewhere(case):
+    # The edge model draws the line's band and the liquids' step along the traced meniscus: within 20 px of the
+    # true contact points the outline is as close to the truth as elsewhere. Away from them its largest error on
+    # these images is 0.08-0.09 px (noise and the blur's corner bias); 0.15 px leaves room for other noise
+    # seeds. With the straight line drawn there the outline was off by 0.42-0.44 px.
     from independent.microscope import signed_distance
 
     _, truth, result = case
-    unmodelled = result.meniscus.unmodelled
-    assert unmodelled.shape == result.outline_x.shape and 0 < np.sum(unmodelled) < 0.3 * unmodelled.size
-    distance, _ = signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))
-    assert np.max(np.abs(distance[~unmodelled])) < 0.2
-    assert np.max(np.abs(distance[unmodelled])) > 0.25
+    points = np.column_stack([result.outline_x, result.outline_y])
+    distance, _ = signed_distance(truth["outline"], points)
+    contacts = np.array(truth["contact_points"])
+    near = np.min(np.linalg.norm(points[:, None, :] - contacts[None, :, :], axis=2), axis=1) < 20.0
+    assert np.sum(near) > 100
+    assert np.max(np.abs(distance[near])) < 0.15
+    assert np.max(np.abs(distance[~near])) < 0.15
+
+
+def test_profile_has_the_meniscus_contact_points(case):
+    # ContourResult.profile's contact radius and height are where the outline meets the meniscus, and its heights
+    # are measured from the far-field line. That line is off the true far field by the meniscus' tails (up to
+    # ~0.9 px here), so the truth is taken to the extractor's frame first (`level`: the true far field's height
+    # in it, at the axis). Radius: the contact points' tolerance of test_contact_points_are_where_the_outline_
+    # meets_the_meniscus (0.3 px; the straight line's crossing was 3-8 px inside). Height: the extension's
+    # noise, ~0.35 px sd for one point, ~0.25 px for the mean of two: 0.8 px is 3 sd. Apex heights: quadratic
+    # fits to outline points good to < 0.1 px each, so 0.15 px.
+    from capsule_elastometry.contour.profile import to_interface_frame
+
+    _, truth, result = case
+    profile = result.profile
+    _, level = to_interface_frame(*truth["centre"], result.interface)
+    assert abs(profile.contact_radius - truth["contact_radius"]) < 0.3
+    assert abs(profile.contact_height - (truth["interface_z"][0] + level)) < 0.8
+    assert abs(profile.height_upper - (truth["height_upper"] + level)) < 0.15
+    assert abs(profile.height_lower - (truth["height_lower"] - level)) < 0.15
+    assert result.record()["contact_radius"] == profile.contact_radius
+
+
+def test_corner_points_are_those_at_the_contact_points(case):
+    # The points a fit under gravity leaves out (docs/gravity.md section 14): every outline point within 2 px of
+    # a true contact point, and none farther than the rule's reach (20 px inside the contact radius, 3 blur sd
+    # and a px about the contact height: within ~21 px of a contact point) plus the contact point's error (< 1 px)
+    _, truth, result = case
+    corner = result.meniscus.corner
+    assert corner.shape == result.outline_x.shape and 0 < np.sum(corner) < 0.2 * corner.size
+    points = np.column_stack([result.outline_x, result.outline_y])
+    contacts = np.array(truth["contact_points"])
+    nearest = np.min(np.linalg.norm(points[:, None, :] - contacts[None, :, :], axis=2), axis=1)
+    assert np.all(corner[nearest < 2.0])
+    assert np.all(nearest[corner] < 22.0)
 
 
 def test_traced_line_follows_a_tilted_interface():
@@ -198,3 +235,26 @@ def test_debug_plot_draws_the_traced_meniscus(tmp_path):
     flat = extract_contour(meniscus_image("heavy, Bond 1", flat=True)[1], stages=stages)
     labels = {line.get_label() for line in debug_plot.stages_figure(stages, flat).axes[3].get_lines()}
     assert "outline" in labels and not labels & {debug_plot.TRACED_MENISCUS, debug_plot.MENISCUS_CONTACTS}
+
+
+def test_a_meniscus_line_along_a_straight_line_draws_that_line():
+    # The edge model draws a traced meniscus as a `MeniscusLine`: with its nodes on a tilted straight line it must
+    # draw what the straight `InterfaceLine` draws, the band's exact pixel coverage (a polygon of more vertices on
+    # the same edges: equal to rounding), the same side of the line per pixel and the same offsets, and fit the
+    # contact points in that line's frame
+    from capsule_elastometry.contour.interface import InterfaceLine
+    from capsule_elastometry.contour.meniscus import MeniscusLine
+
+    line = InterfaceLine(100.3, 0.02, 200, 0.1, width=3.0, darkness=0.2)
+    x = np.linspace(-50.0, 300.0, 701)
+    contact_x = np.array([90.0, 150.0])
+    curved = MeniscusLine(x, line.y_at(x), line, contact_x, line.y_at(contact_x))
+    origin, shape = (20, 80), (40, 60)
+    assert np.allclose(curved.band(origin, shape), line.band(origin, shape), atol=1e-9)
+    assert np.array_equal(curved.below(shape, origin), line.below(shape, origin))
+    points_x, points_y = np.array([30.0, 75.5, 140.2]), np.array([90.0, 103.1, 110.0])
+    assert np.allclose(curved.offset(points_x, points_y), line.offset(points_x, points_y), atol=1e-9)
+    for side in (-1, 1):
+        frame = curved.contact_frame(side)
+        assert frame.slope == pytest.approx(line.slope, abs=1e-9)
+        assert frame.y_at(37.0) == pytest.approx(line.y_at(37.0), abs=1e-9)

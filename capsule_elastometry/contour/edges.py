@@ -19,8 +19,9 @@ at which, in one dimension, its crossings (and its contact fit) match the
 estimated profile's; a band without a step is matched at the profiles' minima.
 
 The model image is the current outline rendered with exact pixel coverage,
-the fitted interface line (hidden behind the capsule), the fitted levels, rim
-and blur, on the fitted background. Measuring it exactly as the image was
+the fitted interface line (hidden behind the capsule; straight, or along a
+traced meniscus: `meniscus.MeniscusLine`), the fitted levels, rim and blur, on
+the fitted background. Measuring it exactly as the image was
 measured gives each point's bias. Each round moves the outline by the
 mismatch between the crossings measured on the image and on the model,
 smoothed along the outline so that the correction does not amplify noise,
@@ -734,8 +735,8 @@ def _along_line(x, y, normal_x, normal_y, line, model):
     """Points whose sampling line runs inside the blurred interface line (within BLIND_ANGLE of it)."""
     if not (np.isfinite(line.width) and line.darkness > 0):
         return np.zeros(x.shape, bool)
-    norm = math.hypot(1.0, line.slope)
-    along = np.abs(normal_x * 1.0 + normal_y * line.slope) / norm
+    slope = line.slope_at(x)
+    along = np.abs(normal_x + normal_y * slope) / np.hypot(1.0, slope)
     reach = line.width / 2 + BLIND_REACH * model.total_blur
     return (np.abs(line.offset(x, y)) < reach) & (along > math.cos(BLIND_ANGLE))
 
@@ -758,7 +759,7 @@ def model_scene(shape, line, model, origin):
     """
     transmission = np.ones(shape)
     if np.isfinite(line.width) and line.darkness > 0:
-        transmission -= line.darkness * _band(line, origin, shape)
+        transmission -= line.darkness * line.band(origin, shape)
     below = line.below(shape, origin)
     (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
     dark = np.where(below, dark_low, dark_up)
@@ -784,18 +785,6 @@ def render_model(outline_x, outline_y, background, model, scene):
         inner = polygon_coverage(*offset_polygon(outline_x, outline_y, -model.rim_width), shape)
         transmission = capsule_scene(transmission, outer, dark, inner, interior)
     return gaussian_blur(background * transmission, model.blur) / background
-
-
-def _band(line, origin, shape):
-    from capsule_elastometry.imaging.coverage import polygon_coverage
-
-    rows, columns = shape
-    norm = math.hypot(1.0, line.slope)
-    half = line.width / 2 * norm
-    x = np.array([-2.0, columns + 2.0, columns + 2.0, -2.0])
-    centre = line.y_at(x + origin[0]) - origin[1]
-    y = centre + np.array([-half, -half, half, half])
-    return polygon_coverage(x, y, shape)
 
 
 # ---- contact points: a local model of the image ------------------------------------------------
@@ -961,8 +950,10 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     ----------
     normalized, background : ndarray of shape (height, width)
         Image divided by its background, and the background.
-    line : InterfaceLine
-        With ``width`` and ``darkness`` fitted.
+    line : InterfaceLine or MeniscusLine
+        With ``width`` and ``darkness`` fitted. Each contact point is fitted in the frame of
+        ``line.contact_frame(side)`` (a straight line: itself; a meniscus: its tangent at the
+        contact point), the line drawn as ``line`` draws it.
     model : EdgeModel
     outline_x, outline_y : ndarray of shape (M,)
         Closed outline (counter-clockwise on screen), px.
@@ -972,22 +963,28 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     outline_x, outline_y : ndarray of shape (M',)
         The outline with its points within `replaced_band` of the line replaced by the fitted curves.
     fits : list of ContactFit
-        One per contact point fitted (right first).
+        One per contact point fitted (right first), in its side's frame.
     """
     from .profile import to_interface_frame
 
-    u, z = to_interface_frame(outline_x, outline_y, line)
-    axis = 0.5 * (np.min(u) + np.max(u))
+    frames = {side: line.contact_frame(side) for side in (1, -1)}
+    axes = {side: _middle(to_interface_frame(outline_x, outline_y, frame)[0]) for side, frame in frames.items()}
     fits = []
     half = replaced_band(line, model)
     for side in (1, -1):
-        fit = _fit_contact(normalized, background, line, model, u, z, axis, side)
+        u, z = to_interface_frame(outline_x, outline_y, frames[side])
+        fit = _fit_contact(normalized, background, frames[side], line, model, u, z, axes[side], side)
         if fit is None or not fit.success:
             continue
         fits.append(fit)
-        outline_x, outline_y = _splice(outline_x, outline_y, line, fit, axis, half, model.contact_offset)
-        u, z = to_interface_frame(outline_x, outline_y, line)
+        outline_x, outline_y = _splice(outline_x, outline_y, frames[side], fit, axes[side], half,
+                                       model.contact_offset)
     return outline_x, outline_y, fits
+
+
+def _middle(u):
+    """Midpoint of the range of ``u``: where an outline's halves are told apart."""
+    return 0.5 * (np.min(u) + np.max(u))
 
 
 def contact_reach(model):
@@ -1009,7 +1006,9 @@ def replaced_band(line, model):
     return width / 2 + 2.0 * model.total_blur
 
 
-def _fit_contact(normalized, background, line, model, u, z, axis, side):
+def _fit_contact(normalized, background, frame, line, model, u, z, axis, side):
+    """One side's `ContactFit` in the frame of the line ``frame`` (``u``, ``z``: the outline in it), ``line``
+    drawn as the scene's line; None where too few points or pixels lie near the contact point."""
     reach = CONTACT_REACH
     blind = replaced_band(line, model)
     on_side = side * (u - axis) > 0
@@ -1021,7 +1020,7 @@ def _fit_contact(normalized, background, line, model, u, z, axis, side):
         start.append(np.polyfit(z[chosen] / reach, u[chosen], 3)[::-1])
     contact = 0.5 * (start[0][0] + start[1][0])
     p0 = np.concatenate([[contact], start[0][1:], start[1][1:]])
-    problem = _ContactProblem(normalized, background, line, model, side, p0)
+    problem = _ContactProblem(normalized, background, frame, line, model, side, p0)
     if problem.mask.sum() < 50:
         return None
     fit = _least_squares(problem, p0)
@@ -1047,22 +1046,26 @@ def _least_squares(problem, p0):
 
 
 class _ContactProblem:
-    """Pixels near one contact point and the model image of them as a function of the curve's parameters."""
+    """Pixels near one contact point and the model image of them as a function of the curve's parameters.
+
+    The curve is parametrised in the frame of the straight line ``frame``; the scene's line is ``line``'s
+    (the same straight line, or a meniscus: `meniscus.MeniscusLine`).
+    """
 
     STEP = 0.01
 
-    def __init__(self, normalized, background, line, model, side, p0):
+    def __init__(self, normalized, background, frame, line, model, side, p0):
         from .profile import from_interface_frame, to_interface_frame
 
-        self.line, self.model, self.side = line, model, side
+        self.frame, self.model, self.side = frame, model, side
         reach = CONTACT_REACH + CONTACT_OVERHANG
         self.z_curve = np.linspace(-reach, reach, int(round(2 * reach / 0.25)) + 1)
-        x, y = from_interface_frame(_curve_u(p0, self.z_curve), self.z_curve, line)
+        x, y = from_interface_frame(_curve_u(p0, self.z_curve), self.z_curve, frame)
         margin = 4.0 * model.blur + (model.rim_width if model.kind == "rim" else 0.0) + 4.0
         self.top, bottom, self.left, right = _window(x, y, normalized.shape, margin)
         self.shape = (bottom - self.top, right - self.left)
         rows, columns = np.mgrid[self.top:bottom, self.left:right]
-        pixel_u, pixel_z = to_interface_frame(columns, rows, line)
+        pixel_u, pixel_z = to_interface_frame(columns, rows, frame)
         reach_inside, reach_outside = contact_reach(model)
         distance = side * (pixel_u - _curve_u(p0, np.clip(pixel_z, -reach, reach)))
         self.mask = (np.abs(pixel_z) <= CONTACT_REACH) & (distance < reach_outside) & (distance > -reach_inside)
@@ -1073,7 +1076,7 @@ class _ContactProblem:
         self.active_u, self.active_z = pixel_u[self.active], pixel_z[self.active]
         transmission = np.ones(self.shape)
         if np.isfinite(line.width) and line.darkness > 0:
-            transmission -= line.darkness * _band(line, (self.left, self.top), self.shape)
+            transmission -= line.darkness * line.band((self.left, self.top), self.shape)
         self.transmission = transmission
         (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
         self.dark = np.where(self.below, dark_low, dark_up)
@@ -1094,7 +1097,7 @@ class _ContactProblem:
         closing = 6.0 * CONTACT_REACH
         u_all = np.concatenate([u, [u[-1] - self.side * closing, u[0] - self.side * closing]])
         z_all = np.concatenate([self.z_curve, [self.z_curve[-1], self.z_curve[0]]])
-        x, y = from_interface_frame(u_all, z_all, self.line)
+        x, y = from_interface_frame(u_all, z_all, self.frame)
         x, y = x - self.left, y - self.top
         outer = polygon_coverage(x, y, self.shape)
         if self.scene is None:

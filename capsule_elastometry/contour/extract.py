@@ -4,10 +4,12 @@ Steps (each in its own module): load (`loading`); interface line from the
 columns showing it (`interface`); background per liquid (`background`); the
 capsule as the dark object crossing the line (`segmentation`); subpixel
 outline along normals with forward-model bias correction (`edges`); axis,
-fold and geometry (`profile`). The outline must cross the line twice and its
-halves must agree (a wrong interface line folds it about a wrong axis); a
-failure or a warning names its stage: interface line, capsule region,
-outline or contact points.
+fold and geometry (`profile`). Where the line curves into a meniscus next to
+the capsule (`meniscus`), the edge model draws it along the traced curve, and
+the contact points are where the outline meets it. The outline must cross the
+line twice and its halves must agree (a wrong interface line folds it about a
+wrong axis); a failure or a warning names its stage: interface line, capsule
+region, outline or contact points.
 
 Pixel convention: x right, y down, pixel centres at integer coordinates.
 """
@@ -146,14 +148,20 @@ def _extract(image, hint, slope, stages):
     stages.update(edge_model=model)
     relative = image / upper
     line = _line_model(relative, line, seg.mask, model)
-    background = background_module.join(upper, lower, line)
+    traced = _traced(relative, line, seg.mask, model)
+    drawn = _drawn_line(line, traced, x, y)
+    background = background_module.join(upper, lower, drawn)
     normalized = image / background
-    outline_x, outline_y, missing, correction = edges.refine(normalized, background, line, model, x, y, nx, ny,
+    outline_x, outline_y, missing, correction = edges.refine(normalized, background, drawn, model, x, y, nx, ny,
                                                              _divide_line(normalized, line, columns))
-    outline_x, outline_y, fits = edges.fit_contacts(normalized, background, line, model, outline_x, outline_y)
+    if drawn is not line:
+        # the contact points where the refined outline meets the meniscus, for the contact fits' frames
+        drawn = _drawn_line(line, traced, outline_x, outline_y)
+        background = background_module.join(upper, lower, drawn)
+        normalized = image / background
+    outline_x, outline_y, fits = edges.fit_contacts(normalized, background, drawn, model, outline_x, outline_y)
     stages.update(line=line, outline=(outline_x, outline_y))
-    result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits,
-                      _traced(relative, line, seg.mask, model))
+    result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
     if result.meniscus is not None:
         stages.update(meniscus=result.meniscus.image_points(result.profile.axis_u, line))
     return result
@@ -167,6 +175,37 @@ def _traced(relative, line, mask, model):
     far_field = line if line.kind == "dark" else _line_band(relative, line, mask, model)
     points = meniscus_module.trace_line(relative, far_field, mask, model.blur)
     return None if points is None else (points, None if far_field is line else far_field)
+
+
+def _drawn_line(line, traced, outline_x, outline_y):
+    """The line the edge model draws: the far-field ``line``, or a `meniscus.MeniscusLine` where one is traced.
+
+    Parameters
+    ----------
+    line : InterfaceLine
+        The far-field line.
+    traced : tuple or None
+        `_traced`'s (points, far-field line or None).
+    outline_x, outline_y : ndarray of shape (M,)
+        An outline (px): its axis, and the contact points where it meets the traced line.
+
+    Returns
+    -------
+    InterfaceLine or MeniscusLine
+    """
+    trace, folded = _traced_meniscus(traced, line, outline_x, outline_y)
+    return line if trace is None else meniscus_module.MeniscusLine.of(trace, line, folded.axis_u)
+
+
+def _traced_meniscus(traced, line, outline_x, outline_y):
+    """(`MeniscusTrace`, the outline's `profile.FoldedPoints`) of the traced points and an outline (px); (None, None)
+    without a meniscus."""
+    if traced is None:
+        return None, None
+    folded = profile_module.fold_points(*profile_module.to_interface_frame(outline_x, outline_y, line))
+    points, far_field = traced
+    trace = meniscus_module.meniscus_trace(*points, line, folded, far_field)
+    return (None, None) if trace is None else (trace, folded)
 
 
 def _keeping_slope(line, slope, width):
@@ -393,23 +432,29 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
     if crossings != 2:
         return _failure("contact points", f"the outline crosses the interface line {crossings} times, not twice",
                         **found)
-    folded = profile_module.fold_outline(u, z)
+    meniscus = _meniscus(traced, line, outline_x, outline_y, model.blur)
+    contacts = () if meniscus is None else (meniscus.contact_r, meniscus.contact_z)
+    folded = profile_module.fold_outline(u, z, *contacts)
     limit = profile_module.asymmetry_failure(folded.rest_radius)
     if folded.asymmetry > limit:
         return _failure("outline", f"its left and right halves differ by {folded.asymmetry:.2g} px RMS, far beyond "
                                    f"noise (limit {limit:.2g} px)", **found)
     axis_x, interface_y = profile_module.from_interface_frame(folded.axis_u, 0.0, line)
     warnings = _warnings(folded, missing, outline_x.size, model, fits)
-    meniscus = None if traced is None else meniscus_module.meniscus_trace(*traced[0], line, folded, traced[1])
-    if meniscus is not None:
-        from dataclasses import replace
-
-        meniscus = replace(meniscus, unmodelled=meniscus_module.unmodelled_points(
-            meniscus, outline_x, outline_y, line, folded, model.blur))
     return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
                          meniscus, extra={"edge_model": model, "correction_rms": correction,
                                           "ignored_objects": seg.ignored})
+
+
+def _meniscus(traced, line, outline_x, outline_y, blur):
+    """The `MeniscusTrace` of the traced points and the outline (px), with its `corner` points; None without one."""
+    from dataclasses import replace
+
+    trace, folded = _traced_meniscus(traced, line, outline_x, outline_y)
+    if trace is None:
+        return None
+    return replace(trace, corner=meniscus_module.corner_points(trace, outline_x, outline_y, line, folded, blur))
 
 
 def _line_crossings(z):

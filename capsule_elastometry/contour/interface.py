@@ -74,6 +74,27 @@ class InterfaceLine:
         rows = np.arange(shape[0])[:, None] + origin[1]
         return rows > self.y_at(np.arange(shape[1]) + origin[0])[None, :]
 
+    def slope_at(self, x):
+        """dy/dx of the line at x: its slope (a line along a meniscus, `meniscus.MeniscusLine`, has one per x)."""
+        return self.slope
+
+    def band(self, origin, shape):
+        """Area fraction of each pixel of an array of ``shape`` (its pixel [0, 0] at image point ``origin``) inside
+        the line's sharp band of ``width`` px."""
+        from capsule_elastometry.imaging.coverage import polygon_coverage
+
+        rows, columns = shape
+        norm = math.hypot(1.0, self.slope)
+        half = self.width / 2 * norm
+        x = np.array([-2.0, columns + 2.0, columns + 2.0, -2.0])
+        centre = self.y_at(x + origin[0]) - origin[1]
+        y = centre + np.array([-half, -half, half, half])
+        return polygon_coverage(x, y, shape)
+
+    def contact_frame(self, side):
+        """The line whose frame the contact fit of one side (+1 right, -1 left) works in: this one."""
+        return self
+
 
 def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
     """Fit the interface line; None if no line crosses enough of the image.

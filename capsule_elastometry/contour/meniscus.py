@@ -10,6 +10,9 @@ along the normal of the line traced so far) is fitted with the band model of
 stops where the profile's window would reach the capsule. Where the outline meets
 the traced line (extended over that last gap, `_contact_point`) are the contact points.
 
+`MeniscusLine` is the traced line as the extractor's edge model draws it, in
+place of the straight line: its band and the liquids' step follow the curve.
+
 Coordinates of a `MeniscusTrace` are those of the contour's profile: r from the
 symmetry axis, z up from the far-field line, px. The line is traced as the kind the
 straight line was found as (its ``kind``): a dark band, a bright band, or the plain
@@ -39,8 +42,8 @@ DEPARTURE_PX, DEPARTURE_NOISE = 1.0, 6.0
 NEAR_POINTS, CONTACT_POINTS = 5, 12
 #: least contrast (relative) of a block's band (its darkness or brightness) or step for the line to count as found
 MIN_CONTRAST = 0.02
-#: outline points within this many px of the contact radius (inwards) may be where the edge model's straight
-#: line is not the image's (`unmodelled`)
+#: outline points within this many px of the contact radius (inwards), and within `corner_points`' reach of the
+#: contact points' height, are the contact points' corner (`MeniscusTrace.corner`)
 CONTACT_REACH = 20.0
 
 
@@ -57,12 +60,12 @@ class MeniscusTrace:
         +1 right of the axis, -1 left.
     contact_r, contact_z : ndarray of shape (2,)
         Where the outline meets the line, (left, right).
-    unmodelled : ndarray of bool, shape (M,)
-        Per point of the contour's outline: whether the extractor's edge model,
-        which draws the straight line, misdescribes the image there. These are the
-        points next to the contact points within reach of the straight line's band, or of
-        the meniscus' band where it meets the outline (`unmodelled_points`). There
-        the outline is off by up to ~0.4 px; a fit under gravity leaves them out.
+    corner : ndarray of bool, shape (M,)
+        Per point of the contour's outline: whether it lies at a contact point's
+        corner, where the meniscus' band meets the outline (`corner_points`). The
+        outline there is as good as elsewhere (the edge model draws the line along
+        the meniscus: within 0.1 px), but a fit under gravity leaves these points out:
+        with them its error bars are too small (docs/gravity.md section 14).
     """
 
     r: np.ndarray
@@ -70,7 +73,7 @@ class MeniscusTrace:
     side: np.ndarray
     contact_r: np.ndarray
     contact_z: np.ndarray
-    unmodelled: np.ndarray = None
+    corner: np.ndarray = None
 
     @property
     def contact_radius(self) -> float:
@@ -232,9 +235,9 @@ def meniscus_trace(x, y, side, line, folded, far_field=None):
     x, y, side : ndarray of shape (N,)
         From `trace_line`.
     line : InterfaceLine
-        The straight line of the contour (the frame's z = 0).
-    folded : Profile
-        The capsule's folded profile (its axis and halves).
+        The far-field line (the frame's z = 0).
+    folded : Profile or FoldedPoints
+        The capsule's folded outline (its axis and halves).
     far_field : InterfaceLine, optional
         The line `trace_line` was given, if not ``line``: the straight line with its
         band fitted, which the departure is measured from.
@@ -263,18 +266,16 @@ def meniscus_trace(x, y, side, line, folded, far_field=None):
                          np.array([c[1] for c in contacts]))
 
 
-def unmodelled_points(trace, outline_x, outline_y, line, folded, blur):
-    """`MeniscusTrace.unmodelled` of an outline: the points whose edges the straight line's model misdescribes.
+def corner_points(trace, outline_x, outline_y, line, folded, blur):
+    """`MeniscusTrace.corner` of an outline: its points at the contact points' corner.
 
-    Within `CONTACT_REACH` px inside the contact radius, the points within reach of the straight line's
-    band (its half width, 3 blur sd and a px) and within 3 blur sd (and a px) of the contact points' height.
+    Those within `CONTACT_REACH` px inside the contact radius and within 3 blur sd (and a px) of the
+    contact points' height.
     """
     u, z = to_interface_frame(outline_x, outline_y, line)
     r = np.abs(u - folded.axis_u)
-    band = 0.5 * (line.width if math.isfinite(line.width) else 0.0) + 3.0 * blur + 1.0
-    contact = 3.0 * blur + 1.0
     near = r > trace.contact_radius - CONTACT_REACH
-    return near & ((np.abs(z) < band) | (np.abs(z + trace.depth) < contact))
+    return near & (np.abs(z + trace.depth) < 3.0 * blur + 1.0)
 
 
 def _scatter(z, side):
@@ -293,7 +294,7 @@ def _contact_point(r, z, folded, side):
     whose expansion leads with ln r. Over the ~15 px gap left next to the capsule,
     a quadratic in r misses a Bond-number-1 meniscus by ~0.8 px, this by ~0.05 px.
     """
-    coefficients = np.polyfit(np.log(r[:CONTACT_POINTS]), z[:CONTACT_POINTS], 2)
+    coefficients = _extension(r, z)
     chosen = (folded.side == side) & (folded.r > 0.5 * float(np.min(r)))
     half_r, half_z = folded.r[chosen], folded.z[chosen]
     gap = half_z - np.polyval(coefficients, np.log(half_r))
@@ -304,3 +305,112 @@ def _contact_point(r, z, folded, side):
     fraction = gap[k] / (gap[k] - gap[k + 1])
     contact_r = half_r[k] + fraction * (half_r[k + 1] - half_r[k])
     return float(contact_r), float(np.polyval(coefficients, math.log(contact_r)))
+
+
+def _extension(r, z):
+    """Coefficients of the quadratic in ln r through a side's `CONTACT_POINTS` traced points nearest the capsule."""
+    return np.polyfit(np.log(r[:CONTACT_POINTS]), z[:CONTACT_POINTS], 2)
+
+
+#: node spacing (px of r) of a `MeniscusLine` along the extension over the contact gap
+NODE_SPACING = 0.5
+
+
+@dataclass(frozen=True)
+class MeniscusLine:
+    """The interface line along a traced meniscus, as the extractor's edge model draws it.
+
+    The line's centre is the graph y = f(x) through the nodes (image px, linear between
+    them): on each side, the extension of `_contact_point` from the contact point over the
+    `CONTACT_POINTS` traced points nearest the capsule, then the traced points beyond; behind
+    the capsule the chord between the contact points (there the lower liquid's side of it is
+    below the chord, as in the microscope model). Its band is the far-field line's. It
+    answers what the edge model asks of an `InterfaceLine`: `offset`, `below`, `band`,
+    `slope_at`, `contact_frame`.
+
+    Attributes
+    ----------
+    x, y : ndarray of shape (K,)
+        Nodes, x increasing, px.
+    far_field : InterfaceLine
+        The straight far-field line (the band's ``width`` and ``darkness``).
+    contact_x, contact_y : ndarray of shape (2,)
+        The contact points (left, right), image px.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    far_field: object
+    contact_x: np.ndarray
+    contact_y: np.ndarray
+
+    @classmethod
+    def of(cls, trace, far_field, axis_u):
+        """The line of a `MeniscusTrace` whose profile frame is that of ``far_field`` with the axis at ``axis_u``."""
+        u, z = [], []
+        for index, side in enumerate((-1, 1)):
+            chosen = trace.side == side
+            r, height = trace.r[chosen], trace.z[chosen]
+            gap = np.arange(trace.contact_r[index], r[CONTACT_POINTS - 1], NODE_SPACING)
+            r_nodes = np.concatenate([gap, r[CONTACT_POINTS - 1:]])
+            z_nodes = np.concatenate([np.polyval(_extension(r, height), np.log(gap)), height[CONTACT_POINTS - 1:]])
+            u.append(axis_u + side * r_nodes)
+            z.append(z_nodes)
+        x, y = from_interface_frame(np.concatenate([u[0][::-1], u[1]]), np.concatenate([z[0][::-1], z[1]]), far_field)
+        contact = from_interface_frame(axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z, far_field)
+        return cls(x, y, far_field, *contact)
+
+    @property
+    def width(self) -> float:
+        """The band's width, px (the far-field line's)."""
+        return self.far_field.width
+
+    @property
+    def darkness(self) -> float:
+        """The band's absorbed fraction (the far-field line's)."""
+        return self.far_field.darkness
+
+    def y_at(self, x):
+        """y (px) of the line's centre at x."""
+        return np.interp(x, self.x, self.y)
+
+    def slope_at(self, x):
+        """dy/dx of the line at x, of the segment between the nodes around it."""
+        return np.interp(x, 0.5 * (self.x[1:] + self.x[:-1]), np.diff(self.y) / np.diff(self.x))
+
+    def offset(self, x, y):
+        """Signed distance of points from the line along its local downward normal, px (> 0: below)."""
+        x = np.asarray(x, float)
+        return (np.asarray(y, float) - self.y_at(x)) / np.hypot(1.0, self.slope_at(x))
+
+    def below(self, shape, origin=(0, 0)):
+        """Which pixels of an array of ``shape`` (its pixel [0, 0] at image point ``origin``) lie below the line."""
+        rows = np.arange(shape[0])[:, None] + origin[1]
+        return rows > self.y_at(np.arange(shape[1]) + origin[0])[None, :]
+
+    def band(self, origin, shape):
+        """Area fraction of each pixel of an array of ``shape`` (pixel [0, 0] at image point ``origin``) inside the
+        band of ``width`` px about the line: the polygon of the nodes moved half the width along their normals."""
+        from capsule_elastometry.imaging.coverage import polygon_coverage
+
+        half = 0.5 * self.width
+        left, right = origin[0] - half - 2.0, origin[0] + shape[1] + half + 2.0
+        first = max(int(np.searchsorted(self.x, left)) - 1, 0)
+        last = min(int(np.searchsorted(self.x, right)) + 1, self.x.size)
+        x, y = self.x[first:last], self.y[first:last]
+        tangent_x, tangent_y = np.gradient(x), np.gradient(y)
+        norm = np.hypot(tangent_x, tangent_y)
+        # the downward normal (y down) of a curve running to +x
+        normal_x, normal_y = -tangent_y / norm, tangent_x / norm
+        polygon_x = np.concatenate([x - half * normal_x, (x + half * normal_x)[::-1]]) - origin[0]
+        polygon_y = np.concatenate([y - half * normal_y, (y + half * normal_y)[::-1]]) - origin[1]
+        return polygon_coverage(polygon_x, polygon_y, shape)
+
+    def contact_frame(self, side):
+        """The straight line through the contact point of one side (+1 right, -1 left) along the meniscus' tangent
+        there (its side's first extension segment): the frame of that side's contact fit."""
+        index = 1 if side > 0 else 0
+        x, y = self.contact_x[index], self.contact_y[index]
+        step = side * NODE_SPACING
+        slope = float((self.y_at(x + step) - y) / step)
+        return replace(self.far_field, intercept=float(y - slope * x), slope=slope)

@@ -45,7 +45,8 @@ class Profile:
     height_upper, height_lower : float
         Apex heights above and below the interface (both > 0 for a capsule across it).
     contact_radius : float
-        r at z = 0 (mean of both halves).
+        r of the contact points (mean of both halves): at z = 0, or where the outline meets a
+        meniscus (`fold_outline`'s ``contact_r``).
     edge_curvature, edge_radius : float
         Meridional curvature (1/px) of the rim at the contact line from a fit
         of the shell's boundary layer (mean of both halves; a circle fit, a lower
@@ -54,6 +55,8 @@ class Profile:
         False if the edge radius is below `UNRESOLVED_EDGE_RADIUS` px.
     asymmetry : float
         RMS difference between the right and left half radii, px (NaN for a single half).
+    contact_height : float
+        z of the contact points (mean of both halves): 0, or a meniscus' (< 0 below the line).
     """
 
     r: np.ndarray
@@ -69,6 +72,7 @@ class Profile:
     edge_radius: float
     edge_resolved: bool
     asymmetry: float
+    contact_height: float = 0.0
 
 
 def asymmetry_failure(rest_radius):
@@ -92,19 +96,52 @@ def from_interface_frame(u, z, line):
     return u * cos_t + z * sin_t, line.intercept + u * sin_t - z * cos_t
 
 
-def fold_outline(u, z):
+@dataclass(frozen=True)
+class FoldedPoints:
+    """A closed outline's points folded about its symmetry axis, without the geometry: as in `Profile`."""
+
+    r: np.ndarray
+    z: np.ndarray
+    side: np.ndarray
+    axis_u: float
+
+
+def fold_points(u, z):
+    """`FoldedPoints` of a closed outline given in the interface frame (px): `fold_outline` without the geometry."""
+    halves, axis = _folded_halves(u, z)
+    return FoldedPoints(np.concatenate([r for r, _ in halves]), np.concatenate([z for _, z in halves]),
+                        _sides(halves), axis)
+
+
+def fold_outline(u, z, contact_r=None, contact_z=None):
     """Profile and geometry of a closed outline given in the interface frame (px).
 
     Parameters
     ----------
     u, z : ndarray of shape (N,)
         Closed outline, counter-clockwise on screen (up the right side).
+    contact_r, contact_z : ndarray of shape (2,), optional
+        The contact points (left, right), px in the same frame, where the outline meets a
+        meniscus (`meniscus.MeniscusTrace`); default: where the outline crosses z = 0.
     """
+    halves, axis = _folded_halves(u, z)
+    # the halves are (right, left)
+    contacts = None if contact_r is None else [(contact_r[1], contact_z[1]), (contact_r[0], contact_z[0])]
+    return _geometry(halves, axis, _asymmetry(halves), contacts)
+
+
+def _folded_halves(u, z):
+    """The halves [(r, z) right, (r, z) left] of a closed outline, each from its lower to its upper apex, and the
+    axis."""
     u, z = np.asarray(u, float), np.asarray(z, float)
     axis = _symmetry_axis(u, z)
     right, left = _halves(u, z, axis)
-    halves = [(u[right] - axis, z[right]), (axis - u[left][::-1], z[left][::-1])]
-    return _geometry(halves, axis, _asymmetry(halves))
+    return [(u[right] - axis, z[right]), (axis - u[left][::-1], z[left][::-1])], axis
+
+
+def _sides(halves):
+    """+1 for the points of the first half (the right one), -1 for the others."""
+    return np.concatenate([np.full(halves[0][0].size, 1)] + [np.full(h[0].size, -1) for h in halves[1:]])
 
 
 def half_profile_geometry(r, z):
@@ -163,21 +200,30 @@ def _asymmetry(halves):
     return float(np.sqrt(np.mean((right - left) ** 2)))
 
 
-def _geometry(halves, axis, asymmetry):
+def _geometry(halves, axis, asymmetry, contacts=None):
     apexes = [(_apex(r, z, upper=True), _apex(r, z, upper=False)) for r, z in halves]
     height_upper = float(np.mean([top for top, _ in apexes]))
     height_lower = float(-np.mean([bottom for _, bottom in apexes]))
     volume = float(np.mean([_volume(r, z, bottom, top) for (r, z), (top, bottom) in zip(halves, apexes)]))
     rest_radius = (3.0 * volume / (4.0 * math.pi)) ** (1.0 / 3.0)
-    contact = float(np.mean([_contact_radius(r, z) for r, z in halves]))
-    curvatures = [_edge_curvature(r, z, contact, rest_radius) for r, z in halves]
+    contact, height, curvatures = _contact(halves, contacts, rest_radius)
     curvature = float(np.mean(curvatures))
     radius = 1.0 / curvature if curvature > 0 else math.inf
     r_all = np.concatenate([r for r, _ in halves])
     z_all = np.concatenate([z for _, z in halves])
-    side = np.concatenate([np.full(halves[0][0].size, 1)] + [np.full(h[0].size, -1) for h in halves[1:]])
-    return Profile(r_all, z_all, side, axis, rest_radius, volume, height_upper, height_lower, contact,
-                   curvature, radius, bool(radius >= UNRESOLVED_EDGE_RADIUS), asymmetry)
+    return Profile(r_all, z_all, _sides(halves), axis, rest_radius, volume, height_upper, height_lower, contact,
+                   curvature, radius, bool(radius >= UNRESOLVED_EDGE_RADIUS), asymmetry, height)
+
+
+def _contact(halves, contacts, rest_radius):
+    """(contact radius, contact height, edge curvature per half) at z = 0 (``contacts`` None) or at the halves' given
+    contact points [(r, z) per half]."""
+    if contacts is None:
+        contact = float(np.mean([_contact_radius(r, z) for r, z in halves]))
+        return contact, 0.0, [_edge_curvature(r, z, contact, rest_radius) for r, z in halves]
+    curvatures = [_edge_curvature(r, z - height, radius, rest_radius) for (r, z), (radius, height) in
+                  zip(halves, contacts)]
+    return float(np.mean([r for r, _ in contacts])), float(np.mean([z for _, z in contacts])), curvatures
 
 
 def _apex(r, z, upper):

@@ -193,17 +193,16 @@ class ImageModel:
     def use_meniscus(self, contour_result):
         """Take the contour's traced meniscus (if any) as data too, its points in image px (fits under gravity).
 
-        The outline's points that the extractor's edge model misdescribes next to a
-        meniscus (`MeniscusTrace.unmodelled`) are left out of the data: `kept` says
-        which of the contour's points remain.
+        The outline's points at the contact points' corner (`MeniscusTrace.corner`)
+        are left out of the data: `kept` says which of the contour's points remain.
         """
         trace = getattr(contour_result, "meniscus", None)
         if trace is None:
             return
         (self.meniscus_x, self.meniscus_y), _ = trace.image_points(contour_result.profile.axis_u,
                                                                    contour_result.interface)
-        if trace.unmodelled is not None:
-            self.kept = ~np.asarray(trace.unmodelled, bool)
+        if trace.corner is not None:
+            self.kept = ~np.asarray(trace.corner, bool)
             self.points_x, self.points_y = self.points_x[self.kept], self.points_y[self.kept]
 
     def solve(self, load, gamma, bending, gravity=None):

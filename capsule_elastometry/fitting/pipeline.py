@@ -554,11 +554,11 @@ def _plot(task, contour, fit, record):
 
 
 def _data_points(task, contour):
-    """The outline points the fit used: all, or under gravity those the edge model describes (`use_meniscus`)."""
+    """The outline points the fit used: all, or under gravity those off the contact points' corner (`use_meniscus`)."""
     trace = getattr(contour, "meniscus", None)
-    if task.gravity is None or trace is None or trace.unmodelled is None:
+    if task.gravity is None or trace is None or trace.corner is None:
         return contour.outline_x, contour.outline_y
-    return contour.outline_x[~trace.unmodelled], contour.outline_y[~trace.unmodelled]
+    return contour.outline_x[~trace.corner], contour.outline_y[~trace.corner]
 
 
 def _overlay(task, contour, record):
