@@ -69,6 +69,21 @@ def test_the_contact_and_cap_modes_hold_their_points_about_a_tilted_interface_li
     np.testing.assert_array_equal(patterns[:, 4], [0.0, 0.0, 0.0, 1.0, 1.0])
 
 
+def test_the_contact_modes_lie_about_a_meniscus_contact_height():
+    # under gravity the contact points lie on the meniscus, 13 px below the far-field line here: the contact and
+    # corner modes hold the points about that height, the caps stay measured from the line
+    tilt, centre = 0.1, (200.0, 150.0)
+    along, normal = np.array([math.cos(tilt), math.sin(tilt)]), np.array([-math.sin(tilt), math.cos(tilt)])
+    above = np.array([40.0, 17.1, 16.9, -3.1, -13.0, -22.9, -23.1, -42.9, -43.1])  # px above the far-field line
+    points = np.array(centre) - np.outer(above, normal) + np.outer(np.linspace(-60.0, 60.0, above.size), along)
+    patterns = systematic.mode_patterns(points[:, 0], points[:, 1], centre, tilt, contact_height=-13.0)
+    np.testing.assert_array_equal(patterns[:, 1], [0, 0, 1, 1, 1, 1, 1, 1, 0])
+    np.testing.assert_array_equal(patterns[:, 2], [0, 0, 0, 1, 1, 1, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 3], [1, 0, 0, 0, 0, 0, 0, 0, 0])
+    # below half the lowest point's depth (21.55 px)
+    np.testing.assert_array_equal(patterns[:, 4], [0, 0, 0, 0, 0, 1, 1, 1, 1])
+
+
 def test_amplitudes_by_appearance_and_source():
     table = systematic_calibration.MODE_AMPLITUDES
     for appearance, row in table.items():

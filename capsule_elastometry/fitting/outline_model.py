@@ -175,6 +175,7 @@ class ImageModel:
         self.cache = {}
         self.meniscus_x = self.meniscus_y = None
         self.kept = np.ones(self.points_x.size, bool)  # which of the contour's outline points are data
+        self.contact_height = 0.0  # px above the far-field line: where the extractor's contact modes lie
 
     @property
     def size(self) -> int:
@@ -195,12 +196,15 @@ class ImageModel:
 
         The outline's points at the contact points' corner (`MeniscusTrace.corner`)
         are left out of the data: `kept` says which of the contour's points remain.
+        The extractor's contact modes (`systematic.mode_patterns`) lie about the
+        contact points' height, `contact_height`.
         """
         trace = getattr(contour_result, "meniscus", None)
         if trace is None:
             return
         (self.meniscus_x, self.meniscus_y), _ = trace.image_points(contour_result.profile.axis_u,
                                                                    contour_result.interface)
+        self.contact_height = -trace.depth
         if trace.corner is not None:
             self.kept = ~np.asarray(trace.corner, bool)
             self.points_x, self.points_y = self.points_x[self.kept], self.points_y[self.kept]

@@ -1355,7 +1355,8 @@ def _systematic_covariance(fit, problem, derivative):
     displacements = []
     for image, model in enumerate(problem.images):
         centre, _ = problem.placement(fit.x, image)
-        patterns = extractor_systematic.mode_patterns(model.points_x, model.points_y, centre, model.tilt)
+        patterns = extractor_systematic.mode_patterns(model.points_x, model.points_y, centre, model.tilt,
+                                                      model.contact_height)
         displacements.append(patterns * problem.mode_amplitudes[image])
     return extractor_systematic.systematic_covariance(fit.jac, problem.outline_rows(displacements), derivative)
 

@@ -55,7 +55,7 @@ CORNER_REACH = 10.0
 CAP_FRACTION = 0.5
 
 
-def mode_patterns(points_x, points_y, centre, tilt):
+def mode_patterns(points_x, points_y, centre, tilt, contact_height=0.0):
     """Unit displacement of every point under each mode (px outward per px of amplitude).
 
     Parameters
@@ -66,6 +66,10 @@ def mode_patterns(points_x, points_y, centre, tilt):
         Image point (x, y) where the axis meets the interface line, px.
     tilt : float
         Interface tilt, atan(dy/dx) on screen, rad.
+    contact_height : float
+        Height (px) of the contact points above the interface line through ``centre``: 0, or that of
+        a meniscus' contact points (`MeniscusTrace.contact_z`), about which the ``contact`` and
+        ``corner`` modes then lie.
 
     Returns
     -------
@@ -78,7 +82,8 @@ def mode_patterns(points_x, points_y, centre, tilt):
     above = (np.asarray(points_x) - centre[0]) * math.sin(tilt) - (np.asarray(points_y) - centre[1]) * math.cos(tilt)
     upper = above > CAP_FRACTION * max(float(above.max()), 0.0)
     lower = above < CAP_FRACTION * min(float(above.min()), 0.0)
-    return np.column_stack([np.ones(above.size), np.abs(above) < CONTACT_REACH, np.abs(above) < CORNER_REACH, upper,
+    from_contact = np.abs(above - contact_height)
+    return np.column_stack([np.ones(above.size), from_contact < CONTACT_REACH, from_contact < CORNER_REACH, upper,
                             lower]).astype(float)
 
 
