@@ -258,3 +258,20 @@ def test_a_meniscus_line_along_a_straight_line_draws_that_line():
         frame = curved.contact_frame(side)
         assert frame.slope == pytest.approx(line.slope, abs=1e-9)
         assert frame.y_at(37.0) == pytest.approx(line.y_at(37.0), abs=1e-9)
+
+
+def test_the_line_band_is_fitted_across_the_meniscus(case):
+    # The edge model draws the line's band along the meniscus with a width and darkness fitted across the traced
+    # curve. The truth is the same line on the same capsule with a flat interface, fitted along the straight line
+    # as every image without gravity is. The curve's trace noise (~0.09 px per block) smears the profile by
+    # ~0.09^2 / 3 px in width; 0.1 px and 0.005 in darkness are 3-5 times below what the meniscus' tails did to
+    # the band fitted along the straight line (0.3-0.5 px wider, 0.006-0.026 paler).
+    name, _, _ = case
+    _, image, _ = meniscus_image(name)
+    stages = {}
+    extract_contour(image, stages=stages)
+    drawn = stages["drawn_line"]
+    flat = extract_contour(meniscus_image(name, flat=True)[1]).interface
+    assert drawn is not stages["line"]
+    assert abs(drawn.width - flat.width) < 0.1
+    assert abs(drawn.darkness - flat.darkness) < 0.005

@@ -70,9 +70,11 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         (InterfaceLine), ``background`` (the liquids' fitted field), ``mask``
         (the capsule region), ``first_pass`` ((x, y) in region px),
         ``edge_model`` (`edges.EdgeModel`, its ``profile`` the estimated edge
-        profile), ``outline`` ((x, y) in region px) and, where a meniscus is
-        traced, ``meniscus`` (`MeniscusTrace.image_points`: the traced points and
-        the contact points, region px).
+        profile), ``drawn_line`` (the line the edge model drew: ``line``, or
+        a `meniscus.MeniscusLine` with its band fitted across it), ``outline``
+        ((x, y) in region px) and, where a meniscus is traced, ``meniscus``
+        (`MeniscusTrace.image_points`: the traced points and the contact
+        points, region px).
 
     Returns
     -------
@@ -150,17 +152,19 @@ def _extract(image, hint, slope, stages):
     line = _line_model(relative, line, seg.mask, model)
     traced = _traced(relative, line, seg.mask, model)
     drawn = _drawn_line(line, traced, x, y)
+    if drawn is not line:
+        drawn = _with_meniscus_band(relative, drawn, seg.mask, model)
     background = background_module.join(upper, lower, drawn)
     normalized = image / background
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, drawn, model, x, y, nx, ny,
                                                              _divide_line(normalized, line, columns))
     if drawn is not line:
         # the contact points where the refined outline meets the meniscus, for the contact fits' frames
-        drawn = _drawn_line(line, traced, outline_x, outline_y)
+        drawn = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
         background = background_module.join(upper, lower, drawn)
         normalized = image / background
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, drawn, model, outline_x, outline_y)
-    stages.update(line=line, outline=(outline_x, outline_y))
+    stages.update(line=line, drawn_line=drawn, outline=(outline_x, outline_y))
     result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
     if result.meniscus is not None:
         stages.update(meniscus=result.meniscus.image_points(result.profile.axis_u, line))
@@ -413,16 +417,38 @@ def _line_band(relative, line, mask, model):
     ~1 px (its response peaks off a bright band's centre on a liquid step); the
     band model's fit centres them as it does a dark line.
     """
-    import cv2
-
-    surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)
-    columns = np.flatnonzero(~surroundings.any(axis=0))
-    columns = columns[(columns > 10) & (columns < relative.shape[1] - 11)]
+    columns = _band_columns(mask)
     if columns.size < 10:
         return line
     offsets, profile = interface.line_profile(relative, line, columns)
     # the profile is sampled unsmoothed: blur plus the pixel's own area
     return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
+
+
+def _band_columns(mask):
+    """The columns whose profile across the line tells its band: 20 px clear of the capsule and 10 of the borders."""
+    import cv2
+
+    surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)
+    columns = np.flatnonzero(~surroundings.any(axis=0))
+    return columns[(columns > 10) & (columns < mask.shape[1] - 11)]
+
+
+def _with_meniscus_band(relative, drawn, mask, model):
+    """A `meniscus.MeniscusLine` with its band fitted across it, as `_line_model` fits it across the straight line.
+
+    Along the straight line the meniscus' tails smear the profile: its band came out 3.3-3.7 px wide and
+    0.09-0.11 dark on the images of tests/meniscus_cases.py, against 3.2 px and 0.115 on the same images
+    with a flat interface.
+    """
+    from dataclasses import replace
+
+    columns = _band_columns(mask)
+    if columns.size < 10:
+        return drawn
+    offsets, profile = interface.line_profile(relative, drawn, columns)
+    fitted = interface.fit_line_profile(drawn.far_field, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
+    return replace(drawn, far_field=replace(drawn.far_field, width=fitted.width, darkness=fitted.darkness))
 
 
 def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced=None):

@@ -557,7 +557,7 @@ def line_profile(normalized, line, columns, reach=10.0, step=0.25):
     ----------
     normalized : ndarray of shape (height, width)
         Image divided by its background (1 far from anything dark).
-    line : InterfaceLine
+    line : InterfaceLine or MeniscusLine
     columns : ndarray of int
         Columns to average over (outside the capsule).
     reach, step : float
@@ -582,8 +582,10 @@ def line_samples(normalized, line, columns, reach=10.0, step=0.25):
     samples : ndarray of shape (len(columns), M)
     """
     offsets = np.arange(-reach, reach + step / 2, step)
-    norm = math.hypot(1.0, line.slope)
-    normal_x, normal_y = -line.slope / norm, 1.0 / norm
+    # the normal per column: one for a straight line, the local one along a meniscus (`meniscus.MeniscusLine`)
+    slope = line.slope_at(columns)
+    norm = np.hypot(1.0, slope) if np.ndim(slope) else math.hypot(1.0, slope)
+    normal_x, normal_y = np.reshape(-slope / norm, (-1, 1)), np.reshape(1.0 / norm, (-1, 1))
     x = columns[:, None] + offsets[None, :] * normal_x
     y = line.y_at(columns)[:, None] + offsets[None, :] * normal_y
     # interpolate within the band of rows the samples need, not the whole image; the band's
