@@ -25,7 +25,7 @@ import numpy as np
 
 from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
-from ._continuation import solve_by_continuation
+from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
 from ._shooting import NewtonOutcome, SolverSettings, jacobian_inverse, newton
 from .models import MODELS
@@ -161,7 +161,7 @@ def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricS
         steps += 1
         if trial is not None:
             state, t = trial, t_new
-            history = (history + [(t, state)])[-2:]
+            history = (history + [(t, state)])[-3:]
             if t == 1.0:
                 return _finish(state, steps)
             dt = min(2.0 * dt, 1.0 - t)
@@ -195,9 +195,11 @@ def _stalled(start, target, t, state: _State) -> str:
 
 
 def _predicted(history, t_new) -> _State:
-    """The unknowns (the contact line's arc among them) extrapolated linearly to t_new.
+    """The unknowns (the contact line's arc among them) extrapolated to t_new.
 
-    From the last two states, or from the first one along its tangent.
+    Through the last three states (a quadratic: near a detachment the contact
+    line's path bends, and a line through two overshot it out of the physical
+    domain), or two, or from the first one along its tangent.
     """
     t1, last = history[-1]
     if len(history) < 2:
@@ -205,10 +207,10 @@ def _predicted(history, t_new) -> _State:
             return last
         x = last.outcome.x + (t_new - t1) * last.tangent
     else:
-        t0, before = history[0]
-        if before.outcome.x.shape != last.outcome.x.shape:  # gravity switched on in between
+        points = [(t, state.outcome.x) for t, state in history if state.outcome.x.shape == last.outcome.x.shape]
+        if len(points) < 2:  # gravity switched on in between
             return last
-        x = last.outcome.x + (t_new - t1) / (t1 - t0) * (last.outcome.x - before.outcome.x)
+        x = extrapolated(points, t_new)
     return _State(last.problem, dataclasses.replace(last.outcome, x=x), last.free_energy)
 
 

@@ -157,7 +157,7 @@ def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None, st
     while True:
         t_new = min(1.0, t + dt)
         problem = SymmetricShooting(interpolate(a, b, t_new), settings, n_segments)
-        trial = newton(problem, _predict(history, t_new), max_iterations=step_iterations,
+        trial = newton(problem, extrapolated(history, t_new), max_iterations=step_iterations,
                        inverse_jacobian=inverse_jacobian)
         steps += 1
         if trial.success:
@@ -175,8 +175,8 @@ def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None, st
             return trial, steps
 
 
-def _predict(history, t_new):
-    """Polynomial extrapolation (Lagrange, degree <= 2) of the unknowns to t_new."""
+def extrapolated(history, t_new):
+    """Polynomial extrapolation (Lagrange, degree <= 2) to t_new of the last three points (t, x) of ``history``."""
     points = history[-3:]
     prediction = np.zeros_like(points[-1][1])
     for i, (t_i, x_i) in enumerate(points):
