@@ -139,6 +139,23 @@ def test_a_small_rimmed_capsule_is_unbiased(contours):
     assert np.mean(interiors) == pytest.approx(EDGES["rim4"]["interior"], abs=INTERIOR_LEVEL)
 
 
+def test_a_contact_corner_cut_off_by_the_opening_is_not_bridged_as_dust(contours):
+    # the coverage image of the shell with a 6 px band, shot noise, seed 1020 (benchmarks/extraction_systematic.py:
+    # R0 = 100 px, Gaussian PSF 1 px): the mask's opening cut the right corner's tip off, a column 4 px high that
+    # reached 0.1 px past the band about the (not yet fitted) line within which a cut-off pixel is the corner's; the
+    # rest counted as dust, and bridging it put the first pass 5.5 px inside, the contact fit's curve 11 px out
+    # (outline RMS 0.91 px, contact radius 4% out, E_B 31 total standard errors off)
+    contour = contours["shell"]
+    size = (int(2 * contour.r.max() * 100 + 120), int(np.ptp(contour.z) * 100 + 120))
+    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=100.0, size=size,
+                                    edge=EDGES["band6"], camera=CAMERA, seed=1020)
+    result = extract_contour(image)
+    assert result.success, result.message
+    outward = -signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))[0]
+    assert np.sqrt(np.mean(outward**2)) <= RMS_PX
+    assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
+
+
 #: the estimated step against the truth: its error is the outline's bias, so the bias target bounds it
 STEP_PX = 0.02
 

@@ -376,14 +376,25 @@ def _profiled_points(line, x, y, normal_x, normal_y):
 def _near_specks(specks, line, x, y):
     """Points within `SPECK_REACH` px of a pixel that the segmentation cut off as a speck.
 
-    Pixels cut off within `CORNER_SHAVING` px of the interface line are the contact points' corner.
+    A piece cut off that reaches within `CORNER_SHAVING` px of the interface line is the contact points' corner,
+    all of it: the line found so far lies up to ~1 px off its centre, towards the darker liquid, and a corner's
+    tip cut off 4 px high (a shell's, with a 6 px dark band) reached past the band on the other side; its points
+    bridged as dust, a cubic across the corner put the first pass 5.5 px inside, beyond `edges.refine`'s reach.
     """
     import cv2
 
     # only specks within reach of the points matter: the distances are taken in their window
     top, bottom, left, right = edges._window(x, y, specks.shape, SPECK_REACH + 4.0)
-    rows, columns = np.indices((bottom - top, right - left), sparse=True)
-    specks = specks[top:bottom, left:right] & (np.abs(line.offset(columns + left, rows + top)) > CORNER_SHAVING)
+    specks = specks[top:bottom, left:right]
+    rows, columns = np.nonzero(specks)
+    within = np.abs(line.offset(columns + left, rows + top)) <= CORNER_SHAVING
+    if within.any():
+        # each piece with a pixel within the band filled with 2 (a flood fill visits that piece's pixels alone)
+        pieces = specks.astype(np.uint8)
+        for row, column in zip(rows[within], columns[within]):
+            if pieces[row, column] == 1:
+                cv2.floodFill(pieces, None, (int(column), int(row)), 2, flags=8)
+        specks = pieces == 1
     if not specks.any():
         return np.zeros(x.shape, bool)
     distance = cv2.distanceTransform((~specks).astype(np.uint8), cv2.DIST_L2, 5)
