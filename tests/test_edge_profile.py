@@ -47,13 +47,10 @@ CASES = [("shell", "rim4", "disk3"), ("shell", "halo", "gauss1.5"), ("shell", "g
 SLOW_CASES = [("shell", edge, psf) for edge in EDGES for psf in PSFS if ("shell", edge, psf) not in CASES]
 #: (case) -> targets not met yet (measured at these seeds). The lower apex of this rimmed shell comes out
 #: 0.17 px low (0.18%) although the outline points around it are within 0.02 px on average. A Gaussian band
-#: has no step: its centre is found (the outline's bias is within target), but the PSF's size trades off
-#: against the band's width (one for a Gaussian PSF, nearly so for a disk), and the interface line's fit,
-#: which needs the blur, moves by 0.1-0.3 px: heights 0.15-0.3% off, the bias near the line 0.030-0.033 px
-KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",),
-                    ("shell", "gauss2", "gauss1.5"): ("height_upper", "height_lower", "bias_near_line"),
-                    ("shell", "gauss2", "disk3"): ("height_upper", "height_lower", "bias_near_line"),
-                    ("membrane", "gauss2", "gauss1.5"): ("height_upper", "height_lower")}
+#: has no step: its centre is found, but the PSF's size trades off against the band's width (one for a
+#: Gaussian PSF, nearly so for a disk); the interface line's centre, found with the blur free, is within
+#: 0.08 px (heights within 0.1%), but this shell's points within 30 px of the line are 0.032 px in on average
+KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",), ("shell", "gauss2", "disk3"): ("bias_near_line",)}
 
 
 @pytest.fixture(scope="module")

@@ -37,7 +37,8 @@ free-form interior is not identifiable at all at this noise: with a piecewise
 linear interior on 1 px knots, the step of a 150 px capsule's mean profile
 wandered +-1.5 px within the noise, the knots next to it making a ramp of the
 step. Without a step, the PSF's size and a Gaussian band's width are one for a
-Gaussian PSF (nearly so for a disk): the band's centre is found, its blur not.
+Gaussian PSF (nearly so for a disk): the band's centre is found, its blur not (the
+interface line's centre, which needs it, is then found with the blur free: `interface.fit_line_profile`).
 
 Pixel convention: x right, y down, pixel centres at integers.
 """

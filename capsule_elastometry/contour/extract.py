@@ -432,8 +432,10 @@ def _line_band(relative, line, mask, model):
     if columns.size < 10:
         return line
     offsets, profile = interface.line_profile(relative, line, columns)
-    # the profile is sampled unsmoothed: blur plus the pixel's own area
-    return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
+    # the profile is sampled unsmoothed: blur plus the pixel's own area; a dark band without a step does not
+    # tell the blur (`edges._band_model`)
+    return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0),
+                                      centre_at_free_blur=model.locate == "minimum")
 
 
 def _band_columns(mask):

@@ -598,7 +598,7 @@ def line_samples(normalized, line, columns, reach=10.0, step=0.25):
     return offsets, sample_spline(band, y.ravel() - top, x.ravel()).reshape(x.shape)
 
 
-def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False):
+def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_at_free_blur=False):
     """Centre, width and darkness of a sharp band on a sharp liquid step, blurred by ``blur`` px.
 
     The model of ``profile`` (sampled along the downward normal, the upper
@@ -612,6 +612,16 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False):
     gives the least squares the model's analytic Jacobian (the meniscus trace's many
     fits: a third faster, the same centres to 1e-6 px); the straight line's fits keep
     the finite differences their results were established with.
+
+    ``centre_at_free_blur``: the centre is taken from a second fit with the blur
+    free too (the width and darkness stay those at ``blur``), for a ``blur`` the
+    image's edges do not tell (`edges._band_model`). The centre moves by ~0.6 px
+    per px the blur is off (the liquids' step at the centre, blurred too much or
+    too little, trades off against it), and the step is what tells the blur. Not
+    well: the sharp band stands in for a line of another shape (a Gaussian line of
+    sd 1 px under a Gaussian PSF of 1.5 px gave blurs of 1.4-1.8 px), but the
+    centres were within 0.11 px on ten images of the independent microscope model
+    where the blur given put them up to 0.69 px off.
     """
     from ._least_squares import bounded_least_squares
 
@@ -623,12 +633,16 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False):
              float(profile[0]), float(profile[-1] / profile[0])]
     start[0] = float(np.clip(start[0], -2.9, 2.9))
     darkness = (0.0, 0.999) if line.kind == "dark" else (-MAX_BRIGHTNESS, 0.0)
+    lower, upper = [-3.0, 0.05, darkness[0], 0.1, 0.2], [3.0, 20.0, darkness[1], 10.0, 5.0]
     fit = bounded_least_squares(lambda p: _band_model(p, offsets, blur) - profile, start,
-                                (lambda p: _band_jacobian(p, offsets, blur)) if exact_jacobian else None,
-                                [-3.0, 0.05, darkness[0], 0.1, 0.2], [3.0, 20.0, darkness[1], 10.0, 5.0])
+                                (lambda p: _band_jacobian(p, offsets, blur)) if exact_jacobian else None, lower, upper)
     if not fit.success:
         return line
     centre, width, darkness, _, _ = fit.x
+    if centre_at_free_blur:
+        free = bounded_least_squares(lambda p: _band_model(p[:5], offsets, p[5]) - profile, [*fit.x, blur], None,
+                                     lower + [0.3], upper + [5.0])
+        centre = free.x[0] if free.success else centre
     return _moved(line, centre, width=float(width), darkness=float(darkness))
 
 
