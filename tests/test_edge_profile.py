@@ -46,11 +46,8 @@ CASES = [("shell", "rim4", "disk3"), ("shell", "halo", "gauss1.5"), ("shell", "g
 #: every profile with every PSF, on the shell
 SLOW_CASES = [("shell", edge, psf) for edge in EDGES for psf in PSFS if ("shell", edge, psf) not in CASES]
 #: (case) -> targets not met yet (measured at these seeds). The lower apex of this rimmed shell comes out
-#: 0.17 px low (0.18%) although the outline points around it are within 0.02 px on average. A Gaussian band
-#: has no step: its centre is found, but the PSF's size trades off against the band's width (one for a
-#: Gaussian PSF, nearly so for a disk); the interface line's centre, found with the blur free, is within
-#: 0.08 px (heights within 0.1%), but this shell's points within 30 px of the line are 0.032 px in on average
-KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",), ("shell", "gauss2", "disk3"): ("bias_near_line",)}
+#: 0.17 px low (0.18%) although the outline points around it are within 0.02 px on average
+KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",)}
 
 
 @pytest.fixture(scope="module")
@@ -150,6 +147,34 @@ def test_a_contact_corner_cut_off_by_the_opening_is_not_bridged_as_dust(contours
     assert result.success, result.message
     outward = -signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))[0]
     assert np.sqrt(np.mean(outward**2)) <= RMS_PX
+    assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
+
+
+#: residual RMS of a contact fit (normalised levels) that models the pixels: the camera's noise there is ~0.009
+#: (shot noise of ~14000 e-, 8-bit steps, 0.5 DN read noise), so twice that
+CONTACT_FIT_RMS = 0.02
+
+
+def test_the_contact_fits_draw_a_gaussian_band_as_estimated(contours, monkeypatch):
+    # the coverage image of the shell with a Gaussian band, shot noise, seed 1024 (R0 = 100 px, Gaussian PSF 1 px):
+    # drawn as the edge model's uniform band, as sharp as the small blur the profile's fit left it, the contact
+    # fits' pixels were off by 0.10 RMS, their curves 0.25 px in, the contact radius 0.2% in
+    contour = contours["shell"]
+    size = (int(2 * contour.r.max() * 100 + 120), int(np.ptp(contour.z) * 100 + 120))
+    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=100.0, size=size,
+                                    edge=EDGES["gauss2"], camera=CAMERA, seed=1024)
+    fits, fit_contacts = [], edges.fit_contacts
+
+    def recording(*arguments):
+        found = fit_contacts(*arguments)
+        fits.extend(found[2])
+        return found
+
+    monkeypatch.setattr(edges, "fit_contacts", recording)
+    result = extract_contour(image)
+    assert result.success, result.message
+    assert result.extra["edge_model"].profile.hypothesis == "band"
+    assert len(fits) == 2 and all(fit.rms < CONTACT_FIT_RMS for fit in fits)
     assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
 
 

@@ -421,7 +421,8 @@ def _band_model(estimate):
 
     The band has the Gaussian's variance (width sqrt(12) sd) and its area; its outer edge is drawn half
     its width outside the outline, and `refine` then matches the profiles' minima (a symmetric band's
-    minimum is its centre, where the outline is), not their crossings.
+    minimum is its centre, where the outline is), not their crossings. `fit_contacts` draws the estimated
+    band itself (`ContactScene`), centred on its curve.
     """
     background, interior, depth = estimate.levels
     sd = estimate.parameters["band_width"]
@@ -429,9 +430,9 @@ def _band_model(estimate):
     # the band's mean transmission: half the step within it, and the Gaussian's area spread over its width
     dark = 0.5 * (background + interior) - depth * math.sqrt(2.0 * math.pi) * sd / width
     reach = width + 3.0 * math.sqrt(estimate.blur**2 + 1.0 / 12.0 + PRESMOOTH**2) + 1.0
-    return EdgeModel("rim", estimate.blur, dark / background, interior / background, width,
-                     inside=estimate.step - reach, offset=width / 2, contact_offset=width / 2, profile=estimate,
-                     locate="minimum")
+    model = EdgeModel("rim", estimate.blur, dark / background, interior / background, width,
+                      inside=estimate.step - reach, offset=width / 2, profile=estimate, locate="minimum")
+    return replace(model, contact_offset=_contact_offset(model, estimate))
 
 
 def _offsets(model, estimate):
@@ -820,14 +821,17 @@ def draws_estimate(estimate, blur):
     """Whether `fit_contacts` draws the estimated profile itself (`ContactScene`) under a blur of sd ``blur`` px.
 
     So it does for a step with a halo of more than `HALO_AREA` or with a rim that darkens over more than
-    the blur (10% to 90% of its depth), and not for a silhouette, a rim that is a uniform band to the
-    blur, or a dark band without a step: the edge model draws those as they are, by offset polygons, as the project's renderer does; at a
+    the blur (10% to 90% of its depth), and not for a silhouette or a rim that is a uniform band to the
+    blur: the edge model draws those as they are, by offset polygons, as the project's renderer does; at a
     membrane's kink (a corner turning by ~100 degrees) the distance drawing's band is wider than an offset
-    polygon's, and on the renderer's images it moved the contact points 1.5 px in.
+    polygon's, and on the renderer's images it moved the contact points 1.5 px in. A dark band without a
+    step is drawn as estimated too: the edge model's uniform band, as sharp as the blur the profile's fit
+    left it (the band's width and the blur are one to it), fitted the pixels at a shell's corner to 0.1
+    (normalised RMS, the noise 0.01) and put its points within 5 px of the line 0.25 px in.
     """
     parts = estimate.step_scene()
     if parts is None:
-        return False
+        return estimate.hypothesis == "band"
     if parts["halo"] * parts["halo_width"] > HALO_AREA:
         return True
     exponent = 1.0 / parts["shape"]
@@ -850,7 +854,8 @@ class ContactScene:
     Attributes
     ----------
     interior, halo, rim : float
-        Levels relative to the background (`EdgeProfile.step_scene`).
+        Levels relative to the background (`EdgeProfile.step_scene`); a dark band without a step is a
+        negative halo and a rim, both its Gaussian about the curve.
     table_start : float
         Signed distance (px) of the tables' first entry; they step by `SCENE_GRID`.
     halo_mean, rim_mean : ndarray of shape (K,) or None
@@ -877,6 +882,12 @@ class ContactScene:
         def pixel_mean(values):
             return np.convolve(values, np.full(count, 1.0 / count), mode="valid")
 
+        if parts is None:
+            # a dark band without a step, centred on the curve: its Gaussian a dark 'halo' outside, a 'rim' inside
+            background, interior, depth = estimate.levels
+            band = np.exp(-0.5 * (cells / estimate.parameters["band_width"]) ** 2)
+            return cls(interior / background, -depth / background, depth / background, float(distances[0]),
+                       pixel_mean(band * (cells > 0)), pixel_mean(band * (cells < 0)))
         halo = pixel_mean(np.exp(-np.maximum(cells, 0.0) / parts["halo_width"]) * (cells > 0))
         rim = pixel_mean(np.exp(-(np.maximum(-cells, 0.0) / parts["width"]) ** parts["shape"]) * (cells < 0))
         return cls(parts["interior"], parts["halo"], parts["rim"], float(distances[0]),
