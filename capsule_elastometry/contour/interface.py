@@ -619,9 +619,12 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     per px the blur is off (the liquids' step at the centre, blurred too much or
     too little, trades off against it), and the step is what tells the blur. Not
     well: the sharp band stands in for a line of another shape (a Gaussian line of
-    sd 1 px under a Gaussian PSF of 1.5 px gave blurs of 1.4-1.8 px), but the
-    centres were within 0.11 px on ten images of the independent microscope model
-    where the blur given put them up to 0.69 px off.
+    sd 1 px under a Gaussian PSF of 1.5 px gave blurs of 1.4-1.8 px), and the
+    centre is 0.03-0.07 px high on a noiseless 1D profile of that line (most under
+    the smallest PSF). On Gaussian-band images of the independent microscope model
+    the centres were within 0.11 px (ten images, R0 = 150 px) and 0.18 px (twelve,
+    R0 = 100 px, a Gaussian PSF of 1 px; -0.08 px on average) where the blur given
+    put them up to 0.69 and 0.22 px off.
     """
     from ._least_squares import bounded_least_squares
 
