@@ -242,3 +242,21 @@ def test_the_command_line_draws_the_edge_profile_panel(contours, tmp_path, monke
     assert outcome.exit_code == 0, outcome.output
     assert plot.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
     assert len(titles) == 5 and titles[-1].startswith("edge profile: ") and "not reached" not in titles[-1]
+
+
+def test_a_contact_fit_gone_astray_is_not_refitted_and_fails():
+    # A membrane at sigma/Y = 1 under a Gaussian band: one contact fit's cubics wandered along their valley to
+    # coefficients of ~10^4 px (start: a few px); refitted from there, each model image covered a huge polygon
+    # and the extraction ran for minutes. Now the fit counts as failed and is not refitted: the extraction ends
+    # (the outline, which crosses the line 8-10 times here, is refused at the contact points, as before)
+    c = solve_shape(ShapeParameters("membrane", 1.0, surface_tension=0.05, young_modulus=1.0)).contour
+    image, _ = microscope_image(c.r, c.z, outline_psi=c.psi, rest_radius_px=120.0, size=(900, 600),
+                                edge="gaussian_band", camera=dict(bits=8, read_noise=2.0), seed=3)
+    result = extract_contour(image)
+    assert not result.success and result.message.startswith("contact points:")
+    start = np.array([400.0, 3.0, -1.0, 0.5, 2.0, 1.0, -0.5])
+    # its contact point near the start's, its upper cubic's coefficients gone to ~10^4 px
+    assert edges._left_the_corner(np.array([400.5, 13226.5, -25662.6, 12227.9, 2.0, 1.0, -0.5]), start, 2.0,
+                                  edges.CONTACT_REACH)
+    assert not edges._left_the_corner(start + np.array([0.8, 6.0, -9.0, 4.0, 3.0, -2.0, 1.0]), start, 2.0,
+                                      edges.CONTACT_REACH)

@@ -1035,13 +1035,29 @@ def _fit_contact(normalized, background, frame, line, model, u, z, axis, side):
     if problem.mask.sum() < 50:
         return None
     fit = _least_squares(problem, p0)
-    if problem.relinearize(fit.x):
-        # the pixels' distances from the curve were linear about its start: again about the curve fitted
+    # the pixels' distances from the curve were linear about its start: again about the curve fitted, unless the
+    # fit left the corner (refitted from a curve gone far out, each model image covers a huge polygon)
+    if not _left_the_corner(fit.x, p0, blind, reach) and problem.relinearize(fit.x):
         fit = _least_squares(problem, fit.x)
     p = fit.x
     rms = float(np.sqrt(np.mean(fit.fun**2)))
-    success = bool(fit.success and abs(p[0] - contact) < blind + 2.0)
+    success = bool(fit.success and not _left_the_corner(p, p0, blind, reach))
     return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
+
+
+#: how far (in units of the contact fits' reach) its cubics' coefficients may move before the fit counts as gone astray
+CURVE_DEPARTURE = 20.0
+
+
+def _left_the_corner(p, start, blind, reach):
+    """Whether a contact fit's curve ``p`` ended away from the corner it started at (``start``).
+
+    Its contact point more than ``blind`` + 2 px from the start's, or its cubics' coefficients
+    more than `CURVE_DEPARTURE` times ``reach`` from the start's (a fit gone astray along the
+    cubics' valley: on a Gaussian band's membrane they reached ~10^4 px).
+    """
+    moved = np.abs(np.asarray(p, float) - start)
+    return bool(moved[0] >= blind + 2.0 or np.max(moved[1:]) > CURVE_DEPARTURE * reach)
 
 
 def _least_squares(problem, p0):
