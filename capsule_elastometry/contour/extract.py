@@ -428,23 +428,25 @@ def _line_band(relative, line, mask, model):
     ~1 px (its response peaks off a bright band's centre on a liquid step); the
     band model's fit centres them as it does a dark line.
     """
-    columns = _band_columns(mask)
-    if columns.size < 10:
-        return line
-    offsets, profile = interface.line_profile(relative, line, columns)
-    # the profile is sampled unsmoothed: blur plus the pixel's own area; a dark band without a step does not
-    # tell the blur (`edges._band_model`)
-    return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0),
-                                      centre_at_free_blur=model.locate == "minimum")
+    # a dark band without a step does not tell the blur (`edges._band_model`)
+    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=model.locate == "minimum")
+    return line if fitted is None else fitted
 
 
-def _band_columns(mask):
-    """The columns whose profile across the line tells its band: 20 px clear of the capsule and 10 of the borders."""
+def _band_fit(relative, across, line, mask, model, **options):
+    """`interface.fit_line_profile` of ``line`` on the profile of ``relative`` across the line ``across`` (an
+    `InterfaceLine` or a `meniscus.MeniscusLine`), in the columns 20 px clear of the capsule and 10 of the
+    borders; None where fewer than 10 are."""
     import cv2
 
     surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((41, 41), np.uint8)).astype(bool)
     columns = np.flatnonzero(~surroundings.any(axis=0))
-    return columns[(columns > 10) & (columns < mask.shape[1] - 11)]
+    columns = columns[(columns > 10) & (columns < mask.shape[1] - 11)]
+    if columns.size < 10:
+        return None
+    offsets, profile = interface.line_profile(relative, across, columns)
+    # the profile is sampled unsmoothed: blur plus the pixel's own area
+    return interface.fit_line_profile(line, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0), **options)
 
 
 def _with_meniscus_band(relative, drawn, mask, model):
@@ -456,11 +458,9 @@ def _with_meniscus_band(relative, drawn, mask, model):
     """
     from dataclasses import replace
 
-    columns = _band_columns(mask)
-    if columns.size < 10:
+    fitted = _band_fit(relative, drawn, drawn.far_field, mask, model)
+    if fitted is None:
         return drawn
-    offsets, profile = interface.line_profile(relative, drawn, columns)
-    fitted = interface.fit_line_profile(drawn.far_field, offsets, profile, math.sqrt(model.blur**2 + 1.0 / 12.0))
     return replace(drawn, far_field=replace(drawn.far_field, width=fitted.width, darkness=fitted.darkness))
 
 

@@ -71,8 +71,7 @@ class InterfaceLine:
 
         The same as ``offset(x, y) > 0`` on the pixel grid, one comparison per pixel.
         """
-        rows = np.arange(shape[0])[:, None] + origin[1]
-        return rows > self.y_at(np.arange(shape[1]) + origin[0])[None, :]
+        return pixels_below(self, shape, origin)
 
     def slope_at(self, x):
         """dy/dx of the line at x: its slope (a line along a meniscus, `meniscus.MeniscusLine`, has one per x)."""
@@ -94,6 +93,15 @@ class InterfaceLine:
     def contact_frame(self, side):
         """The line whose frame the contact fit of one side (+1 right, -1 left) works in: this one."""
         return self
+
+
+def pixels_below(line, shape, origin=(0, 0)):
+    """Which pixels of an array of ``shape`` (its pixel [0, 0] at image point ``origin``) lie below ``line``.
+
+    Any line that is a graph y = ``line.y_at(x)``: one comparison per pixel.
+    """
+    rows = np.arange(shape[0])[:, None] + origin[1]
+    return rows > line.y_at(np.arange(shape[1]) + origin[0])[None, :]
 
 
 def find_interface_line(image, excluded_columns=None, near=None, slopes=None):

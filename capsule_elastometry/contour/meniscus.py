@@ -385,8 +385,7 @@ class MeniscusLine:
 
     def below(self, shape, origin=(0, 0)):
         """Which pixels of an array of ``shape`` (its pixel [0, 0] at image point ``origin``) lie below the line."""
-        rows = np.arange(shape[0])[:, None] + origin[1]
-        return rows > self.y_at(np.arange(shape[1]) + origin[0])[None, :]
+        return interface.pixels_below(self, shape, origin)
 
     def band(self, origin, shape):
         """Area fraction of each pixel of an array of ``shape`` (pixel [0, 0] at image point ``origin``) inside the
