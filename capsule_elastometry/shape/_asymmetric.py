@@ -226,9 +226,10 @@ class AsymmetricShooting:
         if self.free_arc:
             steps[self.arc] = ARC_STEP
         perturbed = x + np.diag(steps)
-        batches = []
+        batches, local_ends = [], None
         for b, branch in enumerate(branches):
-            local_ends = branch.perturbed_ends(self.local(x, b), ends[b], meshes[b], steps[self.maps[b]])
+            if b == 0 or not _mirror_images(branches, [self.local(x, 0), self.local(x, 1)], meshes):
+                local_ends = branch.perturbed_ends(self.local(x, b), ends[b], meshes[b], steps[self.maps[b]])
             batch = np.repeat(ends[b][None], self.n_unknowns, axis=0)
             batch[self.maps[b]] = local_ends
             batches.append(batch)
@@ -298,6 +299,16 @@ def _mirrored(params: DimensionlessParameters) -> DimensionlessParameters:
     if not params.gravity:
         return mirrored
     return mirrored.replace(hydrostatic_lower=-params.hydrostatic_upper, hydrostatic_upper=-params.hydrostatic_lower)
+
+
+def _mirror_images(branches, local_unknowns, meshes) -> bool:
+    """Whether the upper branch is the lower one's exact mirror image (the walk's symmetric start).
+
+    Then its perturbed trajectories are the lower branch's, bit for bit, and are not integrated again.
+    """
+    lower, upper = branches
+    return (lower.params == upper.params and np.array_equal(lower.nodes, upper.nodes)
+            and np.array_equal(*local_unknowns) and all(np.array_equal(a, b) for a, b in zip(*meshes[:2])))
 
 
 def _batch(ends) -> tuple:

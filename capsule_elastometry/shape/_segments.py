@@ -99,6 +99,25 @@ def integrate_segments_on_mesh(model, par, starts, bounds, mesh, offsets):
 
 
 @njit(cache=True, error_model="numpy")
+def integrate_rows_on_mesh(model, pars, starts, row_offsets, bounds, mesh, offsets):
+    """End states of perturbed trajectories, each replayed on its segment's part of the flat mesh.
+
+    Rows row_offsets[k]:row_offsets[k+1] of ``pars`` and ``starts`` belong to
+    segment k (the finite-difference columns of a Jacobian, all segments in one call).
+
+    Returns
+    -------
+    ndarray of shape (rows, N_STATE)
+    """
+    ends = np.empty_like(starts)
+    for k in range(bounds.shape[0]):
+        part = stretch_mesh(mesh[offsets[k]:offsets[k + 1]], bounds[k, 0], bounds[k, 1])
+        for row in range(row_offsets[k], row_offsets[k + 1]):
+            ends[row] = integrate_on_mesh(model, pars[row], starts[row], part)[-1]
+    return ends
+
+
+@njit(cache=True, error_model="numpy")
 def profile_on_mesh(model, par, starts, bounds, mesh, offsets, integrals):
     """States along the whole lower half, segment after segment, on the frozen mesh.
 

@@ -120,6 +120,7 @@ class SymmetricShooting:
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
         self.law_constants = params.law_constants()
         self.columns_moving = self._moving_columns()
+        self.perturbed_rows, self.row_offsets = self._perturbed_rows()
         self.typical = self._typical_magnitudes()
 
     def moved_end(self, end_arc: float) -> "SymmetricShooting":
@@ -255,29 +256,25 @@ class SymmetricShooting:
 
     def perturbed_ends(self, x, ends, meshes, steps) -> np.ndarray:
         """Segment end states with each unknown j moved by steps[j], shape (n_unknowns, n_segments, N_STATE)."""
-        perturbed = x + np.diag(steps)
         all_ends = np.repeat(ends[None], self.n_unknowns, axis=0)
-        bounds = self.bounds(x)
-        par = self.par(x)
-        base_starts = self.starts(x, par)
-        pressure = self.pressure_index()
-        for k in range(self.n_segments):
-            columns = self.columns_moving[k]
+        if self.settings.integrator == "scipy" or not self.spec.elastic:
             # the liquid's segment end moves with an unknown: no replay on a fixed mesh
-            if self.settings.integrator == "scipy" or not self.spec.elastic:
+            for k, columns in enumerate(self.columns_moving):
                 all_ends[columns, k] = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
-                continue
-            pars = np.repeat(par[None], len(columns), axis=0)
-            pars[columns == pressure, 0] = perturbed[pressure, pressure]
-            if k == 0:
-                starts = np.array([self.starts(perturbed[j], pars[row])[0] for row, j in enumerate(columns)])
-            else:
-                starts = np.repeat(base_starts[k][None], len(columns), axis=0)
-                nodes = columns != pressure
-                entries = self.coupled[(columns[nodes] - self.n_apex) % len(self.coupled)]
-                starts[np.flatnonzero(nodes), entries] += steps[columns[nodes]]
-            all_ends[columns, k] = integ.integrate_batch_on_mesh(self.model, pars, starts,
-                                                                 self.segment_mesh(meshes, k, bounds))
+            return all_ends
+        columns, segments, node_rows, node_entries, first = self.perturbed_rows
+        par = self.par(x)
+        pressure = self.pressure_index()
+        pars = np.repeat(par[None], columns.size, axis=0)
+        pars[columns == pressure, 0] = x[pressure] + steps[pressure]
+        starts = self.starts(x, par)[segments]
+        starts[node_rows, node_entries] += steps[columns[node_rows]]
+        for row in range(first):  # the apex unknowns shape the first segment's start
+            perturbed = x.copy()
+            perturbed[columns[row]] += steps[columns[row]]
+            starts[row] = self.starts(perturbed, pars[row])[0]
+        all_ends[columns, segments] = kernels.integrate_rows_on_mesh(self.model, pars, starts, self.row_offsets,
+                                                                     self.bounds(x), *meshes)
         return all_ends
 
     def _end_of(self, x, j, step, k, meshes):
@@ -307,6 +304,22 @@ class SymmetricShooting:
                 own.append(self.pressure_index())
             columns.append(np.array(sorted(own)))
         return columns
+
+    def _perturbed_rows(self) -> tuple:
+        """The Jacobian's perturbed trajectories, segment after segment, and where each segment's rows start.
+
+        Returns ((columns, segments, node_rows, node_entries, first), row_offsets):
+        the unknown moved in each row and the segment it moves; the rows whose
+        unknown is a node state, and that state's entry; the number of rows of the
+        first segment (its start comes from the apex series).
+        """
+        columns = np.concatenate(self.columns_moving)
+        sizes = [len(own) for own in self.columns_moving]
+        segments = np.repeat(np.arange(self.n_segments), sizes)
+        node_rows = np.flatnonzero((segments > 0) & (columns != self.pressure_index()))
+        node_entries = self.coupled[(columns[node_rows] - self.n_apex) % len(self.coupled)]
+        row_offsets = np.concatenate([[0], np.cumsum(sizes)])
+        return (columns, segments, node_rows, node_entries, sizes[0]), row_offsets
 
     def _typical_magnitudes(self) -> np.ndarray:
         """Typical magnitude of every unknown, setting its finite-difference step."""
