@@ -10,6 +10,8 @@ image, 1 on the background, the same whatever the lighting.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: grid step of the pixels the surfaces are fitted to, px
@@ -58,7 +60,8 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
         if coefficients is None:
             coefficients = np.zeros((degree + 1) * (degree + 2) // 2)
             coefficients[0] = float(np.median(image))
-        surfaces.append(np.maximum(_evaluate(coefficients, image.shape, degree), floor))
+        surface = _evaluate(coefficients, image.shape, degree)
+        surfaces.append(np.maximum(surface, floor, out=surface))
     upper, lower = surfaces
     return upper, lower
 
@@ -75,7 +78,20 @@ def join(upper, lower, line):
     -------
     ndarray of shape (height, width)
     """
-    return np.where(line.below(upper.shape), lower, upper)
+    rows, columns = upper.shape
+    heights = line.y_at(np.arange(columns))
+    if not np.all(np.isfinite(heights)):
+        return np.where(line.below(upper.shape), lower, upper)
+    # rows at or above the line's highest point lie above it in every column, rows below its lowest point below:
+    # only the rows between need the per-pixel comparison
+    top = int(np.clip(math.floor(heights.min()) + 1, 0, rows))
+    bottom = int(np.clip(math.floor(heights.max()) + 1, top, rows))
+    joined = np.empty_like(upper)
+    joined[:top] = upper[:top]
+    joined[bottom:] = lower[bottom:]
+    between = line.below((bottom - top, columns), origin=(0, top))
+    joined[top:bottom] = np.where(between, lower[top:bottom], upper[top:bottom])
+    return joined
 
 
 def _evaluate(coefficients, shape, degree):
