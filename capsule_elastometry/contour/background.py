@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from ._background_kernel import polynomial_rows
+
 #: grid step of the pixels the surfaces are fitted to, px
 GRID_STEP = 4
 #: polynomial degree in x and y together
@@ -60,8 +62,7 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
         if coefficients is None:
             coefficients = np.zeros((degree + 1) * (degree + 2) // 2)
             coefficients[0] = float(np.median(image))
-        surface = _evaluate(coefficients, image.shape, degree)
-        surfaces.append(np.maximum(surface, floor, out=surface))
+        surfaces.append(_evaluate(coefficients, image.shape, degree, floor))
     upper, lower = surfaces
     return upper, lower
 
@@ -94,8 +95,8 @@ def join(upper, lower, line):
     return joined
 
 
-def _evaluate(coefficients, shape, degree):
-    """The polynomial on the whole pixel grid: per row, a polynomial in x, summed by Horner's rule in place."""
+def _evaluate(coefficients, shape, degree, floor):
+    """The polynomial on the whole pixel grid, at least ``floor``: per row, a polynomial in x by Horner's rule."""
     rows, columns = shape
     u = (np.arange(columns, dtype=float) - columns / 2) / max(columns, 1)
     v = (np.arange(rows, dtype=float) - rows / 2) / max(rows, 1)
@@ -106,12 +107,7 @@ def _evaluate(coefficients, shape, degree):
             weights[j, i] = coefficients[index]
             index += 1
     factors = v[:, None] ** np.arange(degree + 1) @ weights  # factors[:, i] multiplies u**i
-    surface = np.empty(shape)
-    surface[:] = factors[:, degree:]
-    for i in range(degree - 1, -1, -1):
-        surface *= u
-        surface += factors[:, i:i + 1]
-    return surface
+    return polynomial_rows(np.ascontiguousarray(factors), u, floor)
 
 
 def _design(x, y, shape, degree):
