@@ -169,7 +169,7 @@ def main(ctx, inputs, sigma, manifest, gamma, thickness, poisson, model, law, mo
     tasks = _tasks(paths, sigmas, gamma, thickness, poisson, model, stage, pixel_size, roi,
                    (plot_path, debug_plot_path), dict(law=law, mooney_rivlin_psi=mooney_rivlin_psi, **hints,
                                                       **weight), frames)
-    _check_gravity(tasks, joint)
+    _check_gravity(tasks)
     joint_wanted = stage == "full" and len(tasks) > 1 and (joint or len(set(sigmas)) > 1)
     if joint_wanted and law == COMPARE:
         raise InputError("--law compare compares the laws image by image; for a joint fit give one --law")
@@ -219,19 +219,16 @@ def _gravity_options(gravity, density_lower, density_upper, density_inside, sigm
     return {name: value for name, value in options.items() if value is not None and value is not False}
 
 
-def _check_gravity(tasks, joint):
+def _check_gravity(tasks):
     """Refuse incomplete or bad gravity options before anything runs (one line, exit 1)."""
     from capsule_elastometry.fitting.pipeline import TaskError, gravity_inputs
 
     if not tasks:
         return
     try:
-        weight = gravity_inputs(tasks[0])
+        gravity_inputs(tasks[0])
     except TaskError as error:
         raise GravityInputError(str(error)) from None
-    if weight is not None and tasks[0].sigma_free and joint and len(tasks) > 1:
-        raise GravityInputError("--sigma free fits the images one by one; a joint fit with --gravity takes a given "
-                                "--sigma (once, or once per image)")
 
 
 def _extraction_hints(interface_y, interface_tilt, invert):

@@ -47,9 +47,10 @@ def si_case(name):
     return parameters, si, radius_px
 
 
-def case_image(name, folder, look=None, sigma=None, seed=1):
+def case_image(name, folder, look=None, sigma=None, seed=1, flat=False):
     """(parameters, solution, path, options) of a case's image written to ``folder``: the interface's look a key
-    of `meniscus_cases.LOOKS` (default the dark line), sigma in N/m (default the case's)."""
+    of `meniscus_cases.LOOKS` (default the dark line), sigma in N/m (default the case's); ``flat``: the interface
+    drawn straight (no meniscus to trace)."""
     parameters, densities, radius_px = si_case(name)
     if sigma is not None:
         parameters = replace(parameters, sigma=sigma)
@@ -60,9 +61,10 @@ def case_image(name, folder, look=None, sigma=None, seed=1):
                                 outline_psi=solution.contour.psi, rest_radius_px=radius_px,
                                 size=CASES[name][2], liquids=liquids, psf=("gaussian", PSF_SD),
                                 camera=dict(read_noise=READ_NOISE), interface_line=line,
-                                interface_profile=(solution.meniscus.r / RADIUS, solution.meniscus.z / RADIUS),
+                                interface_profile=None if flat else (solution.meniscus.r / RADIUS,
+                                                                     solution.meniscus.z / RADIUS),
                                 seed=seed)
-    path = folder / f"capsule_{seed}_{parameters.sigma:.6g}.png"
+    path = folder / f"capsule_{seed}_{parameters.sigma:.6g}{'_flat' if flat else ''}.png"
     write_image(path, image)
     options = ["--gamma", str(parameters.surface_tension), "--model", "shell", "--gravity", str(G),
                "--pixel-size", repr(RADIUS / radius_px)]
@@ -194,18 +196,67 @@ def test_joint_fit_with_gravity(tmp_path):
     assert "sigma from the meniscus" in result.output.split("joint fit")[1]
 
 
-def test_joint_fit_with_sigma_free_is_refused(tmp_path):
-    # sigma free is fitted image by image: with --joint it is one line and exit 1 before anything runs
-    images = []
-    for name in ("a.png", "b.png"):
-        write_image(tmp_path / name, np.full((40, 40), 200, np.uint8))
-        images.append(str(tmp_path / name))
-    result = CliRunner().invoke(main, [*images, "--sigma", "free", "--joint", "--gravity", "9.81", "--density-lower",
-                                       "1000", "--density-upper", "800", "--density-inside", "900", "--pixel-size",
-                                       "1e-5"])
-    assert result.exit_code == 1
-    lines = result.output.strip().splitlines()
-    assert len(lines) == 1 and "--sigma free fits the images one by one" in lines[0]
+def test_joint_fit_with_sigma_free(tmp_path):
+    # the two images of `test_joint_fit_with_gravity` fitted jointly with --sigma free: Y_2D, E_B and gamma shared,
+    # each image's sigma its own, started from its meniscus alone and measured by its meniscus in the fit.
+    # Y_2D, E_B and each sigma lie within 2 of the joint fit's total standard errors of the truth (0.35-0.6 of them
+    # measured): 2, not the module's 4, because these errors are conservative (their scatter over noise seeds is
+    # 0.33-0.57 of them, docs/gravity.md section 14), so 2 of them are > 3.5 sd of the scatter, and the seeds are
+    # fixed. The shared moduli make the joint Y_2D's standard error smaller than either single fit's (0.70 % against
+    # 0.82 % and 1.43 %). Each image's entry reports its fitted sigma like the single fit's interface_tension
+    first = case_image("heavy, Bond 1", tmp_path)
+    second = case_image("heavy, Bond 1", tmp_path, sigma=0.7 * first[0].sigma, seed=2)
+    out = tmp_path / "joint.json"
+    result = CliRunner().invoke(main, [first[2], second[2], "--sigma", "free", "--joint", *first[3],
+                                       "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    *singles, joint = json.loads(out.read_text())
+    assert joint["kind"] == "joint" and joint["converged"], joint["message"]
+
+    def near(quantity, truth):
+        return abs(quantity["value"] - truth) < 2 * quantity["total_stderr"]
+
+    assert near(joint["young_modulus"], YOUNG) and near(joint["bending_modulus"], first[0].bending_modulus)
+    assert all(joint["young_modulus"]["stderr"] < single["young_modulus"]["stderr"] for single in singles)
+    assert joint["sigma_source"] == "fitted"
+    terminal = result.output.split("joint fit")[1]
+    for image, (parameters, solution, path, _) in zip(joint["images"], (first, second)):
+        tension = image["interface_tension"]
+        assert {"value", "stderr", "systematic", "total_stderr"} <= set(tension) and tension["unit"] == "N/m"
+        assert image["sigma_source"] == "fitted" and image["sigma"] == tension["value"]
+        assert near(tension, parameters.sigma)
+        assert image["sigma_meniscus"]["success"]
+        for key in GRAVITY_KEYS:
+            assert image[key]["value"] == pytest.approx(getattr(solution, key), rel=0.05), key
+        assert f"{path}: sigma {tension['value']:.5g} +- " in terminal
+    assert terminal.count("(fitted with the meniscus)") == 2
+
+
+def test_joint_fit_with_sigma_free_refuses_an_image_without_meniscus(tmp_path):
+    # an image whose interface is straight next to the capsule has no meniscus to measure its sigma: the joint fit
+    # with --sigma free fails naming it (its own fit fails too), in one line on stderr and exit 1; the other image
+    # is still fitted and reported. fit_joint itself refuses such a contour, naming it
+    from capsule_elastometry.contour import extract_contour
+    from capsule_elastometry.fitting.gravity import Gravity
+    from capsule_elastometry.fitting.shape_fit import fit_joint
+
+    curved = case_image("heavy, Bond 1", tmp_path)
+    flat = case_image("heavy, Bond 1", tmp_path, seed=2, flat=True)
+    out = tmp_path / "joint.json"
+    result = CliRunner().invoke(main, [curved[2], flat[2], "--sigma", "free", "--joint", *curved[3],
+                                       "--json", str(out)])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    errors = [line for line in result.stderr.strip().splitlines() if line != "fitting"]  # the progress bar's label
+    assert len(errors) == 1 and flat[2] in errors[0] and "no meniscus" in errors[0]
+    single, unfitted, joint = json.loads(out.read_text())
+    assert single["converged"] and unfitted["status"] == "failed"
+    assert joint["status"] == "failed" and joint["message"].startswith(f"{flat[2]}: --sigma free in a joint fit")
+    options = dict(zip(curved[3][::2], curved[3][1::2]))
+    gravity = Gravity(G, *(float(options[f"--density-{which}"]) for which in ("lower", "upper", "inside")),
+                      float(options["--pixel-size"]))
+    with pytest.raises(ValueError, match="contour 1 has none"):
+        fit_joint([extract_contour(curved[2]), extract_contour(flat[2])], [0.005, 0.005], gamma=0.0025,
+                  gravity=gravity, sigma_free=True)
 
 
 @pytest.mark.parametrize("arguments, words", [

@@ -117,19 +117,26 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
         As for the single fits; model 'auto' is a shell unless any image's rim is
         not resolved. With the tasks' gravity options, the fit is under gravity
         (each image's traced meniscus is data too) and the record adds what
-        gravity brings (`gravity.add_joint_gravity`).
+        gravity brings (`gravity.add_joint_gravity`). With sigma free each image's
+        sigma is fitted, started from its meniscus alone; an extracted image
+        without sigma from its meniscus makes the joint fit a failure naming it.
 
     Returns
     -------
     TaskResult
         Path 'joint', record from `report.joint_record`.
     """
-    from .gravity import add_joint_gravity
+    from .gravity import add_joint_gravity, meniscus_tension
     from .pipeline import choose_model, fixed_bending, gravity_inputs
     from .report import FitContext, joint_record
     from .shape_fit import fit_joint
 
     used = [(task, result) for task, result in zip(tasks, results) if result.status == "ok"]
+    weight = gravity_inputs(replace(tasks[0], pixel_size=pixel_size)) if tasks else None
+    free = weight is not None and tasks[0].sigma_free
+    refusal = _without_meniscus_sigma(tasks, results, weight) if free else ""
+    if refusal:
+        return _joint_failure(refusal)
     if len(used) < 2:
         return _joint_failure(f"a joint fit needs at least two fitted images, got {len(used)}")
     contours = []
@@ -141,21 +148,43 @@ def run_joint(tasks, results, gamma=None, model="shell", thickness=None, poisson
         model = "membrane" if any(m == "membrane" for m, _ in chosen) else "shell"
         notes = sorted({note for _, n in chosen for note in n})
     first = replace(used[0][0], thickness=thickness, pixel_size=pixel_size, poisson=poisson)
-    weight = gravity_inputs(first)
-    fit = fit_joint(contours, [task.sigma for task, _ in used], gamma=gamma, model=model, poisson=poisson,
+    tensions = None if weight is None else [meniscus_tension(contour, weight) for contour in contours]
+    sigmas = [t.surface_tension for t in tensions] if free else [task.sigma for task, _ in used]
+    fit = fit_joint(contours, sigmas, gamma=gamma, model=model, poisson=poisson,
                     reduced_bending=fixed_bending(first, contours[0]), law=first.law,
-                    mooney_rivlin_psi=first.mooney_rivlin_psi, gravity=weight)
+                    mooney_rivlin_psi=first.mooney_rivlin_psi, gravity=weight, sigma_free=free)
     resolved = all(bool(c.profile.edge_resolved) for c in contours)
     record = joint_record(fit, FitContext(pixel_size=pixel_size, poisson=poisson, rim_resolved=resolved,
                                           notes=tuple(notes)), [task.path for task, _ in used])
     if weight is not None:
-        add_joint_gravity(record, fit, contours, weight, poisson)
+        add_joint_gravity(record, fit, tensions, weight, poisson, free)
     status = "ok" if fit.success else "not_converged"
     arrays = {"values": fit.values, "stderr": fit.stderr, "systematic": fit.systematic,
               "covariance": fit.covariance, "systematic_covariance": fit.systematic_covariance,
               "correlation": fit.correlation} if fit.success else {}
     return TaskResult("joint", status, fit.message, record, arrays,
                       key="joint:" + ":".join(r.key for _, r in used))
+
+
+def _without_meniscus_sigma(tasks, results, gravity):
+    """Why a joint fit with sigma free cannot run: the first extracted image without sigma from its meniscus
+    ('' if there is none).
+
+    Its own fit failed for that reason; the joint fit names it rather than going on
+    without it, since sigma free asks every image's meniscus to measure its sigma.
+    """
+    from .gravity import meniscus_tension
+    from .report import input_label
+
+    for result in results:
+        contour = result.contour
+        if result.status == "ok" or contour is None or not contour.success:
+            continue
+        tension = meniscus_tension(contour, gravity)
+        if not tension.success:
+            return (f"{input_label(result)}: --sigma free in a joint fit needs sigma from every image's meniscus, "
+                    f"and this image has none ({tension.message})")
+    return ""
 
 
 def _joint_failure(message):

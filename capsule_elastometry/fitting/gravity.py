@@ -131,14 +131,16 @@ def gravity_outputs(fit, sigma: float, gravity: Gravity, poisson: float, image: 
     return {name: quantities[name] for name in REPORTED}
 
 
-def add_joint_gravity(record: dict, fit, contours, gravity: Gravity, poisson: float) -> None:
+def add_joint_gravity(record: dict, fit, tensions, gravity: Gravity, poisson: float, sigma_free: bool) -> None:
     """Add to a joint fit's record (`report.joint_record`) what gravity brings, per image as for a single fit.
 
-    The inputs and sigma's source at the top; in each image's entry, sigma from that
-    image's meniscus alone (`meniscus_tension`) and the outputs of one solve in SI at
+    The inputs and sigma's source (given, or fitted with ``sigma_free``) at the top; in
+    each image's entry, sigma's source, sigma from that image's meniscus alone
+    (``tensions``, a `MeniscusTension` per image) and the outputs of one solve in SI at
     the shared moduli, that image's sigma and R0 (`gravity_outputs`).
     """
-    record.update(sigma_source="given", gravity_parameters=gravity.record())
+    source = "fitted" if sigma_free else "given"
+    record.update(sigma_source=source, gravity_parameters=gravity.record())
     for image, entry in enumerate(record.get("images", [])):
-        entry["sigma_meniscus"] = meniscus_tension(contours[image], gravity).record()
+        entry.update(sigma_source=source, sigma_meniscus=tensions[image].record())
         entry.update(outputs_record(gravity_outputs(fit, fit.sigmas[image], gravity, poisson, image)))

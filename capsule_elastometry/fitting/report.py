@@ -303,12 +303,19 @@ def joint_record(fit, context: FitContext, sources) -> dict:
     record["images"] = []
     for image, source in enumerate(sources):
         shape = _shape(fit, _Parameters(fit, image), image, context)
-        record["images"].append({"source": source, "sigma": fit.sigmas[image], **shape})
+        record["images"].append({"source": source, "sigma": fit.sigmas[image], **_image_tension(fit, image),
+                                 **shape})
     for key in ("rest_radius", "height", "contact_radius", "edge_curvature", "axis_x", "interface_y"):
         record.pop(key, None)
     record["rest_radius"] = record["images"][0]["rest_radius"]
     record["height"] = record["contact_radius"] = record["edge_curvature"] = None
     return record
+
+
+def _image_tension(fit, image) -> dict:
+    """An image's fitted sigma in a joint fit with sigma free (under gravity), as `interface_tension`; {} if given."""
+    name = f"interface_tension[{image}]"
+    return {"interface_tension": _fitted(fit, name, TENSION_UNIT)} if fit.fitted(name) else {}
 
 
 def _number(quantity):
@@ -416,9 +423,16 @@ def _image_gravity(image):
     return f", sigma from the meniscus {found}, meniscus depth {_number(image.get('meniscus_depth'))}"
 
 
+def _image_sigma(image):
+    """An image's sigma in its line of a joint fit: the given one, or the fitted one with its errors."""
+    if "interface_tension" in image:
+        return f"{_number(image['interface_tension'])} (fitted with the meniscus)"
+    return f"{image['sigma']:.4g} N/m"
+
+
 def _quality_lines(record):
     """Lines of each image of a joint fit, the edge-bias shifts and the residual RMS."""
-    lines = [f"  {image['source']}: sigma {image['sigma']:.4g} N/m, R0 {_number(image['rest_radius'])}, "
+    lines = [f"  {image['source']}: sigma {_image_sigma(image)}, R0 {_number(image['rest_radius'])}, "
              f"residual RMS {_formatted(image['residual_rms_px'], '.3f', 'px')}{_image_gravity(image)}"
              for image in record.get("images", [])]
     fit = record["fit"]

@@ -5,6 +5,8 @@ interface tensions with shared moduli (`fit_joint`). The fit coordinates are
 
 * ``q = log(sigma_1 / Y_2D)`` (the solver's dimensionless load of the first image;
   image i has load ``(sigma_i / sigma_1) e^q``);
+* under gravity with sigma free, per image ``log(sigma_i / sigma_i,start)`` (each image
+  keeps its own sigma, measured by its own meniscus; q stays the first image's load);
 * for shells with a free bending modulus ``log(E_B / (Y_2D R0^2))`` (shared: the
   same capsule keeps its rest radius);
 * with gamma free ``g = gamma / sigma_1`` (linear, bounded below by 0: gamma = 0 is
@@ -132,6 +134,13 @@ TIME_PER_IMAGE_S = 60.0
 #: how the moduli are named in messages
 LABELS = {"young_modulus": "Y_2D", "reduced_bending": "E_B", "surface_tension": "gamma",
           "interface_tension": "sigma"}
+
+
+def _label(name: str) -> str:
+    """How a parameter is named in messages: its label, with the image's suffix in a joint fit ('sigma[1]')."""
+    base, bracket, suffix = name.partition("[")
+    return LABELS[base] + bracket + suffix
+
 
 _MESSAGES = {
     -1: "improper input to least_squares",
@@ -338,6 +347,17 @@ def _validate_contour(contour_result, name):
         raise ValueError(f"`{name}` must carry a finite axis, interface line and rest radius")
 
 
+def _validate_free_sigma(contours, gravity):
+    """A free sigma needs gravity and a traced meniscus in every contour: its shape measures that image's sigma."""
+    if gravity is None:
+        raise ValueError("`sigma_free` needs `gravity`: the meniscus measures sigma only under gravity")
+    lacking = [index for index, contour in enumerate(contours) if getattr(contour, "meniscus", None) is None]
+    if lacking:
+        which = "the contour" if len(contours) == 1 else f"contour {lacking[0]}"
+        raise ValueError(f"`sigma_free` needs a traced meniscus in every contour (its shape measures sigma), and "
+                         f"{which} has none")
+
+
 def _material(law, psi, poisson) -> dict:
     """The stretching law as `ShapeParameters` takes it (ValueError for a law or nu it does not admit)."""
     from capsule_elastometry.shape.laws import LAWS
@@ -380,37 +400,44 @@ class _Layout:
     free_bending: bool
     free_gamma: bool
     images: int
-    free_sigma: bool = False
+    free_sigma: bool = False  # one free sigma per image
+
+    @property
+    def free_sigmas(self) -> int:
+        """How many sigmas are free: one per image with sigma free, else none."""
+        return self.images if self.free_sigma else 0
 
     @property
     def moduli(self) -> int:
-        return 1 + self.free_bending + self.free_gamma + self.free_sigma
+        return 1 + self.free_bending + self.free_gamma + self.free_sigmas
 
     @property
     def gamma_index(self) -> int:
         """Where gamma / sigma_1 sits (when free)."""
         return 1 + self.free_bending
 
-    @property
-    def sigma_index(self) -> int:
-        """Where ln(sigma / sigma_start) sits (when free)."""
-        return self.moduli - 1
+    def sigma_index(self, image=0) -> int:
+        """Where ln(sigma_i / sigma_i,start) of image ``image`` sits (when free)."""
+        return 1 + self.free_bending + self.free_gamma + image
 
     @property
     def size(self) -> int:
         return self.moduli + 3 * self.images
 
+    def suffixes(self):
+        """The suffix of each image's parameter names: none for one image, '[i]' in a joint fit."""
+        return [""] if self.images == 1 else [f"[{i}]" for i in range(self.images)]
+
     def names(self):
         names = (["young_modulus"] + ["reduced_bending"] * self.free_bending + ["surface_tension"] * self.free_gamma
-                 + ["interface_tension"] * self.free_sigma)
-        suffixes = [""] if self.images == 1 else [f"[{i}]" for i in range(self.images)]
-        for suffix in suffixes:
+                 + [f"interface_tension{suffix}" for suffix in self.suffixes()[:self.free_sigmas]])
+        for suffix in self.suffixes():
             names += [f"axis_x{suffix}", f"interface_y{suffix}", f"rest_radius{suffix}"]
         return tuple(names)
 
     def units(self):
         units = (["unit of sigma"] + ["E_B/(Y_2D R0^2)"] * self.free_bending + ["unit of sigma"] * self.free_gamma
-                 + ["unit of sigma"] * self.free_sigma)
+                 + ["unit of sigma"] * self.free_sigmas)
         return tuple(units + ["px"] * (3 * self.images))
 
 
@@ -455,17 +482,26 @@ class _JointProblem:
             moduli.append(math.log(bending))
         if self.layout.free_gamma:
             moduli.append(gamma / self.sigma_ref)
-        if self.layout.free_sigma:
-            moduli.append(0.0)
+        moduli += [0.0] * self.layout.free_sigmas
         return np.concatenate([moduli, self.geometry.ravel()])
 
+    def loads(self, x):
+        """sigma_i / Y_2D of every image at the fit vector x: (sigma_i / sigma_1) e^q, the ratio of the sigmas
+        moved by the free sigmas' offsets in a joint fit with sigma free."""
+        layout = self.layout
+        loads = self.ratios * math.exp(float(x[0]))
+        if layout.free_sigma and layout.images > 1:
+            offsets = np.asarray(x[layout.sigma_index():layout.sigma_index(layout.images)], dtype=float)
+            loads = loads * np.exp(offsets - offsets[0])
+        return loads
+
     def moduli(self, x):
-        """(q, E_B/(Y R0^2), gamma/Y, Y_2D) from the fit vector; q = ln(sigma / Y_2D)."""
+        """(sigma_i / Y_2D per image, E_B/(Y R0^2), gamma/Y, Y_2D) from the fit vector."""
         layout, q = self.layout, float(x[0])
         bending = math.exp(float(x[1])) if layout.free_bending else (self.bending or 0.0)
         gamma = float(x[layout.gamma_index]) * self.sigma_ref if layout.free_gamma else self.gamma
-        sigma = self.sigma_ref * math.exp(float(x[layout.sigma_index])) if layout.free_sigma else self.sigma_ref
-        return q, bending, gamma * math.exp(q) / sigma, sigma * math.exp(-q)
+        sigma = self.sigma_ref * math.exp(float(x[layout.sigma_index()])) if layout.free_sigma else self.sigma_ref
+        return self.loads(x), bending, gamma * math.exp(q) / sigma, sigma * math.exp(-q)
 
     def placement(self, x, image):
         axis_x, interface_y, scale = (float(v) for v in x[self.layout.moduli + 3 * image:][:3])
@@ -473,10 +509,9 @@ class _JointProblem:
 
     def solve(self, image, moduli, scale=None):
         """The model shape of an image at `moduli`; under gravity it depends on R0 (``scale``, px) and Y_2D too."""
-        q, bending, gamma_ratio, young = moduli
-        load = self.ratios[image] * math.exp(q)
+        loads, bending, gamma_ratio, young = moduli
         weight = None if self.gravity is None else self.gravity.solver_fields(scale, young)
-        return self.images[image].solve(load, gamma_ratio, bending, weight)
+        return self.images[image].solve(loads[image], gamma_ratio, bending, weight)
 
     def image_distances(self, x, image, moduli=None, solve_scale=None):
         """Distances of an image's points to its model; ``solve_scale`` (px) the R0 of the solve, if not x's."""
@@ -801,16 +836,21 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     """Fit several images of one capsule at different interface tensions with shared moduli.
 
     Y_2D, E_B / (Y_2D R0^2) and gamma are shared; each image keeps its own axis,
-    interface offset and R0 in px. Different sigmas separate Y_2D from gamma,
+    interface offset, R0 in px and sigma. Different sigmas separate Y_2D from gamma,
     which one image determines only weakly together.
 
     Parameters
     ----------
     contours : sequence of ContourResult
     sigmas : sequence of float
-        The interface tension of each image, > 0, one unit for all.
-    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi, gravity, sigma_free
-        As in `fit_shape` (under gravity one pixel size for all images; sigma free for one image only).
+        The interface tension of each image, > 0, one unit for all (with ``sigma_free``
+        the starting values).
+    gamma, model, start, poisson, settings, reduced_bending, law, mooney_rivlin_psi, gravity
+        As in `fit_shape` (under gravity one pixel size for all images).
+    sigma_free : bool
+        Under gravity: fit each image's sigma too, as 'interface_tension[i]'
+        ('interface_tension' for one image), each measured by its image's traced
+        meniscus, which every contour then needs.
 
     Returns
     -------
@@ -827,9 +867,8 @@ def fit_joint(contours, sigmas, gamma=None, model="shell", start=None, poisson=0
     material = _material(law, mooney_rivlin_psi, poisson)
     if gravity is not None and not isinstance(gravity, Gravity):
         raise ValueError(f"`gravity` must be a fitting.gravity.Gravity or None, got {gravity!r}")
-    if sigma_free and (gravity is None or len(contours) != 1 or getattr(contours[0], "meniscus", None) is None):
-        raise ValueError("`sigma_free` needs `gravity` and one contour with a traced meniscus (its shape measures "
-                         "sigma)")
+    if sigma_free:
+        _validate_free_sigma(contours, gravity)
     layout = _Layout(shell=model == "shell", free_bending=model == "shell" and bending is None,
                      free_gamma=gamma is None, images=len(contours), free_sigma=bool(sigma_free))
     common = {"model": model, "names": layout.names(), "units": layout.units(), "sigmas": sigmas, **material}
@@ -1134,7 +1173,7 @@ def _bending_floor(problem, x):
     from capsule_elastometry.shape.theory import MEASURED_CURVATURE_PREFACTOR
 
     layout = problem.layout
-    loads = problem.ratios * math.exp(float(x[0]))
+    loads = problem.loads(x)
     scales = np.array([problem.placement(x, image)[1] for image in range(layout.images)])
     floors = MEASURED_CURVATURE_PREFACTOR * (RIM_FLOOR_PX / scales) ** 2 * loads ** (4.0 / 3.0)
     return math.log(float(np.min(floors)))
@@ -1155,9 +1194,10 @@ def _failure(message, iterations=0, jacobian_evaluations=0, **common):
 
 
 def _transform(x, problem):
-    """Reported values and d value / d fit coordinate (Y = sigma e^-q, b = e^p, gamma = g sigma_1, sigma = sigma_1 e^s)."""
+    """Reported values and d value / d fit coordinate (Y = sigma_1 e^-q, b = e^p, gamma = g sigma_1,start,
+    sigma_i = sigma_i,start e^s_i = Y load_i)."""
     layout = problem.layout
-    _, bending, gamma_ratio, young = problem.moduli(x)
+    loads, bending, gamma_ratio, young = problem.moduli(x)
     derivative = np.eye(layout.size)
     values = np.array(x, dtype=float)
     values[0] = young
@@ -1169,11 +1209,12 @@ def _transform(x, problem):
         g = layout.gamma_index
         values[g] = gamma_ratio * young
         derivative[g, g] = problem.sigma_ref
-    if layout.free_sigma:
-        s = layout.sigma_index
-        values[s] = young * math.exp(float(x[0]))
+    for image in range(layout.free_sigmas):
+        s = layout.sigma_index(image)
+        values[s] = young * loads[image]
         derivative[s, s] = values[s]
-        derivative[0, s] = young
+    if layout.free_sigma:
+        derivative[0, layout.sigma_index()] = young  # Y_2D = sigma_1 e^-q
     return values, derivative, bending, gamma_ratio * young
 
 
@@ -1206,7 +1247,7 @@ def _stopping_notes(problem, layout):
     notes = _identifiability(values, stderr, condition, layout)
     if notes:
         return tuple(where + note for note in notes)
-    relative = ", ".join(f"{LABELS[name]} {stderr[i] / abs(values[i]):.2g}"
+    relative = ", ".join(f"{_label(name)} {stderr[i] / abs(values[i]):.2g}"
                          for i, name in enumerate(layout.names()[:layout.moduli]) if values[i] != 0)
     return (f"{where}the data determine every modulus (relative standard errors {relative}): a fit that does not "
             f"converge there is a fault of the fit, please report it",)
@@ -1219,7 +1260,7 @@ def _package(fit, problem, layout, common, notes=(), check=""):
     counters = {"iterations": int(fit.nfev), "jacobian_evaluations": int(fit.njev or 0)}
     values, derivative, bending, gamma = _transform(fit.x, problem)
     if layout.free_sigma:
-        common = dict(common, sigmas=(float(values[layout.sigma_index]),))
+        common = dict(common, sigmas=tuple(float(values[layout.sigma_index(i)]) for i in range(layout.images)))
     solutions = [problem.solve(i, problem.moduli(fit.x), problem.placement(fit.x, i)[1])
                  for i in range(layout.images)]
     parts = [problem.image_distances(fit.x, i) for i in range(layout.images)]
@@ -1367,7 +1408,7 @@ def _bias_warnings(values, total, bias, layout):
     ``total`` is the standard and the systematic error in quadrature: the systematic
     error covers the extractor's calibrated modes, not every smooth pattern.
     """
-    moved = [f"{LABELS[name]} by {bias[i] / values[i]:+.2%} (total error {total[i] / abs(values[i]):.2%})"
+    moved = [f"{_label(name)} by {bias[i] / values[i]:+.2%} (total error {total[i] / abs(values[i]):.2%})"
              for i, name in enumerate(layout.names()[:layout.moduli])
              if abs(bias[i]) > total[i] and values[i] != 0]
     if not moved:
@@ -1412,6 +1453,6 @@ def _identifiability(values, stderr, condition, layout):
     for index, name in enumerate(layout.names()[:layout.moduli]):
         relative = stderr[index] / abs(values[index]) if values[index] != 0 else math.inf
         if not relative <= UNDETERMINED:
-            notes.append(f"{LABELS[name]} is not determined by the data (relative standard error "
+            notes.append(f"{_label(name)} is not determined by the data (relative standard error "
                          f"{relative:.0%} > {UNDETERMINED:.0%}); {remedy}")
     return tuple(notes)
