@@ -269,8 +269,6 @@ def test_joint_fit_with_sigma_free_refuses_an_image_without_meniscus(tmp_path):
     (["--density-lower", "1000"], "--density-lower acts only under gravity"),
     (["--gravity", "0", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900",
       "--pixel-size", "1e-5"], "--gravity must be a positive"),
-    (["--gravity", "9.81", "--density-lower", "1000", "--density-upper", "800", "--density-inside", "900",
-      "--pixel-size", "1e-5", "--stage", "estimate"], "--stage estimate are weightless"),
 ])
 def test_bad_gravity_input_is_one_line_and_exit_1(arguments, words, tmp_path):
     image = tmp_path / "blank.png"
@@ -279,6 +277,41 @@ def test_bad_gravity_input_is_one_line_and_exit_1(arguments, words, tmp_path):
     assert result.exit_code == 1
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in result.output
+
+
+@pytest.mark.parametrize("sigma", ["given", "free"])
+def test_stage_estimate_with_gravity_is_the_weightless_estimate_warned_of(sigma, tmp_path):
+    # --stage estimate under gravity: the weightless closed forms on the extracted contour, sigma from the meniscus
+    # next to them (with --sigma free the estimates' sigma), the Bond numbers, and a warning that gravity is
+    # neglected. On the Bond-0.05 image they are held to the bounds of tests/test_estimates.py for weightless
+    # images: the solver table's Y_2D within 5 %, E_B within 50 % (the rim curvature of a blurred image; stage 1's
+    # E_B on independent-model images is off by -21 % to +61 %, docs/fit_statistics.md section 10). Measured:
+    # Y_2D +0.4 % (given) and +1.3 % (from the meniscus, itself +0.8 % off), E_B -19 % and -18 %
+    parameters, _, path, options = case_image("heavy, Bond 0.05", tmp_path)
+    record, output = fitted(path, repr(parameters.sigma) if sigma == "given" else "free", options, tmp_path,
+                            "--stage", "estimate")
+    assert record["stage"] == "estimate" and record["success"]
+    assert abs(record["young_modulus"]["value"] / YOUNG - 1) < 0.05
+    assert abs(record["bending_modulus"]["value"] / parameters.bending_modulus - 1) < 0.5
+    meniscus = record["sigma_meniscus"]
+    assert meniscus["success"] and abs(meniscus["value"] / parameters.sigma - 1) < 0.08
+    if sigma == "given":
+        assert record["sigma_source"] == "given" and record["sigma"] == parameters.sigma
+    else:
+        assert record["sigma_source"] == "meniscus" and record["sigma"] == meniscus["value"]
+    # R0 and sigma give (R0/L_c)^2 to the accuracy of sigma; Y_2D gives (R0/L_g)^2 to its own
+    assert record["bond_number_capillary"]["value"] == pytest.approx(parameters.bond_number_capillary, rel=0.08)
+    assert record["bond_number_elastic"]["value"] == pytest.approx(parameters.bond_number_elastic, rel=0.08)
+    warning = next(w for w in record["warnings"] if "neglect gravity" in w)
+    assert "(R0/L_c)^2 = 0.05" in warning and "off by the order" not in warning
+    assert "neglect gravity" in output and "sigma from the meniscus" in output and "(R0/L_c)^2" in output
+
+
+def test_weightless_warning_says_when_the_bond_number_is_large():
+    from capsule_elastometry.fitting.gravity import weightless_warning
+
+    assert "off by the order of the Bond number, 30%" in weightless_warning({"bond_number_capillary": (0.3, "1")})
+    assert "off by the order" not in weightless_warning({"bond_number_capillary": (0.05, "1")})
 
 
 def test_sigma_free_without_gravity_is_refused(tmp_path):

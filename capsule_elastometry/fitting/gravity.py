@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 #: the outputs of a gravity solve that the fit reports (`shape_output.records.GRAVITY_SCALARS`)
 REPORTED = ("meniscus_depth", "meniscus_angle", "bond_number_capillary", "bond_number_elastic", "body_force")
+#: the capillary Bond number (R0/L_c)^2 above which stage 1's weightless closed forms may be off by its order
+WEIGHTLESS_LIMIT = 0.1
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,50 @@ def meniscus_tension(contour, gravity: Gravity):
                                       "capsule (or could not trace it)")
     return fit_meniscus_tension(contour.meniscus, gravity.pixel_size, gravity.gravity, gravity.density_lower,
                                 gravity.density_upper)
+
+
+def measured_record(tension, gravity: Gravity, sigma_source: str) -> dict:
+    """The record entries of a stage past the contour under gravity: sigma from the meniscus alone
+    (``tension``, a `MeniscusTension`), where the sigma used came from, and the inputs."""
+    return {"sigma_meniscus": tension.record(), "sigma_source": sigma_source, "gravity_parameters": gravity.record()}
+
+
+def estimate_bond_numbers(estimate, sigma: float, gravity: Gravity) -> dict:
+    """The Bond numbers of stage 1's capsule, name -> (value, unit) as `gravity_outputs` gives them.
+
+    Parameters
+    ----------
+    estimate : Estimate
+        A successful stage 1 with a pixel size (its R0 in m).
+    sigma : float
+        The sigma it used, N/m.
+    gravity : Gravity
+
+    Returns
+    -------
+    dict
+        ``bond_number_capillary`` (R0/L_c)^2 from R0 and sigma; ``bond_number_elastic``
+        (R0/L_g)^2 from stage 1's Y_2D, None where that is only an upper bound (gamma unknown).
+    """
+    from capsule_elastometry.shape.parameters import ShapeParameters
+
+    young = estimate.young_modulus
+    parameters = ShapeParameters(model="membrane", sigma=sigma, young_modulus=young.value,
+                                 radius=estimate.rest_radius, **gravity.physical_fields())
+    elastic = parameters.bond_number_elastic if young.bound is None else None
+    return {"bond_number_capillary": (parameters.bond_number_capillary, "1"), "bond_number_elastic": (elastic, "1")}
+
+
+def weightless_warning(bond_numbers: dict) -> str:
+    """The warning of stage 1 under gravity: its closed forms neglect it, at the capillary Bond number given."""
+    capillary = bond_numbers["bond_number_capillary"][0]
+    text = (f"the closed-form estimates neglect gravity (capillary Bond number (R0/L_c)^2 = {capillary:.2g}): they "
+            "take the interface flat and the capsule up-down symmetric, which the meniscus and the capsule's weight "
+            "break (its heights above and below the interface differ by that too), and use its mean height")
+    if capillary > WEIGHTLESS_LIMIT:
+        text += (f"; above (R0/L_c)^2 ~ {WEIGHTLESS_LIMIT:g} they may be off by the order of the Bond number, "
+                 f"{capillary:.0%}")
+    return text + "; --stage full fits the shape with gravity"
 
 
 def outputs_record(outputs: dict) -> dict:

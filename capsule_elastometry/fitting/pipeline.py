@@ -72,10 +72,12 @@ class FitTask:
     gravity, density_lower, density_upper, density_inside : float or None
         Fit with gravity (docs/gravity.md section 14): g (m s^-2) and the densities of
         the lower and the upper liquid and of the capsule's content (kg m^-3); needs
-        ``pixel_size`` and ``stage`` 'full' (or 'contour': the contour and sigma from
-        its meniscus).
+        ``pixel_size``. At ``stage`` 'contour' the contour and sigma from its meniscus;
+        at 'estimate' the weightless closed forms, warned of, with sigma from the
+        meniscus and the Bond numbers.
     sigma_free : bool
-        Under gravity: fit sigma too, with the meniscus (``sigma`` is then ignored).
+        Under gravity: fit sigma too, with the meniscus (``sigma`` is then ignored); at
+        ``stage`` 'estimate' sigma from the meniscus alone is the estimates' sigma.
     """
 
     path: str
@@ -244,12 +246,9 @@ def gravity_inputs(task):
         raise TaskError(f"--gravity needs all three densities: missing {', '.join(map(_option, missing))}")
     if task.pixel_size is None:
         raise TaskError("--gravity needs --pixel-size: with gravity the capsule's size in m matters")
-    if task.stage == "estimate":
-        raise TaskError("--gravity applies to --stage full or contour (the closed forms of --stage estimate are "
-                        "weightless)")
-    if task.sigma_free and task.stage != "full":
-        raise TaskError("--sigma free applies to --stage full (at --stage contour sigma from the meniscus is "
-                        "reported anyway)")
+    if task.sigma_free and task.stage == "contour":
+        raise TaskError("--sigma free applies to --stage full or estimate (at --stage contour sigma from the "
+                        "meniscus is reported anyway)")
     try:
         return Gravity(task.gravity, *densities.values(), task.pixel_size)
     except ValueError as error:
@@ -363,18 +362,25 @@ def _run(task, key):
         _overlay(task, contour, record)
         return TaskResult(task.path, "ok", contour.message, record, arrays, key, contour)
     if gravity is not None:
-        return _gravity_full(task, key, contour, arrays, gravity)
+        return _gravity_run(task, key, contour, arrays, gravity)
     estimate = _estimate(task, contour)
     if not estimate.success:
         return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)
     if task.stage == "estimate":
-        record = dict(estimate.record(), kind="image", source=task.path)
-        if task.law != "hooke":
-            record["warnings"].append(f"the closed-form estimates assume the Hookean law; --law {task.law} "
-                                      "applies to the shape fit (--stage full)")
-        _overlay(task, contour, record)
-        return TaskResult(task.path, "ok", estimate.message, record, arrays, key, contour)
+        return _estimate_result(task, key, contour, estimate, arrays)
     return _full(task, key, contour, estimate, arrays)
+
+
+def _estimate_result(task, key, contour, estimate, arrays, gravity=None):
+    """The result of --stage estimate; ``gravity`` (Gravity, MeniscusTension) adds what gravity brings."""
+    record = dict(estimate.record(), kind="image", source=task.path)
+    if gravity is not None:
+        _add_estimate_gravity(record, task, estimate, *gravity)
+    if task.law != "hooke":
+        record["warnings"].append(f"the closed-form estimates assume the Hookean law; --law {task.law} "
+                                  "applies to the shape fit (--stage full)")
+    _overlay(task, contour, record)
+    return TaskResult(task.path, "ok", estimate.message, record, arrays, key, contour)
 
 
 def choose_model(task, contour):
@@ -398,9 +404,10 @@ def fixed_bending(task, contour):
     return (thickness_px / contour.profile.rest_radius) ** 2 / (12.0 * (1.0 - task.poisson**2))
 
 
-def _gravity_full(task, key, contour, arrays, gravity):
-    """The fit under gravity: sigma from the meniscus alone (reported; with sigma free the start), then the
-    shape fit of the outline and the meniscus together (with sigma free, sigma fitted too)."""
+def _gravity_run(task, key, contour, arrays, gravity):
+    """Stage 1 and the fit under gravity: sigma from the meniscus alone (reported; with sigma free the
+    estimates' sigma and the fit's start), the weightless closed forms (at --stage estimate the result, with
+    a warning), then the shape fit of the outline and the meniscus together (with sigma free, sigma fitted too)."""
     from dataclasses import replace
 
     from .gravity import meniscus_tension
@@ -412,6 +419,8 @@ def _gravity_full(task, key, contour, arrays, gravity):
     estimate = _estimate(fitted, contour)
     if not estimate.success:
         return _failed(task, key, f"no stage-1 estimate: {estimate.message}", contour)
+    if task.stage == "estimate":
+        return _estimate_result(fitted, key, contour, estimate, arrays, (gravity, tension))
     return _full(fitted, key, contour, estimate, arrays, (gravity, tension))
 
 
@@ -460,12 +469,23 @@ def _fit(task, contour, estimate, model, law, gravity=None):
 
 def _add_gravity(record, task, fit, gravity, tension):
     """Add to the record what gravity brings: sigma from the meniscus alone, sigma's source, the meniscus' outputs."""
-    from .gravity import gravity_outputs, outputs_record
+    from .gravity import gravity_outputs, measured_record, outputs_record
 
-    record.update(sigma_meniscus=tension.record(), sigma_source="fitted" if task.sigma_free else "given",
-                  gravity_parameters=gravity.record())
+    record.update(measured_record(tension, gravity, "fitted" if task.sigma_free else "given"))
     if fit.success:
         record.update(outputs_record(gravity_outputs(fit, fit.sigmas[0], gravity, task.poisson)))
+
+
+def _add_estimate_gravity(record, task, estimate, gravity, tension):
+    """Add to a stage-1 record what gravity brings: the sigma used and its source (given, or the meniscus with
+    sigma free), sigma from the meniscus alone, the Bond numbers, and the warning that the closed forms are
+    weightless."""
+    from .gravity import estimate_bond_numbers, measured_record, outputs_record, weightless_warning
+
+    bond_numbers = estimate_bond_numbers(estimate, task.sigma, gravity)
+    record.update(sigma=task.sigma, **measured_record(tension, gravity, "meniscus" if task.sigma_free else "given"),
+                  **outputs_record(bond_numbers))
+    record["warnings"].append(weightless_warning(bond_numbers))
 
 
 #: stage 1 (solver table, gamma given) and the shape fit agree to ~2% on rendered images;

@@ -396,8 +396,9 @@ def _value_lines(record):
     return lines
 
 
-def _gravity_lines(record):
-    """Lines of a fit under gravity: sigma used and from the meniscus, and the meniscus' outputs (none without)."""
+def _gravity_lines(record, width=24):
+    """Lines of a fit (or stage 1) under gravity: sigma used and from the meniscus, and the meniscus' outputs
+    (none without); the labels ``width`` wide."""
     if "sigma_meniscus" not in record:
         return []
     meniscus = record["sigma_meniscus"]
@@ -405,12 +406,12 @@ def _gravity_lines(record):
              else f"n/a ({meniscus['message']})")
     used = (f"{_number(record['interface_tension'])} (fitted with the meniscus)" if "interface_tension" in record
             else f"{record['sigma']:.5g} N/m ({record['sigma_source']})")
-    lines = [f"  {'sigma':<24s} {used}", f"  {'sigma from the meniscus':<24s} {found} (the meniscus alone)"]
+    lines = [f"  {'sigma':<{width}s} {used}", f"  {'sigma from the meniscus':<{width}s} {found} (the meniscus alone)"]
     for label, key in (("meniscus depth", "meniscus_depth"), ("meniscus angle", "meniscus_angle"),
                        ("Bond number (R0/L_c)^2", "bond_number_capillary"),
                        ("Bond number (R0/L_g)^2", "bond_number_elastic"), ("body force", "body_force")):
         if key in record:
-            lines.append(f"  {label:<24s} {_number(record[key])}")
+            lines.append(f"  {label:<{width}s} {_number(record[key])}")
     return lines
 
 
@@ -564,7 +565,8 @@ def format_estimate(record) -> str:
     -------
     str
         Each modulus with its unit and method ("n/a" where it does not apply),
-        the geometry, and the warnings.
+        the geometry, under gravity the sigma used, sigma from the meniscus and the
+        Bond numbers, and the warnings.
     """
     units = record["units"]
     lines = [f"closed-form estimates (stage 1), lengths in {units}"]
@@ -585,6 +587,7 @@ def format_estimate(record) -> str:
                              ("edge curvature", "edge_curvature", f"1/{units}")):
         value = record[key]
         lines.append(f"  {label:<22s} {'n/a' if value is None else f'{value:.6g}'} {unit}")
+    lines += _gravity_lines(record, width=22)
     lines += [f"  warning: {warning}" for warning in record["warnings"]]
     return "\n".join(lines)
 
