@@ -213,7 +213,8 @@ def _check_numbers(sigma, gamma, thickness, poisson, pixel_size, stage, model, m
 def _gravity_options(gravity, density_lower, density_upper, density_inside, sigma):
     """The gravity options as `FitTask` fields ({} without any); 'free' sigma is given alone."""
     if FREE in sigma and len(sigma) > 1:
-        raise GravityInputError("--sigma free is given alone (one sigma, measured by the meniscus)")
+        raise GravityInputError("--sigma free is given alone (once for all images: each image's meniscus measures "
+                                "its sigma)")
     options = {"gravity": gravity, "density_lower": density_lower, "density_upper": density_upper,
                "density_inside": density_inside, "sigma_free": FREE in sigma}
     return {name: value for name, value in options.items() if value is not None and value is not False}

@@ -16,7 +16,6 @@ alone 8 % (as in test_meniscus_tension).
 """
 
 import json
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -307,9 +306,20 @@ def test_stage_estimate_with_gravity_is_the_weightless_estimate_warned_of(sigma,
     assert "neglect gravity" in output and "sigma from the meniscus" in output and "(R0/L_c)^2" in output
 
 
-def test_weightless_warning_says_when_the_bond_number_is_large():
-    from capsule_elastometry.fitting.gravity import weightless_warning
+def test_stage_one_bond_numbers_and_the_warning_at_a_large_one():
+    # (R0/L_c)^2 = (rho_A - rho_B) g R0^2 / sigma and (R0/L_g)^2 = Delta rho g R0^2 / Y_2D of stage 1's values; the
+    # latter only where Y_2D is a value, not the upper bound of an unknown gamma. Above (R0/L_c)^2 = 0.1 the warning
+    # says the estimates may be off by the order of it
+    from capsule_elastometry.fitting.estimates import Estimate, Quantity
+    from capsule_elastometry.fitting.gravity import Gravity, estimate_bond_numbers, weightless_warning
 
+    gravity = Gravity(10.0, 1100.0, 1000.0, 1300.0, 1e-5)
+    estimate = Estimate(True, "", young_modulus=Quantity(0.5, "N/m", "solver table"), rest_radius=1e-3)
+    numbers = estimate_bond_numbers(estimate, 0.02, gravity)
+    assert numbers["bond_number_capillary"] == (pytest.approx(100 * 10 * 1e-6 / 0.02), "1")
+    assert numbers["bond_number_elastic"] == (pytest.approx(300 * 10 * 1e-6 / 0.5), "1")
+    bound = Estimate(True, "", young_modulus=Quantity(0.5, "N/m", "solver table", "upper"), rest_radius=1e-3)
+    assert estimate_bond_numbers(bound, 0.02, gravity)["bond_number_elastic"] == (None, "1")
     assert "off by the order of the Bond number, 30%" in weightless_warning({"bond_number_capillary": (0.3, "1")})
     assert "off by the order" not in weightless_warning({"bond_number_capillary": (0.05, "1")})
 

@@ -117,9 +117,11 @@ def estimate_bond_numbers(estimate, sigma: float, gravity: Gravity) -> dict:
     from capsule_elastometry.shape.parameters import ShapeParameters
 
     young = estimate.young_modulus
-    parameters = ShapeParameters(model="membrane", sigma=sigma, young_modulus=young.value,
+    known = young.bound is None and math.isfinite(young.value) and young.value > 0
+    # without a Y_2D any stands in: (R0/L_c)^2 does not depend on it
+    parameters = ShapeParameters(model="membrane", sigma=sigma, young_modulus=young.value if known else sigma,
                                  radius=estimate.rest_radius, **gravity.physical_fields())
-    elastic = parameters.bond_number_elastic if young.bound is None else None
+    elastic = parameters.bond_number_elastic if known else None
     return {"bond_number_capillary": (parameters.bond_number_capillary, "1"), "bond_number_elastic": (elastic, "1")}
 
 
