@@ -10,7 +10,17 @@ import numpy as np
 
 def signed_area(x, y) -> float:
     """Shoelace area (positive for counter-clockwise in x-right, y-up axes)."""
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return 0.5 * float(np.sum(x * _next(y) - _next(x) * y))
+
+
+def _next(values):
+    """Each vertex's successor around the closed polygon (``np.roll(values, -1)``, without its overhead)."""
+    return np.concatenate([values[1:], values[:1]])
+
+
+def _previous(values):
+    """Each vertex's predecessor around the closed polygon (``np.roll(values, 1)``)."""
+    return np.concatenate([values[-1:], values[:-1]])
 
 
 def offset_polygon(x, y, distance):
@@ -21,7 +31,7 @@ def offset_polygon(x, y, distance):
     radius of curvature, which is how rims are drawn.
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
-    tx, ty = np.roll(x, -1) - np.roll(x, 1), np.roll(y, -1) - np.roll(y, 1)
+    tx, ty = _next(x) - _previous(x), _next(y) - _previous(y)
     norm = np.maximum(np.hypot(tx, ty), 1e-300)
     # counter-clockwise on screen has a negative shoelace area in (x, y down); outward is then (-ty, tx)
     orientation = np.sign(signed_area(x, y))

@@ -35,10 +35,24 @@ def capsule_scene(transmission, outer, dark, inner=None, interior=None):
         ``transmission (1 - outer) + dark (outer - inner) + interior inner`` for a rim
         (``inner`` clipped to ``outer``).
     """
+    arrays = [np.asarray(part) for part in (transmission, outer, dark, inner, interior) if part is not None]
+    if any(part.dtype != np.float64 for part in arrays) or np.ndim(transmission) != 2:
+        # the renderer's supersampled scenes are float32: composed by numpy, in float32
+        if inner is None:
+            return transmission * (1 - outer) + dark * outer
+        inner = np.minimum(inner, outer)
+        return transmission * (1 - outer) + dark * (outer - inner) + interior * inner
+    from ._scene_kernel import rim, silhouette
+
+    shape = np.shape(transmission)
     if inner is None:
-        return transmission * (1 - outer) + dark * outer
-    inner = np.minimum(inner, outer)
-    return transmission * (1 - outer) + dark * (outer - inner) + interior * inner
+        return silhouette(transmission, outer, _per_pixel(dark, shape))
+    return rim(transmission, outer, _per_pixel(dark, shape), inner, _per_pixel(interior, shape))
+
+
+def _per_pixel(level, shape):
+    """A level (a number or an array of ``shape``) as an array of ``shape`` (a broadcast view, not a copy)."""
+    return np.broadcast_to(np.asarray(level, dtype=float), shape)
 
 
 def gaussian_blur(image, sd):
