@@ -3,6 +3,7 @@
     python benchmarks/gravity_speed.py            # the timings (~30 s)
     python benchmarks/gravity_speed.py --checks   # also the slow checks of docs/gravity.md (~1 min)
     python benchmarks/gravity_speed.py --fit      # also the fits of the images of tests/meniscus_cases.py (~30 s)
+    python benchmarks/gravity_speed.py --grid     # also a grid of 50 asymmetric solves (~1 min)
 
 Targets of the issue: a shell solve with gravity <= 30 ms, an asymmetric solve
 without gravity <= 20 ms, one image fitted with gravity <= 2 s. The cases are dimensionless (R0 = Y_2D = 1, g = 1); the
@@ -18,6 +19,7 @@ import argparse
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +55,37 @@ def timings():
             elapsed, _ = median_ms(ShapeParameters(**dict(kwargs, surface_tension=0.1 * ratio), surface_tension_b=0.1),
                                    repeats=5)
             print(f"{'':15s} asymmetric without gravity, gamma_A/gamma_B = {ratio:g}: median {elapsed:7.1f} ms")
+
+
+#: the grid of asymmetric solves without gravity: (gamma_A, gamma_B) pairs in units of Y_2D, at each sigma those that
+#: adsorb (sigma > |gamma_A - gamma_B|)
+GRID_TENSIONS = ((0.2, 0.1), (0.1, 0.2), (0.5, 0.1), (0.3, 0.25), (1.0, 0.5))
+GRID_SIGMAS = (0.3, 1.0, 2.0)
+GRID_MATERIALS = (("shell", 1e-2), ("shell", 1e-3), ("shell", 1e-4), ("membrane", None))
+
+
+def grid_timings():
+    """Median time of each asymmetric solve of a grid over model, E_B, sigma and the two tensions, and its spread."""
+    times, ratios = [], []
+    for model, bending in GRID_MATERIALS:
+        for sigma in GRID_SIGMAS:
+            for gamma_a, gamma_b in GRID_TENSIONS:
+                if sigma <= abs(gamma_a - gamma_b):
+                    continue
+                extra = {} if bending is None else {"bending_modulus": bending}
+                parameters = ShapeParameters(model=model, sigma=sigma, surface_tension=gamma_a,
+                                             surface_tension_b=gamma_b, young_modulus=1.0, **extra)
+                elapsed, _ = median_ms(parameters, repeats=3)
+                symmetric, _ = median_ms(replace(parameters, surface_tension_b=None), repeats=3)
+                times.append(elapsed)
+                ratios.append(elapsed / symmetric)
+                print(f"  {model:8s} E_B {bending or 0:6.0e} sigma {sigma:3.1f} gamma_A {gamma_a:4.2f} gamma_B "
+                      f"{gamma_b:4.2f}: {elapsed:6.1f} ms, {ratios[-1]:4.2f} times the symmetric solve at gamma_A",
+                      flush=True)
+    times, ratios = np.array(times), np.array(ratios)
+    print(f"grid of {times.size} asymmetric solves: median {np.median(times):.1f} ms, 90th percentile "
+          f"{np.percentile(times, 90):.1f} ms, largest {times.max():.1f} ms; {np.sum(times <= 20)} within 20 ms; "
+          f"against the symmetric solve median {np.median(ratios):.2f} times, largest {ratios.max():.2f}")
 
 
 def bond_convergence():
@@ -132,8 +165,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checks", action="store_true", help="also run the slow checks")
     parser.add_argument("--fit", action="store_true", help="also time the fits of three images under gravity")
+    parser.add_argument("--grid", action="store_true", help="also time a grid of asymmetric solves (~1 min)")
     arguments = parser.parse_args()
     timings()
+    if arguments.grid:
+        grid_timings()
     if arguments.fit:
         fits()
     if arguments.checks:
