@@ -98,8 +98,7 @@ def segment_capsule(normalized, line, noise):
 
     smooth = cv2.GaussianBlur(normalized.astype(np.float32), (0, 0), 1.0)
     # the level of the darkest ~0.1% (a thin rim can be well under 1% of a large image)
-    dark_level = float(np.partition(smooth.ravel(), DARKEST_PIXELS)[DARKEST_PIXELS]) if smooth.size > \
-        2 * DARKEST_PIXELS else float(np.min(smooth))
+    dark_level = _darkest(smooth) if smooth.size > 2 * DARKEST_PIXELS else float(np.min(smooth))
     if dark_level > 1.0 - max(8.0 * noise, 0.08):
         return Segmentation(False, MESSAGES["nothing dark"])
     threshold = 0.5 * (1.0 + dark_level)
@@ -108,7 +107,7 @@ def segment_capsule(normalized, line, noise):
     filled = cv2.morphologyEx(filled, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     count, labels, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
     crossing = [label for label in range(1, count)
-                if stats[label, cv2.CC_STAT_AREA] >= MIN_AREA and _crosses(labels == label, line, stats[label])]
+                if stats[label, cv2.CC_STAT_AREA] >= MIN_AREA and _crosses(labels, label, line, stats[label])]
     if not crossing:
         return Segmentation(False, MESSAGES["not crossing"],
                             dark_level=dark_level,
@@ -125,10 +124,40 @@ def segment_capsule(normalized, line, noise):
     rows, columns = normalized.shape
     if left <= 0 or top <= 0 or left + width >= columns or top + height >= rows:
         return Segmentation(False, _border_problem(region), dark_level=dark_level, threshold=threshold)
-    opened = _without_specks(region)
-    if np.sum(opened) < OPENED_FRACTION * np.sum(region):
+    window = _around(top, left, height, width, SPECK_OPENING, region.shape)
+    opened = np.zeros_like(region)
+    opened[window] = _without_specks(region[window])
+    if np.sum(opened[window]) < OPENED_FRACTION * stats[label, cv2.CC_STAT_AREA]:
         return Segmentation(False, MESSAGES["open"], dark_level=dark_level, threshold=threshold)
-    return Segmentation(True, "segmented", opened, dark_level, threshold, count - 2, region & ~opened)
+    specks = np.zeros_like(region)
+    specks[window] = region[window] & ~opened[window]
+    return Segmentation(True, "segmented", opened, dark_level, threshold, count - 2, specks)
+
+
+def _around(top, left, height, width, margin, shape):
+    """The slices of a box grown by ``margin`` px on each side, within an array of ``shape``.
+
+    The opening of an object inside it, `margin` at least the disc's radius, equals that of the whole array there.
+    """
+    rows, columns = shape
+    return (slice(max(top - margin, 0), min(top + height + margin, rows)),
+            slice(max(left - margin, 0), min(left + width + margin, columns)))
+
+
+def _darkest(smooth):
+    """The `DARKEST_PIXELS`-th lowest value of ``smooth`` (``np.partition``'s, without partitioning all of it).
+
+    A strided sample's low quantile bounds it from above: only the values at or below that bound are partitioned
+    (the whole array if too few are).
+    """
+    values = smooth.ravel()
+    stride = max(values.size // 100000, 1)
+    sample = values[::stride]
+    rank = min(int(4 * DARKEST_PIXELS * sample.size / values.size) + 1, sample.size - 1)
+    candidates = values[values <= np.partition(sample, rank)[rank]]
+    if candidates.size <= DARKEST_PIXELS:
+        candidates = values
+    return float(np.partition(candidates, DARKEST_PIXELS)[DARKEST_PIXELS])
 
 
 def _border_problem(region):
@@ -182,7 +211,7 @@ def border_object(image):
     smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
     if smooth.size <= 2 * DARKEST_PIXELS:
         return None
-    dark = float(np.partition(smooth.ravel(), DARKEST_PIXELS)[DARKEST_PIXELS])
+    dark = _darkest(smooth)
     binary = _fill_holes(_bridged(smooth < 0.5 * (float(np.median(smooth)) + dark)))
     count, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
     if count < 2:
@@ -222,12 +251,12 @@ def _fill_holes(binary):
     return filled
 
 
-def _crosses(mask, line, stats):
-    """True if the object has pixels at least 2 px above and 2 px below the line."""
+def _crosses(labels, label, line, stats):
+    """True if the object ``label`` of ``labels`` has pixels at least 2 px above and 2 px below the line."""
     import cv2
 
     left, top, width, height = (int(stats[k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP,
                                                         cv2.CC_STAT_WIDTH, cv2.CC_STAT_HEIGHT))
-    rows, columns = np.nonzero(mask[top:top + height, left:left + width])
+    rows, columns = np.nonzero(labels[top:top + height, left:left + width] == label)
     offsets = line.offset(columns + left, rows + top)
     return bool(offsets.min() < -2.0 and offsets.max() > 2.0)
