@@ -88,16 +88,23 @@ def test_outline_next_to_the_meniscus_is_as_good_as_elsewhere(case):
     # true contact points the outline is as close to the truth as elsewhere. Away from them its largest error on
     # these images is 0.08-0.09 px (noise and the blur's corner bias); 0.15 px leaves room for other noise
     # seeds. With the straight line drawn there the outline was off by 0.42-0.44 px.
+    _, truth, result = case
+    distance, near = outline_errors(truth, result)
+    assert np.sum(near) > 100
+    assert np.max(np.abs(distance[near])) < 0.15
+    assert np.max(np.abs(distance[~near])) < 0.15
+
+
+def outline_errors(truth, result):
+    """(distance, near): the outline's points' signed distance (px) from the true outline, and whether each lies
+    within 20 px of a true contact point."""
     from independent.microscope import signed_distance
 
-    _, truth, result = case
     points = np.column_stack([result.outline_x, result.outline_y])
     distance, _ = signed_distance(truth["outline"], points)
     contacts = np.array(truth["contact_points"])
     near = np.min(np.linalg.norm(points[:, None, :] - contacts[None, :, :], axis=2), axis=1) < 20.0
-    assert np.sum(near) > 100
-    assert np.max(np.abs(distance[near])) < 0.15
-    assert np.max(np.abs(distance[~near])) < 0.15
+    return distance, near
 
 
 def test_profile_has_the_meniscus_contact_points(case):
@@ -184,7 +191,7 @@ def other_look(request):
 def test_a_bright_line_and_a_step_are_traced_as_what_they_are(other_look):
     # the trace follows the line as the kind the straight line was found as, with the tolerances of the dark
     # line in units of the kind's own bound (the module docstring), and its contact points as the dark line's
-    name, look, truth, result = other_look
+    _, look, truth, result = other_look
     assert result.interface.kind == ("bright" if look == "bright line" else "step")
     assert result.meniscus is not None
     x, y = traced_image_points(result)
@@ -198,16 +205,14 @@ def test_a_bright_line_and_a_step_are_traced_as_what_they_are(other_look):
     x, y = from_interface_frame(result.profile.axis_u + np.array([-1.0, 1.0]) * trace.contact_r, trace.contact_z,
                                 result.interface)
     expected = np.array(truth["contact_points"])
-    across = ACROSS_SHORTFALLS.get((name, look), 0.3)
-    assert np.max(np.abs(x - expected[:, 0])) < across
+    assert np.max(np.abs(x - expected[:, 0])) < 0.3
     assert np.max(np.abs(y - expected[:, 1])) < 1.0
-
-
-#: (case, look) -> how far across (px) the contact points may lie where they miss the 0.3 px of the others. The edge
-#: model draws the meniscus along the curve (as a dark line's, which it brought from 0.4 px to 0.12 px), but it
-#: draws no bright band: on this image the left contact point lies 0.38 px out (within 0.11 px with the straight line
-#: drawn, whose fits under gravity were 3 SE off in E_B); not looked into yet
-ACROSS_SHORTFALLS = {("light, Bond 0.3", "bright line"): 0.45}
+    if look == "bright line":
+        # the edge model draws a bright line's band along the meniscus too: undrawn, it pulled the contact points
+        # 0.2-0.4 px in and the outline within 20 px of them was off by up to 0.35 px (now 0.07-0.11 px, the bound
+        # of the dark line's `test_outline_next_to_the_meniscus_is_as_good_as_elsewhere`)
+        distance, near = outline_errors(truth, result)
+        assert np.max(np.abs(distance[near])) < 0.15
 
 
 def test_a_straight_bright_line_or_step_gives_no_meniscus(other_look):

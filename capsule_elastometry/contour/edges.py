@@ -734,12 +734,31 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
 
 def _along_line(x, y, normal_x, normal_y, line, model):
     """Points whose sampling line runs inside the blurred interface line (within BLIND_ANGLE of it)."""
-    if not (np.isfinite(line.width) and line.darkness > 0):
+    if not _draws_band(line):
         return np.zeros(x.shape, bool)
     slope = line.slope_at(x)
     along = np.abs(normal_x + normal_y * slope) / np.hypot(1.0, slope)
     reach = line.width / 2 + BLIND_REACH * model.total_blur
     return (np.abs(line.offset(x, y)) < reach) & (along > math.cos(BLIND_ANGLE))
+
+
+def _draws_band(line):
+    """Whether the edge model draws the line's band: fitted (a finite ``width``) and darker or brighter than the
+    liquids (a bright band's ``darkness`` is negative, a plain step's 0).
+
+    A bright band along a meniscus left undrawn put the contact fits' model 0.022-0.026 (normalised RMS) off the
+    pixels, twice the noise, and pulled the contact points 0.2-0.4 px in (docs/gravity.md section 14).
+    """
+    return bool(np.isfinite(line.width) and line.darkness != 0)
+
+
+def _line_transmission(line, origin, shape):
+    """The interface line's transmission on an array of ``shape`` (pixel [0, 0] at image point ``origin``): 1 less
+    the ``darkness`` of its band where `_draws_band`, else 1 (above 1 on a bright band)."""
+    transmission = np.ones(shape)
+    if _draws_band(line):
+        transmission -= line.darkness * line.band(origin, shape)
+    return transmission
 
 
 def _window(x, y, shape, margin):
@@ -758,9 +777,7 @@ def model_scene(shape, line, model, origin):
     liquid's side of it; none of them depends on the outline, so `refine`'s
     rounds share them. ``origin`` is the full-image (x, y) of the window's pixel [0, 0].
     """
-    transmission = np.ones(shape)
-    if np.isfinite(line.width) and line.darkness > 0:
-        transmission -= line.darkness * line.band(origin, shape)
+    transmission = _line_transmission(line, origin, shape)
     below = line.below(shape, origin)
     (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
     dark = np.where(below, dark_low, dark_up)
@@ -1101,10 +1118,7 @@ class _ContactProblem:
         self.below = line.offset(columns, rows) > 0
         self.active = self._seen(np.abs(pixel_z) <= reach)
         self.active_u, self.active_z = pixel_u[self.active], pixel_z[self.active]
-        transmission = np.ones(self.shape)
-        if np.isfinite(line.width) and line.darkness > 0:
-            transmission -= line.darkness * line.band((self.left, self.top), self.shape)
-        self.transmission = transmission
+        self.transmission = _line_transmission(line, (self.left, self.top), self.shape)
         (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
         self.dark = np.where(self.below, dark_low, dark_up)
         self.interior = np.where(self.below, interior_low, interior_up)
