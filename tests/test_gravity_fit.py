@@ -27,7 +27,7 @@ from capsule_elastometry.imaging.rendering import write_image
 from capsule_elastometry.shape.parameters import ShapeParameters
 from capsule_elastometry.shape.solver import solve_shape
 from independent.microscope import microscope_image
-from meniscus_cases import CASES, LIQUIDS, LOOKS, PSF_SD, READ_NOISE, SHELL
+from meniscus_cases import CASES, LIQUIDS, LOOKS, PSF_SD, READ_NOISE, SHELL, solved
 
 RADIUS, YOUNG, G = 1e-3, 0.05, 9.81
 #: kg m^-3 per unit of the dimensionless densities, and the offset of all three
@@ -165,6 +165,23 @@ def test_fit_with_gravity_through_a_bright_line_or_a_step(name, look, tmp_path):
     assert within(record["interface_tension"], parameters.sigma, 0.03)
     assert within(record["young_modulus"], YOUNG, 0.04)
     assert within(record["bending_modulus"], parameters.bending_modulus, 0.06)
+
+
+def test_the_model_outline_has_one_vertex_at_each_kink():
+    # The solver's half profile has a kink at the contact point, where its two pieces meet (under gravity ~1e-12 R0
+    # apart). The fit's model outline has one vertex there: as two, the edge of ~1e-10 px between them had an
+    # arbitrary normal, a point next to it was projected on the wrong segment (its distance off by ~1e-3 px), and
+    # where that flipped between the solves of a modulus step of 1e-5 its Jacobian entries came out ~100 times the
+    # others, which made the fits that used the contact points' corner 2-2.4 SE off with errors 4-7 times too small
+    from capsule_elastometry.fitting.outline_model import _piece_counts, _resample
+
+    radius_px = CASES["light, Bond 0.3"][1]
+    solution = solved("light, Bond 0.3")
+    counts = _piece_counts(solution, radius_px)
+    r, z = _resample(solution, counts)
+    assert len(counts) == 2 and r.size == sum(counts) - 1
+    # the spacing is a quarter of a px of rest arc length
+    assert np.min(np.hypot(np.diff(r), np.diff(z))) * radius_px > 0.1
 
 
 def test_joint_fit_with_gravity(tmp_path):

@@ -39,7 +39,15 @@ _anchors = {}
 
 
 def _resample(solution, counts):
-    """Half profile (r, z) in units of R0, ``counts[i]`` points on piece i (pieces split at kinks)."""
+    """Half profile (r, z) in units of R0, ``counts[i]`` points on piece i (pieces split at kinks).
+
+    A piece starts at the kink where the one before ends, and the kink is one vertex of the
+    profile (the later piece's first point is left out). As two, ~1e-12 R0 apart under gravity,
+    they left an edge of ~1e-10 px whose normal is arbitrary: a point next to it was projected on
+    the wrong segment, its distance off by ~1e-3 px. That flipped between solves, and a modulus
+    step of 1e-5 turned it into Jacobian entries ~100 times the others at the contact points
+    (docs/gravity.md section 14).
+    """
     contour = solution.contour
     radius = float(solution.parameters.radius)
     s, r, z = contour.s0 / radius, contour.r / radius, contour.z / radius
@@ -50,7 +58,7 @@ def _resample(solution, counts):
     # r and z as the two columns of one not-a-knot spline per piece (scipy's CubicSpline, to rounding)
     resampled = [_spline(s[index], np.column_stack([r[index], z[index]]), np.linspace(s[index[0]], s[index[-1]], count))
                  for index, count in zip(pieces, counts)]
-    r, z = np.concatenate(resampled).T
+    r, z = np.concatenate([resampled[0]] + [piece[1:] for piece in resampled[1:]]).T
     return np.maximum(r, 0.0), z
 
 
