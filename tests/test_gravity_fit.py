@@ -10,8 +10,8 @@ no hydrostatic difference).
 Tolerances: each value within 4 of the fit's own total standard errors, and within
 a stated relative bound of about 3 of the largest of those errors here, so that an
 inflated error cannot pass alone. With sigma given: Y_2D 1.5 % (its total SE is
-0.23-0.44 %), E_B 6 % (0.8-2.1 %: the rim of a 40 px capsule is ~10 px). With sigma
-free: Y_2D 4 % (0.8-1.6 %), E_B 6 %, sigma 3 % (0.5-1 %). Sigma from the meniscus
+0.22-0.45 %), E_B 6 % (0.6-1.6 %: the rim of a 40 px capsule is ~10 px). With sigma
+free: Y_2D 4 % (0.8-1.4 %), E_B 6 %, sigma 3 % (0.4-0.9 %). Sigma from the meniscus
 alone 8 % (as in test_meniscus_tension).
 """
 

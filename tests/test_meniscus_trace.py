@@ -127,20 +127,6 @@ def test_profile_has_the_meniscus_contact_points(case):
     assert result.record()["contact_radius"] == profile.contact_radius
 
 
-def test_corner_points_are_those_at_the_contact_points(case):
-    # The points a fit under gravity leaves out (docs/gravity.md section 14): every outline point within 2 px of
-    # a true contact point, and none farther than the rule's reach (20 px inside the contact radius, 3 blur sd
-    # and a px about the contact height: within ~21 px of a contact point) plus the contact point's error (< 1 px)
-    _, truth, result = case
-    corner = result.meniscus.corner
-    assert corner.shape == result.outline_x.shape and 0 < np.sum(corner) < 0.2 * corner.size
-    points = np.column_stack([result.outline_x, result.outline_y])
-    contacts = np.array(truth["contact_points"])
-    nearest = np.min(np.linalg.norm(points[:, None, :] - contacts[None, :, :], axis=2), axis=1)
-    assert np.all(corner[nearest < 2.0])
-    assert np.all(nearest[corner] < 22.0)
-
-
 def test_traced_line_follows_a_tilted_interface():
     # the interface and the capsule turned by 3 degrees: the trace follows the line's normal as it goes, so the
     # same noise bound holds, measured in the tilted frame of the truth

@@ -471,7 +471,7 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
     if crossings != 2:
         return _failure("contact points", f"the outline crosses the interface line {crossings} times, not twice",
                         **found)
-    meniscus = _meniscus(traced, line, outline_x, outline_y, model.blur)
+    meniscus = _traced_meniscus(traced, line, outline_x, outline_y)[0]
     contacts = () if meniscus is None else (meniscus.contact_r, meniscus.contact_z)
     folded = profile_module.fold_outline(u, z, *contacts)
     limit = profile_module.asymmetry_failure(folded.rest_radius)
@@ -484,16 +484,6 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
                          meniscus, extra={"edge_model": model, "correction_rms": correction,
                                           "ignored_objects": seg.ignored})
-
-
-def _meniscus(traced, line, outline_x, outline_y, blur):
-    """The `MeniscusTrace` of the traced points and the outline (px), with its `corner` points; None without one."""
-    from dataclasses import replace
-
-    trace, folded = _traced_meniscus(traced, line, outline_x, outline_y)
-    if trace is None:
-        return None
-    return replace(trace, corner=meniscus_module.corner_points(trace, outline_x, outline_y, line, folded, blur))
 
 
 def _line_crossings(z):

@@ -42,9 +42,6 @@ DEPARTURE_PX, DEPARTURE_NOISE = 1.0, 6.0
 NEAR_POINTS, CONTACT_POINTS = 5, 12
 #: least contrast (relative) of a block's band (its darkness or brightness) or step for the line to count as found
 MIN_CONTRAST = 0.02
-#: outline points within this many px of the contact radius (inwards), and within `corner_points`' reach of the
-#: contact points' height, are the contact points' corner (`MeniscusTrace.corner`)
-CONTACT_REACH = 20.0
 
 
 @dataclass(frozen=True)
@@ -60,12 +57,6 @@ class MeniscusTrace:
         +1 right of the axis, -1 left.
     contact_r, contact_z : ndarray of shape (2,)
         Where the outline meets the line, (left, right).
-    corner : ndarray of bool, shape (M,)
-        Per point of the contour's outline: whether it lies at a contact point's
-        corner, where the meniscus' band meets the outline (`corner_points`). The
-        outline there is as good as elsewhere (the edge model draws the line along
-        the meniscus: within 0.1 px), but a fit under gravity leaves these points out:
-        with them its error bars are too small (docs/gravity.md section 14).
     """
 
     r: np.ndarray
@@ -73,7 +64,6 @@ class MeniscusTrace:
     side: np.ndarray
     contact_r: np.ndarray
     contact_z: np.ndarray
-    corner: np.ndarray = None
 
     @property
     def contact_radius(self) -> float:
@@ -264,18 +254,6 @@ def meniscus_trace(x, y, side, line, folded, far_field=None):
         return None
     return MeniscusTrace(r, z, side.astype(int), np.array([c[0] for c in contacts]),
                          np.array([c[1] for c in contacts]))
-
-
-def corner_points(trace, outline_x, outline_y, line, folded, blur):
-    """`MeniscusTrace.corner` of an outline: its points at the contact points' corner.
-
-    Those within `CONTACT_REACH` px inside the contact radius and within 3 blur sd (and a px) of the
-    contact points' height.
-    """
-    u, z = to_interface_frame(outline_x, outline_y, line)
-    r = np.abs(u - folded.axis_u)
-    near = r > trace.contact_radius - CONTACT_REACH
-    return near & (np.abs(z + trace.depth) < 3.0 * blur + 1.0)
 
 
 def _scatter(z, side):

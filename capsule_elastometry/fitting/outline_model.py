@@ -182,7 +182,6 @@ class ImageModel:
         self.last = None  # last converged solve: the warm start for the next
         self.cache = {}
         self.meniscus_x = self.meniscus_y = None
-        self.kept = np.ones(self.points_x.size, bool)  # which of the contour's outline points are data
         self.contact_height = 0.0  # px above the far-field line: where the extractor's contact modes lie
 
     @property
@@ -202,9 +201,8 @@ class ImageModel:
     def use_meniscus(self, contour_result):
         """Take the contour's traced meniscus (if any) as data too, its points in image px (fits under gravity).
 
-        The outline's points at the contact points' corner (`MeniscusTrace.corner`)
-        are left out of the data: `kept` says which of the contour's points remain.
-        The extractor's contact modes (`systematic.mode_patterns`) lie about the
+        The outline's points stay data, those at the contact points too. The
+        extractor's contact modes (`systematic.mode_patterns`) lie about the
         contact points' height, `contact_height`.
         """
         trace = getattr(contour_result, "meniscus", None)
@@ -213,9 +211,6 @@ class ImageModel:
         (self.meniscus_x, self.meniscus_y), _ = trace.image_points(contour_result.profile.axis_u,
                                                                    contour_result.interface)
         self.contact_height = -trace.depth
-        if trace.corner is not None:
-            self.kept = ~np.asarray(trace.corner, bool)
-            self.points_x, self.points_y = self.points_x[self.kept], self.points_y[self.kept]
 
     def solve(self, load, gamma, bending, gravity=None):
         """Converged dimensionless solution (Y_2D = R0 = 1) at sigma/Y = ``load``, or None.

@@ -569,16 +569,8 @@ def _plot(task, contour, fit, record):
     image = None if contour.source != "image" else image_source(task)
     title = (f"{os.path.basename(task.path)}: Y_2D = {_formatted(record['young_modulus']['value'], '.4g', 'N/m')}, "
              f"residual RMS {_formatted(record['residual_rms_px'], '.3f', 'px')}")
-    plot_fit(task.plot, *_data_points(task, contour), model_x, model_y, fit.residuals[0], image=image,
+    plot_fit(task.plot, contour.outline_x, contour.outline_y, model_x, model_y, fit.residuals[0], image=image,
              rim_points=rims, interface=(axis_x, interface_y, tilt), title=title, rest_radius_px=scale)
-
-
-def _data_points(task, contour):
-    """The outline points the fit used: all, or under gravity those off the contact points' corner (`use_meniscus`)."""
-    trace = getattr(contour, "meniscus", None)
-    if task.gravity is None or trace is None or trace.corner is None:
-        return contour.outline_x, contour.outline_y
-    return contour.outline_x[~trace.corner], contour.outline_y[~trace.corner]
 
 
 def _overlay(task, contour, record):
