@@ -1,10 +1,10 @@
 """Bias and scatter of the fit under gravity over noise seeds, against its reported errors; printed, not a test.
 
-    python benchmarks/gravity_fit_seeds.py              # both cases, 8 seeds each (~5 min on 2 cores)
+    python benchmarks/gravity_fit_seeds.py              # the three cases, 8 seeds each (~5 min on 2 cores)
     python benchmarks/gravity_fit_seeds.py --seeds 4 --case "heavy, Bond 1"
 
 The images are the independent microscope model's of `tests/meniscus_cases.py` (a
-shell at Bond number 1 and 0.3, in the solver's units R0 = Y_2D = g = 1, sigma = 0.1,
+shell at Bond numbers 1, 0.3 and 0.05, in the solver's units R0 = Y_2D = g = 1, sigma = 0.1,
 gamma = 0.05 given, E_B = 1e-2), each seed its own camera noise. For each seed:
 sigma from the meniscus alone (`fit_meniscus_tension`), the shape fit with sigma
 given and the one with sigma free. Per value it prints the mean error, the scatter
