@@ -172,7 +172,8 @@ def test_the_model_outline_has_one_vertex_at_each_kink():
     # apart). The fit's model outline has one vertex there: as two, the edge of ~1e-10 px between them had an
     # arbitrary normal, a point next to it was projected on the wrong segment (its distance off by ~1e-3 px), and
     # where that flipped between the solves of a modulus step of 1e-5 its Jacobian entries came out ~100 times the
-    # others, which made the fits that used the contact points' corner 2-2.4 SE off with errors 4-7 times too small
+    # others: the fits that used the contact points' corner had error bars 4-7 times too small (and were 2-2.4 of
+    # them off)
     from capsule_elastometry.fitting.outline_model import _piece_counts, _resample
 
     radius_px = CASES["light, Bond 0.3"][1]
