@@ -216,11 +216,11 @@ def test_joint_fit_with_gravity(tmp_path):
 def test_joint_fit_with_sigma_free(tmp_path):
     # the two images of `test_joint_fit_with_gravity` fitted jointly with --sigma free: Y_2D, E_B and gamma shared,
     # each image's sigma its own, started from its meniscus alone and measured by its meniscus in the fit.
-    # Y_2D, E_B and each sigma lie within 2 of the joint fit's total standard errors of the truth (0.35-0.6 of them
+    # Y_2D, E_B and each sigma lie within 2 of the joint fit's total standard errors of the truth (0.4-0.9 of them
     # measured): 2, not the module's 4, because these errors are conservative (their scatter over noise seeds is
     # 0.33-0.57 of them, docs/gravity.md section 14), so 2 of them are > 3.5 sd of the scatter, and the seeds are
-    # fixed. The shared moduli make the joint Y_2D's standard error smaller than either single fit's (0.70 % against
-    # 0.82 % and 1.43 %). Each image's entry reports its fitted sigma like the single fit's interface_tension
+    # fixed. The shared moduli make the joint Y_2D's standard error smaller than either single fit's (0.69 % against
+    # 0.81 % and 1.24 %). Each image's entry reports its fitted sigma like the single fit's interface_tension
     first = case_image("heavy, Bond 1", tmp_path)
     second = case_image("heavy, Bond 1", tmp_path, sigma=0.7 * first[0].sigma, seed=2)
     out = tmp_path / "joint.json"
