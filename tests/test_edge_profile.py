@@ -45,9 +45,8 @@ CASES = [("shell", "rim4", "disk3"), ("shell", "halo", "gauss1.5"), ("shell", "g
          ("shell", "band6", "gauss1.5"), ("membrane", "halo", "airy2.5")]
 #: every profile with every PSF, on the shell
 SLOW_CASES = [("shell", edge, psf) for edge in EDGES for psf in PSFS if ("shell", edge, psf) not in CASES]
-#: (case) -> targets not met yet (measured at these seeds). The lower apex of this rimmed shell comes out
-#: 0.17 px low (0.18%) although the outline points around it are within 0.02 px on average
-KNOWN_SHORTFALLS = {("shell", "rim4", "disk3"): ("height_lower",)}
+#: (case) -> targets not met yet (measured at these seeds)
+KNOWN_SHORTFALLS = {}
 
 
 @pytest.fixture(scope="module")

@@ -140,6 +140,21 @@ def test_edge_curvature_on_the_exact_shell_outline(solutions):
     assert profile.edge_curvature == pytest.approx(solutions["shell"].edge_curvature / 150.0, rel=0.03)
 
 
+def test_the_folded_halves_keep_every_point_of_a_flat_lower_apex():
+    # a circle of radius 50 px across the line (its lower apex 40 px below it), counter-clockwise with z up, whose
+    # lowest right-hand point is 6 px off the axis (noise does that on a flat apex): the right half used to start
+    # there, the points before it were dropped and the apex extrapolated from r >= 6 px
+    from capsule_elastometry.contour.profile import fold_outline
+
+    angle = -0.5 * np.pi + np.linspace(0.0, 2.0 * np.pi, 628, endpoint=False)
+    u, z = 50.0 * np.cos(angle), 10.0 + 50.0 * np.sin(angle)
+    off_axis = np.argmin(np.abs(u - 6.0))
+    z[off_axis] -= 0.5
+    profile = fold_outline(u, z)
+    assert profile.r.size == u.size
+    assert profile.height_lower == pytest.approx(40.0, abs=1e-3)
+
+
 def test_kinked_rim_is_not_resolved(extracted):
     _, kinked = extracted[("membrane", "rim", "standard")]
     assert kinked.profile.edge_radius < UNRESOLVED_RADIUS

@@ -168,9 +168,14 @@ def _symmetry_axis(u, z):
 def _halves(u, z, axis):
     """Index arrays of the right half (lower to upper apex) and the left half (upper to lower)."""
     count = u.size
-    start = int(np.argmin(np.where(u >= axis, z, np.inf)))   # lowest point on the right: near the lower apex
+    on_right = u >= axis
+    # the right half starts where the outline crosses the axis at the lower apex (the lowest crossing onto the
+    # right). Not at the right's lowest point: on a flat apex noise puts that a few px off the axis, and the
+    # right-hand points before it were lost (a lower apex 0.17 px low at R0 = 150 px, extrapolated from r >= 6 px)
+    entering = np.flatnonzero(on_right & ~np.roll(on_right, 1))
+    start = int(entering[np.argmin(z[entering])]) if entering.size else 0
     order = (np.arange(count) + start) % count
-    on_right = u[order] >= axis
+    on_right = on_right[order]
     # the right half is the first run of right-side points, the left half the run after it
     change = np.flatnonzero(np.diff(on_right.astype(int)) != 0)
     end_right = change[0] + 1 if change.size else count
