@@ -417,12 +417,15 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
 
 
 def _band_model(estimate):
-    """The edge model of a dark band without a step: a uniform band centred on the outline, located at minima.
+    """The edge model of a dark band without a step: the estimated band centred on the outline, located at minima.
 
-    The band has the Gaussian's variance (width sqrt(12) sd) and its area; its outer edge is drawn half
-    its width outside the outline, and `refine` then matches the profiles' minima (a symmetric band's
-    minimum is its centre, where the outline is), not their crossings. `fit_contacts` draws the estimated
-    band itself (`ContactScene`), centred on its curve.
+    `refine` and `fit_contacts` draw the estimated band itself (`ContactScene`), centred on the outline,
+    and `refine` matches the profiles' minima (a symmetric band's minimum is its centre), not their
+    crossings. Its levels and reaches are those of a uniform band of the Gaussian's variance (width
+    sqrt(12) sd) and area. That band drawn (its outer edge half its width outside the outline) had a flat
+    bottom, whose minimum followed the pixel grid: where the outline runs along it, at the apexes, the
+    outline came out 0.04-0.1 px out within +-12 px of the axis (R0 = 100 px, Gaussian PSF 1 px; now within
+    0.015 px), each height 0.05-0.15% high.
     """
     background, interior, depth = estimate.levels
     sd = estimate.parameters["band_width"]
@@ -431,7 +434,7 @@ def _band_model(estimate):
     dark = 0.5 * (background + interior) - depth * math.sqrt(2.0 * math.pi) * sd / width
     reach = width + 3.0 * math.sqrt(estimate.blur**2 + 1.0 / 12.0 + PRESMOOTH**2) + 1.0
     model = EdgeModel("rim", estimate.blur, dark / background, interior / background, width,
-                      inside=estimate.step - reach, offset=width / 2, profile=estimate, locate="minimum")
+                      inside=estimate.step - reach, profile=estimate, locate="minimum")
     return replace(model, contact_offset=_contact_offset(model, estimate))
 
 
@@ -771,7 +774,8 @@ def _window(x, y, shape, margin):
 
 
 def model_scene(shape, line, model, origin):
-    """The model's scene in a window without the capsule: (transmission, dark level, interior level) per pixel.
+    """The model's scene in a window without the capsule: (transmission, dark level, interior level) per pixel,
+    and the `ContactScene` that draws a dark band without a step (else None).
 
     The transmission holds the interface line (if drawn), the levels each
     liquid's side of it; none of them depends on the outline, so `refine`'s
@@ -782,7 +786,8 @@ def model_scene(shape, line, model, origin):
     (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
     dark = np.where(below, dark_low, dark_up)
     interior = None if model.kind == "dark" else np.where(below, interior_low, interior_up)
-    return transmission, dark, interior
+    band = ContactScene.of(model.profile, model.blur) if model.locate == "minimum" else None
+    return transmission, dark, interior, band
 
 
 def render_model(outline_x, outline_y, background, model, scene):
@@ -795,14 +800,39 @@ def render_model(outline_x, outline_y, background, model, scene):
     from capsule_elastometry.imaging.scene import capsule_scene, gaussian_blur
 
     shape = background.shape
-    transmission, dark, interior = scene
+    transmission, dark, interior, band = scene
     outer = polygon_coverage(outline_x, outline_y, shape)
-    if model.kind == "dark":
+    if band is not None:
+        distance = _distances_near(outline_x, outline_y, shape, BAND_REACH * model.profile.parameters["band_width"])
+        transmission = band.draw(transmission, outer, interior / model.interior_level, distance)
+    elif model.kind == "dark":
         transmission = capsule_scene(transmission, outer, dark)
     else:
         inner = polygon_coverage(*offset_polygon(outline_x, outline_y, -model.rim_width), shape)
         transmission = capsule_scene(transmission, outer, dark, inner, interior)
     return gaussian_blur(background * transmission, model.blur) / background
+
+
+#: how far (in the band's sd) from the outline `render_model` draws a dark band without a step: beyond, its
+#: Gaussian is below 1e-5
+BAND_REACH = 5.0
+
+
+def _distances_near(outline_x, outline_y, shape, reach):
+    """Signed distance (px, > 0 outside) from a closed outline (window px) of the pixel centres within ``reach`` px
+    of it (and a few beyond); inf elsewhere."""
+    import cv2
+
+    from capsule_elastometry.imaging.polygons import signed_distance
+
+    near = np.zeros(shape, np.uint8)
+    # cv2 draws at integer vertices (8 fractional bits given): the band is drawn a px wider to hold every such pixel
+    vertices = np.round(np.column_stack([outline_x, outline_y]) * 256).astype(np.int32)
+    cv2.polylines(near, [vertices], True, 1, thickness=2 * int(math.ceil(reach)) + 3, shift=8)
+    rows, columns = np.nonzero(near)
+    distance = np.full(shape, np.inf)
+    distance[rows, columns] = signed_distance(columns.astype(float), rows.astype(float), outline_x, outline_y)
+    return distance
 
 
 # ---- contact points: a local model of the image ------------------------------------------------
