@@ -428,9 +428,9 @@ def _line_band(relative, line, mask, model):
     ~1 px (its response peaks off a bright band's centre on a liquid step); the
     band model's fit centres them as it does a dark line.
     """
-    # a dark band without a step does not tell the blur (`edges._band_model`): not even an Airy estimate, which
-    # Gaussian-PSF images get too (two of eight at R0 = 60 px, whose lines the blur given put 0.56-0.77 px off)
-    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=model.locate == "minimum")
+    # a dark band without a step does not tell the blur under a Gaussian or disk PSF (`EdgeProfile.tells_blur`)
+    free = model.profile is not None and not model.profile.tells_blur
+    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=free)
     return line if fitted is None else fitted
 
 

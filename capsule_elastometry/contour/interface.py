@@ -633,11 +633,7 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     0.01 px. On Gaussian-band images of the independent microscope model (Gaussian
     PSF, 1 px at R0 = 100 px, 1.5 px at R0 = 150 px) the centres were 0.08-0.11 px
     high on average, now within 0.01 px on average; at 1.5 px they scatter by
-    0.07 px (the step's blur and the line's softness trade off under noise). Not
-    mended: under an Airy PSF they were 0.075-0.086 px high and are 0.075-0.096 px
-    low (the Gaussian blur stands in for the Airy pattern's edge); at R0 = 60 px
-    (~50 columns clear of the capsule) the fit mostly ends at no softness, ~0.08 px
-    high as before.
+    0.07 px (the step's blur and the line's softness trade off under noise).
     """
     from ._least_squares import bounded_least_squares
 
