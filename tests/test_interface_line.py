@@ -159,25 +159,3 @@ def test_band_fit_finds_the_centre_of_each_kind(kind):
     fitted = interface.fit_line_profile(line, offsets, profile, blur, exact_jacobian=True)
     assert fitted.intercept == pytest.approx(100.0 + centre, abs=1e-4)
     assert fitted.darkness == pytest.approx({"dark": 0.3, "bright": -0.3, "step": 0.0}[kind], abs=1e-4)
-
-
-#: how close the free blur's centre comes on the noiseless profile of a line that is no sharp band (px): observed
-#: 0.004 px, against 0.068 and 0.048 px (blur 1 and 1.5 px) without the band's softness of its own
-SOFT_LINE_CENTRE = 0.02
-
-
-@pytest.mark.parametrize("blur", [1.0, 1.5])
-def test_the_free_blur_centres_a_gaussian_line_on_a_step(blur):
-    # the independent microscope model's line: the liquids' levels 1 above and 1.1 below, darkened by 15% in a
-    # Gaussian of sd 1 px, blurred by a Gaussian PSF of ``blur`` and the pixel; the blur given is a band fit's too
-    # sharp one (0.6 px, as a Gaussian band's edge profile leaves it)
-    from scipy.ndimage import gaussian_filter1d, uniform_filter1d
-
-    centre, fine = 0.37, np.arange(-30.0, 30.0, 0.01)
-    scene = np.where(fine < centre, 1.0, 1.1) * (1.0 - 0.15 * np.exp(-0.5 * (fine - centre) ** 2))
-    seen = uniform_filter1d(gaussian_filter1d(scene, blur / 0.01, mode="nearest"), 100, mode="nearest")
-    offsets = np.arange(-10.0, 10.01, 0.25)
-    profile = np.interp(offsets, fine + 0.005, seen)  # the even box's centre is half a step up
-    line = interface.InterfaceLine(100.0, 0.0, 0, math.nan, kind="dark")
-    fitted = interface.fit_line_profile(line, offsets, profile, 0.6, centre_at_free_blur=True)
-    assert fitted.intercept == pytest.approx(100.0 + centre, abs=SOFT_LINE_CENTRE)

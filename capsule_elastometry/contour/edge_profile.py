@@ -131,12 +131,6 @@ class EdgeProfile:
         fit = minimize_scalar(lambda sd: np.sum((ndtr(x / sd) - edge) ** 2), bounds=(0.3, 10.0), method="bounded")
         return math.sqrt(max(fit.x**2 - 1.0 / 12.0, 0.0))
 
-    @property
-    def tells_blur(self):
-        """Whether the fit tells the PSF's size: not a dark band without a step under a Gaussian or a disk PSF,
-        whose size and the band's width are one (nearly so for the disk); an Airy pattern's rings set it apart."""
-        return self.hypothesis != "band" or self.psf == "airy"
-
     def step_scene(self):
         """The scene of a step hypothesis relative to the background, before the blur and the pixel.
 

@@ -428,9 +428,8 @@ def _line_band(relative, line, mask, model):
     ~1 px (its response peaks off a bright band's centre on a liquid step); the
     band model's fit centres them as it does a dark line.
     """
-    # a dark band without a step does not tell the blur under a Gaussian or disk PSF (`EdgeProfile.tells_blur`)
-    free = model.profile is not None and not model.profile.tells_blur
-    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=free)
+    # a dark band without a step does not tell the blur (`edges._band_model`)
+    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=model.locate == "minimum")
     return line if fitted is None else fitted
 
 

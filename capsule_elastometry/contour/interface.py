@@ -625,15 +625,14 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     free too (the width and darkness stay those at ``blur``), for a ``blur`` the
     image's edges do not tell (`edges._band_model`). The centre moves by ~0.6 px
     per px the blur is off (the liquids' step at the centre, blurred too much or
-    too little, trades off against it), and the step is what tells the blur. In that
-    fit the band's edges get a softness of their own (`_band_model`): a line of
-    another shape than the sharp band (a Gaussian line of sd 1 px) made the blur
-    stand in for its shape, over-blurring the step (1.24 px for 1.04 on a noiseless
-    1D profile), and the centre came out 0.04-0.07 px high there; with the softness
-    0.01 px. On Gaussian-band images of the independent microscope model (Gaussian
-    PSF, 1 px at R0 = 100 px, 1.5 px at R0 = 150 px) the centres were 0.08-0.11 px
-    high on average, now within 0.01 px on average; at 1.5 px they scatter by
-    0.07 px (the step's blur and the line's softness trade off under noise).
+    too little, trades off against it), and the step is what tells the blur. Not
+    well: the sharp band stands in for a line of another shape (a Gaussian line of
+    sd 1 px under a Gaussian PSF of 1.5 px gave blurs of 1.4-1.8 px), and the
+    centre is 0.03-0.07 px high on a noiseless 1D profile of that line (most under
+    the smallest PSF). On Gaussian-band images of the independent microscope model
+    the centres were within 0.11 px (ten images, R0 = 150 px) and 0.18 px (twelve,
+    R0 = 100 px, a Gaussian PSF of 1 px; -0.08 px on average) where the blur given
+    put them up to 0.69 and 0.22 px off.
     """
     from ._least_squares import bounded_least_squares
 
@@ -652,8 +651,8 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
         return line
     centre, width, darkness, _, _ = fit.x
     if centre_at_free_blur:
-        free = bounded_least_squares(lambda p: _band_model(p[:5], offsets, p[5], p[6]) - profile,
-                                     [*fit.x, blur, START_SOFTNESS], None, lower + [0.3, 0.0], upper + [5.0, 5.0])
+        free = bounded_least_squares(lambda p: _band_model(p[:5], offsets, p[5]) - profile, [*fit.x, blur], None,
+                                     lower + [0.3], upper + [5.0])
         centre = free.x[0] if free.success else centre
     return _moved(line, centre, width=float(width), darkness=float(darkness))
 
@@ -684,20 +683,14 @@ def _moved(line, centre, **fields):
     return replace(line, intercept=line.intercept + centre * math.hypot(1.0, line.slope), **fields)
 
 
-#: where the band's own softness (`_band_model`) starts in the fit with the blur free, px
-START_SOFTNESS = 0.5
-
-
-def _band_model(p, offsets, blur, softness=0.0):
-    """`fit_line_profile`'s model at p = (centre, width, darkness, level, ratio); the band's edges blurred by
-    ``softness`` px more than the step (a Gaussian sd added in quadrature: a soft line on a sharp step)."""
+def _band_model(p, offsets, blur):
+    """`fit_line_profile`'s model at p = (centre, width, darkness, level, ratio)."""
     from scipy.special import ndtr
 
     centre, width, darkness, level, ratio = p
     edges = centre + np.array([-width / 2, 0.0, width / 2])
     values = level * np.array([1.0, 1.0 - darkness, ratio * (1.0 - darkness), ratio])
-    soft = math.hypot(blur, softness)
-    cumulative = ndtr((offsets[:, None] - edges[None, :]) / np.array([soft, blur, soft]))
+    cumulative = ndtr((offsets[:, None] - edges[None, :]) / blur)
     return values[0] + cumulative @ np.diff(values)
 
 
