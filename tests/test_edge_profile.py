@@ -132,16 +132,21 @@ def test_a_small_rimmed_capsule_is_unbiased(contours):
     assert np.mean(interiors) == pytest.approx(EDGES["rim4"]["interior"], abs=INTERIOR_LEVEL)
 
 
+def _coverage_image(contour, edge, seed):
+    """An image of benchmarks/extraction_systematic.py's coverage check (R0 = 100 px, Gaussian PSF 1 px, shot noise)
+    and its truth."""
+    size = (int(2 * contour.r.max() * 100 + 120), int(np.ptp(contour.z) * 100 + 120))
+    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=100.0, size=size,
+                            edge=EDGES[edge], camera=CAMERA, seed=seed)
+
+
 def test_a_contact_corner_cut_off_by_the_opening_is_not_bridged_as_dust(contours):
     # the coverage image of the shell with a 6 px band, shot noise, seed 1020 (benchmarks/extraction_systematic.py:
     # R0 = 100 px, Gaussian PSF 1 px): the mask's opening cut the right corner's tip off, a column 4 px high that
     # reached 0.1 px past the band about the (not yet fitted) line within which a cut-off pixel is the corner's; the
     # rest counted as dust, and bridging it put the first pass 5.5 px inside, the contact fit's curve 11 px out
     # (outline RMS 0.91 px, contact radius 4% out, E_B 31 total standard errors off)
-    contour = contours["shell"]
-    size = (int(2 * contour.r.max() * 100 + 120), int(np.ptp(contour.z) * 100 + 120))
-    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=100.0, size=size,
-                                    edge=EDGES["band6"], camera=CAMERA, seed=1020)
+    image, truth = _coverage_image(contours["shell"], "band6", seed=1020)
     result = extract_contour(image)
     assert result.success, result.message
     outward = -signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))[0]
@@ -158,10 +163,7 @@ def test_the_contact_fits_draw_a_gaussian_band_as_estimated(contours, monkeypatc
     # the coverage image of the shell with a Gaussian band, shot noise, seed 1024 (R0 = 100 px, Gaussian PSF 1 px):
     # drawn as the edge model's uniform band, as sharp as the small blur the profile's fit left it, the contact
     # fits' pixels were off by 0.10 RMS, their curves 0.25 px in, the contact radius 0.2% in
-    contour = contours["shell"]
-    size = (int(2 * contour.r.max() * 100 + 120), int(np.ptp(contour.z) * 100 + 120))
-    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=100.0, size=size,
-                                    edge=EDGES["gauss2"], camera=CAMERA, seed=1024)
+    image, truth = _coverage_image(contours["shell"], "gauss2", seed=1024)
     fits, fit_contacts = [], edges.fit_contacts
 
     def recording(*arguments):
@@ -175,6 +177,25 @@ def test_the_contact_fits_draw_a_gaussian_band_as_estimated(contours, monkeypatc
     assert result.extra["edge_model"].profile.hypothesis == "band"
     assert len(fits) == 2 and all(fit.rms < CONTACT_FIT_RMS for fit in fits)
     assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
+
+
+#: half-width (px) of the stretch about the axis where a Gaussian band's outline ran in at the apexes
+APEX_REACH = 12.0
+
+
+def test_a_gaussian_band_is_located_at_the_apexes(contours):
+    # the coverage image of the shell with a Gaussian band, seed 1024: drawn in the edge model as a uniform band of
+    # the Gaussian's variance, whose flat bottom's minimum followed the pixel grid, the outline within 12 px of each
+    # apex (where it runs along the pixel rows) came out 0.034 and 0.025 px in (0.03-0.06 px on the six images of
+    # seeds 1020-1025, the upper apex 0.21-0.34% low); now within 0.01 px
+    image, truth = _coverage_image(contours["shell"], "gauss2", seed=1024)
+    result = extract_contour(image)
+    assert result.success, result.message
+    points = np.column_stack([result.outline_x, result.outline_y])
+    outward = -signed_distance(truth["outline"], points)[0]
+    x0, y0 = truth["centre"]
+    for apex in (points[:, 1] < y0, points[:, 1] > y0):
+        assert abs(np.mean(outward[apex & (np.abs(points[:, 0] - x0) < APEX_REACH)])) <= BIAS_PX
 
 
 #: the estimated step against the truth: its error is the outline's bias, so the bias target bounds it

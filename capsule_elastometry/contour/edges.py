@@ -424,8 +424,8 @@ def _band_model(estimate):
     crossings. Its levels and reaches are those of a uniform band of the Gaussian's variance (width
     sqrt(12) sd) and area. That band drawn (its outer edge half its width outside the outline) had a flat
     bottom, whose minimum followed the pixel grid: where the outline runs along it, at the apexes, the
-    outline came out 0.04-0.1 px out within +-12 px of the axis (R0 = 100 px, Gaussian PSF 1 px; now within
-    0.015 px), each height 0.05-0.15% high.
+    outline within 12 px of the axis came out 0.03-0.1 px off, in or out by where the apex lies on the grid
+    (R0 = 100 px, Gaussian PSF 1 px; now within 0.015 px), each height up to 0.15% off.
     """
     background, interior, depth = estimate.levels
     sd = estimate.parameters["band_width"]
