@@ -819,19 +819,31 @@ BAND_REACH = 5.0
 
 
 def _distances_near(outline_x, outline_y, shape, reach):
-    """Signed distance (px, > 0 outside) from a closed outline (window px) of the pixel centres within ``reach`` px
-    of it (and a few beyond); inf elsewhere."""
+    """Signed distance (px, > 0 outside) from a closed outline (window px, counter-clockwise on screen, points
+    `SPACING` apart) of the pixel centres within ``reach`` px of it (and a few beyond); inf elsewhere."""
     import cv2
-
-    from capsule_elastometry.imaging.polygons import signed_distance
+    from scipy.spatial import cKDTree
 
     near = np.zeros(shape, np.uint8)
     # cv2 draws at integer vertices (8 fractional bits given): the band is drawn a px wider to hold every such pixel
     vertices = np.round(np.column_stack([outline_x, outline_y]) * 256).astype(np.int32)
     cv2.polylines(near, [vertices], True, 1, thickness=2 * int(math.ceil(reach)) + 3, shift=8)
     rows, columns = np.nonzero(near)
+    pixels = np.column_stack([columns, rows]).astype(float)
+    _, nearest = cKDTree(np.column_stack([outline_x, outline_y])).query(pixels)
+    # the nearest point is on one of the two segments at the nearest vertex (as in `_ContactProblem.relinearize`)
+    closed_x, closed_y = np.append(outline_x, outline_x[0]), np.append(outline_y, outline_y[0])
+    starts = ((nearest - 1) % outline_x.size, nearest)
+    (x_before, y_before, before), (x_after, y_after, after) = (_on_segment(closed_x, closed_y, start, pixels)
+                                                               for start in starts)
+    first = before <= after
+    start = np.where(first, *starts)
+    foot_x, foot_y = np.where(first, x_before, x_after), np.where(first, y_before, y_after)
+    # counter-clockwise on screen (y down), a pixel is outside where it lies to the left of the segment's direction
+    cross = ((closed_x[start + 1] - closed_x[start]) * (rows - foot_y)
+             - (closed_y[start + 1] - closed_y[start]) * (columns - foot_x))
     distance = np.full(shape, np.inf)
-    distance[rows, columns] = signed_distance(columns.astype(float), rows.astype(float), outline_x, outline_y)
+    distance[rows, columns] = np.where(cross >= 0, 1.0, -1.0) * np.minimum(before, after)
     return distance
 
 
