@@ -53,12 +53,15 @@ def test_tiff_8_bit_gives_the_png_result_exactly(png_record, tmp_path):
 
 
 def test_tiff_16_bit_gives_the_png_result_to_rounding(png_record, tmp_path):
-    # the same image times 257 (0..255 -> 0..65535): the normalised image is the same up to rounding
+    # the same image times 257 (0..255 -> 0..65535): the normalised image is the same up to rounding, so the
+    # fits agree far inside their standard errors. Both end where ftol stops the least squares (the cost's relative
+    # change below 1e-10), which leaves the end points ~1e-5 of a standard error apart (2e-8 relative in E_B, 2e-5
+    # of its standard error, measured), depending on the path: 1e-3 of a standard error is rounding, not a result
     path = tmp_path / "shell16.tif"
     cv2.imwrite(str(path), cv2.imread(str(SAMPLE), cv2.IMREAD_UNCHANGED).astype(np.uint16) * 257)
     record = fit_record(path, tmp_path)
     for key in ("young_modulus", "reduced_bending"):
-        assert record[key]["value"] == pytest.approx(png_record[key]["value"], rel=1e-9)
+        assert abs(record[key]["value"] - png_record[key]["value"]) < 1e-3 * png_record[key]["stderr"]
 
 
 def test_jpeg_gives_the_truth_within_its_errors(tmp_path):
