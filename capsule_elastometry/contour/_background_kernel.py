@@ -1,8 +1,10 @@
-"""A liquid's polynomial background on the whole pixel grid, compiled (see `background.fit_background`).
+"""The liquids' polynomial background on the whole pixel grid, and the image divided by it, compiled (see
+`background.Background.divide`).
 
 In numpy, Horner's rule over a 12-megapixel image made one pass over the array per
-multiplication and per addition, and the floor another; the loop writes each pixel once,
-with the same operations in the same order.
+multiplication and per addition, the floor another, joining the two liquids' surfaces
+another and the division one more; the loop writes each pixel of both results once, with
+the same operations in the same order.
 """
 
 import numpy as np
@@ -10,26 +12,33 @@ from numba import njit
 
 
 @njit(cache=True)
-def polynomial_rows(factors, u, floor):
-    """Per row i, the polynomial sum_k factors[i, k] u**k by Horner's rule, at least ``floor``.
+def divided_by_surfaces(image, upper, lower, u, heights, floor):
+    """The background field (each pixel its liquid's polynomial, at least ``floor``) and ``image`` divided by it.
 
     Parameters
     ----------
-    factors : ndarray of shape (rows, degree + 1)
-        Each row's coefficients of u**0 ... u**degree.
+    image : ndarray of shape (rows, columns)
+    upper, lower : ndarray of shape (rows, degree + 1)
+        Each row's coefficients of u**0 ... u**degree, of the liquid above and of the one below the line.
     u : ndarray of shape (columns,)
+    heights : ndarray of shape (columns,)
+        The line's y in each column: pixels of rows below it (row > height) take ``lower``.
     floor : float
 
     Returns
     -------
-    ndarray of shape (rows, columns)
+    field, divided : ndarray of shape (rows, columns)
     """
-    rows, degree = factors.shape[0], factors.shape[1] - 1
-    surface = np.empty((rows, u.size))
+    rows, columns = image.shape
+    degree = upper.shape[1] - 1
+    field, divided = np.empty((rows, columns)), np.empty((rows, columns))
     for i in range(rows):
-        for j in range(u.size):
+        for j in range(columns):
+            factors = lower if i > heights[j] else upper
             value = factors[i, degree]
             for k in range(degree - 1, -1, -1):
                 value = value * u[j] + factors[i, k]
-            surface[i, j] = floor if value < floor else value
-    return surface
+            value = floor if value < floor else value
+            field[i, j] = value
+            divided[i, j] = image[i, j] / value
+    return field, divided

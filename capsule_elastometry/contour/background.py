@@ -10,11 +10,11 @@ image, 1 on the background, the same whatever the lighting.
 
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from ._background_kernel import polynomial_rows
+from ._background_kernel import divided_by_surfaces
 
 #: grid step of the pixels the surfaces are fitted to, px
 GRID_STEP = 4
@@ -22,8 +22,41 @@ GRID_STEP = 4
 DEGREE = 2
 
 
+@dataclass(frozen=True)
+class Background:
+    """The two liquids' fitted surfaces over an image's pixel grid (`fit_background`), evaluated where used.
+
+    Attributes
+    ----------
+    upper, lower : ndarray of shape (rows, degree + 1)
+        Each row's coefficients of the polynomial in u (the column, centred and scaled), per liquid.
+    u : ndarray of shape (columns,)
+    floor : float
+        The lowest value a surface takes (it divides the image).
+    """
+
+    upper: np.ndarray
+    lower: np.ndarray
+    u: np.ndarray
+    floor: float
+
+    def divide(self, image, line=None):
+        """The field (the upper liquid's surface above ``line``, the lower one's below it; the upper one's
+        everywhere without a line) and ``image`` divided by it.
+
+        A pixel lies below the line where its row is below the line's y in its column (``line.below``).
+
+        Returns
+        -------
+        field, divided : ndarray of shape (height, width), float64
+        """
+        columns = self.u.size
+        heights = np.full(columns, np.inf) if line is None else np.asarray(line.y_at(np.arange(columns)), float)
+        return divided_by_surfaces(image, self.upper, self.lower, self.u, heights, self.floor)
+
+
 def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
-    """Background surfaces of the two liquids, each the shape of the image.
+    """Background surfaces of the two liquids, fitted on a grid of the image's pixels.
 
     Parameters
     ----------
@@ -38,9 +71,8 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
 
     Returns
     -------
-    upper, lower : ndarray of shape (height, width), float64
-        Each liquid's surface evaluated over the whole image (`join` makes the
-        field of both, each on its side of the line).
+    Background
+        Each liquid's surface over the whole image (`Background.divide` joins them along a line).
     """
     rows, columns = image.shape
     # about 20,000 fitting points whatever the image size
@@ -52,7 +84,6 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
     usable = np.abs(side) > band
     if excluded is not None:
         usable &= ~excluded[grid_y, grid_x]
-    floor = 1e-12 * max(float(np.max(image)), 1.0)
     surfaces = []
     for lower in (False, True):
         chosen = usable & ((side > 0) == lower)
@@ -62,43 +93,13 @@ def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):
         if coefficients is None:
             coefficients = np.zeros((degree + 1) * (degree + 2) // 2)
             coefficients[0] = float(np.median(image))
-        surfaces.append(_evaluate(coefficients, image.shape, degree, floor))
-    upper, lower = surfaces
-    return upper, lower
-
-
-def join(upper, lower, line):
-    """The upper liquid's surface above the line and the lower one's below it (on the line: the upper one).
-
-    Parameters
-    ----------
-    upper, lower : ndarray of shape (height, width)
-    line : InterfaceLine
-
-    Returns
-    -------
-    ndarray of shape (height, width)
-    """
-    rows, columns = upper.shape
-    heights = line.y_at(np.arange(columns))
-    if not np.all(np.isfinite(heights)):
-        return np.where(line.below(upper.shape), lower, upper)
-    # rows at or above the line's highest point lie above it in every column, rows below its lowest point below:
-    # only the rows between need the per-pixel comparison
-    top = int(np.clip(math.floor(heights.min()) + 1, 0, rows))
-    bottom = int(np.clip(math.floor(heights.max()) + 1, top, rows))
-    joined = np.empty_like(upper)
-    joined[:top] = upper[:top]
-    joined[bottom:] = lower[bottom:]
-    between = line.below((bottom - top, columns), origin=(0, top))
-    joined[top:bottom] = np.where(between, lower[top:bottom], upper[top:bottom])
-    return joined
-
-
-def _evaluate(coefficients, shape, degree, floor):
-    """The polynomial on the whole pixel grid, at least ``floor``: per row, a polynomial in x by Horner's rule."""
-    rows, columns = shape
+        surfaces.append(_row_factors(coefficients, rows, degree))
     u = (np.arange(columns, dtype=float) - columns / 2) / max(columns, 1)
+    return Background(*surfaces, u, 1e-12 * max(float(np.max(image)), 1.0))
+
+
+def _row_factors(coefficients, rows, degree):
+    """Each row's coefficients of u**0 ... u**degree of the polynomial in (u, v), shape (rows, degree + 1)."""
     v = (np.arange(rows, dtype=float) - rows / 2) / max(rows, 1)
     weights = np.zeros((degree + 1, degree + 1))  # weights[j, i] multiplies v**j u**i
     index = 0
@@ -106,8 +107,7 @@ def _evaluate(coefficients, shape, degree, floor):
         for j in range(degree + 1 - i):
             weights[j, i] = coefficients[index]
             index += 1
-    factors = v[:, None] ** np.arange(degree + 1) @ weights  # factors[:, i] multiplies u**i
-    return polynomial_rows(np.ascontiguousarray(factors), u, floor)
+    return np.ascontiguousarray(v[:, None] ** np.arange(degree + 1) @ weights)
 
 
 def _design(x, y, shape, degree):

@@ -134,35 +134,31 @@ def _extract(image, hint, slope, stages):
     line = _keeping_slope(interface.find_interface_line(image, **hint), slope, image.shape[1])
     if line is None:
         return _no_line(image)
-    field = background_module.join(*background_module.fit_background(image, line), line)
+    field, first = background_module.fit_background(image, line).divide(image, line)
     stages.update(line=line, background=field)
-    first = image / field
     seg, columns = _segmented(first, line)
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
-    line, upper, lower, surroundings = _refit_without_capsule(image, line, seg.mask, slope)
-    background = background_module.join(upper, lower, line)
-    normalized = image / background
+    line, liquids, surroundings = _refit_without_capsule(image, line, seg.mask, slope)
+    background, normalized = liquids.divide(image, line)
     removed = _divide_line(normalized, line, columns)
     x, y, nx, ny = _first_pass(removed, seg, line)
     stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
     stages.update(edge_model=model)
-    relative = image / upper
+    relative = liquids.divide(image)[1]
     line = _line_model(relative, line, seg.mask, model)
     traced = _traced(relative, line, seg.mask, model)
     drawn = _drawn_line(line, traced, x, y)
     if drawn is not line:
         drawn = _with_meniscus_band(relative, drawn, seg.mask, model)
-    background = background_module.join(upper, lower, drawn)
-    normalized = image / background
+    background, normalized = liquids.divide(image, drawn)
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, drawn, model, x, y, nx, ny,
                                                              _divide_line(normalized, line, columns))
     if drawn is not line:
         # the contact points where the refined outline meets the meniscus, for the contact fits' frames
         drawn = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
-        background = background_module.join(upper, lower, drawn)
-        normalized = image / background
+        background, normalized = liquids.divide(image, drawn)
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, drawn, model, outline_x, outline_y)
     stages.update(line=line, drawn_line=drawn, outline=(outline_x, outline_y))
     result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
@@ -320,8 +316,7 @@ def _refit_without_capsule(image, line, mask, slope):
     refit = _keeping_slope(interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0),
                                                          near=line), slope, image.shape[1])
     line = refit if refit is not None else line
-    upper, lower = background_module.fit_background(image, line, surroundings)
-    return line, upper, lower, surroundings
+    return line, background_module.fit_background(image, line, surroundings), surroundings
 
 
 def _first_pass(normalized, seg, line):
