@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._background_kernel import divided_by_surfaces
+from ._background_kernel import divide_rows
 
 #: grid step of the pixels the surfaces are fitted to, px
 GRID_STEP = 4
@@ -40,9 +40,9 @@ class Background:
     u: np.ndarray
     floor: float
 
-    def divide(self, image, line=None):
-        """The field (the upper liquid's surface above ``line``, the lower one's below it; the upper one's
-        everywhere without a line) and ``image`` divided by it.
+    def divide(self, image, line):
+        """The field (the upper liquid's surface above ``line``, the lower one's below it) and ``image`` divided
+        by it.
 
         A pixel lies below the line where its row is below the line's y in its column (``line.below``).
 
@@ -50,9 +50,35 @@ class Background:
         -------
         field, divided : ndarray of shape (height, width), float64
         """
+        field, divided = np.empty(image.shape), np.empty(image.shape)
+        divide_rows(image, self.upper, self.lower, self.u, self._heights(line), self.floor, 0, field, divided)
+        return field, divided
+
+    def relative(self, image):
+        """``image`` divided by the upper liquid's surface everywhere (the field itself not kept)."""
+        divided = np.empty(image.shape)
+        # the kernel writes each pixel's field value, then its quotient, to the same array
+        divide_rows(image, self.upper, self.lower, self.u, self._heights(None), self.floor, 0, divided, divided)
+        return divided
+
+    def redivide(self, image, field, divided, before, line):
+        """`divide`'s ``field`` and ``divided`` of the line ``before`` made those of ``line``, in place.
+
+        Only the rows between the two lines' highest and lowest points can differ; only those are written.
+        """
+        heights = self._heights(line)
+        both = np.concatenate([self._heights(before), heights])
+        rows = image.shape[0]
+        top = int(np.clip(np.floor(np.min(both)) + 1, 0, rows)) if np.all(np.isfinite(both)) else 0
+        bottom = int(np.clip(np.floor(np.max(both)) + 1, top, rows)) if np.all(np.isfinite(both)) else rows
+        part = slice(top, bottom)
+        divide_rows(image[part], self.upper[part], self.lower[part], self.u, heights, self.floor, top, field[part],
+                    divided[part])
+
+    def _heights(self, line):
+        """The line's y in each column (+inf without a line: every pixel above it)."""
         columns = self.u.size
-        heights = np.full(columns, np.inf) if line is None else np.asarray(line.y_at(np.arange(columns)), float)
-        return divided_by_surfaces(image, self.upper, self.lower, self.u, heights, self.floor)
+        return np.full(columns, np.inf) if line is None else np.asarray(line.y_at(np.arange(columns)), float)
 
 
 def fit_background(image, line, excluded=None, band=8.0, degree=DEGREE):

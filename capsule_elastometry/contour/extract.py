@@ -141,24 +141,26 @@ def _extract(image, hint, slope, stages):
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, liquids, surroundings = _refit_without_capsule(image, line, seg.mask, slope)
     background, normalized = liquids.divide(image, line)
+    divided_along = line
     removed = _divide_line(normalized, line, columns)
     x, y, nx, ny = _first_pass(removed, seg, line)
     stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
     stages.update(edge_model=model)
-    relative = liquids.divide(image)[1]
+    relative = liquids.relative(image)
     line = _line_model(relative, line, seg.mask, model)
     traced = _traced(relative, line, seg.mask, model)
     drawn = _drawn_line(line, traced, x, y)
     if drawn is not line:
         drawn = _with_meniscus_band(relative, drawn, seg.mask, model)
-    background, normalized = liquids.divide(image, drawn)
+    liquids.redivide(image, background, normalized, divided_along, drawn)
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, drawn, model, x, y, nx, ny,
                                                              _divide_line(normalized, line, columns))
     if drawn is not line:
         # the contact points where the refined outline meets the meniscus, for the contact fits' frames
-        drawn = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
-        background, normalized = liquids.divide(image, drawn)
+        refined = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
+        liquids.redivide(image, background, normalized, drawn, refined)
+        drawn = refined
     outline_x, outline_y, fits = edges.fit_contacts(normalized, background, drawn, model, outline_x, outline_y)
     stages.update(line=line, drawn_line=drawn, outline=(outline_x, outline_y))
     result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)

@@ -263,10 +263,10 @@ BINNED_SEARCH_ABOVE = 3_000_000
 
 
 def _smoothed(image):
-    """The image smoothed by 1 px (sd), as float64."""
+    """The image smoothed by 1 px (sd), as float32 (`_narrowed` averages it in float64)."""
     import cv2
 
-    return cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0).astype(np.float64)
+    return cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
 
 
 def _coarse_candidates(image, narrowed, usable, kinds, slopes):
@@ -297,7 +297,8 @@ def _narrowed(smooth, usable):
     a line of slope <= 0.2 moves <= 0.8 px, less than the smoothing.
     """
     count = smooth.shape[1] // GROUP
-    groups = smooth[:, :count * GROUP].reshape(smooth.shape[0], count, GROUP).mean(axis=2)
+    # each value taken to float64 as it is summed: the means of the image converted to float64 first
+    groups = smooth[:, :count * GROUP].reshape(smooth.shape[0], count, GROUP).mean(axis=2, dtype=np.float64)
     return np.pad(groups, ((PAD, PAD), (0, 0)), mode="edge"), usable[:count * GROUP].reshape(count, GROUP).all(axis=1)
 
 
