@@ -131,7 +131,8 @@ def _hint(shape, offset, interface_y, interface_tilt):
 
 
 def _extract(image, hint, slope, stages):
-    line = _keeping_slope(interface.find_interface_line(image, **hint), slope, image.shape[1])
+    grouped = interface.grouped_image(image)
+    line = _keeping_slope(interface.find_interface_line(image, **hint, grouped=grouped), slope, image.shape[1])
     if line is None:
         return _no_line(image)
     field, first = background_module.fit_background(image, line).divide(image, line)
@@ -139,7 +140,7 @@ def _extract(image, hint, slope, stages):
     seg, columns = _segmented(first, line)
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
-    line, liquids, surroundings = _refit_without_capsule(image, line, seg.mask, slope)
+    line, liquids, surroundings = _refit_without_capsule(image, grouped, line, seg.mask, slope)
     background, normalized = liquids.divide(image, line)
     divided_along = line
     removed = _divide_line(normalized, line, columns)
@@ -311,12 +312,12 @@ def _rows_within(line, reach, shape):
             int(np.clip(math.ceil(ends.max() + half) + 1, 0, rows)))
 
 
-def _refit_without_capsule(image, line, mask, slope):
+def _refit_without_capsule(image, grouped, line, mask, slope):
     import cv2
 
     surroundings = cv2.dilate(mask.astype(np.uint8), np.ones((25, 25), np.uint8)).astype(bool)
     refit = _keeping_slope(interface.find_interface_line(image, excluded_columns=surroundings.any(axis=0),
-                                                         near=line), slope, image.shape[1])
+                                                         near=line, grouped=grouped), slope, image.shape[1])
     line = refit if refit is not None else line
     return line, background_module.fit_background(image, line, surroundings), surroundings
 

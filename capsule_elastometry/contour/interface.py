@@ -104,7 +104,7 @@ def pixels_below(line, shape, origin=(0, 0)):
     return rows > line.y_at(np.arange(shape[1]) + origin[0])[None, :]
 
 
-def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
+def find_interface_line(image, excluded_columns=None, near=None, slopes=None, grouped=None):
     """Fit the interface line; None if no line crosses enough of the image.
 
     Two stages, both on the image smoothed by 1 px and averaged over blocks of
@@ -134,6 +134,8 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
         line located near it.
     slopes : sequence of float, optional
         The trial slopes of the coarse search (default `COARSE_SLOPES`).
+    grouped : ndarray, optional
+        `grouped_image` of ``image``, if already made (a second search of the same image).
 
     Returns
     -------
@@ -145,7 +147,8 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None):
         return None
     usable = np.ones(columns, bool) if excluded_columns is None else ~np.asarray(excluded_columns, bool)
     searched = int(np.sum(usable))
-    smooth, grouped = _narrowed(_smoothed(image), usable)
+    smooth = grouped_image(image) if grouped is None else grouped
+    grouped = _usable_groups(usable, smooth.shape[1])
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
         candidates = iter(_coarse_candidates(image, (smooth, grouped), usable, kinds,
                                              COARSE_SLOPES if slopes is None else slopes)
@@ -262,15 +265,8 @@ NOISE_FLOOR = 1e-3
 BINNED_SEARCH_ABOVE = 3_000_000
 
 
-def _smoothed(image):
-    """The image smoothed by 1 px (sd), as float32 (`_narrowed` averages it in float64)."""
-    import cv2
-
-    return cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
-
-
 def _coarse_candidates(image, narrowed, usable, kinds, slopes):
-    """`_coarse_lines` of the image (``narrowed``: its `_narrowed` groups), or of it binned when it is large
+    """`_coarse_lines` of the image (``narrowed``: its groups and usable groups), or of it binned when it is large
     (an iterator).
 
     The candidates are in image px: a binned pixel i covers image pixels factor i ... factor i + factor - 1, so
@@ -285,27 +281,36 @@ def _coarse_candidates(image, narrowed, usable, kinds, slopes):
     binned = cv2.resize(image[:rows * factor, :columns * factor].astype(np.float32), (columns, rows),
                         interpolation=cv2.INTER_AREA)
     binned_usable = usable[:columns * factor].reshape(columns, factor).all(axis=1)
-    candidates = _coarse_lines(*_narrowed(_smoothed(binned), binned_usable), kinds, slopes)
+    groups = grouped_image(binned)
+    candidates = _coarse_lines(groups, _usable_groups(binned_usable, groups.shape[1]), kinds, slopes)
     return ((slope, factor * intercept + 0.5 * (factor - 1) * (1.0 - slope)) for slope, intercept in candidates)
 
 
-def _narrowed(smooth, usable):
-    """The smoothed image averaged over groups of `GROUP` columns, edge-padded by `PAD` rows, and usable groups.
+def grouped_image(image):
+    """The image smoothed by 1 px (sd), averaged over groups of `GROUP` columns and edge-padded by `PAD` rows.
 
-    Everything after works on these groups: a block of 64 columns is 16 of
+    The line search works on these groups: a block of 64 columns is 16 of
     them, so shearing it along a slope moves 16 columns, not 64. Within a group
     a line of slope <= 0.2 moves <= 0.8 px, less than the smoothing.
     """
+    import cv2
+
+    smooth = cv2.GaussianBlur(image.astype(np.float32), (0, 0), 1.0)
     count = smooth.shape[1] // GROUP
-    # each value taken to float64 as it is summed: the means of the image converted to float64 first
+    # each value taken to float64 as it is summed: the means of the blur converted to float64 first
     groups = smooth[:, :count * GROUP].reshape(smooth.shape[0], count, GROUP).mean(axis=2, dtype=np.float64)
-    return np.pad(groups, ((PAD, PAD), (0, 0)), mode="edge"), usable[:count * GROUP].reshape(count, GROUP).all(axis=1)
+    return np.pad(groups, ((PAD, PAD), (0, 0)), mode="edge")
+
+
+def _usable_groups(usable, count):
+    """Which of the first ``count`` groups of `GROUP` columns hold only usable columns."""
+    return usable[:count * GROUP].reshape(count, GROUP).all(axis=1)
 
 
 def _sheared_profiles(groups, usable, slope, width, rows=None):
     """Row profiles, shape (rows, blocks), of blocks of ``width`` usable columns averaged along ``slope``.
 
-    ``groups`` and ``usable`` are from `_narrowed`. Within a block, the group
+    ``groups`` are `grouped_image`'s, ``usable`` `_usable_groups`'. Within a block, the group
     at x is read shifted by round(slope (x - block centre)) rows, so a line of
     that slope lies on one row of its block's profile. ``rows`` (top, bottom)
     limits the profiles to those image rows (default: all). Returns the block
