@@ -54,11 +54,12 @@ class Background:
         divide_rows(image, self.upper, self.lower, self.u, self._heights(line), self.floor, 0, field, divided)
         return field, divided
 
-    def relative(self, image):
-        """``image`` divided by the upper liquid's surface everywhere (the field itself not kept)."""
+    def divided(self, image, line=None):
+        """`divide`'s ``divided`` alone (``image`` divided by the upper liquid's surface everywhere without a
+        line), the field itself not kept."""
         divided = np.empty(image.shape)
         # the kernel writes each pixel's field value, then its quotient, to the same array
-        divide_rows(image, self.upper, self.lower, self.u, self._heights(None), self.floor, 0, divided, divided)
+        divide_rows(image, self.upper, self.lower, self.u, self._heights(line), self.floor, 0, divided, divided)
         return divided
 
     def redivide(self, image, field, divided, before, line):

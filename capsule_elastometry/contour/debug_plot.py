@@ -101,10 +101,10 @@ def _interface(axis, image, stages):
 
 
 def _background(axis, image, stages):
-    field = stages.get("background")
-    if field is None:
+    normalized = stages.get("normalized")
+    if normalized is None:
         return False
-    axis.imshow(image / field, cmap="gray", interpolation="nearest", vmin=0.0, vmax=1.2)
+    axis.imshow(normalized, cmap="gray", interpolation="nearest", vmin=0.0, vmax=1.2)
     axis.text(2, 2, "image / fitted background", color="y", fontsize=8, va="top")
     return True
 

@@ -67,7 +67,7 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         Filled with what each stage found, for `contour.debug_plot.plot_stages`:
         ``image`` (the region, as extracted), ``origin`` (its top-left pixel in
         the whole image), then as far as the extraction got: ``line``
-        (InterfaceLine), ``background`` (the liquids' fitted field), ``mask``
+        (InterfaceLine), ``normalized`` (the image divided by the liquids' fitted field), ``mask``
         (the capsule region), ``first_pass`` ((x, y) in region px),
         ``edge_model`` (`edges.EdgeModel`, its ``profile`` the estimated edge
         profile), ``drawn_line`` (the line the edge model drew: ``line``, or
@@ -135,20 +135,19 @@ def _extract(image, hint, slope, stages):
     line = _keeping_slope(interface.find_interface_line(image, **hint, grouped=grouped), slope, image.shape[1])
     if line is None:
         return _no_line(image)
-    field, first = background_module.fit_background(image, line).divide(image, line)
-    stages.update(line=line, background=field)
-    seg, columns = _segmented(first, line)
+    stages.update(line=line)
+    seg, columns = _segmented(image, background_module.fit_background(image, line), line, stages)
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, liquids, surroundings = _refit_without_capsule(image, grouped, line, seg.mask, slope)
     background, normalized = liquids.divide(image, line)
     divided_along = line
-    removed = _divide_line(normalized, line, columns)
+    removed = _divide_line(normalized.copy(), line, columns)
     x, y, nx, ny = _first_pass(removed, seg, line)
-    stages.update(line=line, background=background, mask=seg.mask, first_pass=(x, y))
+    stages.update(line=line, normalized=normalized, mask=seg.mask, first_pass=(x, y))
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
     stages.update(edge_model=model)
-    relative = liquids.relative(image)
+    relative = liquids.divided(image)
     line = _line_model(relative, line, seg.mask, model)
     traced = _traced(relative, line, seg.mask, model)
     drawn = _drawn_line(line, traced, x, y)
@@ -156,7 +155,7 @@ def _extract(image, hint, slope, stages):
         drawn = _with_meniscus_band(relative, drawn, seg.mask, model)
     liquids.redivide(image, background, normalized, divided_along, drawn)
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, drawn, model, x, y, nx, ny,
-                                                             _divide_line(normalized, line, columns))
+                                                             _divide_line(normalized.copy(), line, columns))
     if drawn is not line:
         # the contact points where the refined outline meets the meniscus, for the contact fits' frames
         refined = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
@@ -257,22 +256,29 @@ def _noise(normalized, line):
     return 1.4826 * float(np.median(np.abs(difference - np.median(difference)))) / math.sqrt(2.0)
 
 
-def _segmented(normalized, line):
+def _segmented(image, liquids, line, stages):
     """The capsule's `segmentation.Segmentation`, and the columns the line's profile comes from (None: all).
 
-    With the line's profile the median over all columns, a capsule that spans
-    over half the width but not far across the line (R0 = 40 px in a 200 px
-    wide image) makes it the capsule's own profile, dividing which splits the
-    capsule at the line: if no capsule crosses the line, the profile is taken
-    again from the columns clear of it (`_clear_columns`).
+    The image is divided by the liquids' `background.Background` first. With the
+    line's profile the median over all columns, a capsule that spans over half
+    the width but not far across the line (R0 = 40 px in a 200 px wide image)
+    makes it the capsule's own profile, dividing which splits the capsule at the
+    line: if no capsule crosses the line, the profile is taken again from the
+    columns clear of it (`_clear_columns`). Failing, ``stages`` gains the image
+    divided by its background, for the debug plot.
     """
+    normalized = liquids.divided(image, line)
     noise = _noise(normalized, line)
     seg = segmentation.segment_capsule(_divide_line(normalized, line), line, noise)
-    if seg.message != segmentation.MESSAGES["not crossing"]:
-        return seg, None
-    columns = _clear_columns(normalized, line)
-    retried = segmentation.segment_capsule(_divide_line(normalized, line, columns), line, noise)
-    return (retried, columns) if retried.success else (seg, None)
+    if seg.message == segmentation.MESSAGES["not crossing"]:
+        normalized = liquids.divided(image, line)  # the first one has the line divided out
+        columns = _clear_columns(normalized, line)
+        retried = segmentation.segment_capsule(_divide_line(normalized, line, columns), line, noise)
+        if retried.success:
+            return retried, columns
+    if not seg.success:
+        stages.update(normalized=liquids.divided(image, line))
+    return seg, None
 
 
 #: a column whose median level across the line's band is below this is a dark object's: the line, a few
@@ -290,17 +296,16 @@ def _clear_columns(normalized, line):
 
 def _divide_line(normalized, line, over=None):
     """Divide out the line's median profile over the columns ``over`` (default all) so that it does not join the
-    capsule to the borders."""
+    capsule to the borders: in place, ``normalized`` returned."""
     columns = np.arange(normalized.shape[1])
     offsets, profile = interface.line_profile(normalized, line, columns if over is None else over)
     profile = profile / max(float(np.median(np.concatenate([profile[:8], profile[-8:]]))), 1e-12)
     top, bottom = _rows_within(line, offsets[-1], normalized.shape)
     distance = line.offset(columns[None, :], np.arange(top, bottom)[:, None])
     near = np.abs(distance) < offsets[-1]
-    divided = normalized.copy()
-    band = divided[top:bottom]
+    band = normalized[top:bottom]
     band[near] /= np.maximum(np.interp(distance[near], offsets, profile), 0.05)
-    return divided
+    return normalized
 
 
 def _rows_within(line, reach, shape):
