@@ -419,9 +419,14 @@ def _fixed_level_crossing(profiles, offsets, level):
 
 
 def _line_model(relative, line, mask, model):
-    """The line the edges are modelled with: a dark line's band fitted (`_line_band`; the forward model of the
-    edges draws it), a bright line or a plain step as found."""
-    return _line_band(relative, line, mask, model) if line.kind == "dark" else line
+    """The line the edges are modelled with: its band (or step) fitted (`_line_band`; the forward model of the
+    edges draws a dark or bright band).
+
+    A bright line as found lay ~1.3 px off its centre, which put the apex heights 1.7 % off and the contact
+    radius 0.33 % (shell, R0 = 150 px, `benchmarks/extraction_accuracy.py`'s bright-line variant); centred by
+    the band fit they are within 0.03 %.
+    """
+    return _line_band(relative, line, mask, model)
 
 
 def _line_band(relative, line, mask, model):
