@@ -17,6 +17,7 @@ Pixel convention: x right, y down, pixel centres at integer coordinates.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -434,11 +435,37 @@ def _line_band(relative, line, mask, model):
 
     A bright line and a plain step are located by the line search's detector to
     ~1 px (its response peaks off a bright band's centre on a liquid step); the
-    band model's fit centres them as it does a dark line.
+    band model's fit centres them as it does a dark line. A faint line, or a line
+    on liquids far apart, is found as the step: the step alone put it 0.66-0.89 px
+    off (a 5 % line; liquids 40 % apart, `benchmarks/extraction_accuracy.py`), so
+    where a band fits there (`_has_band`) the step is moved to the band's centre.
+    It is still drawn as the step: drawn as the band, the 40 % step's contact radius
+    came out 0.23 % off (0.01 % as the step).
     """
     # a dark band without a step does not tell the blur (`edges._band_model`)
-    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=model.locate == "minimum")
-    return line if fitted is None else fitted
+    free_blur = model.locate == "minimum"
+    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=free_blur)
+    if fitted is None:
+        return line
+    if line.kind != interface.STEP:
+        return fitted
+    for kind in ("dark", "bright"):
+        banded = _band_fit(relative, line, replace(line, kind=kind), mask, model, centre_at_free_blur=free_blur)
+        if banded is not None and _has_band(banded):
+            return replace(fitted, intercept=banded.intercept)
+    return fitted
+
+
+#: the least darkness (or brightness) of a band fitted on a line found as a step for the band to count: a plain
+#: step's band fits came out 0.2-0.4 % dark, a 5 % line's 3.6-4.5 %
+MIN_BAND_DARKNESS = 0.02
+#: the widths (px) a band fitted on a step may have to count: not a spike, nor at the fit's bound of 20 px
+BAND_WIDTHS = (0.5, 19.0)
+
+
+def _has_band(line):
+    """Whether a band fitted on a line found as a step is a band: dark (or bright) enough and of a line's width."""
+    return bool(abs(line.darkness) >= MIN_BAND_DARKNESS and BAND_WIDTHS[0] <= line.width <= BAND_WIDTHS[1])
 
 
 def _band_fit(relative, across, line, mask, model, **options):
