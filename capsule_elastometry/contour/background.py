@@ -70,8 +70,10 @@ class Background:
         heights = self._heights(line)
         both = np.concatenate([self._heights(before), heights])
         rows = image.shape[0]
-        top = int(np.clip(np.floor(np.min(both)) + 1, 0, rows)) if np.all(np.isfinite(both)) else 0
-        bottom = int(np.clip(np.floor(np.max(both)) + 1, top, rows)) if np.all(np.isfinite(both)) else rows
+        top, bottom = 0, rows
+        if np.all(np.isfinite(both)):
+            top = int(np.clip(np.floor(np.min(both)) + 1, 0, rows))
+            bottom = int(np.clip(np.floor(np.max(both)) + 1, top, rows))
         part = slice(top, bottom)
         divide_rows(image[part], self.upper[part], self.lower[part], self.u, heights, self.floor, top, field[part],
                     divided[part])

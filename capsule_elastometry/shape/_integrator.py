@@ -180,25 +180,3 @@ def integrate_scipy(model, par, y0, s_start, s_end, rtol, atol):
     finite = np.all(np.isfinite(sol.y))
     status = OK if sol.success and finite and sol.t[-1] == s_end else STEP_UNDERFLOW
     return sol.t, sol.y.T, status
-
-
-@njit(cache=True, error_model="numpy")
-def integrate_batch_on_mesh(model, pars, starts, mesh):
-    """End states of several trajectories replayed on one mesh (finite-difference columns).
-
-    Parameters
-    ----------
-    pars : ndarray of shape (T, len(par))
-        Right-hand-side parameters of each trajectory.
-    starts : ndarray of shape (T, N_STATE)
-        Initial states.
-    mesh : ndarray of shape (M,)
-
-    Returns
-    -------
-    ndarray of shape (T, N_STATE)
-    """
-    ends = np.empty_like(starts)
-    for t in range(starts.shape[0]):
-        ends[t] = integrate_on_mesh(model, pars[t], starts[t], mesh)[-1]
-    return ends
