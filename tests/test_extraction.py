@@ -152,7 +152,8 @@ def test_the_folded_halves_keep_every_point_of_a_flat_lower_apex():
     z[off_axis] -= 0.5
     profile = fold_outline(u, z)
     assert profile.r.size == u.size
-    assert profile.height_lower == pytest.approx(40.0, abs=1e-3)
+    # the displaced point lies within the apex fit's reach (0.3 x 50 px) and pulls it by its share of 0.5 px, ~0.01 px
+    assert profile.height_lower == pytest.approx(40.0, abs=0.02)
 
 
 def test_kinked_rim_is_not_resolved(extracted):
