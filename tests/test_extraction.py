@@ -331,3 +331,29 @@ def test_trimmed_mean_is_scipys_trim_mean():
     for shape in ((37, 11), (200, 31), (5, 3), (10, 1)):
         values = rng.normal(size=shape) * rng.uniform(0.1, 10.0)
         assert np.array_equal(_trimmed_mean(values, 0.1), trim_mean(values, 0.1, axis=0))
+
+
+def test_apex_heights_average_the_noise_of_the_cap_points():
+    # a shell's outline at R0 = 60 px with points 1 px apart: exact, the apex fit's own error is below 1e-5 of the
+    # heights (the quartic in r^2 against the solver's cap); with 0.03 px of noise on every point (the microscope
+    # model's outline scatter) the RMS over 40 trials is 0.008 px. The former fit (a quadratic within 0.05 of the
+    # largest radius, 6 points a half) gave 0.020 px; the bound 0.012 px lies 4.5 standard errors of the RMS
+    # estimate (11 % with 40 trials) above the first and 7 below the second
+    from capsule_elastometry.contour.profile import fold_outline
+    from capsule_elastometry.imaging.rendering import densify_profile
+    from capsule_elastometry.shape.parameters import ShapeParameters
+    from capsule_elastometry.shape.solver import solve_shape
+
+    solution = solve_shape(ShapeParameters("shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3))
+    contour, rest_radius = solution.contour, 60.0
+    r, z = densify_profile(contour.s0, contour.r, contour.z, 1.0 / rest_radius)
+    u = rest_radius * np.concatenate([r, -r[::-1][1:-1]])
+    z = rest_radius * np.concatenate([z, z[::-1][1:-1]])
+    exact = fold_outline(u, z)
+    assert exact.height_upper == pytest.approx(solution.height * rest_radius, rel=1e-5)
+    assert exact.height_lower == pytest.approx(solution.height_lower * rest_radius, rel=1e-5)
+    rng = np.random.default_rng(1)
+    errors = [fold_outline(u, z + rng.normal(0.0, 0.03, z.size)).height_upper - solution.height * rest_radius
+              for _ in range(40)]
+    assert np.sqrt(np.mean(np.square(errors))) < 0.012
