@@ -357,3 +357,30 @@ def test_apex_heights_average_the_noise_of_the_cap_points():
     errors = [fold_outline(u, z + rng.normal(0.0, 0.03, z.size)).height_upper - solution.height * rest_radius
               for _ in range(40)]
     assert np.sqrt(np.mean(np.square(errors))) < 0.012
+
+
+def test_extraction_runs_without_numpy_huge_page_advice_and_restores_it(monkeypatch, solutions):
+    # the kernel's synchronous compaction for madvised huge pages stalled 12 MP extractions (docs in
+    # contour/_huge_pages.py); the switch is numpy's process-wide one, so it must be back as it was afterwards
+    multiarray = pytest.importorskip("numpy._core.multiarray")
+    if not hasattr(multiarray, "_get_madvise_hugepage"):
+        pytest.skip("this numpy has no huge-page switch")
+    from capsule_elastometry.contour import extract
+    from capsule_elastometry.imaging.rendering import ImageGeometry, render_shape
+
+    seen, inner = [], extract._extract
+
+    def spying(*arguments):
+        seen.append(multiarray._get_madvise_hugepage())
+        return inner(*arguments)
+
+    monkeypatch.setattr(extract, "_extract", spying)
+    image = render_shape(solutions["shell"], ImageGeometry(rest_radius=60.0, width=300, height=220)).image
+    for advice in (True, False):
+        previous = multiarray._set_madvise_hugepage(advice)
+        try:
+            assert extract.extract_contour(image).success
+            assert multiarray._get_madvise_hugepage() is advice
+        finally:
+            multiarray._set_madvise_hugepage(previous)
+    assert seen == [False, False]

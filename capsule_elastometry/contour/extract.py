@@ -23,6 +23,7 @@ import numpy as np
 
 from . import background as background_module
 from . import edges, interface, meniscus as meniscus_module, profile as profile_module, segmentation
+from ._huge_pages import without_huge_page_advice
 from .loading import load_image
 from .result import ContourResult
 
@@ -91,13 +92,14 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
     ValueError
         Malformed ``roi``.
     """
-    image, offset = load_image(source, roi)
-    if invert:
-        image = float(np.max(image)) + float(np.min(image)) - image
-    stages = {} if stages is None else stages
-    stages.update(image=image, origin=offset)
-    tilt = None if interface_tilt is None else math.tan(interface_tilt)
-    result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), tilt, stages)
+    with without_huge_page_advice():
+        image, offset = load_image(source, roi)
+        if invert:
+            image = float(np.max(image)) + float(np.min(image)) - image
+        stages = {} if stages is None else stages
+        stages.update(image=image, origin=offset)
+        tilt = None if interface_tilt is None else math.tan(interface_tilt)
+        result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), tilt, stages)
     return _shift(result, offset) if result.success and offset != (0.0, 0.0) else result
 
 
