@@ -54,10 +54,10 @@ class Background:
         divide_rows(image, self.upper, self.lower, self.u, self._heights(line), self.floor, 0, field, divided)
         return field, divided
 
-    def divided(self, image, line=None):
+    def divided(self, image, line=None, out=None):
         """`divide`'s ``divided`` alone (``image`` divided by the upper liquid's surface everywhere without a
-        line), the field itself not kept."""
-        divided = np.empty(image.shape)
+        line), the field itself not kept; written to ``out`` (float64, the image's shape) if given."""
+        divided = np.empty(image.shape) if out is None else out
         # the kernel writes each pixel's field value, then its quotient, to the same array
         divide_rows(image, self.upper, self.lower, self.u, self._heights(line), self.floor, 0, divided, divided)
         return divided

@@ -700,7 +700,7 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     window = _window(x, y, normalized.shape, outside + 4.0 * model.blur + 12.0)
     top, bottom, left, right = window
     origin = (left, top)
-    observed = cv2.GaussianBlur(normalized[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
+    observed = cv2.GaussianBlur(np.asarray(normalized[top:bottom, left:right], dtype=np.float64), (0, 0), PRESMOOTH)
     measured = _locate(spline_coefficients(observed), x, y, normal_x, normal_y, offsets, origin, inside, outside,
                        model)
     missing = int(np.sum(~np.isfinite(measured)))
@@ -709,7 +709,8 @@ def refine(normalized, background, line, model, x, y, normal_x, normal_y, line_r
     # the outline there follows its neighbours' correction
     blind = _along_line(x, y, normal_x, normal_y, line, model)
     if line_removed is not None and np.any(blind):
-        cleaned = cv2.GaussianBlur(line_removed[top:bottom, left:right].astype(np.float64), (0, 0), PRESMOOTH)
+        cleaned = cv2.GaussianBlur(np.asarray(line_removed[top:bottom, left:right], dtype=np.float64), (0, 0),
+                                   PRESMOOTH)
         start = _locate(spline_coefficients(cleaned), x, y, normal_x, normal_y, offsets, origin, inside, outside,
                         model)
         measured_start = np.where(blind, start, measured)

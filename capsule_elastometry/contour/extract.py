@@ -139,26 +139,30 @@ def _extract(image, hint, slope, stages):
     if line is None:
         return _no_line(image)
     stages.update(line=line)
-    seg, columns = _segmented(image, background_module.fit_background(image, line), line, stages)
+    # one image-sized scratch array serves each short-lived divided image in turn: a 12 MP frame's fresh
+    # arrays cost page faults (`_huge_pages`)
+    scratch = np.empty(image.shape)
+    seg, columns = _segmented(image, background_module.fit_background(image, line), line, stages, scratch)
     if not seg.success:
         return _failure("capsule region", seg.message, interface=line, interface_tilt=line.tilt)
     line, liquids, surroundings = _refit_without_capsule(image, grouped, line, seg.mask, slope)
     background, normalized = liquids.divide(image, line)
     divided_along = line
-    removed = _divide_line(normalized.copy(), line, columns)
-    x, y, nx, ny = _first_pass(removed, seg, line)
+    np.copyto(scratch, normalized)
+    x, y, nx, ny = _first_pass(_divide_line(scratch, line, columns), seg, line)
     stages.update(line=line, normalized=normalized, mask=seg.mask, first_pass=(x, y))
     model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
     stages.update(edge_model=model)
-    relative = liquids.divided(image)
+    relative = liquids.divided(image, out=scratch)
     line = _line_model(relative, line, seg.mask, model)
     traced = _traced(relative, line, seg.mask, model)
     drawn = _drawn_line(line, traced, x, y)
     if drawn is not line:
         drawn = _with_meniscus_band(relative, drawn, seg.mask, model)
     liquids.redivide(image, background, normalized, divided_along, drawn)
+    np.copyto(scratch, normalized)  # ``relative`` is done with
     outline_x, outline_y, missing, correction = edges.refine(normalized, background, drawn, model, x, y, nx, ny,
-                                                             _divide_line(normalized.copy(), line, columns))
+                                                             _divide_line(scratch, line, columns))
     if drawn is not line:
         # the contact points where the refined outline meets the meniscus, for the contact fits' frames
         refined = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
@@ -259,10 +263,11 @@ def _noise(normalized, line):
     return 1.4826 * float(np.median(np.abs(difference - np.median(difference)))) / math.sqrt(2.0)
 
 
-def _segmented(image, liquids, line, stages):
+def _segmented(image, liquids, line, stages, scratch):
     """The capsule's `segmentation.Segmentation`, and the columns the line's profile comes from (None: all).
 
-    The image is divided by the liquids' `background.Background` first. With the
+    The image is divided by the liquids' `background.Background` first, into ``scratch`` (float64, the
+    image's shape; overwritten, not kept). With the
     line's profile the median over all columns, a capsule that spans over half
     the width but not far across the line (R0 = 40 px in a 200 px wide image)
     makes it the capsule's own profile, dividing which splits the capsule at the
@@ -270,11 +275,11 @@ def _segmented(image, liquids, line, stages):
     columns clear of it (`_clear_columns`). Failing, ``stages`` gains the image
     divided by its background, for the debug plot.
     """
-    normalized = liquids.divided(image, line)
+    normalized = liquids.divided(image, line, out=scratch)
     noise = _noise(normalized, line)
     seg = segmentation.segment_capsule(_divide_line(normalized, line), line, noise)
     if seg.message == segmentation.MESSAGES["not crossing"]:
-        normalized = liquids.divided(image, line)  # the first one has the line divided out
+        normalized = liquids.divided(image, line, out=scratch)  # the first one has the line divided out
         columns = _clear_columns(normalized, line)
         retried = segmentation.segment_capsule(_divide_line(normalized, line, columns), line, noise)
         if retried.success:
