@@ -28,7 +28,7 @@ does not fix the extractor. After the table and its summary, one line per edge p
 gives the worst of each measure over shapes and radii, marked where it misses its target.
 
 The camera is an 8-bit one with shot noise (full well 20000 e-), 0.5 DN read noise and a
-0.3 % fixed-pattern gain, unless --noiseless.
+0.3 % fixed-pattern gain, unless --noiseless (an ideal 16-bit camera).
 """
 
 from __future__ import annotations
@@ -281,7 +281,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="every edge and PSF at R0 = 60, 150 and 400 px")
     parser.add_argument("--quick", action="store_true", help="only R0 = 150 px, without the variants")
-    parser.add_argument("--noiseless", action="store_true", help="an ideal 8-bit camera (rounding only)")
+    parser.add_argument("--noiseless", action="store_true",
+                        help="an ideal 16-bit camera (rounding only): the extractor's systematic errors alone")
     parser.add_argument("--timeout", type=float, default=5.0, help="seconds before an extraction counts as failed")
     args = parser.parse_args(argv)
     both, every = list(SHAPES), (list(EDGES), list(PSFS))
@@ -292,7 +293,9 @@ def main(argv=None):
     else:
         gaussian = (list(EDGES), ["gauss1.5"])
         cases = [(["shell"], 60, *gaussian), (both, 150, *every), (["shell"], 400, *gaussian)]
-    camera = dict(bits=8) if args.noiseless else CAMERA
+    # 16 bits: without noise to dither them, 8-bit rounding errors repeat along a straight interface line
+    # and put its centre up to ~0.05 px off (shell, R0 = 60 px), which no noisy camera does
+    camera = dict(bits=16) if args.noiseless else CAMERA
     start = time.perf_counter()
     solutions = {name: truth_solution(parameters) for name, parameters in SHAPES.items()}
     print(f"extractor at commit {extractor_version()}")

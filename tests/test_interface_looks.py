@@ -7,7 +7,8 @@ the extracted interface line, so a line off its centre moves the upper and lower
 heights by the same px in opposite directions: found by the line search alone these
 lines lay 0.66-1.3 px off, the heights 0.8-1.7 % (about 0.5-1.3 px). The target is the
 issue's 0.1 % (0.075-0.12 px here); measured after the band fits: within 0.05 %, but for the 5 %
-line at one of the two seeds (0.114 %, an xfail).
+line at one of the two seeds (0.114 %, an xfail). The same looks on a noise-free 16-bit camera hold
+the extractor's systematic error alone to that target.
 """
 
 import math
@@ -37,20 +38,25 @@ def shell():
     return solution
 
 
-@pytest.mark.parametrize("look", list(LOOKS))
-@pytest.mark.parametrize("seed", [1, 2])
-def test_heights_are_measured_from_the_lines_centre(shell, look, seed):
+def height_errors(shell, look, camera, seed=0):
+    """Relative errors of the extracted upper and lower apex heights on the model's image of ``look``."""
     c = shell.contour
     margin = 0.4 * RADIUS_PX + 30
     size = (int(math.ceil(2 * c.r.max() * RADIUS_PX + 2 * margin)),
             int(math.ceil((shell.height + shell.height_lower) * RADIUS_PX + 2 * margin)))
     image, _ = microscope_image(c.r, c.z, outline_psi=c.psi, rest_radius_px=RADIUS_PX, size=size, edge=EDGES["dark"],
-                                psf=PSFS["gauss1.5"], camera=CAMERA, seed=seed, **LOOKS[look])
+                                psf=PSFS["gauss1.5"], camera=camera, seed=seed, **LOOKS[look])
     result = extract_contour(image)
     assert result.success, result.message
     profile = result.profile
-    errors = np.array([profile.height_upper / (shell.height * RADIUS_PX),
-                       profile.height_lower / (shell.height_lower * RADIUS_PX)]) - 1.0
+    return np.array([profile.height_upper / (shell.height * RADIUS_PX),
+                     profile.height_lower / (shell.height_lower * RADIUS_PX)]) - 1.0
+
+
+@pytest.mark.parametrize("look", list(LOOKS))
+@pytest.mark.parametrize("seed", [1, 2])
+def test_heights_are_measured_from_the_lines_centre(shell, look, seed):
+    errors = height_errors(shell, look, CAMERA, seed)
     # the 5 % line's centre is the faintest to locate: one of the two seeds misses the target by 0.014 %; it was
     # 1.3 % off before the band fit, which the looser bound still tells apart
     if look in KNOWN_SHORTFALLS and not np.all(np.abs(errors) < 1e-3):
@@ -61,3 +67,12 @@ def test_heights_are_measured_from_the_lines_centre(shell, look, seed):
 
 #: look -> the bound its heights are still held to where they miss the 0.1 % (measured: 0.114 % at seed 2)
 KNOWN_SHORTFALLS = {"dark line of 5 % contrast": 2e-3}
+
+
+@pytest.mark.parametrize("look", list(LOOKS))
+def test_heights_on_noise_free_images(shell, look):
+    # a 16-bit camera without noise: the extractor's systematic error alone. There the line search placed the 5 %
+    # line 3.3 px and the line on liquids 40 % apart 4.4 px off their centres, beyond the band fit's reach of 3 px,
+    # which stopped 0.3 and 1.4 px short (heights 0.33 % and 1.46 % off) until it was sampled again about its end
+    errors = height_errors(shell, look, dict(bits=16))
+    assert np.all(np.abs(errors) < 1e-3), errors

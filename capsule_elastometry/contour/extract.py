@@ -451,15 +451,35 @@ def _line_band(relative, line, mask, model):
     """
     # a dark band without a step does not tell the blur (`edges._band_model`)
     free_blur = model.locate == "minimum"
-    fitted = _band_fit(relative, line, line, mask, model, centre_at_free_blur=free_blur)
+    fitted = _followed_band_fit(relative, line, mask, model, centre_at_free_blur=free_blur)
     if fitted is None:
         return line
     if line.kind != interface.STEP:
         return fitted
     for kind in ("dark", "bright"):
-        banded = _band_fit(relative, line, replace(line, kind=kind), mask, model, centre_at_free_blur=free_blur)
+        banded = _followed_band_fit(relative, replace(line, kind=kind), mask, model, centre_at_free_blur=free_blur)
         if banded is not None and _has_band(banded):
             return replace(fitted, intercept=banded.intercept)
+    return fitted
+
+
+#: times `_followed_band_fit` samples the profile again about a fit that ended at its reach
+FOLLOW_STEPS = 3
+
+
+def _followed_band_fit(relative, line, mask, model, **options):
+    """`_band_fit` across ``line`` itself, sampled again about the fitted centre while it ends at the fit's reach.
+
+    The line search can place a line on liquids far apart or of low contrast 4-5 px off its centre (on
+    noiseless images of the independent microscope model: a 5 % line 3.3 px, a line on liquids 40 % apart
+    4.4 px); the fit moves the centre at most `interface.CENTRE_REACH`, and stopped there 0.3 and 1.4 px short.
+    """
+    fitted = _band_fit(relative, line, line, mask, model, **options)
+    for _ in range(FOLLOW_STEPS):
+        moved = abs(fitted.intercept - line.intercept) / math.hypot(1.0, line.slope) if fitted is not None else 0.0
+        if moved < interface.START_REACH:
+            break
+        line, fitted = fitted, _band_fit(relative, fitted, fitted, mask, model, **options)
     return fitted
 
 

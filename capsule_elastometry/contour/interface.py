@@ -648,9 +648,9 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     polarity = 1.0 if line.kind == "dark" else -1.0
     start = [float(offsets[np.argmin(polarity * profile)]), 2.0, polarity * min(max(depth, 0.05), 0.9),
              float(profile[0]), float(profile[-1] / profile[0])]
-    start[0] = float(np.clip(start[0], -2.9, 2.9))
+    start[0] = float(np.clip(start[0], -START_REACH, START_REACH))
     darkness = (0.0, 0.999) if line.kind == "dark" else (-MAX_BRIGHTNESS, 0.0)
-    lower, upper = [-3.0, 0.05, darkness[0], 0.1, 0.2], [3.0, 20.0, darkness[1], 10.0, 5.0]
+    lower, upper = [-CENTRE_REACH, 0.05, darkness[0], 0.1, 0.2], [CENTRE_REACH, 20.0, darkness[1], 10.0, 5.0]
     fit = bounded_least_squares(lambda p: _band_model(p, offsets, blur) - profile, start,
                                 (lambda p: _band_jacobian(p, offsets, blur)) if exact_jacobian else None, lower, upper)
     if not fit.success:
@@ -665,6 +665,9 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
 
 #: the most a bright band's level may exceed the liquids' (as -darkness)
 MAX_BRIGHTNESS = 5.0
+#: how far (px, along the normal) `fit_line_profile` may move the line's centre, and start it from the darkest
+#: (or steepest) sample
+CENTRE_REACH, START_REACH = 3.0, 2.9
 
 
 def _fit_step_profile(line, offsets, profile, blur):
@@ -674,11 +677,11 @@ def _fit_step_profile(line, offsets, profile, blur):
     def expanded(p):
         return np.array([p[0], 0.0, 0.0, p[1], p[2]])
 
-    start = [float(np.clip(offsets[np.argmax(np.abs(np.gradient(profile)))], -2.9, 2.9)), float(profile[0]),
-             float(profile[-1] / profile[0])]
+    start = [float(np.clip(offsets[np.argmax(np.abs(np.gradient(profile)))], -START_REACH, START_REACH)),
+             float(profile[0]), float(profile[-1] / profile[0])]
     fit = bounded_least_squares(lambda p: _band_model(expanded(p), offsets, blur) - profile, start,
                                 lambda p: _band_jacobian(expanded(p), offsets, blur)[:, [0, 3, 4]],
-                                [-3.0, 0.1, 0.2], [3.0, 10.0, 5.0])
+                                [-CENTRE_REACH, 0.1, 0.2], [CENTRE_REACH, 10.0, 5.0])
     if not fit.success:
         return line
     return _moved(line, fit.x[0], width=0.0, darkness=0.0)
