@@ -473,14 +473,21 @@ def _followed_band_fit(relative, line, mask, model, **options):
     The line search can place a line on liquids far apart or of low contrast 4-5 px off its centre (on
     noiseless images of the independent microscope model: a 5 % line 3.3 px, a line on liquids 40 % apart
     4.4 px); the fit moves the centre at most `interface.CENTRE_REACH`, and stopped there 0.3 and 1.4 px short.
+    A fit that still ends at its reach after `FOLLOW_STEPS` follows finds no band: the first fit is returned.
     """
-    fitted = _band_fit(relative, line, line, mask, model, **options)
+    first = fitted = _band_fit(relative, line, line, mask, model, **options)
     for _ in range(FOLLOW_STEPS):
-        moved = abs(fitted.intercept - line.intercept) / math.hypot(1.0, line.slope) if fitted is not None else 0.0
-        if moved < interface.START_REACH:
-            break
+        if _within_reach(line, fitted):
+            return fitted
         line, fitted = fitted, _band_fit(relative, fitted, fitted, mask, model, **options)
-    return fitted
+    return fitted if _within_reach(line, fitted) else first
+
+
+def _within_reach(line, fitted):
+    """Whether a band fit about ``line`` (None: failed) ended inside the reach it starts from."""
+    if fitted is None:
+        return True
+    return abs(fitted.intercept - line.intercept) / math.hypot(1.0, line.slope) < interface.START_REACH
 
 
 #: the least darkness (or brightness) of a band fitted on a line found as a step for the band to count: a plain
