@@ -12,7 +12,10 @@ Prints the best and median wall-clock time of `extract_contour` on
 
 The first, untimed call compiles and loads everything. BLAS is held to one
 thread, as in a batch (a matrix product with two threads on a busy machine is
-slower than with one).
+slower than with one). The kernel's transparent-huge-page settings are printed
+first: the extraction switches numpy's huge-page advice off while it runs
+(`contour/_huge_pages.py`), and with ``defrag`` at ``madvise`` that is what
+keeps 12 MP frames from stalling in memory compaction.
 """
 
 import os
@@ -53,7 +56,22 @@ def timed(image, repeats):
     return min(times), statistics.median(times)
 
 
+def huge_page_settings():
+    """The kernel's transparent-huge-page settings ('enabled', 'defrag'), the chosen value of each, or 'unknown'."""
+    settings = []
+    for name in ("enabled", "defrag"):
+        try:
+            with open(f"/sys/kernel/mm/transparent_hugepage/{name}") as file:
+                text = file.read()
+            chosen = text[text.index("[") + 1:text.index("]")]
+        except (OSError, ValueError):
+            chosen = "unknown"
+        settings.append(f"{name} {chosen}")
+    return ", ".join(settings)
+
+
 def main(repeats=5):
+    print(f"transparent huge pages: {huge_page_settings()}")
     solution = solve_shape(ShapeParameters(model="shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
                                            bending_modulus=1e-3))
     with threadpool_limits(1):
