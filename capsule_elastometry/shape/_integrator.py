@@ -150,12 +150,19 @@ def integrate_on_mesh(model, par, y0, mesh):
     y_out = np.empty((mesh.size, N_STATE))
     y_out[0] = y0
     y_new = np.empty(N_STATE)
+    first_stage_known = False
     for step in range(mesh.size - 1):
         s = mesh[step]
         h = mesh[step + 1] - s
-        rhs(model, s, y_out[step], par, k[0])
+        if first_stage_known:
+            k[0] = k[N_STAGES]
+        else:
+            rhs(model, s, y_out[step], par, k[0])
         _stages(model, par, s, y_out[step], h, k, y_new)
         y_out[step + 1] = y_new
+        # the last stage was f(s + h, y_new): the next step's first one (first same as last) when
+        # s + h is the next mesh point to the bit, as it nearly always is; else it is evaluated there
+        first_stage_known = s + h == mesh[step + 1]
     return y_out
 
 
