@@ -107,10 +107,10 @@ def _mirrored_start(start, target, x_sym, settings, n_segments) -> "_State | Non
     if residual is None:
         return None
     state = _State(problem, NewtonOutcome(x, meshes, True, "the symmetric solution", 0,
-                                          float(np.max(np.abs(residual)))), problem.free_energy(ends))
+                                          float(np.max(np.abs(residual))), ends=ends), problem.free_energy(ends))
     if target.gravity:  # gravity switches on in the first step: another layout of the unknowns
         return state
-    return _with_tangent(state, residual, ends, _along(start, target, TANGENT_STEP))
+    return _with_tangent(state, residual, _along(start, target, TANGENT_STEP))
 
 
 @dataclass
@@ -123,14 +123,14 @@ class _State:
     tangent: np.ndarray | None = None
 
 
-def _with_tangent(state: _State, residual, ends, ahead: DimensionlessParameters) -> _State:
+def _with_tangent(state: _State, residual, ahead: DimensionlessParameters) -> _State:
     """``state`` with the tangent dx/dt = -J^-1 dF/dt of the walk, and J^-1 to start the first step.
 
     dF/dt is a forward difference to ``ahead``, the walk at t = TANGENT_STEP, on the
     same mesh; J is the finite-difference Jacobian the first step would build anyway.
     """
     problem, outcome = state.problem, state.outcome
-    inverse = jacobian_inverse(problem.jacobian(outcome.x, ends, outcome.meshes))
+    inverse = jacobian_inverse(problem.jacobian(outcome.x, outcome.ends, outcome.meshes))
     shifted = problem.moved_to(problem.contact_arc, ahead).evaluate(outcome.x, outcome.meshes)[0]
     if inverse is None or shifted is None:
         return state
@@ -142,8 +142,7 @@ def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State 
     outcome = newton(problem, x0, max_iterations=SOLVE_ITERATIONS, inverse_jacobian=inverse_jacobian)
     if not outcome.success:
         return None
-    ends = problem.evaluate(outcome.x, outcome.meshes)[1]
-    return _State(problem, outcome, problem.free_energy(ends))
+    return _State(problem, outcome, problem.free_energy(outcome.ends))
 
 
 def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricSolution:
@@ -185,8 +184,7 @@ def _stalled(start, target, t, state: _State) -> str:
     if not target.gravity:
         return (f"continuation in gamma_B stalled after gamma_B/T = {gamma_b:.6g}: no equilibrium contact line "
                 "found beyond it")
-    reached = state.problem.hydrostatics(state.outcome.x, state.problem.evaluate(state.outcome.x,
-                                                                                 state.outcome.meshes)[1])
+    reached = state.problem.hydrostatics(state.outcome.x, state.outcome.ends)
     heavy = reached.body_force < 0 if reached is not None else target.hydrostatic_lower + target.hydrostatic_upper < 0
     fate = ("sink through the interface (the meniscus cannot carry its net weight)" if heavy else
             "rise through the interface into liquid B (the meniscus cannot hold its net buoyancy down)")
@@ -211,7 +209,7 @@ def _predicted(history, t_new) -> _State:
         if len(points) < 2:  # gravity switched on in between
             return last
         x = extrapolated(points, t_new)
-    return _State(last.problem, dataclasses.replace(last.outcome, x=x), last.free_energy)
+    return _State(last.problem, dataclasses.replace(last.outcome, x=x, ends=None), last.free_energy)
 
 
 def _solve_step(params, settings, n_segments, previous: _State) -> _State | None:
@@ -249,7 +247,7 @@ def _coarse(settings: SolverSettings) -> SolverSettings:
 
 
 def _finish(state: _State, steps: int) -> AsymmetricSolution:
-    ends = state.problem.evaluate(state.outcome.x, state.outcome.meshes)[1]
     return AsymmetricSolution(state.problem, state.outcome, True, "converged", free_energy=state.free_energy,
-                              transversality_residual=float(state.problem.transversality_residual(ends)),
+                              transversality_residual=float(state.problem.transversality_residual(
+                                  state.outcome.ends)),
                               continuation_steps=steps)

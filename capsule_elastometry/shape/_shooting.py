@@ -375,6 +375,9 @@ class NewtonOutcome:
     residual_norm: float
     #: inverse shooting Jacobian at x (Broyden-updated), for a warm start
     inverse_jacobian: np.ndarray | None = None
+    #: the segment end states at x on ``meshes`` (as `evaluate` returns them), so that
+    #: what is derived from the solution needs no integration again
+    ends: object = None
 
 
 def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | None = None,
@@ -410,7 +413,7 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
                                      iteration, math.inf)
             norm, mesh_rtol = float(np.max(np.abs(residual))), rtol
         if norm < st.tolerance and mesh_rtol == st.rtol:
-            return NewtonOutcome(x, meshes, True, "converged", iteration, norm, inverse)
+            return NewtonOutcome(x, meshes, True, "converged", iteration, norm, inverse, ends)
         if iteration == max_iterations:
             break
         if inverse is None:
@@ -422,7 +425,7 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
             if fresh and step is not None and norm < NOISE_FLOOR and mesh_rtol == st.rtol:
                 # rounding, not the method, stops the decrease this close to the solution
                 return NewtonOutcome(x, meshes, True, f"converged to the rounding floor (residual {norm:.1e})",
-                                     iteration, norm, inverse)
+                                     iteration, norm, inverse, ends)
             if fresh or step is None:
                 message = "singular shooting Jacobian" if step is None else \
                     "line search failed: no decrease of the residual"

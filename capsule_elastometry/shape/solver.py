@@ -95,8 +95,7 @@ def solve_asymmetric(parameters: ShapeParameters, settings: SolverSettings | Non
         return failed_solution(parameters, result.message, **counters)
     problem, outcome = result.problem, result.outcome
     lower, upper = problem.profiles(outcome.x, outcome.meshes)
-    hydrostatics = problem.hydrostatics(outcome.x, problem.evaluate(outcome.x, outcome.meshes)[1]) \
-        if problem.gravity else None
+    hydrostatics = problem.hydrostatics(outcome.x, outcome.ends) if problem.gravity else None
     return package_solution(parameters, lower, upper, outcome.x[problem.pressure], problem.arc_of(outcome.x),
                             hydrostatics=hydrostatics, residual_norm=outcome.residual_norm,
                             iterations=outcome.iterations, two_branch_start=result, **counters)
