@@ -16,10 +16,12 @@ replayed for the finite-difference Jacobian), with a backtracking line search.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from . import _integrator as integ
 from . import _segments as kernels
@@ -119,8 +121,8 @@ class SymmetricShooting:
         end_scales = [self.tension_ref if tension else 1.0 for tension in self.spec.tension_like_ends] + [1.0]
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
         self.law_constants = params.law_constants()
-        self.columns_moving = self._moving_columns()
-        self.perturbed_rows, self.row_offsets = self._perturbed_rows()
+        self.columns_moving, self.perturbed_rows, self.row_offsets = _jacobian_layout(
+            self.n_apex, tuple(carried), self.n_segments, self.pressure_index())
         self.typical = self._typical_magnitudes()
 
     def moved_end(self, end_arc: float) -> "SymmetricShooting":
@@ -289,38 +291,6 @@ class SymmetricShooting:
         return integ.integrate_on_mesh(self.model, par, self.starts(xp, par)[k],
                                        self.segment_mesh(meshes, k, bounds))[-1]
 
-    def _moving_columns(self) -> list:
-        """For every segment, the unknowns its integration depends on.
-
-        p0 moves all segments, the other apex unknowns the first one, and a
-        node unknown only the segment that starts at its node.
-        """
-        n_c = len(self.coupled)
-        columns = []
-        for k in range(self.n_segments):
-            own = list(range(self.n_apex)) if k == 0 else \
-                list(range(self.n_apex + n_c * (k - 1), self.n_apex + n_c * k))
-            if k > 0:
-                own.append(self.pressure_index())
-            columns.append(np.array(sorted(own)))
-        return columns
-
-    def _perturbed_rows(self) -> tuple:
-        """The Jacobian's perturbed trajectories, segment after segment, and where each segment's rows start.
-
-        Returns ((columns, segments, node_rows, node_entries, first), row_offsets):
-        the unknown moved in each row and the segment it moves; the rows whose
-        unknown is a node state, and that state's entry; the number of rows of the
-        first segment (its start comes from the apex series).
-        """
-        columns = np.concatenate(self.columns_moving)
-        sizes = [len(own) for own in self.columns_moving]
-        segments = np.repeat(np.arange(self.n_segments), sizes)
-        node_rows = np.flatnonzero((segments > 0) & (columns != self.pressure_index()))
-        node_entries = self.coupled[(columns[node_rows] - self.n_apex) % len(self.coupled)]
-        row_offsets = np.concatenate([[0], np.cumsum(sizes)])
-        return (columns, segments, node_rows, node_entries, sizes[0]), row_offsets
-
     def _typical_magnitudes(self) -> np.ndarray:
         """Typical magnitude of every unknown, setting its finite-difference step."""
         node = [max(self.params.reduced_bending, 1e-6) if entry == MOMENT else
@@ -361,6 +331,54 @@ class SymmetricShooting:
             for i, entry in enumerate(self.coupled):
                 x[self.n_apex + n_c * (k - 1) + i] = np.interp(self.nodes[k], s0, states[:, entry])
         return x
+
+
+@functools.lru_cache(maxsize=None)
+def _jacobian_layout(n_apex: int, coupled: tuple, n_segments: int, pressure: int) -> tuple:
+    """Which unknowns move which segments, shared (read-only) by all problems of one layout.
+
+    Returns (columns_moving, perturbed_rows, row_offsets), see `_moving_columns`
+    and `_perturbed_rows`. A walk builds a problem per step and per moved contact
+    line, and setting this up each time cost more than an evaluation of the residuals.
+    """
+    columns_moving = _moving_columns(n_apex, len(coupled), n_segments, pressure)
+    perturbed_rows, row_offsets = _perturbed_rows(columns_moving, n_apex, np.array(coupled), n_segments, pressure)
+    for array in (*columns_moving, *perturbed_rows[:-1], row_offsets):
+        array.flags.writeable = False
+    return columns_moving, perturbed_rows, row_offsets
+
+
+def _moving_columns(n_apex: int, n_c: int, n_segments: int, pressure: int) -> list:
+    """For every segment, the unknowns its integration depends on.
+
+    p0 (unknown ``pressure``) moves all segments, the other apex unknowns the
+    first one, and a node unknown (n_c of them per inner node) only the segment
+    that starts at its node.
+    """
+    columns = []
+    for k in range(n_segments):
+        own = list(range(n_apex)) if k == 0 else list(range(n_apex + n_c * (k - 1), n_apex + n_c * k))
+        if k > 0:
+            own.append(pressure)
+        columns.append(np.array(sorted(own)))
+    return columns
+
+
+def _perturbed_rows(columns_moving, n_apex: int, coupled: np.ndarray, n_segments: int, pressure: int) -> tuple:
+    """The Jacobian's perturbed trajectories, segment after segment, and where each segment's rows start.
+
+    Returns ((columns, segments, node_rows, node_entries, first), row_offsets):
+    the unknown moved in each row and the segment it moves; the rows whose
+    unknown is a node state, and that state's entry; the number of rows of the
+    first segment (its start comes from the apex series).
+    """
+    columns = np.concatenate(columns_moving)
+    sizes = [len(own) for own in columns_moving]
+    segments = np.repeat(np.arange(n_segments), sizes)
+    node_rows = np.flatnonzero((segments > 0) & (columns != pressure))
+    node_entries = coupled[(columns[node_rows] - n_apex) % len(coupled)]
+    row_offsets = np.concatenate([[0], np.cumsum(sizes)])
+    return (columns, segments, node_rows, node_entries, sizes[0]), row_offsets
 
 
 @dataclass
@@ -459,7 +477,17 @@ def _broyden_inverse_update(inverse, dx, df):
     denominator = dx @ h_df
     if denominator == 0.0:
         return inverse
-    return inverse + np.outer(dx - h_df, dx @ inverse) / denominator
+    return _plus_outer_over(inverse, dx - h_df, dx @ inverse, denominator)
+
+
+@njit(cache=True, error_model="numpy")
+def _plus_outer_over(matrix, u, v, denominator):
+    """matrix + outer(u, v) / denominator, rounded as numpy rounds it, in one pass (numpy's takes three)."""
+    result = np.empty_like(matrix)
+    for i in range(u.size):
+        for j in range(v.size):
+            result[i, j] = matrix[i, j] + u[i] * v[j] / denominator
+    return result
 
 
 def _working_rtol(residual_norm: float, rtol: float) -> float:
