@@ -90,22 +90,23 @@ def solve_asymmetric_dimensionless(target: DimensionlessParameters, settings: So
         return AsymmetricSolution(None, symmetric.outcome, False,
                                   f"the symmetric start (gamma_B = gamma_A) failed: {symmetric.outcome.message}")
     start = weightless.replace(gamma_b=target.gamma)
-    return _walk_upper_gamma(start, target, _mirrored_start(start, target, symmetric.outcome.x, settings, n_segments),
+    return _walk_upper_gamma(start, target, _mirrored_start(start, target, symmetric.outcome, settings, n_segments),
                              settings, n_segments)
 
 
-def _mirrored_start(start, target, x_sym, settings, n_segments) -> "_State | None":
+def _mirrored_start(start, target, symmetric: NewtonOutcome, settings, n_segments) -> _State:
     """The walk's first point: the symmetric solution as both branches, l = pi/2, not solved again.
 
     It solves the two-branch problem to the symmetric solve's tolerance (the two
     halves double the volume's residual, which a Newton step would only polish).
+    Each branch is the symmetric problem itself (the upper one mirrored), so the
+    symmetric solve's end states and meshes serve both, not integrated again.
     Without gravity it carries the walk's tangent for the first prediction.
     """
     problem = AsymmetricShooting(start, _coarse(settings), n_segments)
-    x = problem.global_unknowns(x_sym, x_sym)
-    residual, ends, meshes = problem.evaluate(x)
-    if residual is None:
-        return None
+    x = problem.global_unknowns(symmetric.x, symmetric.x)
+    ends, meshes = (symmetric.ends, symmetric.ends), (symmetric.meshes, symmetric.meshes)
+    residual = problem.residual(x, ends)
     state = _State(problem, NewtonOutcome(x, meshes, True, "the symmetric solution", 0,
                                           float(np.max(np.abs(residual))), ends=ends), problem.free_energy(ends))
     if target.gravity:  # gravity switches on in the first step: another layout of the unknowns
@@ -147,8 +148,6 @@ def _solve_at(problem: AsymmetricShooting, x0, inverse_jacobian=None) -> _State 
 
 def _walk_upper_gamma(start, target, state, settings, n_segments) -> AsymmetricSolution:
     """Continuation in gamma_B (and gravity), one shooting solve per step, with an adaptive step."""
-    if state is None:
-        return AsymmetricSolution(None, None, False, "the asymmetric start at gamma_B = gamma_A did not converge")
     change = abs(target.upper_gamma - start.gamma)
     t, steps = 0.0, 0
     dt = 1.0 if change == 0 else min(1.0, FIRST_GAMMA_STEP * abs(target.sigma) / change)
