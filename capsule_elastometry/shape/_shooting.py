@@ -124,6 +124,8 @@ class SymmetricShooting:
         self.columns_moving, self.perturbed_rows, self.row_offsets = _jacobian_layout(
             self.n_apex, tuple(carried), self.n_segments, self.pressure_index())
         self.typical = self._typical_magnitudes()
+        # where each node unknown's entry sits among the flattened end states of the segments before it
+        self.matched_entries = (np.arange(self.n_segments - 1)[:, None] * N_STATE + self.coupled).ravel()
 
     def moved_end(self, end_arc: float) -> "SymmetricShooting":
         """The same branch ending at ``end_arc`` (elastic models), its inner nodes at the same fractions of its arc."""
@@ -226,10 +228,9 @@ class SymmetricShooting:
 
         xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE).
         """
-        batch, n_c = xs.shape[0], len(self.coupled)
-        mismatch = ends[:, :-1][:, :, self.coupled] - xs[:, self.n_apex:].reshape(batch, self.n_segments - 1, n_c)
-        n_mismatch = n_c * (self.n_segments - 1)
-        return mismatch.reshape(batch, -1) / self.residual_scale[:n_mismatch]
+        # one flat gather: indexing segments and entries in turn cost ~twice as much (this runs per evaluation)
+        matched = ends.reshape(xs.shape[0], -1).take(self.matched_entries, axis=1)
+        return (matched - xs[:, self.n_apex:]) / self.residual_scale[:self.matched_entries.size]
 
     def residuals(self, xs, ends) -> np.ndarray:
         """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
