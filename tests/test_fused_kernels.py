@@ -134,7 +134,8 @@ def test_the_shooting_jacobian_matches_central_differences(asymmetric):
     # the perturbed trajectories of all segments are replayed in one compiled call, and at the asymmetric walk's
     # symmetric start the upper branch reuses the lower's. Forward differences of step 1e-7 of each unknown's scale
     # against central ones of 1e-6: they differ by the forward step's truncation, measured 1.1-1.7e-6 of the
-    # Jacobian's largest entry; a row or column taken from the wrong trajectory would be off by O(1) of it
+    # Jacobian's largest entry; a row or column taken from the wrong trajectory would be off by O(1) of it. The
+    # two-branch Jacobian replays on its meshes thinned to every other point, so its central differences do too
     from capsule_elastometry.shape._asymmetric import AsymmetricShooting
     from capsule_elastometry.shape._continuation import solve_by_continuation
     from capsule_elastometry.shape._shooting import SolverSettings, SymmetricShooting
@@ -148,6 +149,8 @@ def test_the_shooting_jacobian_matches_central_differences(asymmetric):
         x = problem.global_unknowns(solved.outcome.x, solved.outcome.x)
     residual, ends, meshes = problem.evaluate(x)
     jacobian = problem.jacobian(x, ends, meshes)
+    if asymmetric:
+        meshes = problem._thinned_base(x, ends, meshes)[1]
     expected = central_differences(problem, x, meshes)
     assert np.max(np.abs(jacobian - expected)) < 1e-5 * np.max(np.abs(expected))
     assert isinstance(problem, SymmetricShooting) != asymmetric

@@ -216,7 +216,11 @@ class AsymmetricShooting:
         return np.concatenate(mismatches + [np.column_stack(conditions)], axis=1)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
-        """Forward differences; each branch replays its own perturbed trajectories (the meniscus too)."""
+        """Forward differences; each branch replays its own perturbed trajectories (the meniscus too).
+
+        The branches replay on half their meshes' points, about x itself too (`_thinned_base`).
+        """
+        ends, meshes = self._thinned_base(x, ends, meshes)
         steps = np.empty(self.n_unknowns)
         branches = self.branches_at(x)
         for b, branch in enumerate(branches):
@@ -240,6 +244,32 @@ class AsymmetricShooting:
         if self.gravity:
             batches.append(self._meniscus_batch(x, perturbed, batches[0], ends[0], ends[2], meshes[2]))
         return ((self.residuals(perturbed, tuple(batches)) - self.residual(x, ends)) / steps[:, None]).T
+
+    def _thinned_base(self, x, ends, meshes) -> tuple:
+        """(ends, meshes) at x with each branch's mesh thinned to every other point (`_thinned`).
+
+        A Jacobian only steers Newton's steps: on half the points it steers as well
+        (the same iterations over the benchmark's grid and its gravity cases, one
+        evaluation more in one of 66) at half the cost. It differs from the one on the
+        whole mesh by about as much as Jacobians on meshes built at rtol 1e-8 and
+        1e-10 differ (up to 2e-2 of the largest entry for a thin shell, 3e-6 for the
+        benchmark's shell), and Newton already mixes those. Its differences must be
+        taken on one mesh, so x itself is integrated on the thinned meshes too (and the
+        meniscus, on its own mesh, from that contact radius). The given ``ends`` and
+        ``meshes`` if a thinned integration fails.
+        """
+        thinned = tuple(_thinned(mesh) for mesh in meshes[:2])
+        thinned_ends = [branch.integrate(self.local(x, b), thinned[b])[0]
+                        for b, branch in enumerate(self.branches_at(x))]
+        if any(branch_ends is None for branch_ends in thinned_ends):
+            return ends, meshes
+        if self.gravity:
+            meniscus = self._meniscus(x, thinned_ends[0], meshes[2], None)
+            if meniscus is None:
+                return ends, meshes
+            thinned_ends.append(meniscus[0])
+            thinned += (meshes[2],)
+        return tuple(thinned_ends), thinned
 
     def _meniscus_batch(self, x, xs, lower_ends, base_lower_ends, base_end, mesh) -> np.ndarray:
         """Meniscus end states of a batch of unknowns ``xs`` about x: replayed on ``mesh`` for
@@ -309,6 +339,15 @@ def _mirror_images(branches, local_unknowns, meshes) -> bool:
     lower, upper = branches
     return (lower.params == upper.params and np.array_equal(lower.nodes, upper.nodes)
             and np.array_equal(*local_unknowns) and all(np.array_equal(a, b) for a, b in zip(*meshes[:2])))
+
+
+def _thinned(mesh: tuple) -> tuple:
+    """A flat segment mesh (points, offsets) with every other point of each segment, both its ends kept."""
+    points, offsets = mesh
+    sizes = np.diff(offsets)
+    position = np.arange(points.size) - np.repeat(offsets[:-1], sizes)
+    keep = (position % 2 == 0) | (position == np.repeat(sizes - 1, sizes))
+    return points[keep], np.concatenate([[0], np.cumsum(sizes // 2 + 1)])
 
 
 def _batch(ends) -> tuple:
