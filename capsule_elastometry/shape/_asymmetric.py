@@ -40,7 +40,7 @@ import numpy as np
 from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
-from ._shooting import SolverSettings, SymmetricShooting
+from ._shooting import SolverSettings, SymmetricShooting, factored_inverse
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
 #: typical magnitude of the meniscus amplitude (a depth, units of R0), for its finite-difference step
@@ -270,6 +270,10 @@ class AsymmetricShooting:
             thinned_ends.append(meniscus[0])
             thinned += (meshes[2],)
         return tuple(thinned_ends), thinned
+
+    def inverse(self, jacobian: np.ndarray) -> np.ndarray | None:
+        """Inverse of a Jacobian of this problem (`factored_inverse`), None if it is singular."""
+        return factored_inverse(jacobian)
 
     def _meniscus_batch(self, x, xs, lower_ends, base_lower_ends, base_end, mesh) -> np.ndarray:
         """Meniscus end states of a batch of unknowns ``xs`` about x: replayed on ``mesh`` for

@@ -27,7 +27,7 @@ from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
-from ._shooting import NewtonOutcome, SolverSettings, jacobian_inverse, newton
+from ._shooting import NewtonOutcome, SolverSettings, newton
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3
@@ -131,7 +131,7 @@ def _with_tangent(state: _State, residual, ahead: DimensionlessParameters) -> _S
     same mesh; J is the finite-difference Jacobian the first step would build anyway.
     """
     problem, outcome = state.problem, state.outcome
-    inverse = jacobian_inverse(problem.jacobian(outcome.x, outcome.ends, outcome.meshes))
+    inverse = problem.inverse(problem.jacobian(outcome.x, outcome.ends, outcome.meshes))
     shifted = problem.moved_to(problem.contact_arc, ahead).evaluate(outcome.x, outcome.meshes)[0]
     if inverse is None or shifted is None:
         return state
