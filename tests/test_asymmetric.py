@@ -200,9 +200,9 @@ def test_continued_solve_is_the_solve_from_the_sphere(gravity, monkeypatch):
 def test_the_jacobians_thinned_mesh_keeps_every_other_point_and_each_segments_ends():
     # the two-branch Jacobian replays on this mesh: a segment losing an end point would be integrated over
     # another interval
-    from capsule_elastometry.shape._asymmetric import _thinned
+    from capsule_elastometry.shape._shooting import thinned_mesh
 
     points = np.array([0.0, 1.0, 2.0, 3.0, 10.0, 11.0, 20.0, 21.0, 22.0, 23.0, 24.0])
-    thinned, offsets = _thinned((points, np.array([0, 4, 6, 11])))
+    thinned, offsets = thinned_mesh((points, np.array([0, 4, 6, 11])))
     assert thinned.tolist() == [0.0, 2.0, 3.0, 10.0, 11.0, 20.0, 22.0, 24.0]
     assert offsets.tolist() == [0, 3, 5, 8] and offsets.dtype == np.int64

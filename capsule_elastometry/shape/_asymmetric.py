@@ -40,7 +40,7 @@ import numpy as np
 from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
-from ._shooting import SolverSettings, SymmetricShooting, factored_inverse
+from ._shooting import SolverSettings, SymmetricShooting, factored_inverse, thinned_mesh
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
 #: typical magnitude of the meniscus amplitude (a depth, units of R0), for its finite-difference step
@@ -246,7 +246,7 @@ class AsymmetricShooting:
         return ((self.residuals(perturbed, tuple(batches)) - self.residual(x, ends)) / steps[:, None]).T
 
     def _thinned_base(self, x, ends, meshes) -> tuple:
-        """(ends, meshes) at x with each branch's mesh thinned to every other point (`_thinned`).
+        """(ends, meshes) at x with each branch's mesh thinned to every other point (`thinned_mesh`).
 
         A Jacobian only steers Newton's steps: on half the points it steers as well
         (the same iterations over the benchmark's grid and its gravity cases, one
@@ -258,7 +258,7 @@ class AsymmetricShooting:
         meniscus, on its own mesh, from that contact radius). The given ``ends`` and
         ``meshes`` if a thinned integration fails.
         """
-        thinned = tuple(_thinned(mesh) for mesh in meshes[:2])
+        thinned = tuple(thinned_mesh(mesh) for mesh in meshes[:2])
         thinned_ends = [branch.integrate(self.local(x, b), thinned[b])[0]
                         for b, branch in enumerate(self.branches_at(x))]
         if any(branch_ends is None for branch_ends in thinned_ends):
@@ -343,15 +343,6 @@ def _mirror_images(branches, local_unknowns, meshes) -> bool:
     lower, upper = branches
     return (lower.params == upper.params and np.array_equal(lower.nodes, upper.nodes)
             and np.array_equal(*local_unknowns) and all(np.array_equal(a, b) for a, b in zip(*meshes[:2])))
-
-
-def _thinned(mesh: tuple) -> tuple:
-    """A flat segment mesh (points, offsets) with every other point of each segment, both its ends kept."""
-    points, offsets = mesh
-    sizes = np.diff(offsets)
-    position = np.arange(points.size) - np.repeat(offsets[:-1], sizes)
-    keep = (position % 2 == 0) | (position == np.repeat(sizes - 1, sizes))
-    return points[keep], np.concatenate([[0], np.cumsum(sizes // 2 + 1)])
 
 
 def _batch(ends) -> tuple:

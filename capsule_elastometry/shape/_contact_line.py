@@ -27,7 +27,7 @@ from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
-from ._shooting import NewtonOutcome, SolverSettings, newton
+from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton, thinned_mesh
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3
@@ -85,7 +85,7 @@ def solve_asymmetric_dimensionless(target: DimensionlessParameters, settings: So
         return continued
     weightless = target.replace(hydrostatic_lower=0.0, hydrostatic_upper=0.0)
     symmetric = solve_by_continuation(weightless.replace(gamma_b=None), _coarse(settings), n_segments,
-                                      step_iterations=START_ITERATIONS)
+                                      step_iterations=START_ITERATIONS, problem_type=_StartShooting)
     if not symmetric.success:
         return AsymmetricSolution(None, symmetric.outcome, False,
                                   f"the symmetric start (gamma_B = gamma_A) failed: {symmetric.outcome.message}")
@@ -112,6 +112,21 @@ def _mirrored_start(start, target, symmetric: NewtonOutcome, settings, n_segment
     if target.gravity:  # gravity switches on in the first step: another layout of the unknowns
         return state
     return _with_tangent(state, residual, _along(start, target, TANGENT_STEP))
+
+
+class _StartShooting(SymmetricShooting):
+    """The symmetric problem of the walk's start: its Jacobians on thinned meshes, as the walk's own are.
+
+    (`AsymmetricShooting._thinned_base`; 0.3-0.7 ms of the start's 4-7 ms.) The start
+    only seeds the walk; the symmetric solves keep the whole meshes, and their results.
+    """
+
+    def jacobian(self, x, ends, meshes) -> np.ndarray:
+        thinned = thinned_mesh(meshes)
+        thinned_ends = self.integrate(x, thinned)[0]
+        if thinned_ends is None:
+            return super().jacobian(x, ends, meshes)
+        return super().jacobian(x, thinned_ends, thinned)
 
 
 @dataclass

@@ -77,23 +77,24 @@ def interpolate(a: DimensionlessParameters, b: DimensionlessParameters, t: float
 
 
 def solve_by_continuation(target: DimensionlessParameters, settings: SolverSettings, n_segments: int,
-                          start: ShootingSolution | None = None,
-                          step_iterations: int = STEP_ITERATIONS) -> ShootingSolution:
+                          start: ShootingSolution | None = None, step_iterations: int = STEP_ITERATIONS,
+                          problem_type: type = SymmetricShooting) -> ShootingSolution:
     """Solve ``target``, continuing from ``start`` or else from the sphere.
 
     From the sphere the path runs first in sigma (at the starting gamma), then
     in gamma and the volume to the target values. ``step_iterations`` bounds the
-    Newton iterations of each step before it is retried shorter.
+    Newton iterations of each step before it is retried shorter. ``problem_type``
+    is the shooting problem solved (a `SymmetricShooting` or a subclass).
     """
     inverse_jacobian, predecessors = None, ()
     if start is None:
         easy = start_parameters(target)
-        problem = SymmetricShooting(easy, settings, n_segments)
+        problem = problem_type(easy, settings, n_segments)
         x = sphere_unknowns(problem)
         waypoints = [easy, easy.replace(sigma=target.sigma), target]
         history = [(0.0, x)]
     else:
-        problem = SymmetricShooting(start.params, settings, n_segments)
+        problem = problem_type(start.params, settings, n_segments)
         x = _transfer(start, problem)
         waypoints = [start.params, target]
         history = _warm_history(start, target, x)
@@ -105,12 +106,13 @@ def solve_by_continuation(target: DimensionlessParameters, settings: SolverSetti
     for a, b in zip(waypoints[:-1], waypoints[1:]):
         if a == b and outcome is not None:
             continue  # nothing to walk (the sphere is not solved for itself)
-        outcome, steps = _continue_leg(a, b, history, settings, n_segments, inverse_jacobian, step_iterations)
+        outcome, steps = _continue_leg(a, b, history, settings, n_segments, inverse_jacobian, step_iterations,
+                                       problem_type)
         total_steps += steps
         if not outcome.success:
             break
         history, inverse_jacobian = [(0.0, outcome.x)], outcome.inverse_jacobian
-    final_problem = SymmetricShooting(target, settings, n_segments)
+    final_problem = problem_type(target, settings, n_segments)
     return ShootingSolution(target, final_problem, outcome, total_steps, predecessors)
 
 
@@ -142,7 +144,8 @@ def _transfer(start: ShootingSolution, problem: SymmetricShooting) -> np.ndarray
     return problem.unknowns_from_profile(s0, states, start.outcome.x[: old.n_apex])
 
 
-def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None, step_iterations=STEP_ITERATIONS):
+def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None, step_iterations=STEP_ITERATIONS,
+                  problem_type=SymmetricShooting):
     """Walk t from 0 to 1 on the path a -> b with an adaptive step.
 
     ``history`` holds converged points (t, x), the last one at t = 0 (it is only
@@ -151,12 +154,12 @@ def _continue_leg(a, b, history, settings, n_segments, inverse_jacobian=None, st
     Returns the outcome at t = 1 (or the first failure) and the number of steps.
     """
     if a == b:
-        problem = SymmetricShooting(b, settings, n_segments)
+        problem = problem_type(b, settings, n_segments)
         return newton(problem, history[-1][1], inverse_jacobian=inverse_jacobian), 1
     t, dt, steps = 0.0, 1.0, 0
     while True:
         t_new = min(1.0, t + dt)
-        problem = SymmetricShooting(interpolate(a, b, t_new), settings, n_segments)
+        problem = problem_type(interpolate(a, b, t_new), settings, n_segments)
         trial = newton(problem, extrapolated(history, t_new), max_iterations=step_iterations,
                        inverse_jacobian=inverse_jacobian)
         steps += 1

@@ -477,6 +477,18 @@ def jacobian_inverse(jacobian: np.ndarray) -> np.ndarray | None:
         return None
 
 
+def thinned_mesh(mesh: tuple) -> tuple:
+    """A flat segment mesh (points, offsets) with every other point of each segment, both its ends kept.
+
+    The asymmetric walk's Jacobians replay on it (`AsymmetricShooting._thinned_base`).
+    """
+    points, offsets = mesh
+    sizes = np.diff(offsets)
+    position = np.arange(points.size) - np.repeat(offsets[:-1], sizes)
+    keep = (position % 2 == 0) | (position == np.repeat(sizes - 1, sizes))
+    return points[keep], np.concatenate([[0], np.cumsum(sizes // 2 + 1)])
+
+
 def factored_inverse(jacobian: np.ndarray) -> np.ndarray | None:
     """Inverse of a shooting Jacobian from its LU factors (LAPACK getrf, getri), None if it is singular.
 
