@@ -27,7 +27,7 @@ from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
-from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton, thinned_mesh
+from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, factored_inverse, newton, thinned_mesh
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3
@@ -115,11 +115,13 @@ def _mirrored_start(start, target, symmetric: NewtonOutcome, settings, n_segment
 
 
 class _StartShooting(SymmetricShooting):
-    """The symmetric problem of the walk's start: its Jacobians on thinned meshes, as the walk's own are.
+    """The symmetric problem of the walk's start: Jacobians on thinned meshes and inverted from LU, as the walk's own.
 
-    (`AsymmetricShooting._thinned_base`; 0.3-0.7 ms of the start's 4-7 ms.) The start
-    only seeds the walk; the symmetric solves keep the whole meshes, and their results.
+    (`AsymmetricShooting._thinned_base`, `factored_inverse`: 0.4-0.8 ms of the start's
+    4-7 ms.) The start only seeds the walk; the symmetric solves keep theirs, and so their results.
     """
+
+    inverse = staticmethod(factored_inverse)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         thinned = thinned_mesh(meshes)

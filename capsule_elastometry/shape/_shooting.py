@@ -330,12 +330,11 @@ class SymmetricShooting:
 
     def unknowns_from_profile(self, s0, states, apex) -> np.ndarray:
         """Unknown vector from apex values and a profile sampled at increasing s0."""
-        n_c = len(self.coupled)
         x = np.empty(self.n_unknowns)
         x[: self.n_apex] = apex
-        for k in range(1, self.n_segments):
-            for i, entry in enumerate(self.coupled):
-                x[self.n_apex + n_c * (k - 1) + i] = np.interp(self.nodes[k], s0, states[:, entry])
+        nodes = x[self.n_apex:].reshape(self.n_segments - 1, len(self.coupled))
+        for i, entry in enumerate(self.coupled):
+            nodes[:, i] = np.interp(self.nodes[1:-1], s0, states[:, entry])
         return x
 
 
@@ -480,7 +479,7 @@ def jacobian_inverse(jacobian: np.ndarray) -> np.ndarray | None:
 def thinned_mesh(mesh: tuple) -> tuple:
     """A flat segment mesh (points, offsets) with every other point of each segment, both its ends kept.
 
-    The asymmetric walk's Jacobians replay on it (`AsymmetricShooting._thinned_base`).
+    The asymmetric walk's Jacobians (its symmetric start's too) replay on it.
     """
     points, offsets = mesh
     sizes = np.diff(offsets)
