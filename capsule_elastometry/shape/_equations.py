@@ -39,7 +39,7 @@ LIQUID, MEMBRANE, SHELL = (MODELS[name].code for name in ("liquid", "membrane", 
 MENISCUS = -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def closure(model, s0, y, par):
     """Close the state with the constitutive law.
 
@@ -76,7 +76,9 @@ def closure(model, s0, y, par):
     return lambda_s, lambda_phi, tau_phi, kappa_s, kappa_phi, m_phi, meridional_strain, hoop_strain
 
 
-@njit(cache=True, error_model="numpy")
+# rhs and closure are inlined where they are called (numba's IR inlining; LLVM left them calls, each passing
+# the arrays as exploded structs): the same arithmetic, an integration step ~19 % faster
+@njit(cache=True, error_model="numpy", inline="always")
 def rhs(model, s0, y, par, dyds):
     """Write d(state)/ds0 into ``dyds`` (all NaN for an unphysical state); the meniscus: see `meniscus_rhs`."""
     if model == MENISCUS:

@@ -8,7 +8,11 @@ At the tolerances the shooting needs (rtol ~1e-10) the 8th order takes about
 a fifth of the steps of a 5th-order method. Every adaptive run returns its mesh
 of accepted steps; `integrate_on_mesh` replays exactly that step sequence, so
 finite-difference Jacobians of the shooting residuals are smooth (no step-size
-jitter).
+jitter). The replay reuses a step's last stage as the next one's first, as the
+adaptive run does (first same as last), where s + h is the next mesh point to the bit.
+The right-hand side is compiled into these kernels (and they into `_segments`'):
+numba's cache does not follow a change of `_equations`; delete the caches (*.nbi,
+*.nbc) after one.
 
 The reference path (`integrate_scipy`) runs scipy's own DOP853 implementation
 on the plain Python version of the right-hand side; it shares no integration

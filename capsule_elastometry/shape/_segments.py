@@ -4,6 +4,10 @@ A shooting residual needs the end state of every segment; doing the whole loop
 in one compiled call removes the Python overhead per segment, which was more
 than half the cost of a continuation step. The meshes of all segments are kept
 in one flat array with offsets: segment k owns mesh[offsets[k]:offsets[k+1]].
+
+These kernels compile the integrator and the shape equations into themselves, and
+numba's on-disk cache is keyed on this file alone: after changing `_integrator`,
+`_equations` or `_constitutive`, delete the caches (*.nbi, *.nbc) or the old code runs on.
 """
 
 import numpy as np
