@@ -140,7 +140,7 @@ def _slope(law, a, b, nu, psi):
     return _skalak_slope(a, b, nu)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def energy_density(law, ls, lp, nu, psi):
     """Stretching energy per rest area w(lambda_s, lambda_phi), units of Y_2D."""
     if law == MOONEY_RIVLIN:
@@ -158,7 +158,7 @@ def meridional_tension(law, ls, lp, gamma, nu, psi):
     return gamma + _derivative(law, ls, lp, nu, psi) / lp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def hoop_tension(law, ls, lp, gamma, nu, psi):
     """tau_phi = gamma + (1 / lambda_s) dw/dlambda_phi."""
     if law == HOOKE:
@@ -174,7 +174,7 @@ def isotropic_tension(law, stretch, gamma, nu, psi):
     return gamma + _derivative(law, stretch, stretch, nu, psi) / stretch
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def meridional_stretch(law, tau_s, lp, gamma, nu, psi):
     """lambda_s with meridional tension tau_s at hoop stretch lambda_phi (NaN where there is none)."""
     if law == HOOKE:
@@ -214,19 +214,19 @@ def _newton_on_branch(law, target, lp, nu, psi, low, guess):
 
 # ---- bending (paper eq. constitutive-laws), the same for every stretching law ----------------------
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def meridional_bending_strain(m_s, hoop_bending_strain, lambda_phi, bending, poisson):
     """K_s from the meridional moment: inverts m_s = E_B (K_s + nu K_phi) / lambda_phi."""
     return lambda_phi * m_s / bending - poisson * hoop_bending_strain
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def hoop_moment(meridional_strain, hoop_strain, lambda_s, bending, poisson):
     """m_phi = E_B (K_phi + nu K_s) / lambda_s."""
     return bending * (hoop_strain + poisson * meridional_strain) / lambda_s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def bending_energy_density(meridional_strain, hoop_strain, bending, poisson):
     """Bending energy per rest area, E_B (K_s^2 + 2 nu K_s K_phi + K_phi^2) / 2."""
     k_s = meridional_strain

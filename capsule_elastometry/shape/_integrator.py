@@ -34,7 +34,7 @@ ERROR_EXPONENT = -1.0 / 8.0
 OK, TOO_MANY_STEPS, STEP_UNDERFLOW = 0, 1, 2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stages(model, par, s, y, h, k, y_new):
     """Fill stages k[1:N_STAGES] (k[0] = f(s, y) given), write y_new, and k[N_STAGES] = f(s + h, y_new)."""
     n = y.size
@@ -53,7 +53,7 @@ def _stages(model, par, s, y, h, k, y_new):
     rhs(model, s + h, y_new, par, k[N_STAGES])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _error_norm(y, y_new, k, h, rtol, atol):
     """DOP853's error measure: |h| e5^2 / sqrt(n (e5^2 + 0.01 e3^2)) in scaled norms.
 
