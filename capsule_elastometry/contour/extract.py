@@ -177,13 +177,11 @@ def _extract(image, hint, slope, stages):
 
 
 def _traced(relative, line, mask, model):
-    """(`meniscus.trace_line`'s points, the far-field line traced from), the line's band fitted (`_line_band`;
-    a dark line's is fitted already); None where nothing is traced (a dark line whose band could not be fitted)."""
+    """`meniscus.trace_line`'s points from ``line``, its band (or step) fitted (`_line_model`); None where nothing is
+    traced (a dark line whose band could not be fitted)."""
     if line.kind == "dark" and not math.isfinite(line.width):
         return None
-    far_field = line if line.kind == "dark" else _line_band(relative, line, mask, model)
-    points = meniscus_module.trace_line(relative, far_field, mask, model.blur)
-    return None if points is None else (points, None if far_field is line else far_field)
+    return meniscus_module.trace_line(relative, line, mask, model.blur)
 
 
 def _drawn_line(line, traced, outline_x, outline_y):
@@ -194,7 +192,7 @@ def _drawn_line(line, traced, outline_x, outline_y):
     line : InterfaceLine
         The far-field line.
     traced : tuple or None
-        `_traced`'s (points, far-field line or None).
+        `_traced`'s points.
     outline_x, outline_y : ndarray of shape (M,)
         An outline (px): its axis, and the contact points where it meets the traced line.
 
@@ -212,8 +210,7 @@ def _traced_meniscus(traced, line, outline_x, outline_y):
     if traced is None:
         return None, None
     folded = profile_module.fold_points(*profile_module.to_interface_frame(outline_x, outline_y, line))
-    points, far_field = traced
-    trace = meniscus_module.meniscus_trace(*points, line, folded, far_field)
+    trace = meniscus_module.meniscus_trace(*traced, line, folded)
     return (None, None) if trace is None else (trace, folded)
 
 
@@ -427,20 +424,13 @@ def _fixed_level_crossing(profiles, offsets, level):
 
 
 def _line_model(relative, line, mask, model):
-    """The line the edges are modelled with: its band (or step) fitted (`_line_band`; the forward model of the
+    """The line the edges are modelled with, the contour's frame and the meniscus trace's far field: its band (or
+    step) fitted on ``relative`` (image / upper liquid's background) outside the capsule (the forward model of the
     edges draws a dark or bright band).
 
     A bright line as found lay ~1.3 px off its centre, which put the apex heights 1.7 % off and the contact
     radius 0.33 % (shell, R0 = 150 px, `benchmarks/extraction_accuracy.py`'s bright-line variant); centred by
-    the band fit they are within 0.03 %.
-    """
-    return _line_band(relative, line, mask, model)
-
-
-def _line_band(relative, line, mask, model):
-    """Fit the line's band (or step) on ``relative`` (image / upper liquid's background) outside the capsule.
-
-    A bright line and a plain step are located by the line search's detector to
+    the band fit they are within 0.03 %. A bright line and a plain step are located by the line search's detector to
     ~1 px (its response peaks off a bright band's centre on a liquid step); the
     band model's fit centres them as it does a dark line. A faint line, or a line
     on liquids far apart, is found as the step: the step alone put it 0.66-0.89 px

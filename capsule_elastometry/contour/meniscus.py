@@ -217,7 +217,7 @@ def _reaches(near, columns, y, slope):
     return bool(near[top:bottom, columns[0]:columns[-1] + 1].any())
 
 
-def meniscus_trace(x, y, side, line, folded, far_field=None):
+def meniscus_trace(x, y, side, line, folded):
     """The traced line in the contour's frame with its contact points; None where the line is straight.
 
     Parameters
@@ -225,12 +225,9 @@ def meniscus_trace(x, y, side, line, folded, far_field=None):
     x, y, side : ndarray of shape (N,)
         From `trace_line`.
     line : InterfaceLine
-        The far-field line (the frame's z = 0).
+        The far-field line with its band fitted (the frame's z = 0), which the departure is measured from.
     folded : Profile or FoldedPoints
         The capsule's folded outline (its axis and halves).
-    far_field : InterfaceLine, optional
-        The line `trace_line` was given, if not ``line``: the straight line with its
-        band fitted, which the departure is measured from.
 
     Returns
     -------
@@ -245,8 +242,7 @@ def meniscus_trace(x, y, side, line, folded, far_field=None):
     if any(np.sum(chosen) < CONTACT_POINTS for chosen in sides):
         return None
     scatter = _scatter(z, side)
-    level = 0.0 if far_field is None else to_interface_frame(x, far_field.y_at(x), line)[1]
-    departure = min(abs(float(np.mean((z - level)[chosen][:NEAR_POINTS]))) for chosen in sides)
+    departure = min(abs(float(np.mean(z[chosen][:NEAR_POINTS]))) for chosen in sides)
     if departure < max(DEPARTURE_PX, DEPARTURE_NOISE * scatter):
         return None
     contacts = [_contact_point(r[chosen], z[chosen], folded, s) for chosen, s in zip(sides, (-1, 1))]
