@@ -40,7 +40,7 @@ import numpy as np
 from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
-from ._shooting import SolverSettings, SymmetricShooting, factored_inverse, thinned_mesh
+from ._shooting import SolverSettings, SymmetricShooting, factored_inverse
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
 #: typical magnitude of the meniscus amplitude (a depth, units of R0), for its finite-difference step
@@ -258,18 +258,17 @@ class AsymmetricShooting:
         meniscus, on its own mesh, from that contact radius). The given ``ends`` and
         ``meshes`` if a thinned integration fails.
         """
-        thinned = tuple(thinned_mesh(mesh) for mesh in meshes[:2])
-        thinned_ends = [branch.integrate(self.local(x, b), thinned[b])[0]
-                        for b, branch in enumerate(self.branches_at(x))]
-        if any(branch_ends is None for branch_ends in thinned_ends):
+        branches = [branch.on_thinned_mesh(self.local(x, b), meshes[b]) for b, branch in enumerate(self.branches_at(x))]
+        if any(branch is None for branch in branches):
             return ends, meshes
+        thinned_ends, thinned = (list(parts) for parts in zip(*branches))
         if self.gravity:
             meniscus = self._meniscus(x, thinned_ends[0], meshes[2], None)
             if meniscus is None:
                 return ends, meshes
             thinned_ends.append(meniscus[0])
-            thinned += (meshes[2],)
-        return tuple(thinned_ends), thinned
+            thinned.append(meshes[2])
+        return tuple(thinned_ends), tuple(thinned)
 
     def inverse(self, jacobian: np.ndarray) -> np.ndarray | None:
         """Inverse of a Jacobian of this problem (`factored_inverse`), None if it is singular."""

@@ -27,7 +27,7 @@ from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
-from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, factored_inverse, newton, thinned_mesh
+from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, factored_inverse, newton
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3
@@ -124,11 +124,7 @@ class _StartShooting(SymmetricShooting):
     inverse = staticmethod(factored_inverse)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
-        thinned = thinned_mesh(meshes)
-        thinned_ends = self.integrate(x, thinned)[0]
-        if thinned_ends is None:
-            return super().jacobian(x, ends, meshes)
-        return super().jacobian(x, thinned_ends, thinned)
+        return super().jacobian(x, *(self.on_thinned_mesh(x, meshes) or (ends, meshes)))
 
 
 @dataclass

@@ -258,6 +258,13 @@ class SymmetricShooting:
         """Inverse of a Jacobian of this problem (`jacobian_inverse`), None if it is singular."""
         return jacobian_inverse(jacobian)
 
+    def on_thinned_mesh(self, x, mesh) -> tuple | None:
+        """(end states, mesh) of x replayed on `thinned_mesh` of ``mesh``, for a cheaper Jacobian; None if that
+        integration fails."""
+        thinned = thinned_mesh(mesh)
+        ends = self.integrate(x, thinned)[0]
+        return None if ends is None else (ends, thinned)
+
     def steps(self, x) -> np.ndarray:
         """Finite-difference step of every unknown (1e-7 of its typical magnitude)."""
         return 1e-7 * np.maximum(np.abs(x), self.typical)
