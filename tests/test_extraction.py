@@ -333,19 +333,23 @@ def test_trimmed_mean_is_scipys_trim_mean():
         assert np.array_equal(_trimmed_mean(values, 0.1), trim_mean(values, 0.1, axis=0))
 
 
-def test_apex_heights_average_the_noise_of_the_cap_points():
-    # a shell's outline at R0 = 60 px with points 1 px apart: exact, the apex fit's own error is below 1e-5 of the
-    # heights (the quartic in r^2 against the solver's cap); with 0.03 px of noise on every point (the microscope
-    # model's outline scatter) the RMS over 40 trials is 0.008 px. The former fit (a quadratic within 0.05 of the
-    # largest radius, 6 points a half) gave 0.020 px; the bound 0.012 px lies 4.5 standard errors of the RMS
-    # estimate (11 % with 40 trials) above the first and 7 below the second
+@pytest.mark.parametrize("kind", ["shell", "membrane"])
+def test_apex_heights_average_the_noise_of_the_cap_points(kind):
+    # outlines at R0 = 60 px with points 1 px apart (a shell at sigma/Y = 0.5, a membrane at 0.05, the accuracy
+    # benchmark's pair): exact, the apex fit's own error is below 1e-5 of the heights (the quartic in r^2 against
+    # the solver's cap); with 0.03 px of noise on every point (the microscope model's outline scatter) the RMS over
+    # 40 trials is 0.008 px for the shell and 0.009 px for the membrane. The former fit (a quadratic within 0.05 of
+    # the largest radius, 6 points a half) gave 0.020 and 0.016 px; the bound 0.012 px lies at least 2.8 standard
+    # errors of the RMS estimate (11 % with 40 trials) above the new fit's and below the former's
     from capsule_elastometry.contour.profile import fold_outline
     from capsule_elastometry.imaging.rendering import densify_profile
     from capsule_elastometry.shape.parameters import ShapeParameters
     from capsule_elastometry.shape.solver import solve_shape
 
-    solution = solve_shape(ShapeParameters("shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
-                                           bending_modulus=1e-3))
+    parameters = {"shell": ShapeParameters("shell", sigma=0.5, surface_tension=0.1, young_modulus=1.0,
+                                           bending_modulus=1e-3),
+                  "membrane": ShapeParameters("membrane", sigma=0.05, surface_tension=0.1, young_modulus=1.0)}
+    solution = solve_shape(parameters[kind])
     contour, rest_radius = solution.contour, 60.0
     r, z = densify_profile(contour.s0, contour.r, contour.z, 1.0 / rest_radius)
     u = rest_radius * np.concatenate([r, -r[::-1][1:-1]])
