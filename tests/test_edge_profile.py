@@ -57,12 +57,14 @@ def contours():
                                                     young_modulus=1.0)).contour}
 
 
-def _image(contour, edge, psf, seed):
+def _image(contour, edge, psf, seed, camera=CAMERA, grow=0):
+    """The microscope model's image of ``contour`` and its truth; ``grow`` px wider and higher moves the capsule by
+    half that against the pixel grid."""
     margin = 0.4 * REST_RADIUS_PX + 30
-    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 2 * margin),
-            int((contour.z.max() - contour.z.min()) * REST_RADIUS_PX + 2 * margin))
+    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 2 * margin) + grow,
+            int((contour.z.max() - contour.z.min()) * REST_RADIUS_PX + 2 * margin) + grow)
     return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX, size=size,
-                            psf=PSFS[psf], edge=EDGES[edge], camera=CAMERA, seed=seed)
+                            psf=PSFS[psf], edge=EDGES[edge], camera=camera, seed=seed)
 
 
 def _measured(contour, case, seed):
@@ -151,6 +153,21 @@ def test_a_contact_corner_cut_off_by_the_opening_is_not_bridged_as_dust(contours
     assert result.success, result.message
     outward = -signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))[0]
     assert np.sqrt(np.mean(outward**2)) <= RMS_PX
+    assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
+
+
+
+@pytest.mark.parametrize("psf", PSFS)
+@pytest.mark.parametrize("grow", [0, 1])
+def test_a_uniform_band_in_a_membranes_kink_gives_its_contact_radius(contours, psf, grow):
+    # noise-free 16-bit images, so that what is left is the extractor's, at two placements on the pixel grid half a
+    # px apart: the contact fits drew a 6 px band as an offset polygon whose inner edge ran on into a loop in the
+    # kink and, from the corners of the curve's closure, into the fitted pixels (contact radius 0.05-0.06% out at
+    # one placement, 0.12-0.15% at the other, where the accuracy benchmark's images sit); the model draws the band
+    # as the union of the walls'
+    image, truth = _image(contours["membrane"], "band6", psf, seed=0, camera=dict(bits=16), grow=grow)
+    result = extract_contour(image)
+    assert result.success, result.message
     assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
 
 

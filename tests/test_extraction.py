@@ -161,6 +161,20 @@ def test_kinked_rim_is_not_resolved(extracted):
     assert kinked.profile.edge_radius < UNRESOLVED_RADIUS
 
 
+
+@pytest.mark.parametrize("rim_width", [6.0, 10.0])
+def test_a_wide_rim_in_a_membranes_kink_is_followed_to_its_corner(solutions, rim_width):
+    # the rim's inner edge in the kink is the inner parallel curve (imaging.polygons.offset_polygon): with the loop
+    # of the kink's offset left in, a 10 px rim had a bright wedge in its dark corner, which the outline followed
+    # ~12 px in (contact radius 7.7% in, and both contact fits' pixels 0.06 off, normalised, without noise)
+    rendered = render_shape(solutions["membrane"], IMAGES["standard"][0],
+                            Appearance(kind="rim", rim_width=rim_width, seed=3))
+    result = extract_contour(rendered.image)
+    assert result.success, result.message
+    for name in ("rest_radius", "contact_radius"):
+        check(("membrane", "rim", f"{rim_width:g} px"), name, errors(rendered, result)[name], GEOMETRY_TARGET)
+
+
 def test_specks_are_ignored_and_16_bit_is_read(extracted):
     rendered, result = extracted[("shell", "rim", "uneven lighting, 16 bit, specks")]
     assert rendered.image.dtype == np.uint16 and result.success

@@ -1,5 +1,7 @@
 """The renderer and its pixel convention: x right, y down, pixel centres at integers."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -92,6 +94,36 @@ def test_signed_distance_is_positive_outside():
     assert np.allclose(distance, [1.0, -0.5, 2.0], atol=1e-4)
     inner = offset_polygon(x, y, -2.0)
     assert np.allclose(np.hypot(*inner), 8.0, atol=1e-6)
+
+
+
+def _exact_distance(px, py, x, y):
+    """Distance of points from a closed polygon by brute force over all its edges (independent of the k-d tree)."""
+    ax, ay, ex, ey = x, y, np.roll(x, -1) - x, np.roll(y, -1) - y
+    t = np.clip(((px[:, None] - ax) * ex + (py[:, None] - ay) * ey) / (ex**2 + ey**2), 0.0, 1.0)
+    return np.min(np.hypot(px[:, None] - ax - t * ex, py[:, None] - ay - t * ey), axis=1)
+
+
+def test_an_inward_offset_past_a_kink_is_the_inner_parallel_curve():
+    # a lens of two circular arcs (radius 100 px, centres at y = -+R cos a) meeting in kinks that turn by 2 a:
+    # the rim's inner edge 6 px in is each arc's concentric circle of radius 94 px, and the two meet on the axis
+    # at x = +-sqrt(94^2 - (R cos a)^2) (76.92 px), not where the kink's vertex moved along its bisector (78.1 px)
+    radius, a, depth = 100.0, 1.0, 6.0
+    angle = np.linspace(-a, a, 401)
+    arc_x, arc_y = radius * np.sin(angle), radius * (np.cos(angle) - np.cos(a))
+    x = np.concatenate([arc_x, arc_x[::-1][1:-1]])
+    y = np.concatenate([-arc_y, arc_y[::-1][1:-1]])
+    inner_x, inner_y = offset_polygon(x, y, -depth)
+    # the chords' sagitta (3e-4 px) is the polygon's own departure from the arcs
+    assert np.allclose(_exact_distance(inner_x, inner_y, x, y), depth, atol=1e-3)
+    tip = math.sqrt((radius - depth) ** 2 - (radius * math.cos(a)) ** 2)
+    assert np.max(inner_x) == pytest.approx(tip, abs=1e-3) and np.min(inner_x) == pytest.approx(-tip, abs=1e-3)
+    # the loop cut out held the 2 x 8 vertices on each side of each kink that ran on beyond the other arc's circle
+    assert inner_x.size < x.size
+    # and a smooth outline's inward offset is still every vertex moved along its normal (nothing cut)
+    circle = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    ring_x, ring_y = offset_polygon(10 * np.cos(circle), -10 * np.sin(circle), -2.0)
+    assert ring_x.size == 400
 
 
 def test_noise_level_and_bit_depth():

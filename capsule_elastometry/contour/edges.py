@@ -860,7 +860,10 @@ def _distances_near(outline_x, outline_y, shape, reach):
 
 #: half-height (px, across the interface line) of the image region fitted around each contact point
 CONTACT_REACH = 12.0
-#: the fitted curve is drawn this many px beyond the fitted region, so that its closure stays outside
+#: the fitted curve is drawn this many px beyond the fitted region, so that its closure stays outside; a uniform band
+#: drawn as an offset polygon (`_ContactProblem._band_scene`) gets its width more, or the inner edge's corners at the
+#: closure reach into the fitted pixels (on the microscope model's 6 px bands, membranes' fits 0.014 normalised RMS
+#: without noise, 0.003 with, and their contact points 0.2 px out)
 CONTACT_OVERHANG = 6.0
 #: spacing and reach (px, each side of the step) of `ContactScene`'s tables; beyond the reach a pixel takes
 #: the table's last value
@@ -1145,7 +1148,9 @@ class _ContactProblem:
         from .profile import from_interface_frame, to_interface_frame
 
         self.frame, self.model, self.side = frame, model, side
-        reach = CONTACT_REACH + CONTACT_OVERHANG
+        self.scene = None if model.profile is None else ContactScene.of(model.profile, model.blur)
+        band = model.rim_width if self.scene is None and model.kind == "rim" else 0.0
+        reach = CONTACT_REACH + CONTACT_OVERHANG + band
         self.z_curve = np.linspace(-reach, reach, int(round(2 * reach / 0.25)) + 1)
         x, y = from_interface_frame(_curve_u(p0, self.z_curve), self.z_curve, frame)
         margin = 4.0 * model.blur + (model.rim_width if model.kind == "rim" else 0.0) + 4.0
@@ -1165,7 +1170,6 @@ class _ContactProblem:
         (dark_up, interior_up), (dark_low, interior_low) = model.levels(False), model.levels(True)
         self.dark = np.where(self.below, dark_low, dark_up)
         self.interior = np.where(self.below, interior_low, interior_up)
-        self.scene = None if model.profile is None else ContactScene.of(model.profile, model.blur)
         both = model.profile_interior if math.isfinite(model.profile_interior) else model.interior_level
         self.scale = self.interior / both
         self.linearized = None
