@@ -57,13 +57,13 @@ def contours():
                                                     young_modulus=1.0)).contour}
 
 
-def _image(contour, edge, psf, seed, camera=CAMERA, grow=0):
-    """The microscope model's image of ``contour`` and its truth; ``grow`` px wider and higher moves the capsule by
-    half that against the pixel grid."""
-    margin = 0.4 * REST_RADIUS_PX + 30
-    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 2 * margin) + grow,
-            int((contour.z.max() - contour.z.min()) * REST_RADIUS_PX + 2 * margin) + grow)
-    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX, size=size,
+def _image(contour, edge, psf, seed, camera=CAMERA, grow=0, rest_radius=REST_RADIUS_PX):
+    """The microscope model's image of ``contour`` (a margin of 0.4 R0 + 30 px about it) and its truth; ``grow`` px
+    wider and higher moves the capsule by half that against the pixel grid."""
+    margin = 0.4 * rest_radius + 30
+    size = (int(2 * contour.r.max() * rest_radius + 2 * margin) + grow,
+            int((contour.z.max() - contour.z.min()) * rest_radius + 2 * margin) + grow)
+    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius, size=size,
                             psf=PSFS[psf], edge=EDGES[edge], camera=camera, seed=seed)
 
 
@@ -169,6 +169,38 @@ def test_a_uniform_band_in_a_membranes_kink_gives_its_contact_radius(contours, p
     result = extract_contour(image)
     assert result.success, result.message
     assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
+
+
+
+#: the interface line's centre at the axis, px: a line found elsewhere (a capsule's edge) is several px off, and the
+#: line's own systematic error next to a Gaussian band is < 0.1 px
+LINE_PX = 0.2
+
+
+@pytest.mark.parametrize("psf", PSFS)
+def test_the_line_beside_a_small_capsule_that_hides_most_of_it(contours, psf):
+    # R0 = 40 px: the membrane spans 86 of the image's 178 columns, the line is seen over 46 on each side, less than
+    # a coarse block (64 columns); the blocks started at column 0 read the left stretch alone, and one block is no
+    # candidate ("no interface line"), until a block flush with the right border reads the right stretch
+    image, truth = _image(contours["membrane"], "gauss2", psf, seed=3, rest_radius=40.0)
+    result = extract_contour(image)
+    assert result.success, result.message
+    (x0, y0), slope = truth["centre"], truth["interface_slope"]
+    assert abs(result.interface.y_at(x0) - y0) < LINE_PX and abs(result.interface.slope - slope) < 1e-3
+
+
+@pytest.mark.parametrize("edge", ["rim4", "rim12"])
+def test_a_small_capsules_rim_is_estimated_from_profiles_clear_of_the_line(contours, edge):
+    # R0 = 40 px: the shell's caps are 26 px high, so no profile 25 px deep stays clear of the line; every point's
+    # then was used, and their samples, across the line and up to the other cap's rim, put a 4 px exponential rim
+    # at 5 px and its interior 0.15 too dark, the outline 0.13 px out and R0 0.4% large (12 px rim: 0.09 px);
+    # the profiles are now cut to the depth at which enough of them are clear (16 px here)
+    image, truth = _image(contours["shell"], edge, "gauss1.5", seed=4, rest_radius=40.0)
+    result = extract_contour(image)
+    assert result.success, result.message
+    outward = -signed_distance(truth["outline"], np.column_stack([result.outline_x, result.outline_y]))[0]
+    assert abs(np.mean(outward)) <= BIAS_PX and np.sqrt(np.mean(outward**2)) <= RMS_PX
+    assert result.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=RELATIVE)
 
 
 #: residual RMS of a contact fit (normalised levels) that models the pixels: the camera's noise there is ~0.009

@@ -53,6 +53,8 @@ STEP = 0.2
 WEAK_STEP = 0.03
 #: how far (px) inside and outside the outline the edge model's profiles reach
 PROFILE_REACH = (25.0, 10.0)
+#: the least depth (px) inside that a small capsule's profiles are cut to (`extract._profiled_points`)
+MIN_PROFILE_DEPTH = 10.0
 #: rounds of forward-model correction
 ROUNDS = 4
 #: sd of the smoothing along the outline of the image-model mismatch, in points
@@ -375,7 +377,7 @@ def bridge_gaps(x, y, spacing):
     return x, y
 
 
-def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
+def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower, depth=None):
     """Fit the edge's blur, levels and (if any) rim from median profiles across the outline.
 
     Parameters
@@ -386,13 +388,16 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower):
         Points near the edge and outward normals.
     upper, lower : ndarray of bool, shape (M,)
         Points above and below the interface, away from it.
+    depth : float, optional
+        How far inside (px) the profiles reach (default ``PROFILE_REACH[0]``).
 
     Returns
     -------
     EdgeModel
         Kind, blur and rim width from all points; levels per side.
     """
-    offsets = np.arange(-PROFILE_REACH[0], PROFILE_REACH[1] + STEP / 2, STEP)
+    depth = PROFILE_REACH[0] if depth is None else depth
+    offsets = np.arange(-depth, PROFILE_REACH[1] + STEP / 2, STEP)
     coefficients, origin = spline_window(normalized, x, y, 30.0)
     profiles = sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin)
     both = upper | lower

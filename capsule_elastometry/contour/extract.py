@@ -151,7 +151,8 @@ def _extract(image, hint, slope, stages):
     np.copyto(scratch, normalized)
     x, y, nx, ny = _first_pass(_divide_line(scratch, line, columns), seg, line)
     stages.update(line=line, normalized=normalized, mask=seg.mask, first_pass=(x, y))
-    model = edges.estimate_edge_model(normalized, x, y, nx, ny, *_profiled_points(line, x, y, nx, ny))
+    upper, lower, depth = _profiled_points(line, x, y, nx, ny)
+    model = edges.estimate_edge_model(normalized, x, y, nx, ny, upper, lower, depth)
     stages.update(edge_model=model)
     relative = liquids.divided(image, out=scratch)
     line = _line_model(relative, line, seg.mask, model)
@@ -358,27 +359,38 @@ def _first_pass(normalized, seg, line):
 #: the points whose profiles estimate the edge model lie this far (px) from the interface line, and so do
 #: their profiles' deepest samples (on the same side): the line, a few px wide and blurred, stays out of them
 LINE_CLEARANCE, SAMPLES_CLEARANCE = 15.0, 5.0
-#: fewest such points (50 px of outline): below, those near the line whose profiles cross it are used too
+#: fewest such points (50 px of outline): below, the profiles are taken less deep (by `PROFILE_SHRINK` at a time,
+#: to `edges.MIN_PROFILE_DEPTH`), and at the least depth those near the line whose profiles cross it are used too
 MIN_PROFILED = 100
+PROFILE_SHRINK = 0.8
 
 
 def _profiled_points(line, x, y, normal_x, normal_y):
-    """Which points' profiles estimate the edge model: (upper, lower) masks, above and below the line.
+    """Which points' profiles estimate the edge model, and how deep: (upper, lower, depth), the masks above and
+    below the line and the depth (px) inside the outline the profiles reach.
 
-    Not those whose profile, `edges.PROFILE_REACH` deep, crosses the line: near a
-    contact point the inward normal runs towards the line, and the deep samples
-    that read the interior read the line (seen through the capsule) and the
-    other liquid instead; a rim's interior level moves the step by ~2.7 px per
-    unit level (at R0 = 60 px, 0.025 px outward).
+    Not those whose profile crosses the line: near a contact point the inward
+    normal runs towards the line, and the deep samples that read the interior
+    read the line (seen through the capsule) and the other liquid instead; a
+    rim's interior level moves the step by ~2.7 px per unit level (at R0 =
+    60 px, 0.025 px outward). The profiles reach `edges.PROFILE_REACH` deep
+    where `MIN_PROFILED` points allow; a small capsule's caps are not that
+    high (R0 = 40 px: 26 px, no point's profile clear of the line at 25 px,
+    261 at 15 px), and every point's, crossing the line and reaching the other
+    cap's rim, put a 4 px exponential rim at 5 px and its interior 0.15 too
+    dark, and the outline 0.14 px out.
     """
     offset = line.offset(x, y)
-    depth = edges.PROFILE_REACH[0]
-    deepest = line.offset(x - depth * normal_x, y - depth * normal_y)
-    clear = (np.sign(deepest) == np.sign(offset)) & (np.abs(deepest) > SAMPLES_CLEARANCE)
     upper, lower = offset < -LINE_CLEARANCE, offset > LINE_CLEARANCE
-    if np.sum((upper | lower) & clear) < MIN_PROFILED:
-        return upper, lower
-    return upper & clear, lower & clear
+    depth = edges.PROFILE_REACH[0]
+    while True:
+        deepest = line.offset(x - depth * normal_x, y - depth * normal_y)
+        clear = (np.sign(deepest) == np.sign(offset)) & (np.abs(deepest) > SAMPLES_CLEARANCE)
+        if np.sum((upper | lower) & clear) >= MIN_PROFILED:
+            return upper & clear, lower & clear, depth
+        if depth * PROFILE_SHRINK < edges.MIN_PROFILE_DEPTH:
+            return upper, lower, depth
+        depth *= PROFILE_SHRINK
 
 
 def _near_specks(specks, line, x, y):

@@ -307,10 +307,12 @@ def _usable_groups(usable, count):
     return usable[:count * GROUP].reshape(count, GROUP).all(axis=1)
 
 
-def _sheared_profiles(groups, usable, slope, width, rows=None):
+def _sheared_profiles(groups, usable, slope, width, rows=None, flush_right=False):
     """Row profiles, shape (rows, blocks), of blocks of ``width`` usable columns averaged along ``slope``.
 
-    ``groups`` are `grouped_image`'s, ``usable`` `_usable_groups`'. Within a block, the group
+    ``groups`` are `grouped_image`'s, ``usable`` `_usable_groups`'. The blocks start at column 0;
+    ``flush_right`` adds one that ends at the last group, so that the columns after the last whole
+    block are read too (it overlaps the one before). Within a block, the group
     at x is read shifted by round(slope (x - block centre)) rows, so a line of
     that slope lies on one row of its block's profile. ``rows`` (top, bottom)
     limits the profiles to those image rows (default: all). Returns the block
@@ -320,6 +322,9 @@ def _sheared_profiles(groups, usable, slope, width, rows=None):
     per_block = width // GROUP
     count = groups.shape[1] // per_block
     starts = np.flatnonzero(usable[:count * per_block].reshape(count, per_block).all(axis=1)) * per_block
+    last = groups.shape[1] - per_block
+    if flush_right and last > 0 and last % per_block and usable[last:].all():
+        starts = np.append(starts, last)
     shifts = PAD + top + np.round(slope * GROUP * (np.arange(per_block) - 0.5 * (per_block - 1))).astype(np.int64)
     profiles = _block_sums(groups, starts, shifts, bottom - top) / per_block
     return starts * GROUP + 0.5 * (width - 1), profiles
@@ -390,7 +395,7 @@ def _coarse_lines(smooth, usable, kinds, slopes):
     middle = 0.5 * (smooth.shape[1] * GROUP - 1)
     found = []  # (score, slope, x, y, weights) of every anchor's inliers; their lines are fitted only when ranked
     for slope in slopes:
-        centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK)
+        centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK, flush_right=True)
         if centres.size < 2:
             return
         for kind in kinds:
