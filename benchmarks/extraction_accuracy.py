@@ -1,6 +1,6 @@
 """Accuracy of the contour extraction on images of the independent microscope model.
 
-Usage: python benchmarks/extraction_accuracy.py [--full] [--quick] [--noiseless] [--timeout S]
+Usage: python benchmarks/extraction_accuracy.py [--full [--radii R,R,...]] [--quick] [--noiseless] [--timeout S]
 
 The images come from tests/independent/microscope.py, a model of bright-field optics
 written without the project's renderer (shared with the extractor's design), so they
@@ -16,8 +16,8 @@ a thin or bright interface line, a liquid step) on one shell.
 
 By default every edge profile meets every PSF at R0 = 150 px for both shapes, and every
 edge profile the Gaussian PSF at R0 = 60 and 400 px for the shell, then the conditions
-(about 80 s on a busy 2-core machine); --full crosses everything for both shapes at all
-three radii (about three minutes), --quick runs R0 = 150 px alone (about 30 s). Each
+(about 80 s on a busy 2-core machine); --full crosses everything for both shapes at R0 = 40,
+60, 150 and 400 px (about four minutes), --quick runs R0 = 150 px alone (about 30 s). Each
 extraction runs in a worker process and counts as failed after --timeout seconds
 (default 5; the extractor takes 0.2-1.5 s on these images, but a few minutes on some).
 
@@ -279,7 +279,9 @@ def profile_table(rows):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--full", action="store_true", help="every edge and PSF at R0 = 60, 150 and 400 px")
+    parser.add_argument("--full", action="store_true", help="every edge and PSF at R0 = 40, 60, 150 and 400 px")
+    parser.add_argument("--radii", default="40,60,150,400",
+                        help="--full's rest radii, whole px (comma-separated; the noise seeds follow the cases' order)")
     parser.add_argument("--quick", action="store_true", help="only R0 = 150 px, without the variants")
     parser.add_argument("--noiseless", action="store_true",
                         help="an ideal 16-bit camera (rounding only): the extractor's systematic errors alone")
@@ -287,7 +289,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     both, every = list(SHAPES), (list(EDGES), list(PSFS))
     if args.full:
-        cases = [(both, radius, *every) for radius in (60, 150, 400)]
+        cases = [(both, int(radius), *every) for radius in args.radii.split(",")]
     elif args.quick:
         cases = [(both, 150, *every)]
     else:
