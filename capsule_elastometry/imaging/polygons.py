@@ -50,62 +50,11 @@ def offset_polygon(x, y, distance):
 
 
 def _without_loops(x, y, moved_x, moved_y, depth):
-    """The inward offset ``moved`` of polygon ``(x, y)`` by ``depth`` px with its loops cut out.
+    """The inward offset ``moved`` of polygon ``(x, y)`` by ``depth`` px with its loops cut out
+    (`_polygon_kernel.without_loops`, within 4 ``depth`` + 2 px of arc about each loop's reversed edges)."""
+    from ._polygon_kernel import without_loops
 
-    A loop shows as offset edges that run against their polygon edges. About
-    each run of them, within 4 ``depth`` + 2 px of arc, the offset edges before
-    it are crossed with those after it; the crossing nearest the run on both
-    sides replaces the vertices between.
-    """
-    against = (_next(x) - x) * (_next(moved_x) - moved_x) + (_next(y) - y) * (_next(moved_y) - moved_y) < 0
-    if not against.any():
-        return moved_x, moved_y
-    # start the arrays in the middle of the longest stretch without such edges, so that no run wraps around
-    start, stop = max(_runs(np.concatenate([~against, ~against])), key=lambda run: run[1] - run[0])
-    shift = ((start + stop) // 2) % x.size
-    x, y, moved_x, moved_y, against = (np.roll(values, -shift) for values in (x, y, moved_x, moved_y, against))
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-    reach = 4.0 * depth + 2.0
-    pieces, end = [], x.size  # vertices [end, ...) are already placed in `pieces`, last run first
-    for start, stop in reversed(_runs(against)):
-        first = int(np.searchsorted(arc, arc[start] - reach))
-        last = min(int(np.searchsorted(arc, arc[stop] + reach, side="right")), end - 1)
-        crossing = _nearest_crossing(moved_x[first:start + 1], moved_y[first:start + 1],
-                                     moved_x[stop:last + 1], moved_y[stop:last + 1])
-        if crossing is None:
-            continue
-        before, after, cross_x, cross_y = crossing
-        after += stop
-        pieces.append((np.concatenate([[cross_x], moved_x[after + 1:end]]),
-                       np.concatenate([[cross_y], moved_y[after + 1:end]])))
-        end = first + before + 1
-    pieces.append((moved_x[:end], moved_y[:end]))
-    return np.concatenate([px for px, _ in pieces[::-1]]), np.concatenate([py for _, py in pieces[::-1]])
-
-
-def _runs(flags):
-    """(start, stop) of each run of True in a boolean array (not wrapped around)."""
-    steps = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(steps == 1), np.flatnonzero(steps == -1)))
-
-
-def _nearest_crossing(ax, ay, bx, by):
-    """Where polyline a crosses polyline b: (edge of a, edge of b, x, y) of the crossing on a's last edge that
-    crosses, b's first edge crossing that one; None if they do not cross."""
-    a, a_step = np.column_stack([ax[:-1], ay[:-1]]), np.column_stack([np.diff(ax), np.diff(ay)])
-    b, b_step = np.column_stack([bx[:-1], by[:-1]]), np.column_stack([np.diff(bx), np.diff(by)])
-    denominator = a_step[:, None, 0] * b_step[None, :, 1] - a_step[:, None, 1] * b_step[None, :, 0]
-    gap = b[None, :, :] - a[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        along_a = (gap[..., 0] * b_step[None, :, 1] - gap[..., 1] * b_step[None, :, 0]) / denominator
-        along_b = (gap[..., 0] * a_step[:, None, 1] - gap[..., 1] * a_step[:, None, 0]) / denominator
-    hit = (denominator != 0) & (along_a >= 0) & (along_a <= 1) & (along_b >= 0) & (along_b <= 1)
-    if not hit.any():
-        return None
-    i = int(np.flatnonzero(hit.any(axis=1))[-1])
-    j = int(np.flatnonzero(hit[i])[0])
-    point = a[i] + along_a[i, j] * a_step[i]
-    return i, j, float(point[0]), float(point[1])
+    return without_loops(x, y, moved_x, moved_y, 4.0 * depth + 2.0)
 
 
 def signed_distance(x, y, outline_x, outline_y) -> np.ndarray:
