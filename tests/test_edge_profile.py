@@ -189,6 +189,18 @@ def test_the_line_beside_a_small_capsule_that_hides_most_of_it(contours, psf):
     assert abs(result.interface.y_at(x0) - y0) < LINE_PX and abs(result.interface.slope - slope) < 1e-3
 
 
+def test_the_line_beside_a_small_capsule_whose_edge_outshines_it_in_its_block(contours):
+    # R0 = 40 px, noise-free 16 bit, placed as in the accuracy benchmark (grow=1): the leftmost coarse block holds
+    # 46 columns of the line and the shell's edge, a Gaussian band 70% deep, whose response is that block's
+    # strongest; with the strongest alone taken, the line was seen in one block (the right border's) and the
+    # image refused ("no interface line")
+    image, truth = _image(contours["shell"], "gauss2", "disk3", seed=0, camera=dict(bits=16), rest_radius=40.0, grow=1)
+    result = extract_contour(image)
+    assert result.success, result.message
+    (x0, y0), slope = truth["centre"], truth["interface_slope"]
+    assert abs(result.interface.y_at(x0) - y0) < LINE_PX and abs(result.interface.slope - slope) < 1e-3
+
+
 @pytest.mark.parametrize("edge", ["rim4", "rim12"])
 def test_a_small_capsules_rim_is_estimated_from_profiles_clear_of_the_line(contours, edge):
     # R0 = 40 px: the shell's caps are 26 px high, so no profile 25 px deep stays clear of the line; every point's

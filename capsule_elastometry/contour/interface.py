@@ -399,11 +399,9 @@ def _coarse_lines(smooth, usable, kinds, slopes):
         if centres.size < 2:
             return
         for kind in kinds:
-            response = _response(profiles, kind)
-            rows = np.argmax(response, axis=0)
-            strength = response[rows, np.arange(centres.size)]
+            block_x, rows, strength = _block_peaks(centres, _response(profiles, kind))
             chosen = strength > COARSE_THRESHOLD
-            x, y = centres[chosen], rows[chosen] + DETECTOR_REACH + 0.0
+            x, y = block_x[chosen], rows[chosen] + DETECTOR_REACH + 0.0
             weights = np.minimum(strength[chosen], COARSE_CLIP)
             tolerance = 2.0 + 0.5 * spacing * np.abs(x[None, :] - x[:, None])
             intercepts = y - slope * x
@@ -418,6 +416,29 @@ def _coarse_lines(smooth, usable, kinds, slopes):
                for s, b in distinct):
             distinct.append((slope, intercept))
             yield slope, intercept
+
+
+#: strongest responses per coarse block taken as points, at least 2 `DETECTOR_REACH` + 1 rows apart
+BLOCK_PEAKS = 2
+
+
+def _block_peaks(centres, response):
+    """(block centre, row, strength) of each block's `BLOCK_PEAKS` strongest responses, rows apart.
+
+    Not the strongest alone: where a small capsule leaves the line less than a coarse
+    block on a side, that block's strongest response can be the capsule's dark edge
+    (70% deep against the line's 15% in the microscope model's Gaussian band at R0 =
+    40 px), and the line, seen in one block only, was no candidate.
+    """
+    response = response.copy()
+    columns = np.arange(centres.size)
+    found = []
+    for _ in range(BLOCK_PEAKS):
+        rows = np.argmax(response, axis=0)
+        found.append((centres, rows, response[rows, columns].copy()))
+        for offset in range(-2 * DETECTOR_REACH, 2 * DETECTOR_REACH + 1):
+            response[np.clip(rows + offset, 0, response.shape[0] - 1), columns] = -np.inf
+    return tuple(np.concatenate(parts) for parts in zip(*found))
 
 
 def _evidence(found, width):
