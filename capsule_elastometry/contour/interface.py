@@ -431,13 +431,12 @@ def _block_peaks(centres, response):
     40 px), and the line, seen in one block only, was no candidate.
     """
     response = response.copy()
-    columns = np.arange(centres.size)
+    columns, all_rows = np.arange(centres.size), np.arange(response.shape[0])[:, None]
     found = []
     for _ in range(BLOCK_PEAKS):
         rows = np.argmax(response, axis=0)
-        found.append((centres, rows, response[rows, columns].copy()))
-        for offset in range(-2 * DETECTOR_REACH, 2 * DETECTOR_REACH + 1):
-            response[np.clip(rows + offset, 0, response.shape[0] - 1), columns] = -np.inf
+        found.append((centres, rows, response[rows, columns]))
+        response[np.abs(all_rows - rows[None, :]) <= 2 * DETECTOR_REACH] = -np.inf
     return tuple(np.concatenate(parts) for parts in zip(*found))
 
 
