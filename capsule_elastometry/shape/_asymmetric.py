@@ -40,7 +40,8 @@ import numpy as np
 from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
-from ._shooting import SolverSettings, SymmetricShooting, factored_inverse
+from ._factored import factored_inverse
+from ._shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
 #: typical magnitude of the meniscus amplitude (a depth, units of R0), for its finite-difference step

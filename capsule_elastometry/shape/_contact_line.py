@@ -27,7 +27,8 @@ from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
-from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, factored_inverse, newton
+from ._factored import factored_inverse
+from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.linalg import lapack
 
 from . import _integrator as integ
 from . import _segments as kernels
+from ._factored import FactoredInverse
 from .parameters import DimensionlessParameters
 from ._state import INTEGRALS, MOMENT, N_STATE, SHEAR, TAU, VOLUME, Z
 from .models import HALF_ARC, MODELS
@@ -404,14 +404,14 @@ class NewtonOutcome:
     iterations: int
     residual_norm: float
     #: inverse shooting Jacobian at x (Broyden-updated), for a warm start
-    inverse_jacobian: np.ndarray | None = None
+    inverse_jacobian: np.ndarray | FactoredInverse | None = None
     #: the segment end states at x on ``meshes`` (as `evaluate` returns them), so that
     #: what is derived from the solution needs no integration again
     ends: object = None
 
 
 def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | None = None,
-           inverse_jacobian: np.ndarray | None = None) -> NewtonOutcome:
+           inverse_jacobian: np.ndarray | FactoredInverse | None = None) -> NewtonOutcome:
     """Damped quasi-Newton iteration on a frozen (periodically rebuilt) integration mesh.
 
     The Jacobian is computed by finite differences when none is given or when
@@ -430,7 +430,7 @@ def newton(problem: SymmetricShooting, x0: np.ndarray, max_iterations: int | Non
     if residual is None:
         return NewtonOutcome(x, None, False, "the starting shape leaves the physical domain", 0, math.inf)
     usable = inverse_jacobian is not None and inverse_jacobian.shape == (x.size, x.size)
-    inverse = inverse_jacobian.copy() if usable else None
+    inverse = inverse_jacobian if usable else None  # never changed in place
     fresh = False
     for iteration in range(max_iterations + 1):
         norm = float(np.max(np.abs(residual)))
@@ -495,26 +495,14 @@ def thinned_mesh(mesh: tuple) -> tuple:
     return points[keep], np.concatenate([[0], np.cumsum(sizes // 2 + 1)])
 
 
-def factored_inverse(jacobian: np.ndarray) -> np.ndarray | None:
-    """Inverse of a shooting Jacobian from its LU factors (LAPACK getrf, getri), None if it is singular.
-
-    0.41 ms against `jacobian_inverse`'s 0.67 ms at 146 unknowns (numpy solves for the
-    identity), rounded otherwise: the two-branch problem's; the symmetric solves keep
-    numpy's, and so their results bit for bit.
-    """
-    factors, pivots, info = lapack.dgetrf(jacobian)
-    if info != 0:
-        return None
-    inverse, info = lapack.dgetri(factors, pivots)
-    return inverse if info == 0 else None
-
-
 def _broyden_inverse_update(inverse, dx, df):
-    """Good Broyden update of an inverse Jacobian: the new one maps df to dx."""
+    """Good Broyden update of an inverse Jacobian (dense or a `FactoredInverse`): the new one maps df to dx."""
     h_df = inverse @ df
     denominator = dx @ h_df
     if denominator == 0.0:
         return inverse
+    if isinstance(inverse, FactoredInverse):
+        return inverse.plus_outer(dx - h_df, dx @ inverse, denominator)
     return _plus_outer_over(inverse, dx - h_df, dx @ inverse, denominator)
 
 
