@@ -91,7 +91,11 @@ class AsymmetricShooting:
         self.upper_pressure, self.amplitude = (n_shared, n_shared + 1) if self.gravity else (self.pressure, None)
         self.arc = n_shared + (2 if self.gravity else 0) if self.free_arc else None
         self.n_unknowns = n_shared + (2 if self.gravity else 0) + (1 if self.free_arc else 0)
-        self.maps = self._maps()
+        self._moved = (math.nan, None)  # the last arc `branches_at` was asked for, and its branches
+        self.maps, self.node_columns = self._maps()
+        # the residuals start with the branches' node mismatches, one per node unknown
+        first = self.node_columns[0].start
+        self.mismatch_rows = tuple(slice(columns.start - first, columns.stop - first) for columns in self.node_columns)
         self.tension_ref = max(self.lower.tension_ref, self.upper.tension_ref)
         self.inverse_length_squared = params.capillary_gradient / params.sigma if self.gravity else None
 
@@ -117,19 +121,23 @@ class AsymmetricShooting:
         """The two branches with the contact line at x's arc (the problem's own if l is held)."""
         if not self.free_arc:
             return self.branches
-        arc = x[self.arc]
-        return self.lower.moved_end(arc), self.upper.moved_end(math.pi - arc)
+        arc = float(x[self.arc])
+        if arc != self._moved[0]:  # an evaluation and the Jacobian at one x ask for the same arc
+            self._moved = (arc, (self.lower.moved_end(arc), self.upper.moved_end(math.pi - arc)))
+        return self._moved[1]
 
     def _maps(self) -> tuple:
-        """For each branch, the global index of each of its local unknowns."""
-        maps, nodes_start = [], 2 * self.n_branch_apex + 1
+        """For each branch, the global index of each of its local unknowns, and the slice of x its node unknowns
+        fill (they are contiguous)."""
+        maps, node_columns, nodes_start = [], [], 2 * self.n_branch_apex + 1
         for b, branch in enumerate(self.branches):
             apex = list(range(b * self.n_branch_apex, (b + 1) * self.n_branch_apex))
             apex.insert(branch.pressure_index(), (self.pressure, self.upper_pressure)[b])
             n_nodes = branch.n_unknowns - branch.n_apex
             maps.append(np.array(apex + list(range(nodes_start, nodes_start + n_nodes))))
+            node_columns.append(slice(nodes_start, nodes_start + n_nodes))
             nodes_start += n_nodes
-        return tuple(maps)
+        return tuple(maps), tuple(node_columns)
 
     def local(self, x: np.ndarray, b: int) -> np.ndarray:
         """Unknowns of branch b in its own (symmetric-problem) layout; x may be a batch."""
@@ -197,7 +205,9 @@ class AsymmetricShooting:
     def residuals(self, xs, ends) -> np.ndarray:
         """Batch version: xs of shape (B, n), ends a pair of (B, n_segments, N_STATE) arrays
         (under gravity with the (B, N_STATE) meniscus end states third)."""
-        mismatches = [branch.mismatches(self.local(xs, b), ends[b]) for b, branch in enumerate(self.branches)]
+        out = np.empty((xs.shape[0], self.n_unknowns))
+        for branch, columns, rows, branch_ends in zip(self.branches, self.node_columns, self.mismatch_rows, ends):
+            branch.mismatches(xs[:, columns], branch_ends, out[:, rows])
         lower, upper = ends[0][:, -1], ends[1][:, -1]
         volume = (ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1)
                   - TOTAL_VOLUME * self.params.volume_ratio)
@@ -214,7 +224,9 @@ class AsymmetricShooting:
                   - radial_load) / self.tension_ref
         conditions = [lower[:, R] - upper[:, R], radial, *self.lower.spec.contact_conditions(lower, upper), volume,
                       *hydrostatic, *transversality]
-        return np.concatenate(mismatches + [np.column_stack(conditions)], axis=1)
+        for row, condition in enumerate(conditions, start=self.mismatch_rows[1].stop):
+            out[:, row] = condition
+        return out
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward differences; each branch replays its own perturbed trajectories (the meniscus too).

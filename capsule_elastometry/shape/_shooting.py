@@ -15,7 +15,6 @@ replayed for the finite-difference Jacobian), with a backtracking line search.
 
 from __future__ import annotations
 
-import copy
 import functools
 import math
 from dataclasses import dataclass
@@ -115,12 +114,15 @@ class SymmetricShooting:
             self.nodes = np.linspace(eps, end_arc, self.n_segments + 1)
         else:
             self.nodes = np.concatenate([[eps], inner_nodes, [end_arc]])
-        self.node_bounds = np.column_stack([self.nodes[:-1], self.nodes[1:]])
+        #: where each segment's two bounds sit among the nodes
+        self.bound_index = np.arange(self.n_segments)[:, None] + np.array([0, 1])
+        self.node_bounds = self.nodes[self.bound_index]
         # tension-like residuals are measured relative to the largest tension in play
         self.tension_ref = max(1.0, params.gamma, abs(params.sigma))
         node_scales = [self.tension_ref if entry in (TAU, SHEAR) else 1.0 for entry in carried]
         end_scales = [self.tension_ref if tension else 1.0 for tension in self.spec.tension_like_ends] + [1.0]
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
+        self.node_scale = self.residual_scale[:len(carried) * (self.n_segments - 1)]
         self.law_constants = params.law_constants()
         self.columns_moving, self.perturbed_rows, self.row_offsets = _jacobian_layout(
             self.n_apex, tuple(carried), self.n_segments, self.pressure_index())
@@ -130,12 +132,13 @@ class SymmetricShooting:
 
     def moved_end(self, end_arc: float) -> "SymmetricShooting":
         """The same branch ending at ``end_arc`` (elastic models), its inner nodes at the same fractions of its arc."""
-        moved = copy.copy(self)
+        moved = object.__new__(type(self))  # a shallow copy (copy.copy takes three times as long)
+        moved.__dict__.update(self.__dict__)
         eps = self.settings.apex_offset
         nodes = eps + (self.nodes - eps) * ((end_arc - eps) / (self.nodes[-1] - eps))
         nodes[0], nodes[-1] = eps, end_arc
         moved.nodes = nodes
-        moved.node_bounds = np.column_stack([nodes[:-1], nodes[1:]])
+        moved.node_bounds = nodes[self.bound_index]
         return moved
 
     # ---- unpacking -------------------------------------------------------
@@ -224,14 +227,14 @@ class SymmetricShooting:
         """
         return self.residuals(x[None], ends[None])[0]
 
-    def mismatches(self, xs, ends) -> np.ndarray:
-        """Scaled continuity mismatches at the inner nodes, shape (B, n_c (n_segments - 1)).
+    def mismatches(self, node_values, ends, out=None) -> np.ndarray:
+        """Scaled continuity mismatches at the inner nodes, shape (B, n_c (n_segments - 1)), into ``out`` if given.
 
-        xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE).
+        node_values of shape (B, n_c (n_segments - 1)) (the node unknowns), ends of shape (B, n_segments, N_STATE).
         """
         # one flat gather: indexing segments and entries in turn cost ~twice as much (this runs per evaluation)
-        matched = ends.reshape(xs.shape[0], -1).take(self.matched_entries, axis=1)
-        return (matched - xs[:, self.n_apex:]) / self.residual_scale[:self.matched_entries.size]
+        matched = ends.reshape(node_values.shape[0], -1).take(self.matched_entries, axis=1)
+        return np.divide(np.subtract(matched, node_values, out=out), self.node_scale, out=out)
 
     def residuals(self, xs, ends) -> np.ndarray:
         """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
@@ -239,7 +242,7 @@ class SymmetricShooting:
         volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME * self.params.volume_ratio
         conditions = self.spec.end_conditions(last, self.params) + [volume]
         n_mismatch = len(self.coupled) * (self.n_segments - 1)
-        return np.concatenate([self.mismatches(xs, ends),
+        return np.concatenate([self.mismatches(xs[:, self.n_apex:], ends),
                                np.column_stack(conditions) / self.residual_scale[n_mismatch:]], axis=1)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
