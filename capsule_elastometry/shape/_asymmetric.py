@@ -208,6 +208,12 @@ class AsymmetricShooting:
         out = np.empty((xs.shape[0], self.n_unknowns))
         for branch, columns, rows, branch_ends in zip(self.branches, self.node_columns, self.mismatch_rows, ends):
             branch.mismatches(xs[:, columns], branch_ends, out[:, rows])
+        for row, condition in enumerate(self._conditions(xs, ends), start=self.mismatch_rows[1].stop):
+            out[:, row] = condition
+        return out
+
+    def _conditions(self, xs, ends) -> list:
+        """The contact-line conditions of a batch (`residuals`' arguments), one array of shape (B,) each."""
         lower, upper = ends[0][:, -1], ends[1][:, -1]
         volume = (ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1)
                   - TOTAL_VOLUME * self.params.volume_ratio)
@@ -222,16 +228,16 @@ class AsymmetricShooting:
         radial = (-upper[:, SHEAR] * np.sin(upper[:, PSI]) + upper[:, TAU] * np.cos(upper[:, PSI])
                   - lower[:, SHEAR] * np.sin(lower[:, PSI]) + lower[:, TAU] * np.cos(lower[:, PSI])
                   - radial_load) / self.tension_ref
-        conditions = [lower[:, R] - upper[:, R], radial, *self.lower.spec.contact_conditions(lower, upper), volume,
-                      *hydrostatic, *transversality]
-        for row, condition in enumerate(conditions, start=self.mismatch_rows[1].stop):
-            out[:, row] = condition
-        return out
+        return [lower[:, R] - upper[:, R], radial, *self.lower.spec.contact_conditions(lower, upper), volume,
+                *hydrostatic, *transversality]
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward differences; each branch replays its own perturbed trajectories (the meniscus too).
 
         The branches replay on half their meshes' points, about x itself too (`_thinned_base`).
+        The node mismatches' rows are assembled from the segments each unknown moves
+        (`SymmetricShooting.mismatch_jacobian`); the contact-line conditions' rows from
+        the perturbed end states of all unknowns.
         """
         ends, meshes = self._thinned_base(x, ends, meshes)
         steps = np.empty(self.n_unknowns)
@@ -243,20 +249,30 @@ class AsymmetricShooting:
         if self.free_arc:
             steps[self.arc] = ARC_STEP
         perturbed = x + np.diag(steps)
-        batches, local_ends = [], None
+        jacobian = np.zeros((self.n_unknowns, self.n_unknowns))
+        batches, segment_ends = [], None
         for b, branch in enumerate(branches):
+            local_x, local_steps = self.local(x, b), steps[self.maps[b]]
             if b == 0 or not _mirror_images(branches, [self.local(x, 0), self.local(x, 1)], meshes):
-                local_ends = branch.perturbed_ends(self.local(x, b), ends[b], meshes[b], steps[self.maps[b]])
+                segment_ends = branch.perturbed_segment_ends(local_x, meshes[b], local_steps)
+            jacobian[self.mismatch_rows[b], self.maps[b]] = branch.mismatch_jacobian(ends[b], segment_ends, local_steps)
             batch = np.repeat(ends[b][None], self.n_unknowns, axis=0)
-            batch[self.maps[b]] = local_ends
+            columns, segments = branch.perturbed_rows[:2]
+            batch[self.maps[b][columns], segments] = segment_ends
             batches.append(batch)
         if self.free_arc:  # moving l moves every segment of both branches
             for b, branch in enumerate(self.branches_at(perturbed[self.arc])):
                 moved = branch.integrate(self.local(x, b), meshes[b])[0]
                 batches[b][self.arc] = np.nan if moved is None else moved
+                nodes = x[None, self.node_columns[b]]
+                jacobian[self.mismatch_rows[b], self.arc] = (branch.mismatches(nodes, batches[b][self.arc][None])
+                                                             - branch.mismatches(nodes, ends[b][None]))[0] / ARC_STEP
         if self.gravity:
             batches.append(self._meniscus_batch(x, perturbed, batches[0], ends[0], ends[2], meshes[2]))
-        return ((self.residuals(perturbed, tuple(batches)) - self.residual(x, ends)) / steps[:, None]).T
+        conditions = np.column_stack(self._conditions(perturbed, tuple(batches)))
+        base = np.column_stack(self._conditions(x[None], _batch(ends)))
+        jacobian[self.mismatch_rows[1].stop:] = ((conditions - base) / steps[:, None]).T
+        return jacobian
 
     def _thinned_base(self, x, ends, meshes) -> tuple:
         """(ends, meshes) at x with each branch's mesh thinned to every other point (`thinned_mesh`).

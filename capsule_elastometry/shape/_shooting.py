@@ -275,12 +275,19 @@ class SymmetricShooting:
     def perturbed_ends(self, x, ends, meshes, steps) -> np.ndarray:
         """Segment end states with each unknown j moved by steps[j], shape (n_unknowns, n_segments, N_STATE)."""
         all_ends = np.repeat(ends[None], self.n_unknowns, axis=0)
+        columns, segments = self.perturbed_rows[:2]
+        all_ends[columns, segments] = self.perturbed_segment_ends(x, meshes, steps)
+        return all_ends
+
+    def perturbed_segment_ends(self, x, meshes, steps) -> np.ndarray:
+        """The end state of each segment that an unknown j moved by steps[j] moves, shape (rows, N_STATE).
+
+        Row r is unknown ``perturbed_rows[0][r]`` moved and segment ``perturbed_rows[1][r]`` (`_perturbed_rows`).
+        """
+        columns, segments, node_rows, node_entries, first = self.perturbed_rows
         if self.settings.integrator == "scipy" or not self.spec.elastic:
             # the liquid's segment end moves with an unknown: no replay on a fixed mesh
-            for k, columns in enumerate(self.columns_moving):
-                all_ends[columns, k] = [self._end_of(x, j, steps[j], k, meshes) for j in columns]
-            return all_ends
-        columns, segments, node_rows, node_entries, first = self.perturbed_rows
+            return np.array([self._end_of(x, j, steps[j], k, meshes) for j, k in zip(columns, segments)])
         par = self.par(x)
         pressure = self.pressure_index()
         pars = np.repeat(par[None], columns.size, axis=0)
@@ -291,9 +298,26 @@ class SymmetricShooting:
             perturbed = x.copy()
             perturbed[columns[row]] += steps[columns[row]]
             starts[row] = self.starts(perturbed, pars[row])[0]
-        all_ends[columns, segments] = kernels.integrate_rows_on_mesh(self.model, pars, starts, self.row_offsets,
-                                                                     self.bounds(x), *meshes)
-        return all_ends
+        return kernels.integrate_rows_on_mesh(self.model, pars, starts, self.row_offsets, self.bounds(x), *meshes)
+
+    def mismatch_jacobian(self, ends, segment_ends, steps) -> np.ndarray:
+        """Forward differences of the node mismatches from `perturbed_segment_ends`, shape (mismatches, n_unknowns).
+
+        A row moves one segment: its end enters the mismatch at the node it ends at (none
+        for the last segment); a node unknown enters its own node's mismatch with -1
+        (scaled), exactly. Only these entries are formed, not the mismatches of every
+        perturbed unknown.
+        """
+        columns, segments = self.perturbed_rows[:2]
+        inner = np.flatnonzero(segments < self.n_segments - 1)
+        n_c = len(self.coupled)
+        entries = segments[inner, None] * n_c + np.arange(n_c)
+        changes = segment_ends[inner][:, self.coupled] - ends[segments[inner]][:, self.coupled]
+        block = np.zeros((self.node_scale.size, self.n_unknowns))
+        block[entries, columns[inner, None]] = changes / self.node_scale[entries] / steps[columns[inner], None]
+        nodes = np.arange(self.node_scale.size)
+        block[nodes, self.n_apex + nodes] = -1.0 / self.node_scale
+        return block
 
     def _end_of(self, x, j, step, k, meshes):
         """End state of segment k with unknown j moved by step (one trajectory)."""
