@@ -116,16 +116,21 @@ def _mirrored_start(start, target, symmetric: NewtonOutcome, settings, n_segment
 
 
 class _StartShooting(SymmetricShooting):
-    """The symmetric problem of the walk's start: Jacobians on thinned meshes and inverted from LU, as the walk's own.
+    """The symmetric problem of the walk's start: Jacobians as the walk's own, on thinned meshes, their node
+    mismatches' rows assembled from the segments each unknown moves, kept as LU factors.
 
-    (`AsymmetricShooting._thinned_base`, `factored_inverse`: 0.4-0.8 ms of the start's
-    4-7 ms.) The start only seeds the walk; the symmetric solves keep theirs, and so their results.
+    (`AsymmetricShooting.jacobian`, `factored_inverse`.) The start only seeds the walk; the symmetric solves keep
+    theirs, and so their results.
     """
 
     inverse = staticmethod(factored_inverse)
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
-        return super().jacobian(x, *(self.on_thinned_mesh(x, meshes) or (ends, meshes)))
+        ends, meshes = self.on_thinned_mesh(x, meshes) or (ends, meshes)
+        steps = self.steps(x)
+        segment_ends = self.perturbed_segment_ends(x, meshes, steps)
+        conditions = (self.end_residuals(self.perturbed_ends(ends, segment_ends)) - self.end_residuals(ends[None]))
+        return np.concatenate([self.mismatch_jacobian(ends, segment_ends, steps), (conditions / steps[:, None]).T])
 
 
 @dataclass

@@ -238,12 +238,13 @@ class SymmetricShooting:
 
     def residuals(self, xs, ends) -> np.ndarray:
         """`residual` for a batch: xs of shape (B, n_unknowns), ends of shape (B, n_segments, N_STATE)."""
-        last = ends[:, -1]
+        return np.concatenate([self.mismatches(xs[:, self.n_apex:], ends), self.end_residuals(ends)], axis=1)
+
+    def end_residuals(self, ends) -> np.ndarray:
+        """The scaled end conditions, the volume's last, of a batch of segment end states; shape (B, conditions)."""
         volume = ends[:, :, VOLUME].sum(axis=1) - HALF_VOLUME * self.params.volume_ratio
-        conditions = self.spec.end_conditions(last, self.params) + [volume]
-        n_mismatch = len(self.coupled) * (self.n_segments - 1)
-        return np.concatenate([self.mismatches(xs[:, self.n_apex:], ends),
-                               np.column_stack(conditions) / self.residual_scale[n_mismatch:]], axis=1)
+        conditions = self.spec.end_conditions(ends[:, -1], self.params) + [volume]
+        return np.column_stack(conditions) / self.residual_scale[self.node_scale.size:]
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         """Forward-difference Jacobian, replaying the frozen meshes.
@@ -254,7 +255,7 @@ class SymmetricShooting:
         """
         steps = self.steps(x)
         perturbed = x + np.diag(steps)  # row j: x with unknown j moved
-        all_ends = self.perturbed_ends(x, ends, meshes, steps)
+        all_ends = self.perturbed_ends(ends, self.perturbed_segment_ends(x, meshes, steps))
         return ((self.residuals(perturbed, all_ends) - self.residual(x, ends)) / steps[:, None]).T
 
     def inverse(self, jacobian: np.ndarray) -> np.ndarray | None:
@@ -272,11 +273,12 @@ class SymmetricShooting:
         """Finite-difference step of every unknown (1e-7 of its typical magnitude)."""
         return 1e-7 * np.maximum(np.abs(x), self.typical)
 
-    def perturbed_ends(self, x, ends, meshes, steps) -> np.ndarray:
-        """Segment end states with each unknown j moved by steps[j], shape (n_unknowns, n_segments, N_STATE)."""
+    def perturbed_ends(self, ends, segment_ends) -> np.ndarray:
+        """Segment end states with each unknown moved, shape (n_unknowns, n_segments, N_STATE): ``ends`` but for
+        the segments it moves, from `perturbed_segment_ends`."""
         all_ends = np.repeat(ends[None], self.n_unknowns, axis=0)
         columns, segments = self.perturbed_rows[:2]
-        all_ends[columns, segments] = self.perturbed_segment_ends(x, meshes, steps)
+        all_ends[columns, segments] = segment_ends
         return all_ends
 
     def perturbed_segment_ends(self, x, meshes, steps) -> np.ndarray:
@@ -515,11 +517,7 @@ def thinned_mesh(mesh: tuple) -> tuple:
 
     The asymmetric walk's Jacobians (its symmetric start's too) replay on it.
     """
-    points, offsets = mesh
-    sizes = np.diff(offsets)
-    position = np.arange(points.size) - np.repeat(offsets[:-1], sizes)
-    keep = (position % 2 == 0) | (position == np.repeat(sizes - 1, sizes))
-    return points[keep], np.concatenate([[0], np.cumsum(sizes // 2 + 1)])
+    return kernels.thinned_mesh(*mesh)
 
 
 def _broyden_inverse_update(inverse, dx, df):
