@@ -248,7 +248,8 @@ class AsymmetricShooting:
             steps[self.amplitude] = 1e-7 * max(abs(x[self.amplitude]), TYPICAL_DEPTH)
         if self.free_arc:
             steps[self.arc] = ARC_STEP
-        perturbed = x + np.diag(steps)
+        perturbed = np.tile(x, (self.n_unknowns, 1))  # row j: x with unknown j moved
+        perturbed.flat[::self.n_unknowns + 1] += steps
         jacobian = np.zeros((self.n_unknowns, self.n_unknowns))
         batches, segment_ends = [], None
         for b, branch in enumerate(branches):
@@ -256,23 +257,35 @@ class AsymmetricShooting:
             if b == 0 or not _mirror_images(branches, [self.local(x, 0), self.local(x, 1)], meshes):
                 segment_ends = branch.perturbed_segment_ends(local_x, meshes[b], local_steps)
             jacobian[self.mismatch_rows[b], self.maps[b]] = branch.mismatch_jacobian(ends[b], segment_ends, local_steps)
-            batch = np.repeat(ends[b][None], self.n_unknowns, axis=0)
             columns, segments = branch.perturbed_rows[:2]
-            batch[self.maps[b][columns], segments] = segment_ends
-            batches.append(batch)
+            batches.append(self._condensed_batch(ends[b], self.maps[b][columns], segments, segment_ends))
         if self.free_arc:  # moving l moves every segment of both branches
             for b, branch in enumerate(self.branches_at(perturbed[self.arc])):
                 moved = branch.integrate(self.local(x, b), meshes[b])[0]
-                batches[b][self.arc] = np.nan if moved is None else moved
+                moved = np.full_like(ends[b], np.nan) if moved is None else moved
+                batches[b][self.arc] = _condensed(moved)
                 nodes = x[None, self.node_columns[b]]
-                jacobian[self.mismatch_rows[b], self.arc] = (branch.mismatches(nodes, batches[b][self.arc][None])
+                jacobian[self.mismatch_rows[b], self.arc] = (branch.mismatches(nodes, moved[None])
                                                              - branch.mismatches(nodes, ends[b][None]))[0] / ARC_STEP
         if self.gravity:
             batches.append(self._meniscus_batch(x, perturbed, batches[0], ends[0], ends[2], meshes[2]))
         conditions = np.column_stack(self._conditions(perturbed, tuple(batches)))
-        base = np.column_stack(self._conditions(x[None], _batch(ends)))
+        base = np.column_stack(self._conditions(x[None], (*_batch(map(_condensed, ends[:2])), *_batch(ends[2:]))))
         jacobian[self.mismatch_rows[1].stop:] = ((conditions - base) / steps[:, None]).T
         return jacobian
+
+    def _condensed_batch(self, ends, columns, segments, segment_ends) -> np.ndarray:
+        """`_condensed` end states of a branch for every perturbed unknown, shape (n_unknowns, 2, N_STATE).
+
+        Row r of ``segment_ends`` (`SymmetricShooting.perturbed_segment_ends`) is the end of
+        segment ``segments[r]`` with unknown ``columns[r]`` moved; a moved segment before
+        the last changes the sum by its change.
+        """
+        batch = np.repeat(_condensed(ends)[None], self.n_unknowns, axis=0)
+        last = segments == ends.shape[0] - 1
+        batch[columns[last], 1] = segment_ends[last]
+        np.add.at(batch[:, 0], columns[~last], segment_ends[~last] - ends[segments[~last]])
+        return batch
 
     def _thinned_base(self, x, ends, meshes) -> tuple:
         """(ends, meshes) at x with each branch's mesh thinned to every other point (`thinned_mesh`).
@@ -371,6 +384,17 @@ def _mirror_images(branches, local_unknowns, meshes) -> bool:
     lower, upper = branches
     return (lower.params == upper.params and np.array_equal(lower.nodes, upper.nodes)
             and np.array_equal(*local_unknowns) and all(np.array_equal(a, b) for a, b in zip(*meshes[:2])))
+
+
+def _condensed(ends: np.ndarray) -> np.ndarray:
+    """A branch's segment end states, shape (n_segments, N_STATE), as two: the sum of all but the last, and the last.
+
+    The contact-line conditions read a branch's ends only through its last segment's end
+    and the totals of its running integrals (which restart in every segment), and so see
+    the same branch in the two (up to rounding in the totals): the Jacobian's batch of
+    perturbed branches is then two states per unknown, not one per segment.
+    """
+    return np.stack([ends[:-1].sum(axis=0), ends[-1]])
 
 
 def _batch(ends) -> tuple:
