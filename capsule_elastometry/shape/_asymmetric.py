@@ -41,6 +41,7 @@ from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
 from ._factored import factored_inverse
+from ._integrator import LARGE_FIRST_STEP
 from ._shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
@@ -48,6 +49,13 @@ TOTAL_VOLUME = 4.0 * math.pi / 3.0
 TYPICAL_DEPTH = 1e-3
 #: finite-difference step of the contact line's rest arc length l (units of R0)
 ARC_STEP = 1e-7
+
+
+class Branch(SymmetricShooting):
+    """One branch of the two-branch problem (or the walk's symmetric start): a `SymmetricShooting` whose
+    adaptive integrations start at half a segment (`_integrator.LARGE_FIRST_STEP`, 15-20 % fewer mesh points)."""
+
+    first_step = LARGE_FIRST_STEP
 
 
 class AsymmetricShooting:
@@ -76,10 +84,8 @@ class AsymmetricShooting:
         self.settings = settings
         self.contact_arc = contact_arc
         self.gravity = params.gravity
-        self.lower = SymmetricShooting(params.replace(gamma_b=None), settings, n_segments, contact_arc,
-                                       inner_nodes[0])
-        self.upper = SymmetricShooting(_mirrored(params), settings, n_segments, math.pi - contact_arc,
-                                       inner_nodes[1])
+        self.lower = Branch(params.replace(gamma_b=None), settings, n_segments, contact_arc, inner_nodes[0])
+        self.upper = Branch(_mirrored(params), settings, n_segments, math.pi - contact_arc, inner_nodes[1])
         self.model = self.lower.model
         self.branches = (self.lower, self.upper)
         self.n_branch_apex = self.lower.n_apex - 1  # apex unknowns of a branch besides p0

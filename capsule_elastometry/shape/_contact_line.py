@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._asymmetric import AsymmetricShooting
+from ._asymmetric import AsymmetricShooting, Branch
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
@@ -115,12 +115,13 @@ def _mirrored_start(start, target, symmetric: NewtonOutcome, settings, n_segment
     return _with_tangent(state, residual, _along(start, target, TANGENT_STEP))
 
 
-class _StartShooting(SymmetricShooting):
-    """The symmetric problem of the walk's start: Jacobians as the walk's own, on thinned meshes, their node
-    mismatches' rows assembled from the segments each unknown moves, kept as LU factors.
+class _StartShooting(Branch):
+    """The symmetric problem of the walk's start, integrated as the walk's branches are (`Branch`), with Jacobians
+    as the walk's own: on thinned meshes, their node mismatches' rows assembled from the segments each unknown
+    moves, kept as LU factors.
 
     (`AsymmetricShooting.jacobian`, `factored_inverse`.) The start only seeds the walk; the symmetric solves keep
-    theirs, and so their results.
+    their integration and Jacobians, and so their results.
     """
 
     inverse = staticmethod(factored_inverse)

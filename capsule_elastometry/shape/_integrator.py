@@ -29,6 +29,13 @@ from ._state import N_CONTROLLED
 
 ERROR_EXPONENT = -1.0 / 8.0
 
+#: an adaptive integration's first step, as a fraction of its span: the symmetric solves'
+FIRST_STEP = 0.01
+#: the walk's (the two-branch problems' and their symmetric start's): a shooting segment takes
+#: 3-6 steps at rtol 1e-10, and from 1 % of its span two of them went into growing the step
+#: (0.01, 0.1 of the span); from half of it a segment's mesh has 15-20 % fewer points
+LARGE_FIRST_STEP = 0.5
+
 #: integration status codes: reached the end; step budget exhausted; step size underflow
 #: (the state left the physical domain: r <= 0, lambda_s <= 0 or a non-positive membrane tension)
 OK, TOO_MANY_STEPS, STEP_UNDERFLOW = 0, 1, 2
@@ -85,8 +92,8 @@ def _grown(buffer, capacity):
 
 
 @njit(cache=True, error_model="numpy")
-def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
-    """Adaptive DOP853 integration from s_start to s_end.
+def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps, first_step=FIRST_STEP):
+    """Adaptive DOP853 integration from s_start to s_end, the first step ``first_step`` of the span.
 
     Returns
     -------
@@ -109,7 +116,7 @@ def integrate_adaptive(model, par, y0, s_start, s_end, rtol, atol, max_steps):
     y_out[0] = y
     rhs(model, s, y, par, k[0])
     # the apex start sits at s ~ eps where the solution varies on the scale s itself
-    h = min(0.5 * s_start, 0.01 * span) if s_start > 0 else 0.01 * span
+    h = min(0.5 * s_start, first_step * span) if s_start > 0 else first_step * span
     h = max(h, 1e-12 * span)
     count = 0
     while count < max_steps:

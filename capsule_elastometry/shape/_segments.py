@@ -46,11 +46,13 @@ def _all_finite(values):
 
 
 @njit(cache=True, error_model="numpy")
-def integrate_segments_adaptive(model, par, starts, bounds, rtol, atol, max_steps):
+def integrate_segments_adaptive(model, par, starts, bounds, rtol, atol, max_steps, first_step):
     """Adaptive integration of every segment.
 
     Parameters
     ----------
+    first_step : float
+        The first step of each segment's integration, as a fraction of its span.
     starts : ndarray of shape (n_segments, N_STATE)
     bounds : ndarray of shape (n_segments, 2)
         Rest arc-length interval of each segment.
@@ -68,7 +70,7 @@ def integrate_segments_adaptive(model, par, starts, bounds, rtol, atol, max_step
     offsets = np.zeros(n_segments + 1, dtype=np.int64)
     for k in range(n_segments):
         mesh, states, status = integrate_adaptive(model, par, starts[k], bounds[k, 0], bounds[k, 1],
-                                                  rtol, atol, max_steps)
+                                                  rtol, atol, max_steps, first_step)
         ends[k] = states[-1]
         if status != OK or not _all_finite(ends[k]):
             return ends, np.empty(0), offsets, False

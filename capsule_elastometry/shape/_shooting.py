@@ -95,6 +95,9 @@ class SymmetricShooting:
         them while ``end_arc`` moves keeps the node unknowns meaningful.
     """
 
+    #: the first step of a segment's adaptive integration, as a fraction of its span
+    first_step = integ.FIRST_STEP
+
     def __init__(self, params: DimensionlessParameters, settings: SolverSettings, n_segments: int,
                  end_arc: float = HALF_ARC, inner_nodes=None):
         self.params = params
@@ -196,7 +199,7 @@ class SymmetricShooting:
             ends, meshes, ok = self._evaluate_scipy(par, starts, bounds)
         elif meshes is None:
             ends, flat, offsets, ok = kernels.integrate_segments_adaptive(
-                self.model, par, starts, bounds, rtol, st.atol * rtol / st.rtol, st.max_steps)
+                self.model, par, starts, bounds, rtol, st.atol * rtol / st.rtol, st.max_steps, self.first_step)
             meshes = (flat, offsets)
         else:
             ends, ok = kernels.integrate_segments_on_mesh(self.model, par, starts, bounds, *meshes)
