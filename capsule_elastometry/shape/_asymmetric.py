@@ -219,7 +219,10 @@ class AsymmetricShooting:
         return out
 
     def _conditions(self, xs, ends) -> list:
-        """The contact-line conditions of a batch (`residuals`' arguments), one array of shape (B,) each."""
+        """The contact-line conditions of a batch (`residuals`' arguments), one array of shape (B,) each.
+
+        Only gravity's conditions read the unknowns ``xs`` (their apex pressures): None will do without.
+        """
         lower, upper = ends[0][:, -1], ends[1][:, -1]
         volume = (ends[0][:, :, VOLUME].sum(axis=1) + ends[1][:, :, VOLUME].sum(axis=1)
                   - TOTAL_VOLUME * self.params.volume_ratio)
@@ -254,19 +257,22 @@ class AsymmetricShooting:
             steps[self.amplitude] = 1e-7 * max(abs(x[self.amplitude]), TYPICAL_DEPTH)
         if self.free_arc:
             steps[self.arc] = ARC_STEP
-        perturbed = np.tile(x, (self.n_unknowns, 1))  # row j: x with unknown j moved
-        perturbed.flat[::self.n_unknowns + 1] += steps
+        # row j: x with unknown j moved; only gravity's conditions read it (apex pressures, amplitude)
+        perturbed = x + np.diag(steps) if self.gravity else None
         jacobian = np.zeros((self.n_unknowns, self.n_unknowns))
         batches, segment_ends = [], None
         for b, branch in enumerate(branches):
             local_x, local_steps = self.local(x, b), steps[self.maps[b]]
             if b == 0 or not _mirror_images(branches, [self.local(x, 0), self.local(x, 1)], meshes):
                 segment_ends = branch.perturbed_segment_ends(local_x, meshes[b], local_steps)
-            jacobian[self.mismatch_rows[b], self.maps[b]] = branch.mismatch_jacobian(ends[b], segment_ends, local_steps)
+            mismatches, unknowns, values = branch.mismatch_jacobian(ends[b], segment_ends, local_steps)
+            jacobian[self.mismatch_rows[b].start + mismatches, self.maps[b][unknowns]] = values
             columns, segments = branch.perturbed_rows[:2]
             batches.append(self._condensed_batch(ends[b], self.maps[b][columns], segments, segment_ends))
         if self.free_arc:  # moving l moves every segment of both branches
-            for b, branch in enumerate(self.branches_at(perturbed[self.arc])):
+            moved_arc = x.copy()
+            moved_arc[self.arc] += ARC_STEP
+            for b, branch in enumerate(self.branches_at(moved_arc)):
                 moved = branch.integrate(self.local(x, b), meshes[b])[0]
                 moved = np.full_like(ends[b], np.nan) if moved is None else moved
                 batches[b][self.arc] = _condensed(moved)

@@ -131,7 +131,13 @@ class _StartShooting(Branch):
         steps = self.steps(x)
         segment_ends = self.perturbed_segment_ends(x, meshes, steps)
         conditions = (self.end_residuals(self.perturbed_ends(ends, segment_ends)) - self.end_residuals(ends[None]))
-        return np.concatenate([self.mismatch_jacobian(ends, segment_ends, steps), (conditions / steps[:, None]).T])
+        jacobian = np.empty((self.n_unknowns, self.n_unknowns))
+        n_mismatch = self.node_scale.size
+        jacobian[:n_mismatch] = 0.0
+        rows, columns, values = self.mismatch_jacobian(ends, segment_ends, steps)
+        jacobian[rows, columns] = values
+        jacobian[n_mismatch:] = (conditions / steps[:, None]).T
+        return jacobian
 
 
 @dataclass

@@ -305,8 +305,9 @@ class SymmetricShooting:
             starts[row] = self.starts(perturbed, pars[row])[0]
         return kernels.integrate_rows_on_mesh(self.model, pars, starts, self.row_offsets, self.bounds(x), *meshes)
 
-    def mismatch_jacobian(self, ends, segment_ends, steps) -> np.ndarray:
-        """Forward differences of the node mismatches from `perturbed_segment_ends`, shape (mismatches, n_unknowns).
+    def mismatch_jacobian(self, ends, segment_ends, steps) -> tuple:
+        """Forward differences of the node mismatches from `perturbed_segment_ends`, as the Jacobian's nonzero
+        entries (mismatch, unknown, value), three arrays.
 
         A row moves one segment: its end enters the mismatch at the node it ends at (none
         for the last segment); a node unknown enters its own node's mismatch with -1
@@ -318,11 +319,11 @@ class SymmetricShooting:
         n_c = len(self.coupled)
         entries = segments[inner, None] * n_c + np.arange(n_c)
         changes = segment_ends[inner][:, self.coupled] - ends[segments[inner]][:, self.coupled]
-        block = np.zeros((self.node_scale.size, self.n_unknowns))
-        block[entries, columns[inner, None]] = changes / self.node_scale[entries] / steps[columns[inner], None]
+        values = changes / self.node_scale[entries] / steps[columns[inner], None]
         nodes = np.arange(self.node_scale.size)
-        block[nodes, self.n_apex + nodes] = -1.0 / self.node_scale
-        return block
+        return (np.concatenate([entries.ravel(), nodes]),
+                np.concatenate([np.repeat(columns[inner], n_c), self.n_apex + nodes]),
+                np.concatenate([values.ravel(), -1.0 / self.node_scale]))
 
     def _end_of(self, x, j, step, k, meshes):
         """End state of segment k with unknown j moved by step (one trajectory)."""
