@@ -291,12 +291,19 @@ class AsymmetricShooting:
 
         Row r of ``segment_ends`` (`SymmetricShooting.perturbed_segment_ends`) is the end of
         segment ``segments[r]`` with unknown ``columns[r]`` moved; a moved segment before
-        the last changes the sum by its change.
+        the last changes the sum by its change (p0 moves all of them: its changes are summed
+        first, by one reduction over the rows sorted by unknown, for np.add.at's 3 times the cost).
         """
         batch = np.repeat(_condensed(ends)[None], self.n_unknowns, axis=0)
         last = segments == ends.shape[0] - 1
         batch[columns[last], 1] = segment_ends[last]
-        np.add.at(batch[:, 0], columns[~last], segment_ends[~last] - ends[segments[~last]])
+        if last.all():  # a single segment
+            return batch
+        order = np.argsort(columns[~last], kind="stable")
+        moved = columns[~last][order]
+        first = np.flatnonzero(np.concatenate([[True], moved[1:] != moved[:-1]]))
+        changes = (segment_ends[~last] - ends[segments[~last]])[order]
+        batch[moved[first], 0] += np.add.reduceat(changes, first, axis=0)
         return batch
 
     def _thinned_base(self, x, ends, meshes) -> tuple:

@@ -126,7 +126,9 @@ class SymmetricShooting:
         end_scales = [self.tension_ref if tension else 1.0 for tension in self.spec.tension_like_ends] + [1.0]
         self.residual_scale = np.array(node_scales * (self.n_segments - 1) + end_scales)
         self.node_scale = self.residual_scale[:len(carried) * (self.n_segments - 1)]
-        self.law_constants = params.law_constants()
+        # the right-hand side's parameters but p0 (`par`)
+        self.fixed_par = np.array([0.0, params.gamma, params.reduced_bending, params.poisson, *params.law_constants(),
+                                   params.hydrostatic_lower])
         self.columns_moving, self.perturbed_rows, self.row_offsets = _jacobian_layout(
             self.n_apex, tuple(carried), self.n_segments, self.pressure_index())
         self.typical = self._typical_magnitudes()
@@ -151,9 +153,9 @@ class SymmetricShooting:
 
     def par(self, x: np.ndarray) -> np.ndarray:
         """Right-hand-side parameter array (p0, gamma, E_B, nu, law code, psi, hydrostatic gradient)."""
-        p = self.params
-        return np.array([x[self.pressure_index()], p.gamma, p.reduced_bending, p.poisson, *self.law_constants,
-                         p.hydrostatic_lower])
+        par = self.fixed_par.copy()
+        par[0] = x[self.pressure_index()]
+        return par
 
     def bounds(self, x: np.ndarray) -> np.ndarray:
         """Rest arc-length interval of every segment, shape (n_segments, 2).
