@@ -164,3 +164,24 @@ def test_replay_on_a_fixed_mesh_is_accurate_and_smooth_in_the_parameters():
 
     small, large = height_change(1e-5), height_change(1e-3)
     assert np.max(np.abs(small - large)) < 1e-3 * np.max(np.abs(large))
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_factored_inverse_with_broyden_updates_is_the_updated_dense_inverse(monkeypatch, sparse):
+    from capsule_elastometry.shape import _factored
+    from capsule_elastometry.shape._shooting import _broyden_inverse_update
+
+    if sparse:
+        monkeypatch.setattr(_factored, "SPARSE_SIZE", 1)
+    rng = np.random.default_rng(3)
+    n = 30
+    jacobian = rng.standard_normal((n, n)) * (rng.random((n, n)) < 0.2) + 4.0 * np.eye(n)
+    factored, dense = _factored.factored_inverse(jacobian), np.linalg.inv(jacobian)
+    for _ in range(5):
+        dx, df = rng.standard_normal(n), rng.standard_normal(n)
+        factored, dense = _broyden_inverse_update(factored, dx, df), _broyden_inverse_update(dense, dx, df)
+    vector = rng.standard_normal(n)
+    assert factored.shape == (n, n)
+    assert np.allclose(factored @ vector, dense @ vector, rtol=0, atol=1e-12 * np.max(np.abs(dense @ vector)))
+    assert np.allclose(vector @ factored, vector @ dense, rtol=0, atol=1e-12 * np.max(np.abs(vector @ dense)))
+    assert _factored.factored_inverse(np.zeros((n, n))) is None
