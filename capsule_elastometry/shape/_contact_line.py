@@ -28,7 +28,7 @@ from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
 from ._factored import factored_inverse
-from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton
+from ._shooting import NewtonOutcome, SolverSettings, newton
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3
@@ -131,12 +131,10 @@ class _StartShooting(Branch):
         steps = self.steps(x)
         segment_ends = self.perturbed_segment_ends(x, meshes, steps)
         conditions = (self.end_residuals(self.perturbed_ends(ends, segment_ends)) - self.end_residuals(ends[None]))
-        jacobian = np.empty((self.n_unknowns, self.n_unknowns))
-        n_mismatch = self.node_scale.size
-        jacobian[:n_mismatch] = 0.0
-        rows, columns, values = self.mismatch_jacobian(ends, segment_ends, steps)
-        jacobian[rows, columns] = values
-        jacobian[n_mismatch:] = (conditions / steps[:, None]).T
+        jacobian = np.zeros((self.n_unknowns, self.n_unknowns))
+        mismatches, unknowns, values = self.mismatch_jacobian(ends, segment_ends, steps)
+        jacobian[mismatches, unknowns] = values
+        jacobian[self.node_scale.size:] = (conditions / steps[:, None]).T
         return jacobian
 
 
