@@ -168,6 +168,7 @@ def test_replay_on_a_fixed_mesh_is_accurate_and_smooth_in_the_parameters():
 
 @pytest.mark.parametrize("sparse", [False, True])
 def test_factored_inverse_with_broyden_updates_is_the_updated_dense_inverse(monkeypatch, sparse):
+    """Also once its corrections reach half the unknowns and it turns into the dense matrix itself."""
     from capsule_elastometry.shape import _factored
     from capsule_elastometry.shape._shooting import _broyden_inverse_update
 
@@ -177,11 +178,12 @@ def test_factored_inverse_with_broyden_updates_is_the_updated_dense_inverse(monk
     n = 30
     jacobian = rng.standard_normal((n, n)) * (rng.random((n, n)) < 0.2) + 4.0 * np.eye(n)
     factored, dense = _factored.factored_inverse(jacobian), np.linalg.inv(jacobian)
-    for _ in range(5):
+    vector = rng.standard_normal(n)
+    for update in range(20):  # past 15 corrections (half the unknowns) the factored inverse turns dense
         dx, df = rng.standard_normal(n), rng.standard_normal(n)
         factored, dense = _broyden_inverse_update(factored, dx, df), _broyden_inverse_update(dense, dx, df)
-    vector = rng.standard_normal(n)
-    assert factored.shape == (n, n)
-    assert np.allclose(factored @ vector, dense @ vector, rtol=0, atol=1e-12 * np.max(np.abs(dense @ vector)))
-    assert np.allclose(vector @ factored, vector @ dense, rtol=0, atol=1e-12 * np.max(np.abs(vector @ dense)))
+        assert isinstance(factored, np.ndarray) == (update >= 14)
+        assert factored.shape == (n, n)
+        assert np.allclose(factored @ vector, dense @ vector, rtol=0, atol=1e-11 * np.max(np.abs(dense @ vector)))
+        assert np.allclose(vector @ factored, vector @ dense, rtol=0, atol=1e-11 * np.max(np.abs(vector @ dense)))
     assert _factored.factored_inverse(np.zeros((n, n))) is None

@@ -56,8 +56,15 @@ class FactoredInverse:
         product = self.lu.solve(vector, "T")
         return product + (self.us @ vector) @ self.ws if len(self.us) else product
 
-    def plus_outer(self, u: np.ndarray, v: np.ndarray, denominator: float) -> "FactoredInverse":
-        """H + outer(u, v) / denominator (Broyden's update), a new object."""
+    def plus_outer(self, u: np.ndarray, v: np.ndarray, denominator: float) -> "FactoredInverse | np.ndarray":
+        """H + outer(u, v) / denominator (Broyden's update), a new object.
+
+        Once the corrections would reach half the unknowns, H itself as a dense matrix
+        (an inverse carried from solve to solve, as a fit's, gathered hundreds of them, and
+        products with them would cost more than with H).
+        """
+        if 2 * (len(self.us) + 1) >= self.shape[0]:
+            return self.lu.solve(np.eye(self.shape[0])) + self.us.T @ self.ws + np.outer(u, v / denominator)
         return FactoredInverse(self.lu, np.vstack([self.us, u]), np.vstack([self.ws, v / denominator]))
 
 
