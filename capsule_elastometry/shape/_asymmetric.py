@@ -53,7 +53,7 @@ ARC_STEP = 1e-7
 
 class Branch(SymmetricShooting):
     """One branch of the two-branch problem (or the walk's symmetric start): a `SymmetricShooting` whose
-    adaptive integrations start at half a segment (`_integrator.LARGE_FIRST_STEP`, 15-20 % fewer mesh points)."""
+    adaptive integrations start at 5 % of a segment, not 1 % (`_integrator.LARGE_FIRST_STEP`: fewer mesh points)."""
 
     first_step = LARGE_FIRST_STEP
 
