@@ -41,7 +41,6 @@ from . import _gravity, _meniscus
 from .parameters import DimensionlessParameters
 from ._state import AREA, BENDING, PSI, R, SHEAR, STRETCHING, TAU, VOLUME
 from ._factored import factored_inverse
-from ._integrator import LARGE_FIRST_STEP
 from ._shooting import SolverSettings, SymmetricShooting
 
 TOTAL_VOLUME = 4.0 * math.pi / 3.0
@@ -49,13 +48,18 @@ TOTAL_VOLUME = 4.0 * math.pi / 3.0
 TYPICAL_DEPTH = 1e-3
 #: finite-difference step of the contact line's rest arc length l (units of R0)
 ARC_STEP = 1e-7
+#: the first step of a branch's adaptive integrations, as a fraction of a segment: a segment takes 3-6
+#: steps at rtol 1e-10, and from the symmetric solves' 1 % two of them went into growing the step (0.01,
+#: 0.1 of the span). From 50 % a thin shell with gravity (128 segments, E_B = 2e-6 Y R0^2) took 9 walk
+#: steps for 4 and moved by 1.4e-10; from 25 % it, the grid and the benchmark's cases walk as before
+BRANCH_FIRST_STEP = 0.25
 
 
 class Branch(SymmetricShooting):
-    """One branch of the two-branch problem (or the walk's symmetric start): a `SymmetricShooting` whose
-    adaptive integrations start at 5 % of a segment, not 1 % (`_integrator.LARGE_FIRST_STEP`: fewer mesh points)."""
+    """One branch of the two-branch problem: a `SymmetricShooting` whose adaptive integrations start at a
+    quarter of a segment, not 1 % of it (`BRANCH_FIRST_STEP`: meshes with ~15 % fewer points)."""
 
-    first_step = LARGE_FIRST_STEP
+    first_step = BRANCH_FIRST_STEP
 
 
 class AsymmetricShooting:

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._asymmetric import AsymmetricShooting, Branch
+from ._asymmetric import AsymmetricShooting
 from ._gravity import equilibrium_failure
 from ._continuation import extrapolated, solve_by_continuation
 from .parameters import DimensionlessParameters
 from ._factored import factored_inverse
-from ._shooting import NewtonOutcome, SolverSettings, newton
+from ._shooting import NewtonOutcome, SolverSettings, SymmetricShooting, newton
 from .models import MODELS
 
 MIN_GAMMA_STEP = 1e-3
@@ -46,6 +46,10 @@ FIRST_GAMMA_STEP = 0.5
 START_ITERATIONS = 25
 #: Newton iterations per shooting solve of the walk (a step that needs more is retried shorter)
 SOLVE_ITERATIONS = 15
+#: the first step of the symmetric start's adaptive integrations, as a fraction of a segment (the symmetric
+#: solves' 1 % spent two steps of a segment's 3-6 growing the step); from 20 % on, a shell with 128 segments
+#: (E_B = 2e-6 Y R0^2, sigma 1, gamma 0.2/0.1) found no first step of the walk
+START_FIRST_STEP = 0.05
 
 
 @dataclass
@@ -115,16 +119,17 @@ def _mirrored_start(start, target, symmetric: NewtonOutcome, settings, n_segment
     return _with_tangent(state, residual, _along(start, target, TANGENT_STEP))
 
 
-class _StartShooting(Branch):
-    """The symmetric problem of the walk's start, integrated as the walk's branches are (`Branch`), with Jacobians
-    as the walk's own: on thinned meshes, their node mismatches' rows assembled from the segments each unknown
-    moves, kept as LU factors.
+class _StartShooting(SymmetricShooting):
+    """The symmetric problem of the walk's start, with Jacobians as the walk's own: on thinned meshes, their node
+    mismatches' rows assembled from the segments each unknown moves, kept as LU factors; its adaptive
+    integrations start at `START_FIRST_STEP` of a segment.
 
     (`AsymmetricShooting.jacobian`, `factored_inverse`.) The start only seeds the walk; the symmetric solves keep
     their integration and Jacobians, and so their results.
     """
 
     inverse = staticmethod(factored_inverse)
+    first_step = START_FIRST_STEP
 
     def jacobian(self, x, ends, meshes) -> np.ndarray:
         ends, meshes = self.on_thinned_mesh(x, meshes) or (ends, meshes)

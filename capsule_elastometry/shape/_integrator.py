@@ -29,13 +29,9 @@ from ._state import N_CONTROLLED
 
 ERROR_EXPONENT = -1.0 / 8.0
 
-#: an adaptive integration's first step, as a fraction of its span: the symmetric solves'
+#: an adaptive integration's first step, as a fraction of its span: the symmetric solves' (the walk's
+#: are `_asymmetric.BRANCH_FIRST_STEP` and `_contact_line.START_FIRST_STEP`)
 FIRST_STEP = 0.01
-#: the walk's (the two-branch problems' and their symmetric start's): a shooting segment takes
-#: 3-6 steps at rtol 1e-10, and from 1 % of its span two of them went into growing the step
-#: (0.01, 0.1 of the span). From 5 % one of them; from 20-50 % a shell with 128 segments (E_B =
-#: 2e-6 Y R0^2) no longer converged, the first step's error estimate being unreliable there
-LARGE_FIRST_STEP = 0.05
 
 #: integration status codes: reached the end; step budget exhausted; step size underflow
 #: (the state left the physical domain: r <= 0, lambda_s <= 0 or a non-positive membrane tension)
