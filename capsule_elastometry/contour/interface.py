@@ -149,11 +149,23 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None, gr
     searched = int(np.sum(usable))
     smooth = grouped_image(image) if grouped is None else grouped
     grouped = _usable_groups(usable, smooth.shape[1])
+    threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
+    # each coarse block's strongest response, then (a line seen beside a small capsule: `_block_peaks`) its two
+    for peaks in ((1,) if near is not None else (1, BLOCK_PEAKS)):
+        line = _searched(image, (smooth, grouped), usable, near, slopes, threshold, peaks)
+        if line is not None:
+            return replace(line, columns=searched)
+    return None
+
+
+def _searched(image, narrowed, usable, near, slopes, threshold, peaks):
+    """`find_interface_line`'s two stages with ``peaks`` points per coarse block; None if no line is found."""
+    smooth, grouped = narrowed
+    columns = usable.size
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
-        candidates = iter(_coarse_candidates(image, (smooth, grouped), usable, kinds,
-                                             COARSE_SLOPES if slopes is None else slopes)
+        candidates = iter(_coarse_candidates(image, narrowed, usable, kinds,
+                                             COARSE_SLOPES if slopes is None else slopes, peaks)
                           if near is None else [(near.slope, near.intercept)])
-        threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
         located = _locate(smooth, grouped, candidates, kinds, threshold)
         if located:
             break
@@ -169,7 +181,7 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None, gr
         x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
         line = _straight_and_long((x, y, strength), smooth, grouped, kind, threshold, columns)
         if line is not None:
-            return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
+            return InterfaceLine(line.intercept, line.slope, 0, line.residual, kind=kind)
     return None
 
 
@@ -265,7 +277,7 @@ NOISE_FLOOR = 1e-3
 BINNED_SEARCH_ABOVE = 3_000_000
 
 
-def _coarse_candidates(image, narrowed, usable, kinds, slopes):
+def _coarse_candidates(image, narrowed, usable, kinds, slopes, peaks=1):
     """`_coarse_lines` of the image (``narrowed``: its groups and usable groups), or of it binned when it is large
     (an iterator).
 
@@ -276,13 +288,13 @@ def _coarse_candidates(image, narrowed, usable, kinds, slopes):
 
     factor = math.ceil(math.sqrt(image.size / BINNED_SEARCH_ABOVE))
     if factor == 1:
-        return _coarse_lines(*narrowed, kinds, slopes)
+        return _coarse_lines(*narrowed, kinds, slopes, peaks)
     rows, columns = (size // factor for size in image.shape)
     binned = cv2.resize(image[:rows * factor, :columns * factor].astype(np.float32), (columns, rows),
                         interpolation=cv2.INTER_AREA)
     binned_usable = usable[:columns * factor].reshape(columns, factor).all(axis=1)
     groups = grouped_image(binned)
-    candidates = _coarse_lines(groups, _usable_groups(binned_usable, groups.shape[1]), kinds, slopes)
+    candidates = _coarse_lines(groups, _usable_groups(binned_usable, groups.shape[1]), kinds, slopes, peaks)
     return ((slope, factor * intercept + 0.5 * (factor - 1) * (1.0 - slope)) for slope, intercept in candidates)
 
 
@@ -382,7 +394,7 @@ def _column_medians(values):
     return median, deviation
 
 
-def _coarse_lines(smooth, usable, kinds, slopes):
+def _coarse_lines(smooth, usable, kinds, slopes, peaks=1):
     """Distinct (slope, intercept) on which clipped block evidence lines up, best first (a generator).
 
     For each trial slope and kind, every block's strongest response above
@@ -399,7 +411,7 @@ def _coarse_lines(smooth, usable, kinds, slopes):
         if centres.size < 2:
             return
         for kind in kinds:
-            block_x, rows, strength = _block_peaks(centres, _response(profiles, kind))
+            block_x, rows, strength = _block_peaks(centres, _response(profiles, kind), peaks)
             chosen = strength > COARSE_THRESHOLD
             x, y = block_x[chosen], rows[chosen] + DETECTOR_REACH + 0.0
             weights = np.minimum(strength[chosen], COARSE_CLIP)
@@ -418,22 +430,23 @@ def _coarse_lines(smooth, usable, kinds, slopes):
             yield slope, intercept
 
 
-#: strongest responses per coarse block taken as points, at least 2 `DETECTOR_REACH` + 1 rows apart
+#: strongest responses per coarse block taken as points (at least 2 `DETECTOR_REACH` + 1 rows apart) when the
+#: strongest alone find no line
 BLOCK_PEAKS = 2
 
 
-def _block_peaks(centres, response):
-    """(block centre, row, strength) of each block's `BLOCK_PEAKS` strongest responses, rows apart.
+def _block_peaks(centres, response, peaks):
+    """(block centre, row, strength) of each block's ``peaks`` strongest responses, rows apart.
 
-    Not the strongest alone: where a small capsule leaves the line less than a coarse
-    block on a side, that block's strongest response can be the capsule's dark edge
-    (70% deep against the line's 15% in the microscope model's Gaussian band at R0 =
-    40 px), and the line, seen in one block only, was no candidate.
+    More than the strongest where that finds no line: where a small capsule leaves the
+    line less than a coarse block on a side, that block's strongest response can be the
+    capsule's dark edge (70% deep against the line's 15% in the microscope model's
+    Gaussian band at R0 = 40 px), and the line, seen in one block only, was no candidate.
     """
     response = response.copy()
     columns, all_rows = np.arange(centres.size), np.arange(response.shape[0])[:, None]
     found = []
-    for _ in range(BLOCK_PEAKS):
+    for _ in range(peaks):
         rows = np.argmax(response, axis=0)
         found.append((centres, rows, response[rows, columns]))
         response[np.abs(all_rows - rows[None, :]) <= 2 * DETECTOR_REACH] = -np.inf
