@@ -1157,7 +1157,9 @@ class _ContactProblem:
         band = model.rim_width if self.scene is None and model.kind == "rim" else 0.0
         reach = CONTACT_REACH + CONTACT_OVERHANG + band
         self.z_curve = np.linspace(-reach, reach, int(round(2 * reach / 0.25)) + 1)
-        x, y = from_interface_frame(_curve_u(p0, self.z_curve), self.z_curve, frame)
+        # the window holds the curve as far as the fitted pixels need it, not the band's overhang beyond
+        windowed = np.abs(self.z_curve) <= CONTACT_REACH + CONTACT_OVERHANG
+        x, y = from_interface_frame(_curve_u(p0, self.z_curve[windowed]), self.z_curve[windowed], frame)
         margin = 4.0 * model.blur + (model.rim_width if model.kind == "rim" else 0.0) + 4.0
         self.top, bottom, self.left, right = _window(x, y, normalized.shape, margin)
         self.shape = (bottom - self.top, right - self.left)
