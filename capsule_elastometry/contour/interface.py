@@ -146,7 +146,6 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None, gr
     if rows < 2 * (DETECTOR_REACH + FINE_WINDOW) + 3 or columns < COARSE_BLOCK:
         return None
     usable = np.ones(columns, bool) if excluded_columns is None else ~np.asarray(excluded_columns, bool)
-    searched = int(np.sum(usable))
     smooth = grouped_image(image) if grouped is None else grouped
     grouped = _usable_groups(usable, smooth.shape[1])
     threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
@@ -154,12 +153,13 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None, gr
     for peaks in ((1,) if near is not None else (1, BLOCK_PEAKS)):
         line = _searched(image, (smooth, grouped), usable, near, slopes, threshold, peaks)
         if line is not None:
-            return replace(line, columns=searched)
+            return line
     return None
 
 
 def _searched(image, narrowed, usable, near, slopes, threshold, peaks):
     """`find_interface_line`'s two stages with ``peaks`` points per coarse block; None if no line is found."""
+    searched = int(np.sum(usable))
     smooth, grouped = narrowed
     columns = usable.size
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
@@ -181,7 +181,7 @@ def _searched(image, narrowed, usable, near, slopes, threshold, peaks):
         x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
         line = _straight_and_long((x, y, strength), smooth, grouped, kind, threshold, columns)
         if line is not None:
-            return InterfaceLine(line.intercept, line.slope, 0, line.residual, kind=kind)
+            return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
     return None
 
 
@@ -443,13 +443,16 @@ def _block_peaks(centres, response, peaks):
     capsule's dark edge (70% deep against the line's 15% in the microscope model's
     Gaussian band at R0 = 40 px), and the line, seen in one block only, was no candidate.
     """
-    response = response.copy()
-    columns, all_rows = np.arange(centres.size), np.arange(response.shape[0])[:, None]
-    found = []
-    for _ in range(peaks):
+    columns = np.arange(centres.size)
+    rows = np.argmax(response, axis=0)
+    if peaks == 1:  # every image's search: no copy, nothing suppressed
+        return centres, rows, response[rows, columns]
+    response, all_rows = response.copy(), np.arange(response.shape[0])[:, None]
+    found = [(centres, rows, response[rows, columns])]
+    for _ in range(peaks - 1):
+        response[np.abs(all_rows - rows[None, :]) <= 2 * DETECTOR_REACH] = -np.inf
         rows = np.argmax(response, axis=0)
         found.append((centres, rows, response[rows, columns]))
-        response[np.abs(all_rows - rows[None, :]) <= 2 * DETECTOR_REACH] = -np.inf
     return tuple(np.concatenate(parts) for parts in zip(*found))
 
 
