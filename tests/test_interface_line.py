@@ -71,6 +71,34 @@ def _image(shell, **options):
                             seed=4, **options)
 
 
+#: (model, sigma/Y, R0 px, PSF, seed) of small capsules with a dark Gaussian band for an edge, under read noise of
+#: 4 grey levels, framed with 0.4 R0 + 30 px on each side: the line search took a chance line through one side's
+#: blocks and the cap's band (the shells: the outline's halves 5.3 and 26 px apart), or found none (the membrane,
+#: whose frame of 178 px held 44 px of line on each side)
+TIGHT_FRAMES = {"shell R0 60 disk": ("shell", 0.5, 60, ("disk", 3.0), 37),
+                "shell R0 60 Airy": ("shell", 0.5, 60, ("airy", 2.5), 39),
+                "membrane R0 40 disk": ("membrane", 0.05, 40, ("disk", 3.0), 85)}
+
+
+@pytest.mark.parametrize("frame", TIGHT_FRAMES)
+def test_a_small_capsule_in_a_tight_frame_leaves_the_line_found(frame):
+    model, sigma, radius, psf, seed = TIGHT_FRAMES[frame]
+    contour = solve_shape(ShapeParameters(model, sigma, surface_tension=0.1, young_modulus=1.0,
+                                          bending_modulus=1e-3 if model == "shell" else 0.0)).contour
+    margin = 0.4 * radius + 30
+    size = (math.ceil(2 * contour.r.max() * radius + 2 * margin), math.ceil(np.ptp(contour.z) * radius + 2 * margin))
+    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=radius, size=size,
+                                    psf=psf, edge=dict(kind="gaussian_band", depth=0.7, width=2.0),
+                                    camera={"bits": 8, "read_noise": 4.0}, seed=seed)
+    result = extract_contour(image)
+    assert result.success, result.message
+    # a level line through both sides: within the noise of a few blocks' points (~0.1 px over ~200 px)
+    assert abs(result.interface.slope - truth["interface_slope"]) < 2e-3
+    assert abs(result.interface.y_at(truth["centre"][0]) - truth["interface_y"]) < 0.5
+    # R0 within 0.5 %: the issue's 0.1 % is not met at these radii under this noise (docs/README.md)
+    assert result.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=5e-3)
+
+
 def test_a_hint_finds_a_line_too_faint_to_search_for(shell):
     # 2.5% contrast under noise 5: the blind search finds nothing, the line within 8 px of the hint is found
     image, truth = _image(shell, interface_line=LINE | {"contrast": 0.025}, camera={"bits": 8, "read_noise": 5.0})

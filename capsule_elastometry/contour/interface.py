@@ -121,7 +121,11 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None, gr
       evidence over the widest span wins (`_evidence`), and a vote and trimmed
       least squares (`_robust_line`) give the line; if it is not straight and
       long enough to be the interface (`_straight_and_long`), the next
-      `CANDIDATES` are tried, up to `CANDIDATE_ROUNDS` times.
+      `CANDIDATES` are tried, up to `CANDIDATE_ROUNDS` times; so they are
+      for a line seen on few blocks and loosely (`_convincing`), the line
+      on most blocks winning. Where no line is found, the coarse search is
+      repeated with more points per block and narrower blocks
+      (`_coarse_searches`).
 
     Parameters
     ----------
@@ -149,22 +153,40 @@ def find_interface_line(image, excluded_columns=None, near=None, slopes=None, gr
     smooth = grouped_image(image) if grouped is None else grouped
     grouped = _usable_groups(usable, smooth.shape[1])
     threshold = FINE_THRESHOLD if near is None else NEAR_THRESHOLD
-    # each coarse block's strongest response, then (a line seen beside a small capsule: `_block_peaks`) its two
-    for peaks in ((1,) if near is not None else (1, BLOCK_PEAKS)):
-        line = _searched(image, (smooth, grouped), usable, near, slopes, threshold, peaks)
+    for coarse in _coarse_searches(columns, near):
+        line = _searched(image, (smooth, grouped), usable, near, slopes, threshold, coarse)
         if line is not None:
             return line
     return None
 
 
-def _searched(image, narrowed, usable, near, slopes, threshold, peaks):
-    """`find_interface_line`'s two stages with ``peaks`` points per coarse block; None if no line is found."""
+#: a narrower coarse block, tried last in images narrower than `NARROW_IMAGE` px
+NARROW_COARSE_BLOCK, NARROW_IMAGE = 32, 256
+
+
+def _coarse_searches(columns, near):
+    """(points per coarse block, its width in px) of each coarse search `find_interface_line` tries in turn.
+
+    Each block's strongest response; then (a line seen beside a small capsule: `_block_peaks`) its two;
+    then, in an image narrower than `NARROW_IMAGE`, both again in blocks of `NARROW_COARSE_BLOCK`: a
+    membrane of R0 = 40 px in a frame 178 px wide left 44 px of line on each side, under a 64 px block's
+    capsule edges, and no line was found. Near a given line there is no coarse search.
+    """
+    if near is not None:
+        return ((1, COARSE_BLOCK),)
+    widths = (COARSE_BLOCK,) if columns >= NARROW_IMAGE else (COARSE_BLOCK, NARROW_COARSE_BLOCK)
+    return tuple((peaks, width) for width in widths for peaks in (1, BLOCK_PEAKS))
+
+
+def _searched(image, narrowed, usable, near, slopes, threshold, coarse):
+    """`find_interface_line`'s two stages with ``coarse`` = (points per coarse block, its width in px); None if
+    no line is found."""
     searched = int(np.sum(usable))
     smooth, grouped = narrowed
     columns = usable.size
     for kinds in (KINDS, (STEP,)):  # a plain step only where no line is seen
         candidates = iter(_coarse_candidates(image, narrowed, usable, kinds,
-                                             COARSE_SLOPES if slopes is None else slopes, peaks)
+                                             COARSE_SLOPES if slopes is None else slopes, coarse)
                           if near is None else [(near.slope, near.intercept)])
         located = _locate(smooth, grouped, candidates, kinds, threshold)
         if located:
@@ -174,15 +196,43 @@ def _searched(image, narrowed, usable, near, slopes, threshold, peaks):
     # the best candidate is the interface, or (the bright responses of a halo along a capsule's flat top
     # and bottom, at several slopes, can take all the first candidates) the best of the next ones; not for
     # a step, which every edge of a dark object makes (a pendant drop's would pass for the interface)
+    best = None
     for attempt in range(CANDIDATE_ROUNDS if kinds == KINDS else 1):
         located = located if attempt == 0 else _locate(smooth, grouped, candidates, kinds, threshold)
         if not located:
-            return None
+            break
         x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
         line = _straight_and_long((x, y, strength), smooth, grouped, kind, threshold, columns)
-        if line is not None:
-            return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
-    return None
+        if line is not None and (best is None or _support(line) > _support(best[0])):
+            best = line, kind
+        if best is not None and _convincing(best[0]):
+            break
+    if best is None:
+        return None
+    line, kind = best
+    return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
+
+
+#: a line found on at least this many fine blocks, within this RMS (px), is taken without looking at the
+#: next candidates
+CONVINCING_BLOCKS, CONVINCING_RESIDUAL = 8, 0.3
+
+
+def _convincing(line):
+    """Whether a line from `_straight_and_long` is the interface without a look at the next candidates.
+
+    A small capsule in a tight frame leaves a few blocks of the line on each side, and the first
+    candidates, tangents to a dark band along its caps, can find those of one side only, lined up by
+    chance with one of the cap's (a Gaussian band at R0 = 60 px: 5 blocks 0.76 px RMS off a line 1.9
+    degrees from level, the outline's halves 5.3 px apart); a level candidate further down finds both
+    sides. A line seen on many blocks, or tightly, is taken at once.
+    """
+    return line.columns >= CONVINCING_BLOCKS or line.residual <= CONVINCING_RESIDUAL
+
+
+def _support(line):
+    """The order of lines from `_straight_and_long` where none convinces: more blocks, then a tighter fit."""
+    return line.columns, -line.residual
 
 
 def _locate(smooth, usable, candidates, kinds, threshold):
@@ -277,7 +327,7 @@ NOISE_FLOOR = 1e-3
 BINNED_SEARCH_ABOVE = 3_000_000
 
 
-def _coarse_candidates(image, narrowed, usable, kinds, slopes, peaks=1):
+def _coarse_candidates(image, narrowed, usable, kinds, slopes, coarse=(1, COARSE_BLOCK)):
     """`_coarse_lines` of the image (``narrowed``: its groups and usable groups), or of it binned when it is large
     (an iterator).
 
@@ -288,13 +338,13 @@ def _coarse_candidates(image, narrowed, usable, kinds, slopes, peaks=1):
 
     factor = math.ceil(math.sqrt(image.size / BINNED_SEARCH_ABOVE))
     if factor == 1:
-        return _coarse_lines(*narrowed, kinds, slopes, peaks)
+        return _coarse_lines(*narrowed, kinds, slopes, coarse)
     rows, columns = (size // factor for size in image.shape)
     binned = cv2.resize(image[:rows * factor, :columns * factor].astype(np.float32), (columns, rows),
                         interpolation=cv2.INTER_AREA)
     binned_usable = usable[:columns * factor].reshape(columns, factor).all(axis=1)
     groups = grouped_image(binned)
-    candidates = _coarse_lines(groups, _usable_groups(binned_usable, groups.shape[1]), kinds, slopes, peaks)
+    candidates = _coarse_lines(groups, _usable_groups(binned_usable, groups.shape[1]), kinds, slopes, coarse)
     return ((slope, factor * intercept + 0.5 * (factor - 1) * (1.0 - slope)) for slope, intercept in candidates)
 
 
@@ -394,10 +444,11 @@ def _column_medians(values):
     return median, deviation
 
 
-def _coarse_lines(smooth, usable, kinds, slopes, peaks=1):
+def _coarse_lines(smooth, usable, kinds, slopes, coarse=(1, COARSE_BLOCK)):
     """Distinct (slope, intercept) on which clipped block evidence lines up, best first (a generator).
 
-    For each trial slope and kind, every block's strongest response above
+    ``coarse`` is (responses taken per block, the blocks' width in px). For each trial slope and kind,
+    every block's strongest response above
     `COARSE_THRESHOLD` is a point; points line up with one of them if their
     intercepts differ by at most 2 px plus half the slope spacing times their
     distance (the trial slope may be that far from the true one). Each
@@ -405,9 +456,10 @@ def _coarse_lines(smooth, usable, kinds, slopes, peaks=1):
     """
     spacing = float(COARSE_SLOPES[1] - COARSE_SLOPES[0])
     middle = 0.5 * (smooth.shape[1] * GROUP - 1)
+    peaks, block = coarse
     found = []  # (score, slope, x, y, weights) of every anchor's inliers; their lines are fitted only when ranked
     for slope in slopes:
-        centres, profiles = _sheared_profiles(smooth, usable, slope, COARSE_BLOCK, flush_right=True)
+        centres, profiles = _sheared_profiles(smooth, usable, slope, block, flush_right=True)
         if centres.size < 2:
             return
         for kind in kinds:
@@ -570,10 +622,11 @@ def _robust_line(x, y, weight, centred=False):
 
     The vote counts, for each of 161 slopes, the points in every 2 px window
     of intercepts (1 px bins from each slope's lowest intercept, pairs of
-    neighbours); the first slope with the most votes wins, or if ``centred``
-    the middle one of those slopes, the trimming then starting from the
-    median intercept of its window's points (points 2 px off the line can
-    share the window and, at the first slope, lie on its line).
+    neighbours); of the slopes with the most votes, those of the run nearest
+    to level (`_level_run`) win: the first of them, or if ``centred`` the
+    middle one, the trimming then starting from the median intercept of its
+    window's points (points 2 px off the line can share the window and, at
+    the first slope, lie on its line).
     """
     slopes = np.linspace(-MAX_SLOPE, MAX_SLOPE, 161)
     intercepts = y[None, :] - slopes[:, None] * x[None, :]
@@ -582,7 +635,7 @@ def _robust_line(x, y, weight, centred=False):
     histogram = np.zeros((slopes.size, int(bins.max()) + 2))
     np.add.at(histogram, (np.repeat(np.arange(slopes.size), x.size), bins.ravel()), 1.0)
     votes = histogram[:, :-1] + histogram[:, 1:]
-    most = np.flatnonzero(votes.max(axis=1) == votes.max())
+    most = _level_run(np.flatnonzero(votes.max(axis=1) == votes.max()), slopes)
     best_slope = int(most[most.size // 2] if centred else most[0])
     peak = int(np.argmax(votes[best_slope]))
     slope, intercept = float(slopes[best_slope]), float(lowest[best_slope, 0] + peak)
@@ -599,6 +652,20 @@ def _robust_line(x, y, weight, centred=False):
         inliers = np.abs(residual) < max(4.0 * spread, 0.5)
     residual = y[inliers] - (intercept + slope * x[inliers])
     return InterfaceLine(float(intercept), float(slope), int(np.sum(inliers)), float(np.sqrt(np.mean(residual**2))))
+
+
+def _level_run(most, slopes):
+    """Of the indices ``most`` (increasing) of the slopes with the most votes, the run of consecutive ones
+    nearest to level.
+
+    The interface's points vote together at a few neighbouring slopes. Where a capsule hides most of the
+    line, 3 of its points can tie with 3 of the capsule's edge that line up by chance at another slope
+    (a Gaussian band at R0 = 60 px: a chance line at 11.6 degrees through the capsule's cap had the first
+    slope, and the outline's halves differed by 26 px). The interface is seen nearly level; a chance
+    alignment is as likely at any slope.
+    """
+    runs = np.split(most, np.flatnonzero(np.diff(most) > 1) + 1)
+    return min(runs, key=lambda run: float(np.min(np.abs(slopes[run]))))
 
 
 #: rows of image kept above and below the samples of `line_profile`
