@@ -58,10 +58,12 @@ def test_the_line_and_the_capsule_are_found(shell, condition):
     assert result.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=1e-3)
 
 
-def test_noise_alone_shows_no_line():
-    # 100 images of white noise: a false line needs three blocks lined up at > 4 noise units each
+@pytest.mark.parametrize("shape", [(300, 400), (300, 250)])
+def test_noise_alone_shows_no_line(shape):
+    # 100 images of white noise: a false line needs three blocks lined up at > 4 noise units each; an image
+    # narrower than 256 px is searched in 32 px coarse blocks too
     for seed in range(100):
-        noise = np.random.default_rng(seed).normal(180.0, 6.0, (300, 400))
+        noise = np.random.default_rng(seed).normal(180.0, 6.0, shape)
         assert find_interface_line(np.clip(noise, 0, 255).astype(np.uint8)) is None, seed
 
 
@@ -73,10 +75,11 @@ def _image(shell, **options):
 
 #: (model, sigma/Y, R0 px, PSF, seed) of small capsules with a dark Gaussian band for an edge, under read noise of
 #: 4 grey levels, framed with 0.4 R0 + 30 px on each side: the line search took a chance line through one side's
-#: blocks and the cap's band (the shells: the outline's halves 5.3 and 26 px apart), or found none (the membrane,
-#: whose frame of 178 px held 44 px of line on each side)
+#: blocks and the caps' bands (the shells: the outline's halves 5.3, 26 and 13 px apart), or found none (the
+#: membrane, whose frame of 178 px held 44 px of line on each side)
 TIGHT_FRAMES = {"shell R0 60 disk": ("shell", 0.5, 60, ("disk", 3.0), 37),
                 "shell R0 60 Airy": ("shell", 0.5, 60, ("airy", 2.5), 39),
+                "shell R0 40 Gaussian": ("shell", 0.5, 40, ("gaussian", 1.5), 35),
                 "membrane R0 40 disk": ("membrane", 0.05, 40, ("disk", 3.0), 85)}
 
 

@@ -203,6 +203,11 @@ def _searched(image, narrowed, usable, near, slopes, threshold, coarse):
             break
         x, y, strength, kind = max(located, key=lambda found: _evidence(found, columns))
         line = _straight_and_long((x, y, strength), smooth, grouped, kind, threshold, columns)
+        if kind == STEP and line is not None and not _convincing(line):
+            # every edge of a dark object is a step: where the points on a line are few and loose, they are
+            # its (a pendant drop's round bottom and one point near the border made a level line of 4 blocks,
+            # 0.57 px RMS)
+            line = None
         if line is not None and (best is None or _support(line) > _support(best[0])):
             best = line, kind
         if best is not None and _convincing(best[0]):
@@ -213,9 +218,9 @@ def _searched(image, narrowed, usable, near, slopes, threshold, coarse):
     return InterfaceLine(line.intercept, line.slope, searched, line.residual, kind=kind)
 
 
-#: a line found on at least this many fine blocks, within this RMS (px), is taken without looking at the
-#: next candidates
-CONVINCING_BLOCKS, CONVINCING_RESIDUAL = 8, 0.3
+#: a line found on at least `CONVINCING_BLOCKS` fine blocks, or on `TIGHT_BLOCKS` within `CONVINCING_RESIDUAL` px
+#: RMS, is taken without looking at the next candidates
+CONVINCING_BLOCKS, TIGHT_BLOCKS, CONVINCING_RESIDUAL = 8, 4, 0.3
 
 
 def _convincing(line):
@@ -223,11 +228,13 @@ def _convincing(line):
 
     A small capsule in a tight frame leaves a few blocks of the line on each side, and the first
     candidates, tangents to a dark band along its caps, can find those of one side only, lined up by
-    chance with one of the cap's (a Gaussian band at R0 = 60 px: 5 blocks 0.76 px RMS off a line 1.9
-    degrees from level, the outline's halves 5.3 px apart); a level candidate further down finds both
-    sides. A line seen on many blocks, or tightly, is taken at once.
+    chance with the cap's (Gaussian bands at R0 = 60 px: 3 blocks within 0.17 px of a line 11.6 degrees
+    from level, and 5 blocks 0.76 px off one 1.9 degrees from it; the outline's halves 26 and 5.3 px
+    apart); a level candidate further down finds both sides. A line seen on many blocks, or tightly on
+    several, is taken at once.
     """
-    return line.columns >= CONVINCING_BLOCKS or line.residual <= CONVINCING_RESIDUAL
+    return line.columns >= CONVINCING_BLOCKS or (line.columns >= TIGHT_BLOCKS
+                                                 and line.residual <= CONVINCING_RESIDUAL)
 
 
 def _support(line):
@@ -660,8 +667,8 @@ def _level_run(most, slopes):
 
     The interface's points vote together at a few neighbouring slopes. Where a capsule hides most of the
     line, 3 of its points can tie with 3 of the capsule's edge that line up by chance at another slope
-    (a Gaussian band at R0 = 60 px: a chance line at 11.6 degrees through the capsule's cap had the first
-    slope, and the outline's halves differed by 26 px). The interface is seen nearly level; a chance
+    (a Gaussian band at R0 = 40 px: a chance line at 8 degrees through the capsule's caps had the first
+    slope, and the outline's halves differed by 13 px). The interface is seen nearly level; a chance
     alignment is as likely at any slope.
     """
     runs = np.split(most, np.flatnonzero(np.diff(most) > 1) + 1)
