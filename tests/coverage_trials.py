@@ -47,7 +47,7 @@ def z_scores(point, trials):
     return list(truths), np.array(scores), failures
 
 
-def trial_fits(point, seeds, image=None):
+def trial_fits(point, seeds, image=None, rest_radius_px=REST_RADIUS_PX):
     """The true moduli, the converged fits of one image per seed, and the failures' messages.
 
     Parameters
@@ -59,6 +59,8 @@ def trial_fits(point, seeds, image=None):
     image : dict, optional
         Options of `microscope_image` in place of the defaults (dark edge, Gaussian PSF
         1 px, read noise 4 grey levels), for example ``edge``, ``psf``, ``camera``.
+    rest_radius_px : float
+        R0 in the images, px.
 
     Returns
     -------
@@ -70,12 +72,12 @@ def trial_fits(point, seeds, image=None):
     model, sigma, gamma, bending = point
     contour = solve_shape(ShapeParameters(model, sigma, surface_tension=gamma, young_modulus=1.0,
                                           bending_modulus=bending)).contour
-    size = (int(2 * contour.r.max() * REST_RADIUS_PX + 120), int(np.ptp(contour.z) * REST_RADIUS_PX + 120))
+    size = (int(2 * contour.r.max() * rest_radius_px + 120), int(np.ptp(contour.z) * rest_radius_px + 120))
     options = {"camera": {"bits": 8, "read_noise": 4.0}} | dict(image or {})
     truths = {"young_modulus": 1.0} | ({"reduced_bending": bending} if model == "shell" else {})
     fits, failures = [], []
     for seed in seeds:
-        picture, _ = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=REST_RADIUS_PX,
+        picture, _ = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius_px,
                                       size=size, seed=seed, **options)
         extracted = extract_contour(picture)
         fit = fit_shape(extracted, sigma, gamma, model=model) if extracted.success else None

@@ -3,14 +3,18 @@
 The modes' geometry on an exact example; their propagation against refits of
 displaced outlines; the records, the terminal and the HDF5 store carrying the
 systematic and total errors; and a small coverage check on the independent
-microscope model (the full one, 69 fits, is benchmarks/extraction_systematic.py).
+microscope model (the full one, 216 fits at R0 = 40, 60 and 100 px, is
+benchmarks/extraction_systematic.py).
 
-Power of the small check: 16 fits (8 cases of edge profile and parameter point, 2
-noise seeds each; 10 of them shells with E_B), each modulus allowed 2 fits whose
-truth lies beyond 2 total standard errors. Honest error bars (coverage >= 95%)
-pass with probability >= 0.95; error bars that cover half the fits, as the
-standard errors alone do on these images, fail with probability >= 0.99 for Y_2D
-and >= 0.94 for E_B (`test_the_small_coverage_check_has_the_stated_power`).
+Power of the small check: 24 fits (12 cases of edge profile, parameter point and
+R0, 100 px or the issue's least, 40 px; 2 noise seeds each; 16 of them shells with
+E_B), Y_2D allowed 3 fits whose truth lies beyond 2 total standard errors and E_B 2.
+Honest error bars (coverage >= 95%) pass with probability >= 0.96; error bars that
+cover half the fits, as the standard errors alone do on some of these images, fail
+with probability >= 0.99; error bars 1.5 times too small (coverage 82%) fail with
+probability 0.66 for Y_2D and 0.58 for E_B, and 2 times too small (68%) with 0.97
+and 0.92 (`test_the_small_coverage_check_has_the_stated_power`). The benchmark's 72
+fits per radius catch error bars 1.5 times too small with probability 0.98 each.
 """
 
 import math
@@ -57,44 +61,73 @@ def shell_fit(shell):
 def test_the_contact_and_cap_modes_hold_their_points_about_a_tilted_interface_line():
     tilt, centre = 0.1, (200.0, 150.0)
     along, normal = np.array([math.cos(tilt), math.sin(tilt)]), np.array([-math.sin(tilt), math.cos(tilt)])
-    offsets = np.array([-40.0, -29.9, 0.0, 29.9, 30.1])  # px from the line, both sides
-    points = np.array(centre) + np.outer(offsets, normal) + np.outer([5.0, -60.0, 80.0, 0.0, 3.0], along)
+    offsets = np.array([-100.0, -40.0, -29.9, -9.9, -2.9, 0.0, 3.1, 29.9, 30.1, 80.0])  # px from the line, both sides
+    points = np.array(centre) + np.outer(offsets, normal) + np.outer(np.linspace(-60.0, 80.0, offsets.size), along)
     patterns = systematic.mode_patterns(points[:, 0], points[:, 1], centre, tilt)
-    assert systematic.MODES == ("uniform", "contact", "corner", "upper_cap", "lower_cap")
+    assert systematic.MODES == ("uniform", "contact", "corner", "kink", "upper_cap", "lower_cap")
     np.testing.assert_array_equal(patterns[:, 0], 1.0)
-    np.testing.assert_array_equal(patterns[:, 1], [0.0, 1.0, 1.0, 1.0, 0.0])
-    np.testing.assert_array_equal(patterns[:, 2], [0.0, 0.0, 1.0, 0.0, 0.0])
-    # the caps: 40 px above the line is the top, so beyond 20 px; 30.1 px below the bottom, so beyond 15.05 px
-    np.testing.assert_array_equal(patterns[:, 3], [1.0, 1.0, 0.0, 0.0, 0.0])
-    np.testing.assert_array_equal(patterns[:, 4], [0.0, 0.0, 0.0, 1.0, 1.0])
+    # caps 100 and 80 px deep: the reaches are the full 30, 10 and 3 px
+    np.testing.assert_array_equal(patterns[:, 1], [0, 0, 1, 1, 1, 1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 2], [0, 0, 0, 1, 1, 1, 1, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 3], [0, 0, 0, 0, 1, 1, 0, 0, 0, 0])
+    # the caps: 100 px above the line is the top, so beyond 50 px; 80 px below the bottom, so beyond 40 px
+    np.testing.assert_array_equal(patterns[:, 4], [1, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 5], [0, 0, 0, 0, 0, 0, 0, 0, 0, 1])
+
+
+def test_on_a_small_capsule_each_mode_holds_at_most_half_the_one_before():
+    # a shallower cap of 24 px (R0 = 40 px): the contact mode holds its half next to the line (12 px), the corner
+    # mode half of that (6 px), the kink mode its 3 px; no mode holds all points of another
+    np.testing.assert_allclose(systematic.mode_reaches(24.0), (12.0, 6.0, 3.0))
+    np.testing.assert_allclose(systematic.mode_reaches(16.0), (8.0, 4.0, 2.0))
+    np.testing.assert_allclose(systematic.mode_reaches(200.0), (30.0, 10.0, 3.0))
+    above = np.array([24.0, 12.1, 11.9, 6.1, 5.9, 2.9, -3.1, -11.9, -12.1, -30.0])
+    patterns = systematic.mode_patterns(np.zeros(above.size), -above, (0.0, 0.0), 0.0)
+    np.testing.assert_array_equal(patterns[:, 1], [0, 0, 1, 1, 1, 1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 2], [0, 0, 0, 0, 1, 1, 1, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 3], [0, 0, 0, 0, 0, 1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 4], [1, 1, 0, 0, 0, 0, 0, 0, 0, 0])
 
 
 def test_the_contact_modes_lie_about_a_meniscus_contact_height():
-    # under gravity the contact points lie on the meniscus, 13 px below the far-field line here: the contact and
-    # corner modes hold the points about that height, the caps stay measured from the line
+    # under gravity the contact points lie on the meniscus, 13 px below the far-field line here: the contact,
+    # corner and kink modes hold the points about that height, the caps stay measured from the line
     tilt, centre = 0.1, (200.0, 150.0)
     along, normal = np.array([math.cos(tilt), math.sin(tilt)]), np.array([-math.sin(tilt), math.cos(tilt)])
-    above = np.array([40.0, 17.1, 16.9, -3.1, -13.0, -22.9, -23.1, -42.9, -43.1])  # px above the far-field line
+    above = np.array([80.0, 17.1, 16.9, -3.1, -10.9, -13.0, -15.1, -22.9, -23.1, -42.9, -43.1, -100.0])
     points = np.array(centre) - np.outer(above, normal) + np.outer(np.linspace(-60.0, 60.0, above.size), along)
     patterns = systematic.mode_patterns(points[:, 0], points[:, 1], centre, tilt, contact_height=-13.0)
-    np.testing.assert_array_equal(patterns[:, 1], [0, 0, 1, 1, 1, 1, 1, 1, 0])
-    np.testing.assert_array_equal(patterns[:, 2], [0, 0, 0, 1, 1, 1, 0, 0, 0])
-    np.testing.assert_array_equal(patterns[:, 3], [1, 0, 0, 0, 0, 0, 0, 0, 0])
-    # below half the lowest point's depth (21.55 px)
-    np.testing.assert_array_equal(patterns[:, 4], [0, 0, 0, 0, 0, 1, 1, 1, 1])
+    np.testing.assert_array_equal(patterns[:, 1], [0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 2], [0, 0, 0, 1, 1, 1, 1, 1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 3], [0, 0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(patterns[:, 4], [1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+    # below half the lowest point's depth (50 px)
+    np.testing.assert_array_equal(patterns[:, 5], [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1])
 
 
-def test_amplitudes_by_appearance_and_source():
-    table = systematic_calibration.MODE_AMPLITUDES
+def test_amplitudes_by_appearance_radius_and_source():
+    table, radii = systematic_calibration.MODE_AMPLITUDES, systematic_calibration.CALIBRATION_RADII
     for appearance, row in table.items():
-        np.testing.assert_array_equal(systematic.mode_amplitudes(appearance), [row[m] for m in systematic.MODES])
+        # at each calibration radius its own amplitudes, and beyond the radii those of the nearest
+        for k, radius in enumerate(radii):
+            np.testing.assert_allclose(systematic.mode_amplitudes(appearance, radius),
+                                       [row[m][k] for m in systematic.MODES], rtol=1e-12)
+        np.testing.assert_allclose(systematic.mode_amplitudes(appearance, 0.5 * radii[0]),
+                                   [row[m][0] for m in systematic.MODES], rtol=1e-12)
+        np.testing.assert_allclose(systematic.mode_amplitudes(appearance, 4 * radii[-1]),
+                                   [row[m][-1] for m in systematic.MODES], rtol=1e-12)
+        # between two radii, linear in log R0: at their geometric mean, the mean of the two
+        middle = math.sqrt(radii[0] * radii[1])
+        np.testing.assert_allclose(systematic.mode_amplitudes(appearance, middle),
+                                   [0.5 * (row[m][0] + row[m][1]) for m in systematic.MODES], rtol=1e-12)
     # an appearance the calibration has not seen gets the largest amplitude of each mode
-    unseen = systematic.mode_amplitudes("glowing")
+    unseen = systematic.mode_amplitudes("glowing", radii[1])
     for column, mode in enumerate(systematic.MODES):
-        assert unseen[column] == max(row[mode] for row in table.values())
+        assert unseen[column] == max(row[mode][1] for row in table.values())
     # a contour file's points did not come from the extractor
-    np.testing.assert_array_equal(systematic.mode_amplitudes("dark", "contour file"), 0.0)
-    assert all(value > 0 for row in table.values() for value in row.values())
+    np.testing.assert_array_equal(systematic.mode_amplitudes("dark", 100.0, "contour file"), 0.0)
+    assert all(value > 0 for row in table.values() for values in row.values() for value in values)
+    assert all(len(values) == len(radii) for row in table.values() for values in row.values())
 
 
 def _moved(contour, fit, displacement):
@@ -107,7 +140,7 @@ def _moved(contour, fit, displacement):
 def test_the_systematic_error_matches_refits_of_outlines_moved_by_each_mode(shell, shell_fit):
     # independent of the pseudo-inverse: the fitter itself refits the outline moved by each mode
     fit = shell_fit
-    amplitudes = systematic.mode_amplitudes(shell.appearance)
+    amplitudes = systematic.mode_amplitudes(shell.appearance, shell.profile.rest_radius)
     centre = (fit.value("axis_x"), fit.value("interface_y"))
     patterns = systematic.mode_patterns(shell.outline_x, shell.outline_y, centre, shell.interface_tilt)
     shifts = []
@@ -167,43 +200,53 @@ def test_the_store_summary_holds_the_systematic_columns_also_of_an_older_store(t
     np.testing.assert_array_equal(summary["young_modulus_total_stderr"], [young["total_stderr"]] * 2)
 
 
-#: the small coverage check: (point, edge) pairs, one image each, of dark, rim-mode, halo and Gaussian-band
+#: the small coverage check: (point, edge, R0 px) of one image each, of dark, rim-mode, halo and Gaussian-band
 #: edges of the microscope model at a shell and a gamma-dominated membrane (points of tests/test_coverage.py)
 _HALO = dict(kind="dark", level=0.3, halo=0.25, halo_width=3.0)
-COVERAGE_CASES = ([(("shell", 0.5, 0.1, 1e-3), edge) for edge in
+_SHELL, _MEMBRANE = ("shell", 0.5, 0.1, 1e-3), ("membrane", 0.2, 2.0, 0.0)
+COVERAGE_CASES = ([(_SHELL, edge, 100.0) for edge in
                    ("dark", dict(kind="rim", width=4.0), dict(kind="rim", width=12.0), _HALO, "gaussian_band")]
-                  + [(("membrane", 0.2, 2.0, 0.0), edge) for edge in ("dark", dict(kind="rim", width=12.0), _HALO)])
+                  + [(_MEMBRANE, edge, 100.0) for edge in ("dark", dict(kind="rim", width=12.0), _HALO)]
+                  + [(_SHELL, edge, 40.0) for edge in ("dark", dict(kind="rim", width=4.0), "gaussian_band")]
+                  + [(_MEMBRANE, "dark", 40.0)])
 #: noise seeds per case
 SEEDS = 2
-#: misses allowed per modulus (Y_2D has len(COVERAGE_CASES) * SEEDS = 16 fits, E_B 10)
-ALLOWED_MISSES = 2
+#: misses allowed per modulus (Y_2D has len(COVERAGE_CASES) * SEEDS = 24 fits, E_B 16)
+ALLOWED_MISSES = {"young_modulus": 3, "reduced_bending": 2}
 
 
 def test_the_small_coverage_check_has_the_stated_power():
-    # honest total errors (2 total SE cover >= 95%) pass with probability >= 0.95 for either modulus;
-    # error bars that cover half the fits fail with probability >= 0.99 (Y_2D) and 0.94 (E_B); the
-    # standard errors alone miss 9 of the 16 Y_2D fits here (measured: rim, halo and Gaussian-band edges)
-    for fits, power in ((len(COVERAGE_CASES) * SEEDS, 0.99), (5 * SEEDS, 0.94)):
-        assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.05) >= 0.95, fits
-        assert stats.binom.cdf(ALLOWED_MISSES, fits, 0.5) <= 1 - power, fits
+    shells = sum(point[0] == "shell" for point, _, _ in COVERAGE_CASES)
+    fits = {"young_modulus": len(COVERAGE_CASES) * SEEDS, "reduced_bending": shells * SEEDS}
+    assert fits == {"young_modulus": 24, "reduced_bending": 16}
+    # (coverage of 2 total SE, least probability of failing): honest ones pass with >= 0.96, half coverage fails
+    # with >= 0.99, errors 1.5 times too small (2 SE / 1.5 cover 81.8%) with 0.66 and 0.58, twice too small
+    # (68.3%) with 0.97 and 0.92
+    powers = {"young_modulus": (0.66, 0.97), "reduced_bending": (0.57, 0.92)}
+    for name, allowed in ALLOWED_MISSES.items():
+        n = fits[name]
+        assert stats.binom.cdf(allowed, n, 0.05) >= 0.95, name
+        assert stats.binom.cdf(allowed, n, 0.5) <= 0.01, name
+        for coverage, power in zip((stats.norm.cdf(2 / 1.5) * 2 - 1, stats.norm.cdf(1.0) * 2 - 1), powers[name]):
+            assert stats.binom.sf(allowed, n, 1 - coverage) >= power, (name, coverage)
 
 
 @pytest.mark.slow
 def test_the_truth_lies_within_two_total_errors_on_images_of_the_independent_model():
     misses, count = {}, 0
-    for seed, (point, edge) in enumerate(COVERAGE_CASES):
+    for seed, (point, edge, radius) in enumerate(COVERAGE_CASES):
         start = time.perf_counter()
         seeds = range(500 + SEEDS * seed, 500 + SEEDS * (seed + 1))
-        truths, fits, failures = trial_fits(point, seeds, {"edge": edge})
+        truths, fits, failures = trial_fits(point, seeds, {"edge": edge}, rest_radius_px=radius)
         assert not failures, failures
         count += len(fits)
         for fit in fits:
             for name, truth in truths.items():
                 error = fit.value(name) - truth
-                print(f"{point} {edge}: {name} z {error / fit.error(name):+.2f}, "
+                print(f"{point} {edge} R0 {radius:g}: {name} z {error / fit.error(name):+.2f}, "
                       f"total z {error / fit.total_error(name):+.2f}")
                 misses[name] = misses.get(name, 0) + (abs(error) > 2 * fit.total_error(name))
         print(f"  {time.perf_counter() - start:.1f} s")
     assert count == len(COVERAGE_CASES) * SEEDS
     for name, missed in misses.items():
-        assert missed <= ALLOWED_MISSES, (name, missed)
+        assert missed <= ALLOWED_MISSES[name], (name, missed)

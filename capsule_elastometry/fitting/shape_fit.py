@@ -466,7 +466,8 @@ class _JointProblem:
         if gravity is not None:  # the model meniscus is then part of the model: the traced one is data too
             for image, contour in zip(self.images, contours):
                 image.use_meniscus(contour)
-        self.mode_amplitudes = [extractor_systematic.mode_amplitudes(c.appearance, c.source) for c in contours]
+        self.mode_amplitudes = [extractor_systematic.mode_amplitudes(c.appearance, c.profile.rest_radius, c.source)
+                                for c in contours]
         self.geometry = np.array([[c.axis_x, c.interface_y, c.profile.rest_radius] for c in contours], dtype=float)
         self.deadline = math.inf  # time.monotonic() after which an evaluation raises `_OutOfTime`
         self.best = (math.inf, None)  # (cost, fit vector) of the best evaluation
