@@ -62,6 +62,15 @@ COVERAGE_EDGES = ("dark", "rim4", "rim12", "band6", "gauss2", "halo")
 RADII = (40, 60, 100, 150)
 #: rest radii (px) of the coverage check
 COVERAGE_RADII = (40, 60, 100)
+#: the camera of the calibration images' noise-free twins: an ideal 16-bit one (rounding only)
+NOISE_FREE = dict(bits=16)
+#: modes whose amplitude keeps the noise: the kink band is the contact fits' curve, whose points share the
+#: noise of one fit over 12 px, not the edge points' correlation that the standard errors assume (without it,
+#: two seeds of one dark shell at R0 = 60 px lay 3.4 standard errors below and 4.8 above the truth in E_B and
+#: Y_2D, and E_B's coverage there was 85%)
+WITH_NOISE = ("kink",)
+#: px: the table's unit, and the least amplitude it holds (a mode measured at 0 is not known to be exact)
+LEAST_AMPLITUDE = 0.001
 TARGET = 0.90
 MODULE = os.path.join(HERE, "..", "capsule_elastometry", "fitting", "systematic_calibration.py")
 
@@ -101,8 +110,9 @@ def calibrate(timeout):
             if twin not in twins:
                 twins[twin] = _extracted_amplitudes(extract, solutions[shape], radius, dict(options, camera=NOISE_FREE))
             result, amplitudes = _extracted_amplitudes(extract, solutions[shape], radius, options)
-            if not result["success"] or not twins[twin][0]["success"]:
-                print(f"{label}failed: {(result if not result['success'] else twins[twin][0])['message'][:80]}")
+            failed = next((each for each in (result, twins[twin][0]) if not each["success"]), None)
+            if failed is not None:
+                print(f"{label}failed: {failed['message'][:80]}")
                 continue
             pair = np.array([amplitudes, twins[twin][1]])
             found.setdefault(result["appearance"], {}).setdefault(radius, []).append(pair)
@@ -112,12 +122,6 @@ def calibrate(timeout):
         extract.close()
     return {appearance: {radius: np.array(rows) for radius, rows in by_radius.items()}
             for appearance, by_radius in found.items()}
-
-
-#: px: the table's unit, and the least amplitude it holds (a mode measured at 0 is not known to be exact)
-LEAST_AMPLITUDE = 0.001
-#: the camera of the calibration images' noise-free twins: an ideal 16-bit one (rounding only)
-NOISE_FREE = dict(bits=16)
 
 
 def _extracted_amplitudes(extract, solution, radius, options):
@@ -143,13 +147,6 @@ def systematic_amplitudes(pairs):
     without = np.sqrt(np.mean((pairs[:, 1] + shift) ** 2, axis=0))
     keeping = np.array([mode in WITH_NOISE for mode in systematic.MODES])
     return np.where(keeping, np.sqrt(np.mean(pairs[:, 0] ** 2, axis=0)), without)
-
-
-#: modes whose amplitude keeps the noise: the kink band is the contact fits' curve, whose points share the
-#: noise of one fit over 12 px, not the edge points' correlation that the standard errors assume (without it,
-#: two seeds of one dark shell at R0 = 60 px lay 3.4 standard errors below and 4.8 above the truth in E_B and
-#: Y_2D, and E_B's coverage there was 85%)
-WITH_NOISE = ("kink",)
 
 
 def calibration_module(found, commit):
