@@ -60,11 +60,16 @@ def contours():
 def _image(contour, edge, psf, seed, camera=CAMERA, grow=0, rest_radius=REST_RADIUS_PX):
     """The microscope model's image of ``contour`` (a margin of 0.4 R0 + 30 px about it) and its truth; ``grow`` px
     wider and higher moves the capsule by half that against the pixel grid."""
+    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius,
+                            size=_frame_size(contour, rest_radius, grow), psf=PSFS[psf], edge=EDGES[edge],
+                            camera=camera, seed=seed)
+
+
+def _frame_size(contour, rest_radius, grow=0):
+    """(width, height) px of a frame with a margin of 0.4 R0 + 30 px about ``contour``, ``grow`` px larger."""
     margin = 0.4 * rest_radius + 30
-    size = (int(2 * contour.r.max() * rest_radius + 2 * margin) + grow,
+    return (int(2 * contour.r.max() * rest_radius + 2 * margin) + grow,
             int((contour.z.max() - contour.z.min()) * rest_radius + 2 * margin) + grow)
-    return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius, size=size,
-                            psf=PSFS[psf], edge=EDGES[edge], camera=camera, seed=seed)
 
 
 def _measured(contour, case, seed):
@@ -170,6 +175,27 @@ def test_a_uniform_band_in_a_membranes_kink_gives_its_contact_radius(contours, p
     assert result.success, result.message
     assert result.profile.contact_radius == pytest.approx(truth["contact_radius"], rel=RELATIVE)
 
+
+
+#: how far a membrane's contact point may move with the line's placement on the pixel grid, px: a third of the 0.1%
+#: target at R0 = 60 px (0.06 px), so that the placement leaves room for the rest of the extractor's error
+PLACEMENT_PX = 0.02
+
+
+@pytest.mark.parametrize("phase", [0.0, 0.25, 0.5, 0.75])
+def test_a_membranes_contact_point_does_not_follow_the_lines_place_on_the_pixel_grid(contours, phase):
+    # noise-free 16-bit, dark, R0 = 60 px, the axis meeting the interface ``phase`` px below a pixel centre: the
+    # liquids' background stepped at the pixels' centres, so the row the line crosses counted wholly as one liquid
+    # and the contact fits' scene (multiplied by that field) put the contact point +0.093, -0.059, -0.004 and
+    # +0.043 px off at these phases; the crossed row now mixes the two surfaces by its share on either side
+    contour, rest_radius = contours["membrane"], 60.0
+    width, height = _frame_size(contour, rest_radius)
+    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius,
+                                    size=(width, height), centre=(width / 2, height // 2 + phase),
+                                    psf=PSFS["gauss1.5"], edge=edge_cases.EDGES["dark"], camera=dict(bits=16))
+    result = extract_contour(image)
+    assert result.success, result.message
+    assert abs(result.profile.contact_radius - truth["contact_radius"]) < PLACEMENT_PX
 
 
 #: the interface line's centre at the axis, px: a line found elsewhere (a capsule's edge) is several px off, and the

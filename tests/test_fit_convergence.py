@@ -151,12 +151,15 @@ def test_a_fit_ended_where_its_trial_steps_stall_is_the_fit_run_to_its_step_tole
     # nothing lower: the trust region would only go on shrinking to xtol around that same point. So the
     # values must be those of the fit with the rule off (1e-9 relative: a trial 1e-6 away that is lower by
     # the solves' noise could still move the end), in fewer evaluations. Which noise seeds end on the rule
-    # (rather than on ftol) turns on the solves' last digits, so five are fitted and at least two must
-    # end on it (three of five did when this was written)
+    # (rather than on ftol) turns on the solves' last digits, so seeds are fitted until two have ended on it,
+    # of at most 12 (three of the first five did when this was written; seeds 3 and 6 of the first 12 after
+    # the background's step at the line became area-weighted)
     solution = solve_shape(ShapeParameters(model="shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
                                            bending_modulus=1e-3))
     ended_on_rule = 0
-    for seed in range(1, 6):
+    for seed in range(1, 13):
+        if ended_on_rule == 2:
+            break
         image = render_shape(solution, ImageGeometry(rest_radius=REST_RADIUS_PX, width=560, height=360),
                              Appearance(noise=0.01, seed=seed)).image
         contour = extract_contour(image)

@@ -10,6 +10,8 @@ import pytest
 
 from capsule_elastometry.fitting import shape_fit
 from capsule_elastometry.fitting.pipeline import FitTask, run_task
+from capsule_elastometry.imaging.rendering import Appearance, ImageGeometry, render_shape, write_image
+from capsule_elastometry.shape import ShapeParameters, solve_shape
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_contours"
 
@@ -157,11 +159,16 @@ def test_an_internal_error_fails_the_image_not_the_batch(monkeypatch):
     assert "internal error" in result.message and "boom" in result.message
 
 
-def test_the_wrong_model_is_flagged_twice():
-    # shell_clean fitted as a membrane: Y_2D comes out ~10% low (0.090 against 0.1),
-    # the residuals are systematic, and stage 1 (solver table from the height and the
-    # resolved rim, within ~2% of the truth) disagrees with the fit
-    result = run_task(_task("shell_clean", model="membrane"))
+def test_the_wrong_model_is_flagged_twice(tmp_path):
+    # a stiff shell (E_B/(Y_2D R0^2) = 0.01) fitted as a membrane: Y_2D comes out ~19% low (0.81 against 1), the
+    # residuals are systematic, and stage 1 (solver table from the height and the resolved rim, within ~2% of the
+    # truth) disagrees with the fit by more than STAGE_ONE_DISAGREEMENT (10%). shell_clean (E_B 1e-3) is ~10% low,
+    # on that threshold, and flagged or not by the extractor's last hundredths of a px
+    solution = solve_shape(ShapeParameters("shell", 0.5, surface_tension=0.1, young_modulus=1.0, bending_modulus=1e-2))
+    path = tmp_path / "stiff_shell.png"
+    write_image(str(path), render_shape(solution, ImageGeometry(rest_radius=150.0, width=640, height=400),
+                                        Appearance(seed=1)).image)
+    result = run_task(FitTask(str(path), 0.5, gamma=0.1, model="membrane"))
     warnings = " ".join(result.record["warnings"])
     assert result.status == "ok"
     assert "systematic" in warnings and "stage-1 estimate" in warnings
@@ -169,7 +176,6 @@ def test_the_wrong_model_is_flagged_twice():
 
 def test_fit_and_solve_records_share_their_names(shell_metric):
     # one vocabulary: a quantity that both records hold has one name in both
-    from capsule_elastometry.shape import ShapeParameters, solve_shape
     from capsule_elastometry.shape_output.records import solution_record
 
     fit = shell_metric.record

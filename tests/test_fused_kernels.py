@@ -37,32 +37,50 @@ def fitted(shape):
     return background.fit_background(image, line), line, image
 
 
+def share_below(line, shape):
+    """Each pixel's share of its height (row - 0.5 ... row + 0.5) below ``line`` in its column."""
+    rows, columns = np.mgrid[0:shape[0], 0:shape[1]]
+    return np.clip(rows + 0.5 - line.y_at(columns), 0.0, 1.0)
+
+
 def test_the_divided_image_is_the_image_over_the_joined_surfaces():
     liquids, line, image = fitted(SHAPE)
     field, divided = liquids.divide(image, line)
     assert np.array_equal(divided, image / field)  # the quotient of the field written
-    lower = line.below(SHAPE)
-    # each side at its own level (150 below, 200 above, the same gradient): a pixel given the other side's surface
-    # would be 50 off, the fit's own error under noise of 1 is ~0.1
-    assert np.all(np.abs(field[lower] - 150 * (1 + 0.2 * np.nonzero(lower)[1] / SHAPE[1])) < 1.5)
-    assert np.all(np.abs(field[~lower] - 200 * (1 + 0.2 * np.nonzero(~lower)[1] / SHAPE[1])) < 1.5)
+    share = share_below(line, SHAPE)
+    columns = np.mgrid[0:SHAPE[0], 0:SHAPE[1]][1]
+    # each side at its own level (150 below, 200 above, the same gradient), the pixels the line crosses in proportion:
+    # a pixel given the other side's surface would be 50 off, a crossed one given either side's 50 x its other share
+    # (the line crosses each column's pixel at a different height: shares from 0.02 to 0.98 here), the fit's own
+    # error under noise of 1 is ~0.1
+    expected = (150 * share + 200 * (1 - share)) * (1 + 0.2 * columns / SHAPE[1])
+    assert np.all(np.abs(field - expected) < 1.5)
+    crossed = (share > 0) & (share < 1)
+    assert np.ptp(share[crossed]) > 0.9
     assert np.array_equal(liquids.divided(image, line), divided)
     upper_only = liquids.divided(image)
-    assert np.array_equal(upper_only[~lower], divided[~lower]) and not np.array_equal(upper_only, divided)
+    above = share == 0
+    assert np.array_equal(upper_only[above], divided[above]) and not np.array_equal(upper_only, divided)
 
 
 def test_the_field_is_the_polynomial_of_each_side():
     liquids, line, image = fitted(SHAPE)
     field, _ = liquids.divide(image, line)
     # each side's values are one quadratic in (u, v) exactly: refitted by least squares on that side and summed
-    # term by term, it reproduces them to rounding; a pixel given the other side's surface would stand out
-    lower = line.below(SHAPE)
-    for side in (lower, ~lower):
+    # term by term, it reproduces them to rounding; a pixel given the other side's surface would stand out, and
+    # the pixels the line crosses are the two sums in proportion to their shares below and above it
+    share = share_below(line, SHAPE)
+    surfaces = []
+    for side in (share == 1, share == 0):
         rows, columns = np.nonzero(side)
         u, v = (columns - SHAPE[1] / 2) / SHAPE[1], (rows - SHAPE[0] / 2) / SHAPE[0]
         design = np.column_stack([u**i * v**j for i in range(3) for j in range(3 - i)])
-        coefficients = np.linalg.lstsq(design, field[side], rcond=None)[0]
-        assert np.max(np.abs(surfaces_by_terms(coefficients, SHAPE)[side] / field[side] - 1)) < 1e-13
+        surfaces.append(surfaces_by_terms(np.linalg.lstsq(design, field[side], rcond=None)[0], SHAPE))
+        assert np.max(np.abs(surfaces[-1][side] / field[side] - 1)) < 1e-13
+    lower, upper = surfaces
+    crossed = (share > 0) & (share < 1)
+    joined = share * lower + (1 - share) * upper
+    assert np.max(np.abs(joined[crossed] / field[crossed] - 1)) < 1e-13
 
 
 @pytest.mark.parametrize("other", [InterfaceLine(52.3, -0.08, SHAPE[1], 0.0), InterfaceLine(40.0, 0.05, 131, 0.0),

@@ -44,7 +44,8 @@ class Background:
         """The field (the upper liquid's surface above ``line``, the lower one's below it) and ``image`` divided
         by it.
 
-        A pixel lies below the line where its row is below the line's y in its column (``line.below``).
+        A pixel the line crosses takes the two surfaces by the shares of its height above and below the line
+        in its column (`_background_kernel.divide_rows`).
 
         Returns
         -------
@@ -72,8 +73,9 @@ class Background:
         rows = image.shape[0]
         top, bottom = 0, rows
         if np.all(np.isfinite(both)):
-            top = int(np.clip(np.floor(np.min(both)) + 1, 0, rows))
-            bottom = int(np.clip(np.floor(np.max(both)) + 1, top, rows))
+            # the rows a line crosses (y - 0.5 ... y + 0.5 holds the line) mix the two surfaces
+            top = int(np.clip(np.floor(np.min(both) + 0.5), 0, rows))
+            bottom = int(np.clip(np.floor(np.max(both) + 0.5) + 1, top, rows))
         part = slice(top, bottom)
         divide_rows(image[part], self.upper[part], self.lower[part], self.u, heights, self.floor, top, field[part],
                     divided[part])
