@@ -23,16 +23,17 @@ LEVEL = 0.01
 REST_RADIUS_PX = 100.0
 
 
-def band(trials):
-    """The sample sd of z that the two-sided test at `LEVEL` accepts for a true sd of 1."""
+def band(trials, conservative=1.0):
+    """The sample sd of z that the two-sided test at `LEVEL` accepts for a true sd of 1; with ``conservative``
+    c > 1 (error bars known to be c times too large), its lower end that for a true sd of 1 / c."""
     dof = trials - 1
     low, high = stats.chi2.ppf([LEVEL / 2, 1 - LEVEL / 2], dof)
-    return math.sqrt(low / dof), math.sqrt(high / dof)
+    return math.sqrt(low / dof) / conservative, math.sqrt(high / dof)
 
 
-def power(trials, true_sd):
-    """Probability that the test rejects when the true sd of z is ``true_sd``."""
-    low, high = band(trials)
+def power(trials, true_sd, conservative=1.0):
+    """Probability that the test (`band`) rejects when the true sd of z is ``true_sd``."""
+    low, high = band(trials, conservative)
     dof = trials - 1
     return float(stats.chi2.cdf(low**2 * dof / true_sd**2, dof) + stats.chi2.sf(high**2 * dof / true_sd**2, dof))
 

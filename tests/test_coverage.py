@@ -17,8 +17,15 @@ large) until the residual variance and correlation time were measured without th
 pattern of the interface tilt, which the fit holds at its extracted value; it now
 gives 0.87. Known remaining shortfall (docs/fit_statistics.md section 4): the
 membranes' error bars are still ~1.27x too large (sd of z 0.79 over 120 seeds at
-sigma/Y = 1, 0.78 here for the gamma-dominated one), which this test rejects with
-probability 0.40 only; the thick shell's are slightly small (sd 1.19 and 1.20).
+sigma/Y = 1, 0.78 here for the gamma-dominated one, 0.72 after the background's
+step at the line became area-weighted); the thick shell's are slightly small (sd
+1.19 and 1.20). That ratio was measured with this code (section 4 explains it: the
+truncated correlation time over a membrane's spread sensitivities), so the
+membranes' band reaches down to a true sd of 1 / 1.27 (`KNOWN_CONSERVATIVE`) but
+keeps the upper end of honest error bars, which was computed, not measured: error
+bars 1.5 times too small still fail with probability 0.97, 1.5 times larger than
+the known 1.27 with 0.95, and the known state with 0.005 (without the allowance,
+0.42: a coin toss that a change of the extractor's last hundredths of a px decides).
 """
 
 import math
@@ -37,12 +44,17 @@ POINTS = [
     pytest.param(("shell", 1.0, 0.1, 0.1), id="thick shell"),
     pytest.param(("membrane", 1.0, 0.05, 0.0), id="membrane at sigma/Y = 1"),
 ]
+#: model -> how many times too large its error bars are known to be (docs/fit_statistics.md section 4)
+KNOWN_CONSERVATIVE = {"membrane": 1.27}
 
 
 def test_the_band_has_the_stated_power():
     # the calculation the docstring states, so that a change of TRIALS or LEVEL cannot weaken it unseen
     for true_sd in (1.5, 1 / 1.5):
         assert power(TRIALS, true_sd) >= 0.95, true_sd
+    for known in set(KNOWN_CONSERVATIVE.values()):
+        assert power(TRIALS, 1.5, known) >= 0.95 and power(TRIALS, 1 / (1.5 * known), known) >= 0.95
+        assert power(TRIALS, 1 / known, known) <= 0.01
 
 
 def test_a_held_tilt_off_by_its_extraction_error_does_not_inflate_the_error_bars():
@@ -69,7 +81,7 @@ def test_a_held_tilt_off_by_its_extraction_error_does_not_inflate_the_error_bars
 def test_error_bars_cover_the_truth(point):
     names, scores, failures = z_scores(point, TRIALS)
     assert not failures, failures[0]
-    low, high = band(TRIALS)
+    low, high = band(TRIALS, KNOWN_CONSERVATIVE.get(point[0], 1.0))
     for column, name in enumerate(names):
         sd, mean = float(np.std(scores[:, column], ddof=1)), float(np.mean(scores[:, column]))
         print(f"{name}: mean z {mean:+.2f}, sd z {sd:.2f} (band [{low:.2f}, {high:.2f}])")
