@@ -40,6 +40,13 @@ def shell():
 
 def height_errors(shell, look, camera, seed=0):
     """Relative errors of the extracted upper and lower apex heights on the model's image of ``look``."""
+    profile = extracted_profile(shell, look, camera, seed)
+    return np.array([profile.height_upper / (shell.height * RADIUS_PX),
+                     profile.height_lower / (shell.height_lower * RADIUS_PX)]) - 1.0
+
+
+def extracted_profile(shell, look, camera, seed):
+    """The extracted profile (`ContourResult.profile`) of the model's image of ``look``."""
     c = shell.contour
     margin = 0.4 * RADIUS_PX + 30
     size = (int(math.ceil(2 * c.r.max() * RADIUS_PX + 2 * margin)),
@@ -48,9 +55,7 @@ def height_errors(shell, look, camera, seed=0):
                                 psf=PSFS["gauss1.5"], camera=camera, seed=seed, **LOOKS[look])
     result = extract_contour(image)
     assert result.success, result.message
-    profile = result.profile
-    return np.array([profile.height_upper / (shell.height * RADIUS_PX),
-                     profile.height_lower / (shell.height_lower * RADIUS_PX)]) - 1.0
+    return result.profile
 
 
 @pytest.mark.parametrize("look", list(LOOKS))
@@ -76,3 +81,14 @@ def test_heights_on_noise_free_images(shell, look):
     # which stopped 0.3 and 1.4 px short (heights 0.33 % and 1.46 % off) until it was sampled again about its end
     errors = height_errors(shell, look, dict(bits=16))
     assert np.all(np.abs(errors) < 1e-3), errors
+
+
+@pytest.mark.parametrize("look", list(LOOKS))
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_contact_radius_whatever_the_line_looks_like(shell, look, seed):
+    # under shot noise the line on liquids 40 % apart is found as the step, and a band fitted on it moved it to the
+    # band's centre but left it drawn as the step: once the liquids' background mixed the row the line crosses,
+    # the contact fits without the line's darkness put the contact points 0.55 px out (+0.24-0.30 % over seven
+    # seeds); drawn as the band it is, within 0.03 %. The target is the issue's 0.1 % (0.21 px here)
+    profile = extracted_profile(shell, look, CAMERA, seed)
+    assert profile.contact_radius == pytest.approx(shell.contact_radius * RADIUS_PX, rel=1e-3)

@@ -447,9 +447,12 @@ def _line_model(relative, line, mask, model):
     band model's fit centres them as it does a dark line. A faint line, or a line
     on liquids far apart, is found as the step: the step alone put it 0.66-0.89 px
     off (a 5 % line; liquids 40 % apart, `benchmarks/extraction_accuracy.py`), so
-    where a band fits there (`_has_band`) the step is moved to the band's centre.
-    It is still drawn as the step: drawn as the band, the 40 % step's contact radius
-    came out 0.23 % off (0.01 % as the step).
+    where a band fits there (`_has_band`) the line is that band. It was drawn as the step
+    while the liquids' background stepped at the pixels' centres (drawn as the band, the
+    40 % step's contact radius came out 0.23 % off, 0.01 % as the step); with the row the
+    line crosses mixed in proportion (`background`), drawing the step without its band put
+    the contact points 0.55 px out (contact radius +0.25 % under shot noise; the contact
+    fits' RMS 0.021, as the band 0.008), and as the band it is within 0.03 %.
     """
     # a dark band without a step does not tell the blur (`edges._band_model`)
     free_blur = model.locate == "minimum"
@@ -461,7 +464,7 @@ def _line_model(relative, line, mask, model):
     for kind in ("dark", "bright"):
         banded = _followed_band_fit(relative, replace(line, kind=kind), mask, model, centre_at_free_blur=free_blur)
         if banded is not None and _has_band(banded):
-            return replace(fitted, intercept=banded.intercept)
+            return banded
     return fitted
 
 
