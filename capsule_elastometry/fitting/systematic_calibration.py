@@ -6,7 +6,7 @@ after the extractor changes rather than editing the numbers here.
 
 #: when and on what the calibration ran: 128 dark, 256 rim images
 CALIBRATED = "2026-12-17"
-EXTRACTOR_COMMIT = "9f16060"
+EXTRACTOR_COMMIT = "b4cfac4"
 #: rest radii (px) of the calibration images
 CALIBRATION_RADII = (40, 60, 100, 150)
 #: appearance -> mode -> systematic amplitude (px, outward) of that mode at each radius
