@@ -16,6 +16,7 @@ with the measured value (`KNOWN_SHORTFALLS`); the case's other targets are still
 """
 
 import math
+import warnings
 
 import cv2
 import numpy as np
@@ -367,3 +368,20 @@ def test_a_contact_fit_gone_astray_is_not_refitted_and_fails():
                                   edges.CONTACT_REACH)
     assert not edges._left_the_corner(start + np.array([0.8, 6.0, -9.0, 4.0, 3.0, -2.0, 1.0]), start, 2.0,
                                       edges.CONTACT_REACH)
+
+
+def test_a_small_thick_shell_is_extracted_without_numpys_warnings():
+    # a thick shell (sigma/Y = 1, E_B/(Y R0^2) = 0.1) at R0 = 40 px, dark: its caps let the edge's mean profile be
+    # read only 12.8 px deep, and the rim hypothesis's start took the median of the samples deeper than 15 px, an
+    # empty slice ("RuntimeWarning: Mean of empty slice" on the user's terminal, then a refused start)
+    contour = solve_shape(ShapeParameters("shell", 1.0, surface_tension=0.1, young_modulus=1.0,
+                                          bending_modulus=0.1)).contour
+    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=40.0,
+                                    size=_frame_size(contour, 40.0, grow=1), psf=PSFS["gauss1.5"],
+                                    edge=edge_cases.EDGES["dark"], camera=dict(bits=16))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = extract_contour(image)
+    assert result.success, result.message
+    assert result.appearance == "dark"
+    assert result.profile.rest_radius == pytest.approx(truth["rest_radius"], rel=RELATIVE)

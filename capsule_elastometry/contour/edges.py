@@ -631,14 +631,23 @@ def _fit_dark(offsets, profile, spread=None):
     return EdgeModel("dark", blur, float(level), float(level), math.inf), float(np.sum(fit.fun**2))
 
 
+#: depth (px inside the edge) beyond which the mean profile's samples give a rim's interior level to start from
+RIM_INTERIOR_DEPTH = 15.0
+
+
 def _fit_rim(offsets, profile, dark, spread=None):
     def terms(p):
         values, partials = _profile_terms(offsets, *_whole(p, spread))
         return values, _free_columns(partials, spread)
 
+    deep = offsets < -RIM_INTERIOR_DEPTH
+    if not deep.any():
+        # a cap too shallow to read the profile that deep (a thick shell at R0 = 40 px): no interior level to start
+        # from (its median was NaN, with numpy's warning, and the fit refused the start)
+        return None
     minimum = int(np.argmin(profile))
     low, high = [-5, 0.3, -0.5, -0.5, 0.3], [5, 20, 0.98, 1.5, 20]
-    start = [0.0, dark[0].blur, float(profile[minimum]), float(np.median(profile[offsets < -15])),
+    start = [0.0, dark[0].blur, float(profile[minimum]), float(np.median(profile[deep])),
              max(-2.0 * offsets[minimum], 1.0)]
     start = _free(np.clip(start, low, high), spread)
     try:
