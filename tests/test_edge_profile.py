@@ -58,12 +58,13 @@ def contours():
                                                     young_modulus=1.0)).contour}
 
 
-def _image(contour, edge, psf, seed, camera=CAMERA, grow=0, rest_radius=REST_RADIUS_PX):
+def _image(contour, edge, psf, seed, camera=CAMERA, grow=0, rest_radius=REST_RADIUS_PX, **options):
     """The microscope model's image of ``contour`` (a margin of 0.4 R0 + 30 px about it) and its truth; ``grow`` px
-    wider and higher moves the capsule by half that against the pixel grid."""
+    wider and higher moves the capsule by half that against the pixel grid; ``options`` are `microscope_image`'s
+    (``centre``, say). ``edge`` names any of `edge_cases.EDGES`, the dark silhouette too."""
     return microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius,
-                            size=_frame_size(contour, rest_radius, grow), psf=PSFS[psf], edge=EDGES[edge],
-                            camera=camera, seed=seed)
+                            size=_frame_size(contour, rest_radius, grow), psf=PSFS[psf],
+                            edge=edge_cases.EDGES[edge], camera=camera, seed=seed, **options)
 
 
 def _frame_size(contour, rest_radius, grow=0):
@@ -191,9 +192,8 @@ def test_a_membranes_contact_point_does_not_follow_the_lines_place_on_the_pixel_
     # +0.043 px off at these phases; the crossed row now mixes the two surfaces by its share on either side
     contour, rest_radius = contours["membrane"], 60.0
     width, height = _frame_size(contour, rest_radius)
-    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=rest_radius,
-                                    size=(width, height), centre=(width / 2, height // 2 + phase),
-                                    psf=PSFS["gauss1.5"], edge=edge_cases.EDGES["dark"], camera=dict(bits=16))
+    image, truth = _image(contour, "dark", "gauss1.5", seed=0, camera=dict(bits=16), rest_radius=rest_radius,
+                          centre=(width / 2, height // 2 + phase))
     result = extract_contour(image)
     assert result.success, result.message
     assert abs(result.profile.contact_radius - truth["contact_radius"]) < PLACEMENT_PX
@@ -376,9 +376,7 @@ def test_a_small_thick_shell_is_extracted_without_numpys_warnings():
     # empty slice ("RuntimeWarning: Mean of empty slice" on the user's terminal, then a refused start)
     contour = solve_shape(ShapeParameters("shell", 1.0, surface_tension=0.1, young_modulus=1.0,
                                           bending_modulus=0.1)).contour
-    image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=40.0,
-                                    size=_frame_size(contour, 40.0, grow=1), psf=PSFS["gauss1.5"],
-                                    edge=edge_cases.EDGES["dark"], camera=dict(bits=16))
+    image, truth = _image(contour, "dark", "gauss1.5", seed=0, camera=dict(bits=16), grow=1, rest_radius=40.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         result = extract_contour(image)
