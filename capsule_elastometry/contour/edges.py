@@ -1004,7 +1004,9 @@ class ContactFit:
     """The outline near one contact point, in the interface frame (u along the line, z up; px).
 
     ``u = contact_u + A t + B t^2 + C t^3`` with ``t = z / CONTACT_REACH``; ``upper``
-    and ``lower`` hold (A, B, C) of the two branches (px). ``side`` is +1 for the right contact point.
+    and ``lower`` hold (A, B, C) of the two branches (px), their slopes' jump at the line
+    rounded to a hyperbola of apex radius ``rounding`` px (`_curve_u`; 0: a kink). ``side`` is
+    +1 for the right contact point.
     """
 
     side: int
@@ -1013,25 +1015,26 @@ class ContactFit:
     lower: tuple
     rms: float
     success: bool
+    rounding: float = 0.0
+
+    def _parameters(self):
+        return np.array([self.contact_u, *self.upper, *self.lower])
 
     def u_at(self, z):
         """u of the fitted curve at heights ``z`` (px)."""
-        t = np.asarray(z, float) / CONTACT_REACH
-        a_up, b_up, c_up = self.upper
-        a_low, b_low, c_low = self.lower
-        return self.contact_u + np.where(t >= 0, a_up * t + b_up * t**2 + c_up * t**3,
-                                         a_low * t + b_low * t**2 + c_low * t**3)
+        return _curve_u(self._parameters(), z, self.rounding)
 
     def slope_at(self, z):
-        """du/dz of the fitted curve at heights ``z`` (each branch's own at z = 0)."""
+        """du/dz of the fitted curve at heights ``z`` (each branch's own at z = 0 where it is a kink)."""
         t = np.asarray(z, float) / CONTACT_REACH
-        a_up, b_up, c_up = self.upper
-        a_low, b_low, c_low = self.lower
-        return np.where(t >= 0, a_up + 2 * b_up * t + 3 * c_up * t**2,
-                        a_low + 2 * b_low * t + 3 * c_low * t**2) / CONTACT_REACH
+        p = self._parameters()
+        jump = 0.5 * (p[1] - p[4])
+        rounded = t / np.hypot(t, self.rounding / CONTACT_REACH) if self.rounding > 0 else np.where(t >= 0, 1.0, -1.0)
+        return (0.5 * (p[1] + p[4]) + jump * rounded + np.where(t >= 0, 2 * p[2] * t + 3 * p[3] * t**2,
+                                                                2 * p[5] * t + 3 * p[6] * t**2)) / CONTACT_REACH
 
 
-def fit_contacts(normalized, background, line, model, outline_x, outline_y):
+def fit_contacts(normalized, background, line, model, outline_x, outline_y, rounding=0.0):
     """Refit the outline next to both contact points from a local model of the image.
 
     Parameters
@@ -1045,6 +1048,10 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     model : EdgeModel
     outline_x, outline_y : ndarray of shape (M,)
         Closed outline (counter-clockwise on screen), px.
+    rounding : float
+        Apex radius (px) of the hyperbola that rounds each contact curve's corner at the line (`_curve_u`): a
+        shell's outline is smooth there, on the scale of its bending length; 0 (a kink: a membrane's or a
+        liquid's corner) unless the outline's model is known.
 
     Returns
     -------
@@ -1061,7 +1068,7 @@ def fit_contacts(normalized, background, line, model, outline_x, outline_y):
     half = replaced_band(line, model)
     for side in (1, -1):
         u, z = to_interface_frame(outline_x, outline_y, frames[side])
-        fit = _fit_contact(normalized, background, frames[side], line, model, u, z, axes[side], side)
+        fit = _fit_contact(normalized, background, frames[side], line, model, u, z, axes[side], side, rounding)
         if fit is None or not fit.success:
             continue
         fits.append(fit)
@@ -1094,7 +1101,7 @@ def replaced_band(line, model):
     return width / 2 + 2.0 * model.total_blur
 
 
-def _fit_contact(normalized, background, frame, line, model, u, z, axis, side):
+def _fit_contact(normalized, background, frame, line, model, u, z, axis, side, rounding):
     """One side's `ContactFit` in the frame of the line ``frame`` (``u``, ``z``: the outline in it), ``line``
     drawn as the scene's line; None where too few points or pixels lie near the contact point."""
     reach = CONTACT_REACH
@@ -1108,7 +1115,7 @@ def _fit_contact(normalized, background, frame, line, model, u, z, axis, side):
         start.append(np.polyfit(z[chosen] / reach, u[chosen], 3)[::-1])
     contact = 0.5 * (start[0][0] + start[1][0])
     p0 = np.concatenate([[contact], start[0][1:], start[1][1:]])
-    problem = _ContactProblem(normalized, background, frame, line, model, side, p0)
+    problem = _ContactProblem(normalized, background, frame, line, model, side, p0, rounding)
     if problem.mask.sum() < 50:
         return None
     fit = _least_squares(problem, p0)
@@ -1119,7 +1126,8 @@ def _fit_contact(normalized, background, frame, line, model, u, z, axis, side):
     p = fit.x
     rms = float(np.sqrt(np.mean(fit.fun**2)))
     success = bool(fit.success and not _left_the_corner(p, p0, blind, reach))
-    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success)
+    return ContactFit(side, float(p[0]), tuple(map(float, p[1:4])), tuple(map(float, p[4:7])), rms, success,
+                      float(rounding))
 
 
 #: how far (in units of the contact fits' reach) its cubics' coefficients may move before the fit counts as gone astray
@@ -1158,24 +1166,24 @@ class _ContactProblem:
 
     STEP = 0.01
 
-    def __init__(self, normalized, background, frame, line, model, side, p0):
+    def __init__(self, normalized, background, frame, line, model, side, p0, rounding=0.0):
         from .profile import from_interface_frame, to_interface_frame
 
-        self.frame, self.model, self.side = frame, model, side
+        self.frame, self.model, self.side, self.rounding = frame, model, side, rounding
         self.scene = None if model.profile is None else ContactScene.of(model.profile, model.blur)
         band = model.rim_width if self.scene is None and model.kind == "rim" else 0.0
         reach = CONTACT_REACH + CONTACT_OVERHANG + band
         self.z_curve = np.linspace(-reach, reach, int(round(2 * reach / 0.25)) + 1)
         # the window holds the curve as far as the fitted pixels need it, not the band's overhang beyond
         windowed = np.abs(self.z_curve) <= CONTACT_REACH + CONTACT_OVERHANG
-        x, y = from_interface_frame(_curve_u(p0, self.z_curve[windowed]), self.z_curve[windowed], frame)
+        x, y = from_interface_frame(_curve_u(p0, self.z_curve[windowed], rounding), self.z_curve[windowed], frame)
         margin = 4.0 * model.blur + (model.rim_width if model.kind == "rim" else 0.0) + 4.0
         self.top, bottom, self.left, right = _window(x, y, normalized.shape, margin)
         self.shape = (bottom - self.top, right - self.left)
         rows, columns = np.mgrid[self.top:bottom, self.left:right]
         pixel_u, pixel_z = to_interface_frame(columns, rows, frame)
         reach_inside, reach_outside = contact_reach(model)
-        distance = side * (pixel_u - _curve_u(p0, np.clip(pixel_z, -reach, reach)))
+        distance = side * (pixel_u - _curve_u(p0, np.clip(pixel_z, -reach, reach), rounding))
         self.mask = (np.abs(pixel_z) <= CONTACT_REACH) & (distance < reach_outside) & (distance > -reach_inside)
         self.observed = normalized[self.top:bottom, self.left:right][self.mask]
         self.background = background[self.top:bottom, self.left:right]
@@ -1197,7 +1205,7 @@ class _ContactProblem:
 
         from .profile import from_interface_frame
 
-        u = _curve_u(p, self.z_curve)
+        u = _curve_u(p, self.z_curve, self.rounding)
         closing = 6.0 * CONTACT_REACH
         u_all = np.concatenate([u, [u[-1] - self.side * closing, u[0] - self.side * closing]])
         z_all = np.concatenate([self.z_curve, [self.z_curve[-1], self.z_curve[0]]])
@@ -1237,7 +1245,7 @@ class _ContactProblem:
             return False
         from scipy.spatial import cKDTree
 
-        curve_u = _curve_u(p, self.z_curve)
+        curve_u = _curve_u(p, self.z_curve, self.rounding)
         pixels = np.column_stack([self.active_u, self.active_z])
         _, nearest = cKDTree(np.column_stack([curve_u, self.z_curve])).query(pixels)
         # the nearest point is on one of the two segments at the nearest vertex
@@ -1250,7 +1258,7 @@ class _ContactProblem:
         outside = np.where(self.side * (self.active_u - np.interp(self.active_z, self.z_curve, curve_u)) > 0, 1.0, -1.0)
         # moving the curve by du at the nearest point moves the distance by -du times the normal's u-component
         towards = -outside * (self.active_u - best_u) / np.maximum(best, 1e-9)
-        self.linearized = (np.array(p, float), outside * best, towards[:, None] * _curve_basis(best_z))
+        self.linearized = (np.array(p, float), outside * best, towards[:, None] * _curve_basis(best_z, self.rounding))
         return True
 
     def signed_distance(self, p):
@@ -1286,20 +1294,68 @@ def _on_segment(curve_u, curve_z, start, points):
     return u, z, np.hypot(points[:, 0] - u, points[:, 1] - z)
 
 
-def _curve_basis(z):
+def _curve_basis(z, rounding=0.0):
     """d u / d p of a contact curve (`_curve_u`) at heights ``z``: shape (len(z), 7)."""
     t = np.asarray(z, float) / CONTACT_REACH
     upper = t >= 0
-    powers = np.column_stack([t, t**2, t**3])
-    return np.column_stack([np.ones(t.size), np.where(upper[:, None], powers, 0.0),
-                            np.where(upper[:, None], 0.0, powers)])
+    corner = _corner(t, rounding)
+    linear = np.column_stack([0.5 * (t + corner), 0.5 * (t - corner)])
+    squares = np.column_stack([t**2, t**3])
+    return np.column_stack([np.ones(t.size), linear[:, :1], np.where(upper[:, None], squares, 0.0),
+                            linear[:, 1:], np.where(upper[:, None], 0.0, squares)])
 
 
-def _curve_u(p, z):
+def _corner(t, rounding):
+    """The slopes' jump's shape at ``t``: |t|, or the hyperbola ``sqrt(t^2 + rho^2) - rho`` of apex radius
+    ``rounding`` px (rho = rounding / CONTACT_REACH), which meets |t| far from the line."""
+    rho = rounding / CONTACT_REACH
+    return np.hypot(t, rho) - rho if rounding > 0 else np.abs(t)
+
+
+def _curve_u(p, z, rounding=0.0):
+    """u (px) of the contact curve of parameters ``p`` (`ContactFit`) at heights ``z`` (px)."""
     t = np.asarray(z, float) / CONTACT_REACH
-    upper = p[1] * t + p[2] * t**2 + p[3] * t**3
-    lower = p[4] * t + p[5] * t**2 + p[6] * t**3
-    return p[0] + np.where(t >= 0, upper, lower)
+    corner = _corner(t, rounding)
+    linear = 0.5 * (p[1] + p[4]) * t + 0.5 * (p[1] - p[4]) * corner
+    return p[0] + linear + np.where(t >= 0, p[2] * t**2 + p[3] * t**3, p[5] * t**2 + p[6] * t**3)
+
+
+#: starting roundings (px) of `outline_rounding`
+ROUNDING_STARTS = (0.5, 2.0, 8.0, 32.0)
+
+
+def outline_rounding(u, z):
+    """The apex radius (px) of the contact curve (`_curve_u`) nearest to an outline known near its contact point.
+
+    For the contact fits' ``rounding`` from a model's outline (a fitted shell's): the curve's eight
+    numbers (its seven and the rounding) are fitted to the outline's points within `CONTACT_REACH` of the
+    line by least squares along u, from each of `ROUNDING_STARTS`.
+
+    Parameters
+    ----------
+    u, z : ndarray of shape (M,)
+        One side's branch of the outline through its contact point, in the interface frame (px, z = 0 on
+        the line, u along it); at least 8 points within `CONTACT_REACH` of the line on each side of it.
+
+    Returns
+    -------
+    float
+        The rounding, px (0 for a kink).
+    """
+    from scipy.optimize import least_squares
+
+    u, z = np.asarray(u, float), np.asarray(z, float)
+    near = np.abs(z) <= CONTACT_REACH
+    u, z = u[near], z[near]
+    if min(np.sum(z > 0), np.sum(z < 0)) < 8:
+        raise ValueError("too few outline points near the contact point to fit its rounding")
+    start = [np.polyfit(z[upper] / CONTACT_REACH, u[upper], 3)[::-1] for upper in (z > 0, z < 0)]
+    p0 = np.concatenate([[0.5 * (start[0][0] + start[1][0])], start[0][1:], start[1][1:]])
+    # a rounding far above the reach trades against the cubics (on a shell whose bending length is 60 px, 0 and
+    # 17 px fit alike, their contact points 0.002 px apart): the best of a few starts
+    fits = [least_squares(lambda p: _curve_u(p[:7], z, p[7] ** 2) - u, np.append(p0, math.sqrt(rounding)),
+                          method="lm", xtol=1e-12, ftol=1e-12) for rounding in ROUNDING_STARTS]
+    return float(min(fits, key=lambda fit: fit.cost).x[7] ** 2)
 
 
 def _splice(outline_x, outline_y, line, fit, axis, half, offset):

@@ -44,7 +44,7 @@ SLOPE_HINT = 0.01
 
 
 def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, invert=False,
-                    stages=None) -> ContourResult:
+                    stages=None, contact_rounding=0.0) -> ContourResult:
     """Extract the capsule's outline and profile from a side-view image.
 
     Parameters
@@ -65,6 +65,11 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         default 0 when ``interface_y`` is given, else searched.
     invert : bool
         A bright capsule on a dark background: the image is inverted first.
+    contact_rounding : float
+        Apex radius (px) with which the contact curves round the corner at the line
+        (`edges.fit_contacts`): 0 draws a kink, a membrane's or a liquid's corner; a shell
+        is smooth there on the scale of its bending length, which the image alone cannot
+        tell from the blur (`fitting.contact_rounding` takes it from a fitted shape).
     stages : dict, optional
         Filled with what each stage found, for `contour.debug_plot.plot_stages`:
         ``image`` (the region, as extracted), ``origin`` (its top-left pixel in
@@ -99,7 +104,8 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         stages = {} if stages is None else stages
         stages.update(image=image, origin=offset)
         tilt = None if interface_tilt is None else math.tan(interface_tilt)
-        result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), tilt, stages)
+        result = _extract(image, _hint(image.shape, offset, interface_y, interface_tilt), tilt, stages,
+                          contact_rounding)
     return _shift(result, offset) if result.success and offset != (0.0, 0.0) else result
 
 
@@ -133,7 +139,7 @@ def _hint(shape, offset, interface_y, interface_tilt):
     return {"near": interface.InterfaceLine(y - slope * middle, slope, 0, math.nan)}
 
 
-def _extract(image, hint, slope, stages):
+def _extract(image, hint, slope, stages, contact_rounding):
     grouped = interface.grouped_image(image)
     line = _keeping_slope(interface.find_interface_line(image, **hint, grouped=grouped), slope, image.shape[1])
     if line is None:
@@ -169,9 +175,10 @@ def _extract(image, hint, slope, stages):
         refined = _drawn_line(drawn.far_field, traced, outline_x, outline_y)
         liquids.redivide(image, background, normalized, drawn, refined)
         drawn = refined
-    outline_x, outline_y, fits = edges.fit_contacts(normalized, background, drawn, model, outline_x, outline_y)
+    outline_x, outline_y, fits = edges.fit_contacts(normalized, background, drawn, model, outline_x, outline_y,
+                                                    contact_rounding)
     stages.update(line=line, drawn_line=drawn, outline=(outline_x, outline_y))
-    result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced)
+    result = _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced, contact_rounding)
     if result.meniscus is not None:
         stages.update(meniscus=result.meniscus.image_points(result.profile.axis_u, line))
     return result
@@ -538,7 +545,7 @@ def _with_meniscus_band(relative, drawn, mask, model):
     return replace(drawn, far_field=replace(drawn.far_field, width=fitted.width, darkness=fitted.darkness))
 
 
-def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced=None):
+def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, traced=None, rounding=0.0):
     u, z = profile_module.to_interface_frame(outline_x, outline_y, line)
     found = {"interface": line, "interface_tilt": line.tilt}
     crossings = _line_crossings(z)
@@ -556,7 +563,7 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
     warnings = _warnings(folded, missing, outline_x.size, model, fits)
     return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
-                         meniscus, extra={"edge_model": model, "correction_rms": correction,
+                         meniscus, float(rounding), extra={"edge_model": model, "correction_rms": correction,
                                           "ignored_objects": seg.ignored})
 
 

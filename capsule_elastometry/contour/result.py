@@ -9,7 +9,7 @@ import numpy as np
 
 #: record keys of lengths (scaled by the pixel size), of inverse lengths, and of angles
 LENGTH_KEYS = ("rest_radius", "height_upper", "height_lower", "contact_radius", "edge_radius", "axis_x",
-               "interface_y", "asymmetry", "blur")
+               "interface_y", "asymmetry", "blur", "contact_rounding")
 INVERSE_LENGTH_KEYS = ("edge_curvature",)
 
 
@@ -49,6 +49,10 @@ class ContourResult:
         gravity): the traced line and the contact points where the outline meets
         it, in the profile's frame (`capsule_elastometry.contour.meniscus`); None
         for a straight line.
+    contact_rounding : float
+        Apex radius (px) of the hyperbola that rounds the contact curves' corner at the line
+        (`edges.fit_contacts`): 0, a kink, unless the extraction was told the outline's rounding
+        (as `capsule-fit` does for a shell, from a first fit: `fitting.contact_rounding`).
     """
 
     success: bool
@@ -66,6 +70,7 @@ class ContourResult:
     blur: float = math.nan
     missing_points: int = 0
     meniscus: object = None
+    contact_rounding: float = 0.0
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __bool__(self) -> bool:
@@ -78,7 +83,7 @@ class ContourResult:
         edge_curvature (1/px or 1/m), edge_radius, edge_resolved,
         interface_tilt (rad), axis_x, interface_y, asymmetry, units ('px' or
         'm'), warnings, plus success, message, source, appearance, blur,
-        pixel_size, missing_points; with a meniscus also meniscus_depth and
+        pixel_size, missing_points, contact_rounding (px or m); with a meniscus also meniscus_depth and
         meniscus_contact_radius (from the traced line's contact points).
         """
         if pixel_size is not None and not (math.isfinite(pixel_size) and pixel_size > 0):
@@ -94,6 +99,7 @@ class ContourResult:
             "edge_radius": getattr(p, "edge_radius", math.nan),
             "axis_x": self.axis_x, "interface_y": self.interface_y,
             "asymmetry": getattr(p, "asymmetry", math.nan), "blur": self.blur,
+            "contact_rounding": self.contact_rounding,
         }
         record = {"success": self.success, "message": self.message, "source": self.source,
                   "appearance": self.appearance}

@@ -299,8 +299,9 @@ def frame_fields(task: FitTask) -> dict:
     return {"frame": task.frame, "time_s": _video_frame(task.path, task.frame)[1]}
 
 
-def extract(task: FitTask):
-    """The ContourResult of the task's image, video frame or contour file (TaskError on bad input)."""
+def extract(task: FitTask, contact_rounding=0.0):
+    """The ContourResult of the task's image, video frame or contour file (TaskError on bad input), the contact
+    curves rounded with ``contact_rounding`` px (`contour.extract_contour`)."""
     from capsule_elastometry.contour import ImageError, extract_contour, read_contour_file
 
     if not os.path.isfile(task.path):
@@ -313,7 +314,8 @@ def extract(task: FitTask):
             return read_contour_file(task.path)
         stages = {}
         result = extract_contour(image_source(task), roi=task.roi, interface_y=task.interface_y,
-                                 interface_tilt=task.interface_tilt, invert=task.invert, stages=stages)
+                                 interface_tilt=task.interface_tilt, invert=task.invert, stages=stages,
+                                 contact_rounding=contact_rounding)
         return _debug_plot(task, stages, result) if task.debug_plot else result
     except ImageError as error:
         raise TaskError(str(error)) from None
@@ -426,23 +428,30 @@ def _gravity_run(task, key, contour, arrays, gravity):
 
 def _full(task, key, contour, estimate, arrays, gravity=None):
     """The shape fit; ``gravity`` (Gravity, MeniscusTension) fits under gravity and reports what it adds."""
+    from .contact_rounding import refit_rounded
     from .law_comparison import compare_laws, comparison_record, preferred_law
     from .report import FitContext, fit_record
 
     model, notes = choose_model(task, contour)
     if task.thickness is not None and model == "membrane":
         raise TaskError("a thickness needs a resolved rim (a shell), but the rim is not resolved")
+    weight = None if gravity is None else gravity[0]
+    first_law = "hooke" if task.law == COMPARE else task.law
+    contour, fit = refit_rounded(contour, _fit(task, contour, estimate, model, first_law, weight),
+                                 lambda rounding: extract(task, rounding),
+                                 lambda rounded: _fit(task, rounded, estimate, model, first_law, weight))
+    arrays.update({"contour/x": contour.outline_x, "contour/y": contour.outline_y})
     context = FitContext(pixel_size=task.pixel_size, poisson=task.poisson,
                          rim_resolved=bool(contour.profile.edge_resolved), bending_bound=_bending_bound(estimate),
                          notes=tuple(contour.warnings) + tuple(notes))
-    weight = None if gravity is None else gravity[0]
+    fits = None
     if task.law == COMPARE:
         fits = compare_laws(lambda law: _fit(task, contour, estimate, model, law, weight), task.poisson,
                             task.mooney_rivlin_psi)
         fit = fits[preferred_law(fits)]
-    else:
-        fits, fit = None, _fit(task, contour, estimate, model, task.law, weight)
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
+    if "fit" in record:
+        record["fit"]["contact_rounding_px"] = contour.contact_rounding
     if gravity is not None:
         _add_gravity(record, task, fit, *gravity)
     if fit.law != "hooke":

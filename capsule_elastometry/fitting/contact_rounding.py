@@ -1,0 +1,95 @@
+"""A shell's contact points extracted again with the contact curves rounded as the fitted shape is.
+
+At the contact line a membrane's outline has a kink, and the extractor's contact fits draw one
+(`contour.edges.fit_contacts`). A shell's outline is smooth there, on the scale of its bending
+length, ~ sqrt(E_B / gamma): 4 px for E_B / (Y_2D R0^2) = 1e-3 and gamma / Y_2D = 0.1 at R0 = 40 px.
+The blur hides that corner, so the image alone cannot tell the rounding from it; a kink drawn on
+such a corner puts the contact point outside the outline (on the independent microscope model at
+R0 = 40 px, the contact radius 0.3-0.75 % out, and the fitted E_B 6-8 % low). The fitted shell
+knows its rounding: `refit_rounded` takes it from a first fit, extracts the contour again with the
+contact curves rounded so, and fits that.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: roundings below this (px) leave the contact curves kinked: a rounding r moves the contact curve's branches
+#: by half their slopes' jump (du/dz) times r, so by <= ~0.03 px here for branches that turn by up to 90 degrees
+SMALLEST_ROUNDING = 0.05
+#: spacing (px) at which the fitted shape's outline is resampled for `shape_rounding`
+RESAMPLING = 0.25
+
+
+def shape_rounding(solution, rest_radius_px):
+    """The contact curves' rounding (px) that a solved shape's outline has, drawn at a rest radius of ``rest_radius_px``.
+
+    Parameters
+    ----------
+    solution : ShapeSolution
+        A solved shape (lengths in units of R0), its contour through the contact line.
+    rest_radius_px : float
+        R0 in the image, px.
+
+    Returns
+    -------
+    float
+        `contour.edges.outline_rounding` of the outline resampled every `RESAMPLING` px (a cubic Hermite
+        curve through the solver's nodes and their tangent angles), in the frame of the contact line.
+    """
+    from scipy.interpolate import CubicHermiteSpline
+
+    from capsule_elastometry.contour.edges import outline_rounding
+
+    c = solution.contour
+    s, unique = np.unique(c.s0, return_index=True)
+    fine = np.linspace(s[0], s[-1], int(math.ceil((s[-1] - s[0]) * rest_radius_px / RESAMPLING)) + 1)
+    r = CubicHermiteSpline(s, c.r[unique], np.cos(c.psi[unique]))(fine)
+    z = CubicHermiteSpline(s, c.z[unique], np.sin(c.psi[unique]))(fine)
+    z_contact = float(np.interp(solution.contact_arclength, s, c.z[unique]))
+    return outline_rounding(r * rest_radius_px, (z - z_contact) * rest_radius_px)
+
+
+def fitted_rounding(fit):
+    """The rounding (px) of a converged single-image shell fit's shape; 0 for membranes and other fits."""
+    if not fit.success or fit.model != "shell" or len(fit.solutions) != 1:
+        return 0.0
+    return shape_rounding(fit.solutions[0], fit.value("rest_radius"))
+
+
+def refit_rounded(contour, fit, extract, refit):
+    """The contour extracted again with the contact curves rounded as ``fit``'s shape is, and its fit.
+
+    Parameters
+    ----------
+    contour : ContourResult
+        The extraction ``fit`` was fitted to (kinked contact curves).
+    fit : ShapeFit
+        Its fit.
+    extract : callable
+        ``extract(rounding)``: the same image's `ContourResult` with ``contact_rounding=rounding``.
+    refit : callable
+        ``refit(contour)``: the same fit of another contour.
+
+    Returns
+    -------
+    contour, fit : ContourResult, ShapeFit
+        The rounded extraction and its fit; ``contour`` and ``fit`` themselves where the shape's rounding
+        is below `SMALLEST_ROUNDING` px (a membrane's: none), the contour came from a file, or the
+        rounded extraction or its fit failed (then with a warning on the contour that says so).
+    """
+    rounding = fitted_rounding(fit)
+    if rounding < SMALLEST_ROUNDING or contour.source != "image":
+        return contour, fit
+    rounded = extract(rounding)
+    refitted = refit(rounded) if rounded.success else None
+    if refitted is not None and refitted.success:
+        return rounded, refitted
+    reason = rounded.message if refitted is None else refitted.message
+    warning = (f"the contact points could not be refitted with the fitted shell's rounding ({rounding:.2g} px: "
+               f"{reason}); they are drawn as a kink, which puts them up to ~1 px out on a small capsule")
+    from dataclasses import replace
+
+    return replace(contour, warnings=tuple(contour.warnings) + (warning,)), fit
