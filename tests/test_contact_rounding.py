@@ -97,7 +97,14 @@ def test_outline_rounding_recovers_the_rounding_of_a_member_of_the_family(roundi
     apart): the contact fits' contact point, not the rounding, is what they must get right."""
     z = np.arange(-20.0, 20.0, 0.25) + 0.1
     found = edges.outline_rounding(_curve(P, z, rounding), z)
-    assert found == pytest.approx(rounding, abs=1e-4)
+    assert found.rounding == pytest.approx(rounding, abs=1e-4)
+    # the kink nearest to the curve has its corner between the curve's contact point and its lines' meeting point
+    # (half the slopes' jump times the rounding further out: here in, as the jump is positive)
+    lines_meet = 0.5 * (P[1] - P[4]) * rounding / edges.CONTACT_REACH
+    if rounding == 0:
+        assert found.offset == pytest.approx(0.0, abs=1e-4)
+    else:
+        assert 0 < found.offset < lines_meet
 
 
 def test_outline_rounding_needs_points_on_both_sides_of_the_line():
@@ -115,7 +122,7 @@ def test_a_shells_rounding_follows_its_bending_length_and_vanishes_with_it():
         for bending in (2.5e-4, 5e-4, 1e-3):
             solution = solve_shape(ShapeParameters("shell", 0.5, surface_tension=gamma, young_modulus=1.0,
                                                    bending_modulus=bending))
-            rounding = contact_rounding.shape_rounding(solution, REST_RADIUS_PX)
+            rounding = contact_rounding.shape_rounding(solution, REST_RADIUS_PX).rounding
             bending_length = math.sqrt(bending / gamma) * REST_RADIUS_PX
             assert 0.5 * bending_length < rounding < 2.0 * bending_length, (gamma, bending, rounding)
             roundings.append(rounding)
@@ -146,7 +153,7 @@ def test_told_the_shells_rounding_the_contact_radius_is_within_the_target(shell,
     image = _shell_image(shell, edge, psf, seed=5)
     truth = shell.contact_radius * REST_RADIUS_PX
     kinked = extract_contour(image)
-    rounding = contact_rounding.shape_rounding(shell, REST_RADIUS_PX)
+    rounding = contact_rounding.shape_rounding(shell, REST_RADIUS_PX).rounding
     rounded = extract_contour(image, contact_rounding=rounding)
     assert kinked.success and rounded.success, (kinked.message, rounded.message)
     assert kinked.profile.contact_radius / truth - 1 > 3e-3
@@ -172,7 +179,7 @@ def test_capsule_fit_refits_a_shell_with_its_rounding_and_its_bending_modulus_co
     result = run_task(FitTask(str(path), sigma=0.5, gamma=0.1, model="shell"))
     assert result.status == "ok", result.message
     record = result.record
-    truth = contact_rounding.shape_rounding(shell, REST_RADIUS_PX)
+    truth = contact_rounding.shape_rounding(shell, REST_RADIUS_PX).rounding
     assert record["fit"]["contact_rounding_px"] == pytest.approx(truth, rel=0.1)
     bending = record["reduced_bending"]
     assert abs(bending["value"] - 1e-3) <= 2 * bending["total_stderr"]
@@ -182,16 +189,41 @@ def test_capsule_fit_refits_a_shell_with_its_rounding_and_its_bending_modulus_co
 class _Fit:
     """A stand-in for a converged single-image ShapeFit of the shell (what `fitted_rounding` reads)."""
 
-    def __init__(self, solution, success=True, model="shell", message="converged"):
+    def __init__(self, solution, success=True, model="shell", message="converged", rest_radius=REST_RADIUS_PX):
         self.solutions, self.success, self.model, self.message = (solution,), success, model, message
+        self.rest_radius = rest_radius
 
     def value(self, name):
         assert name == "rest_radius"
-        return REST_RADIUS_PX
+        return self.rest_radius
 
 
-def _contour(message="contour extracted", success=True):
-    return ContourResult(success, message, ("first",), "image")
+def _contour(message="contour extracted", success=True, contact_fits=2):
+    return ContourResult(success, message, ("first",), "image", extra={"contact_fits": contact_fits})
+
+
+def test_a_rounded_refit_that_converges_replaces_the_first(shell):
+    contour, fit = _contour(), _Fit(shell)
+    rounded, refit = _contour("rounded"), _Fit(shell, message="refitted")
+    asked = []
+    got = contact_rounding.refit_rounded(contour, fit, lambda rounding: asked.append(rounding) or rounded,
+                                         lambda c: refit if c is rounded else pytest.fail("refitted another contour"))
+    assert got == (rounded, refit)
+    assert asked == [pytest.approx(contact_rounding.shape_rounding(shell, REST_RADIUS_PX).rounding)]
+
+
+def test_a_shell_whose_corner_a_kink_draws_as_well_is_not_reextracted(shell):
+    """At R0 = 150 px the shell's kinked and rounded curves put its contact point 0.008 px apart (below
+    `SMALLEST_OFFSET`; at 40 px 0.23 px, the kinked extraction's +0.26 px): no second extraction."""
+    large = _Fit(shell, rest_radius=150.0)
+    corner = contact_rounding.shape_rounding(shell, 150.0)
+    assert abs(corner.offset) < contact_rounding.SMALLEST_OFFSET
+    assert contact_rounding.fitted_rounding(large) == 0.0
+    contour = _contour()
+    assert contact_rounding.refit_rounded(contour, large, pytest.fail, pytest.fail) == (contour, large)
+    small = contact_rounding.shape_rounding(shell, REST_RADIUS_PX)
+    assert 0.15 < -small.offset < 0.35
+    assert contact_rounding.fitted_rounding(_Fit(shell)) == small.rounding
 
 
 def test_a_membranes_fit_is_not_refitted(shell):
@@ -204,15 +236,17 @@ def test_a_contour_file_is_not_reextracted(shell):
     assert contact_rounding.refit_rounded(contour, fit, pytest.fail, pytest.fail) == (contour, fit)
 
 
-@pytest.mark.parametrize("failing", ["extraction", "fit"])
+@pytest.mark.parametrize("failing", ["extraction", "contact fits", "fit"])
 def test_a_rounded_refit_that_fails_keeps_the_first_fit_and_says_so(shell, failing):
     """The first fit stands, and the contour's warnings say the contact points are drawn as a kink and why."""
     contour, fit = _contour(), _Fit(shell)
-    rounded = _contour("outline: lost", success=failing != "extraction")
+    rounded = _contour("outline: lost", success=failing != "extraction",
+                       contact_fits=1 if failing == "contact fits" else 2)
     refit = _Fit(shell, success=False, message="did not converge")
     got_contour, got_fit = contact_rounding.refit_rounded(contour, fit, lambda rounding: rounded, lambda c: refit)
     assert got_fit is fit
     assert got_contour.warnings[0] == "first"
-    reason = "outline: lost" if failing == "extraction" else "did not converge"
+    reason = {"extraction": "outline: lost", "contact fits": "fewer contact points fitted",
+              "fit": "did not converge"}[failing]
     assert "could not be refitted with the fitted shell's rounding" in got_contour.warnings[-1]
     assert reason in got_contour.warnings[-1]

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -1113,7 +1114,9 @@ def _fit_contact(normalized, background, frame, line, model, u, z, axis, side, r
         if np.sum(chosen) < 8:
             return None
         start.append(np.polyfit(z[chosen] / reach, u[chosen], 3)[::-1])
-    contact = 0.5 * (start[0][0] + start[1][0])
+    # the branches' lines meet at the kink; a rounded curve through the contact point lies outside them by half
+    # their slopes' jump times the rounding (`_corner`), so its contact point starts that far out
+    contact = 0.5 * (start[0][0] + start[1][0]) + 0.5 * (start[0][1] - start[1][1]) * rounding / reach
     p0 = np.concatenate([[contact], start[0][1:], start[1][1:]])
     problem = _ContactProblem(normalized, background, frame, line, model, side, p0, rounding)
     if problem.mask.sum() < 50:
@@ -1320,6 +1323,13 @@ def _curve_u(p, z, rounding=0.0):
     return p[0] + linear + np.where(t >= 0, p[2] * t**2 + p[3] * t**3, p[5] * t**2 + p[6] * t**3)
 
 
+class Corner(NamedTuple):
+    """A contact curve's corner fitted to a known outline (`outline_rounding`), px."""
+
+    rounding: float
+    offset: float
+
+
 #: starting roundings (px) of `outline_rounding`
 ROUNDING_STARTS = (0.5, 2.0, 8.0, 32.0)
 
@@ -1339,8 +1349,9 @@ def outline_rounding(u, z):
 
     Returns
     -------
-    float
-        The rounding, px (0 for a kink).
+    Corner
+        The rounding (px, 0 for a kink) and how far the rounded curve's contact point lies from the kinked
+        curve's nearest to the outline (px, along u).
     """
     from scipy.optimize import least_squares
 
@@ -1355,7 +1366,9 @@ def outline_rounding(u, z):
     # 17 px fit alike, their contact points 0.002 px apart): the best of a few starts
     fits = [least_squares(lambda p: _curve_u(p[:7], z, p[7] ** 2) - u, np.append(p0, math.sqrt(rounding)),
                           method="lm", xtol=1e-12, ftol=1e-12) for rounding in ROUNDING_STARTS]
-    return float(min(fits, key=lambda fit: fit.cost).x[7] ** 2)
+    best = min(fits, key=lambda fit: fit.cost).x
+    kink = np.linalg.lstsq(_curve_basis(z), u, rcond=None)[0]
+    return Corner(float(best[7] ** 2), float(best[0] - kink[0]))
 
 
 def _splice(outline_x, outline_y, line, fit, axis, half, offset):

@@ -564,7 +564,7 @@ def _package(outline_x, outline_y, line, model, missing, seg, correction, fits, 
     return ContourResult(True, "contour extracted", tuple(warnings), "image", outline_x, outline_y, folded,
                          float(axis_x), float(interface_y), line.tilt, line, model.kind, model.blur, missing,
                          meniscus, float(rounding), extra={"edge_model": model, "correction_rms": correction,
-                                          "ignored_objects": seg.ignored})
+                                          "ignored_objects": seg.ignored, "contact_fits": len(fits)})
 
 
 def _line_crossings(z):

@@ -16,15 +16,16 @@ import math
 
 import numpy as np
 
-#: roundings below this (px) leave the contact curves kinked: a rounding r moves the contact curve's branches
-#: by half their slopes' jump (du/dz) times r, so by <= ~0.03 px here for branches that turn by up to 90 degrees
-SMALLEST_ROUNDING = 0.05
+#: px: a shape whose kinked contact curve puts the contact point less than this from its rounded curve's is not
+#: extracted again (a large capsule: at R0 = 150 px this shell's 0.004 px, at 40 px 0.29 px); a sixth of the
+#: 0.1 % target at the least R0 the extractor takes (40 px: contact radius ~ 60 px)
+SMALLEST_OFFSET = 0.01
 #: spacing (px) at which the fitted shape's outline is resampled for `shape_rounding`
 RESAMPLING = 0.25
 
 
 def shape_rounding(solution, rest_radius_px):
-    """The contact curves' rounding (px) that a solved shape's outline has, drawn at a rest radius of ``rest_radius_px``.
+    """The contact curves' corner that a solved shape's outline has, drawn at a rest radius of ``rest_radius_px``.
 
     Parameters
     ----------
@@ -35,9 +36,10 @@ def shape_rounding(solution, rest_radius_px):
 
     Returns
     -------
-    float
+    contour.edges.Corner
         `contour.edges.outline_rounding` of the outline resampled every `RESAMPLING` px (a cubic Hermite
-        curve through the solver's nodes and their tangent angles), in the frame of the contact line.
+        curve through the solver's nodes and their tangent angles), in the frame of the contact line: the
+        rounding and the contact point's offset from a kink's (px).
     """
     from scipy.interpolate import CubicHermiteSpline
 
@@ -52,11 +54,18 @@ def shape_rounding(solution, rest_radius_px):
     return outline_rounding(r * rest_radius_px, (z - z_contact) * rest_radius_px)
 
 
+def drawn_rounding(solution, rest_radius_px):
+    """The rounding (px) with which the contact curves draw a solved shell (`shape_rounding`); 0 where a kink puts
+    its contact point within `SMALLEST_OFFSET` px of the rounded curve's."""
+    corner = shape_rounding(solution, rest_radius_px)
+    return corner.rounding if abs(corner.offset) >= SMALLEST_OFFSET else 0.0
+
+
 def fitted_rounding(fit):
-    """The rounding (px) of a converged single-image shell fit's shape; 0 for membranes and other fits."""
+    """`drawn_rounding` of a converged single-image shell fit's shape; 0 for membranes and other fits."""
     if not fit.success or fit.model != "shell" or len(fit.solutions) != 1:
         return 0.0
-    return shape_rounding(fit.solutions[0], fit.value("rest_radius"))
+    return drawn_rounding(fit.solutions[0], fit.value("rest_radius"))
 
 
 def refit_rounded(contour, fit, extract, refit):
@@ -76,20 +85,31 @@ def refit_rounded(contour, fit, extract, refit):
     Returns
     -------
     contour, fit : ContourResult, ShapeFit
-        The rounded extraction and its fit; ``contour`` and ``fit`` themselves where the shape's rounding
-        is below `SMALLEST_ROUNDING` px (a membrane's: none), the contour came from a file, or the
-        rounded extraction or its fit failed (then with a warning on the contour that says so).
+        The rounded extraction and its fit; ``contour`` and ``fit`` themselves where `fitted_rounding` is 0
+        (a membrane; a shell whose corner a kink draws as well), the contour came from a file, or the
+        rounded extraction failed, fitted fewer contact points (a rounding near the contact fits' 12 px
+        reach sends their cubics astray) or its fit failed (then with a warning on the contour that
+        says so).
     """
     rounding = fitted_rounding(fit)
-    if rounding < SMALLEST_ROUNDING or contour.source != "image":
+    if rounding == 0.0 or contour.source != "image":
         return contour, fit
     rounded = extract(rounding)
-    refitted = refit(rounded) if rounded.success else None
-    if refitted is not None and refitted.success:
-        return rounded, refitted
-    reason = rounded.message if refitted is None else refitted.message
+    reason = rounded.message
+    if rounded.success and _contact_fits(rounded) < _contact_fits(contour):
+        reason = "fewer contact points fitted"
+    elif rounded.success:
+        refitted = refit(rounded)
+        if refitted.success:
+            return rounded, refitted
+        reason = refitted.message
     warning = (f"the contact points could not be refitted with the fitted shell's rounding ({rounding:.2g} px: "
                f"{reason}); they are drawn as a kink, which puts them up to ~1 px out on a small capsule")
     from dataclasses import replace
 
     return replace(contour, warnings=tuple(contour.warnings) + (warning,)), fit
+
+
+def _contact_fits(contour):
+    """How many contact points an extraction fitted (`contour.edges.fit_contacts`; 2 where it does not say)."""
+    return contour.extra.get("contact_fits", 2)
