@@ -1,6 +1,7 @@
 """Accuracy of the contour extraction on images of the independent microscope model.
 
-Usage: python benchmarks/extraction_accuracy.py [--full [--radii R,R,...]] [--quick] [--noiseless] [--timeout S]
+Usage: python benchmarks/extraction_accuracy.py [--full [--radii R,R,...]] [--quick] [--noiseless] [--rounded]
+       [--timeout S]
 
 The images come from tests/independent/microscope.py, a model of bright-field optics
 written without the project's renderer (shared with the extractor's design), so they
@@ -29,6 +30,10 @@ gives the worst of each measure over shapes and radii, marked where it misses it
 
 The camera is an 8-bit one with shot noise (full well 20000 e-), 0.5 DN read noise and a
 0.3 % fixed-pattern gain, unless --noiseless (an ideal 16-bit camera).
+
+The extractor draws a kink at the contact points unless told the outline's rounding there;
+--rounded tells each shell its true shape's (`fitting.contact_rounding.drawn_rounding`), as
+`capsule-fit` tells its second extraction the fitted shape's.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from independent.edge_cases import CAMERA, EDGES, PSFS  # noqa: E402
 from independent.microscope import microscope_image, signed_distance  # noqa: E402
 
 from capsule_elastometry.contour.extract import extract_contour  # noqa: E402
+from capsule_elastometry.fitting.contact_rounding import drawn_rounding  # noqa: E402
 from capsule_elastometry.shape.parameters import ShapeParameters  # noqa: E402
 from capsule_elastometry.shape.solver import output_mesh, resolve_on_mesh, solve_shape  # noqa: E402
 
@@ -131,9 +137,10 @@ class Extractor:
             self.pool = None
 
 
-def _extract(image):
-    """Worker: the fields of the `ContourResult` the benchmark reads."""
-    result = extract_contour(image)
+def _extract(image, rounding=0.0):
+    """Worker: the fields of the `ContourResult` the benchmark reads, its contact curves rounded with ``rounding``
+    px (`extract_contour`'s ``contact_rounding``)."""
+    result = extract_contour(image, contact_rounding=rounding)
     fields = dict(success=result.success, message=result.message, blur=result.blur, appearance=result.appearance)
     if result.success:
         fields.update(outline_x=result.outline_x, outline_y=result.outline_y,
@@ -142,8 +149,9 @@ def _extract(image):
     return fields
 
 
-def measure(extract, solution, rest_radius_px, **options):
-    """Render one image, extract its contour and compare: a dict of the errors, or of the failure."""
+def measure(extract, solution, rest_radius_px, rounding=0.0, **options):
+    """Render one image, extract its contour (the contact curves rounded with ``rounding`` px) and compare: a dict
+    of the errors, or of the failure."""
     c = solution.contour
     options.setdefault("camera", CAMERA)
     options.setdefault("size", image_size(solution, rest_radius_px))
@@ -151,7 +159,7 @@ def measure(extract, solution, rest_radius_px, **options):
     image, truth = microscope_image(c.r, c.z, outline_psi=c.psi, rest_radius_px=rest_radius_px, **options)
     rendered = time.perf_counter() - start
     try:
-        result = extract(image)
+        result = extract(image, rounding)
     except Exception as error:  # a crash or a timeout is a result to report, not the end of the benchmark
         return dict(success=False, message=f"{type(error).__name__}: {error}",
                     time=(rendered, time.perf_counter() - start - rendered))
@@ -203,8 +211,15 @@ def row_line(label, row):
     return f"{label}{'yes':<3}{numbers} {timing:>17}  {', '.join(missed) if missed else 'all targets met'}"
 
 
-def run_grid(extract, solutions, cases, camera):
-    """The main table over (shapes, rest radius, edges, PSFs) cases; returns its rows."""
+def shell_rounding(shape, solution, rest_radius_px):
+    """The contact rounding (px) that `capsule-fit`'s second extraction gives a shell (its fitted shape's; here
+    the truth's), 0 for a membrane."""
+    return drawn_rounding(solution, rest_radius_px) if shape == "shell" else 0.0
+
+
+def run_grid(extract, solutions, cases, camera, rounded=False):
+    """The main table over (shapes, rest radius, edges, PSFs) cases, the shells' contact curves rounded as their
+    shape is where ``rounded``; returns its rows."""
     rows = []
     print(HEADER)
     for shape, solution in solutions.items():
@@ -213,7 +228,8 @@ def run_grid(extract, solutions, cases, camera):
                 continue
             for edge_name in edges:
                 for psf_name in psfs:
-                    row = measure(extract, solution, radius, edge=EDGES[edge_name], psf=PSFS[psf_name],
+                    rounding = shell_rounding(shape, solution, radius) if rounded else 0.0
+                    row = measure(extract, solution, radius, rounding, edge=EDGES[edge_name], psf=PSFS[psf_name],
                                   camera=camera, seed=len(rows))
                     row.update(shape=shape, radius=radius, edge=edge_name, psf=psf_name)
                     rows.append(row)
@@ -285,6 +301,8 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="only R0 = 150 px, without the variants")
     parser.add_argument("--noiseless", action="store_true",
                         help="an ideal 16-bit camera (rounding only): the extractor's systematic errors alone")
+    parser.add_argument("--rounded", action="store_true",
+                        help="the shells' contact curves rounded as their shape is (capsule-fit's second extraction)")
     parser.add_argument("--timeout", type=float, default=5.0, help="seconds before an extraction counts as failed")
     args = parser.parse_args(argv)
     both, every = list(SHAPES), (list(EDGES), list(PSFS))
@@ -301,13 +319,14 @@ def main(argv=None):
     start = time.perf_counter()
     solutions = {name: truth_solution(parameters) for name, parameters in SHAPES.items()}
     print(f"extractor at commit {extractor_version()}")
+    print(f"contact curves: {'rounded as each shell is' if args.rounded else 'kinked'}")
     print(f"camera: {camera}; targets: RMS <= {TARGETS['rms']} px, |bias| <= {TARGETS['bias']} px, "
           f"<= {TARGETS['bias_interface']} px within {NEAR_INTERFACE:.0f} px of the interface, "
           f"R0/heights/contact radius within {100 * TARGETS['relative']:.1f} %\n"
           "distances: extracted outline points from the truth polygon, px, + outward; times: render + extract, s\n")
     extract = Extractor(args.timeout)
     try:
-        rows = run_grid(extract, solutions, cases, camera)
+        rows = run_grid(extract, solutions, cases, camera, args.rounded)
         summary(rows)
         profile_table(rows)
         if not args.quick:

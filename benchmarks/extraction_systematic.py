@@ -10,7 +10,9 @@ of sd 1 and 1.5 px, a 3 px defocus disk, an Airy pattern) and camera (shot noise
 of 4 grey levels), at each rest radius of `RADII` (40, 60, 100 and 150 px), it extracts the
 outline and splits its error (the signed distance of every point from the truth polygon, px, +
 outward) into the displacement modes of `capsule_elastometry.fitting.systematic` by least
-squares, and so it does on each image's noise-free twin (an ideal 16-bit camera). Per appearance
+squares, and so it does on each image's noise-free twin (an ideal 16-bit camera). A shell's contact
+curves are rounded as its true shape is, as `capsule-fit` extracts a shell the second time (with
+its first fit's shape: `fitting.contact_rounding`); a membrane's are kinked. Per appearance
 the extractor reports and per radius, the amplitude of a mode is the RMS over those images of its
 amplitude on the twin plus the mean shift noise adds to it (the twins' mean and spread both count;
 the noise's own scatter is in the fit's standard errors: `systematic_amplitudes`). It prints them
@@ -23,7 +25,8 @@ a gamma-dominated membrane, a thick shell; gamma given), six edge profiles, two 
 noise seeds each (default 2) and the rest radii of --radii (default 40, 60 and 100 px: 72 images
 each), it fits every image and counts, per modulus and radius, the fits whose truth lies within
 2 total standard errors (stderr and systematic in quadrature) and, for comparison, within 2
-standard errors alone. Target (issue 10, part 4): >= 90 % for each modulus, here at each radius.
+standard errors alone; each shell is extracted and fitted again with its first fit's contact
+rounding, as `capsule-fit` does (tests/coverage_trials.py). Target (issue 10, part 4): >= 90 % for each modulus, here at each radius.
 About 6 minutes; an image whose extraction and fit take longer than --fit-timeout seconds counts
 as failed (the extractor takes minutes on a few images).
 """
@@ -45,7 +48,7 @@ sys.path.insert(0, HERE)
 
 from coverage_trials import trial_fits  # noqa: E402
 from extraction_accuracy import (CAMERA, EDGES, SHAPES, Extractor, extractor_version, image_size,  # noqa: E402
-                                 truth_solution)
+                                 shell_rounding, truth_solution)
 from independent.microscope import microscope_image, signed_distance  # noqa: E402
 
 from capsule_elastometry.fitting import systematic, systematic_calibration  # noqa: E402
@@ -107,9 +110,11 @@ def calibrate(timeout):
     try:
         for label, shape, radius, options in calibration_images():
             twin = label.rsplit(maxsplit=1)[0]  # the twin is the same image without noise, whatever the camera
+            rounding = shell_rounding(shape, solutions[shape], radius)
             if twin not in twins:
-                twins[twin] = _extracted_amplitudes(extract, solutions[shape], radius, dict(options, camera=NOISE_FREE))
-            result, amplitudes = _extracted_amplitudes(extract, solutions[shape], radius, options)
+                twins[twin] = _extracted_amplitudes(extract, solutions[shape], radius, dict(options, camera=NOISE_FREE),
+                                                    rounding)
+            result, amplitudes = _extracted_amplitudes(extract, solutions[shape], radius, options, rounding)
             failed = next((each for each in (result, twins[twin][0]) if not each["success"]), None)
             if failed is not None:
                 print(f"{label}failed: {failed['message'][:80]}")
@@ -124,13 +129,14 @@ def calibrate(timeout):
             for appearance, by_radius in found.items()}
 
 
-def _extracted_amplitudes(extract, solution, radius, options):
-    """(the extraction's result, its mode amplitudes or None) of one microscope image of ``solution``."""
+def _extracted_amplitudes(extract, solution, radius, options, rounding):
+    """(the extraction's result, its mode amplitudes or None) of one microscope image of ``solution``, its contact
+    curves rounded with ``rounding`` px."""
     contour = solution.contour
     image, truth = microscope_image(contour.r, contour.z, outline_psi=contour.psi, rest_radius_px=radius,
                                     size=image_size(solution, radius), **options)
     try:
-        result = extract(image)
+        result = extract(image, rounding)
     except TimeoutError as error:
         result = dict(success=False, message=str(error))
     return result, (mode_amplitudes_of(result, truth) if result["success"] else None)

@@ -3,7 +3,8 @@ tests/test_extraction_systematic.py and benchmarks/extraction_systematic.py.
 
 Images of one capsule from the independent microscope model (by default dark
 edge, Gaussian PSF 1 px, read noise 4 grey levels; R0 = 100 px), one noise seed
-each, fitted with gamma given (`trial_fits`); z = (value - truth) / stderr per
+each, fitted with gamma given (`trial_fits`; a shell extracted and fitted again
+with its fitted shape's contact rounding, as capsule-fit does); z = (value - truth) / stderr per
 free modulus (`z_scores`). The sd of z is judged by a two-sided chi-square test
 at `LEVEL`.
 """
@@ -16,6 +17,7 @@ from scipy import stats
 from independent.microscope import microscope_image
 
 from capsule_elastometry.contour import extract_contour
+from capsule_elastometry.fitting.contact_rounding import refit_rounded
 from capsule_elastometry.fitting.shape_fit import fit_shape
 from capsule_elastometry.shape import ShapeParameters, solve_shape
 
@@ -82,6 +84,11 @@ def trial_fits(point, seeds, image=None, rest_radius_px=REST_RADIUS_PX):
                                       size=size, seed=seed, **options)
         extracted = extract_contour(picture)
         fit = fit_shape(extracted, sigma, gamma, model=model) if extracted.success else None
+        if fit is not None and fit.success:
+            # a shell again with its fitted shape's contact rounding, as capsule-fit does
+            extracted, fit = refit_rounded(extracted, fit,
+                                           lambda rounding: extract_contour(picture, contact_rounding=rounding),
+                                           lambda rounded: fit_shape(rounded, sigma, gamma, model=model))
         if fit is None or not fit.success:
             failures.append(extracted.message if fit is None else fit.message)
         else:
