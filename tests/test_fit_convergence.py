@@ -152,12 +152,13 @@ def test_a_fit_ended_where_its_trial_steps_stall_is_the_fit_run_to_its_step_tole
     # values must be those of the fit with the rule off (1e-9 relative: a trial 1e-6 away that is lower by
     # the solves' noise could still move the end), in fewer evaluations. Which noise seeds end on the rule
     # (rather than on ftol) turns on the solves' last digits, so seeds are fitted until two have ended on it,
-    # of at most 12 (three of the first five did when this was written; seeds 3 and 6 of the first 12 after
-    # the background's step at the line became area-weighted)
+    # of at most 30 (three of the first five did when this was written; seeds 3 and 6 of the first 12 after
+    # the background's step at the line became area-weighted; seeds 6, 13, 15 and 16 of the first 30 once the
+    # contact curve's kink was written as half the slopes' jump times |t|: about one seed in seven)
     solution = solve_shape(ShapeParameters(model="shell", sigma=SIGMA, surface_tension=GAMMA, young_modulus=1.0,
                                            bending_modulus=1e-3))
     ended_on_rule = 0
-    for seed in range(1, 13):
+    for seed in range(1, 31):
         if ended_on_rule == 2:
             break
         image = render_shape(solution, ImageGeometry(rest_radius=REST_RADIUS_PX, width=560, height=360),
