@@ -1330,16 +1330,19 @@ class Corner(NamedTuple):
     offset: float
 
 
-#: starting roundings (px) of `outline_rounding`
-ROUNDING_STARTS = (0.5, 2.0, 8.0, 32.0)
+#: roundings (px) that `outline_rounding` tries before it refines the best: 0 and 0.05-48 px (four reaches),
+#: log-spaced
+ROUNDING_GRID = np.concatenate([[0.0], np.geomspace(0.05, 4 * CONTACT_REACH, 61)])
 
 
 def outline_rounding(u, z):
     """The apex radius (px) of the contact curve (`_curve_u`) nearest to an outline known near its contact point.
 
-    For the contact fits' ``rounding`` from a model's outline (a fitted shell's): the curve's eight
-    numbers (its seven and the rounding) are fitted to the outline's points within `CONTACT_REACH` of the
-    line by least squares along u, from each of `ROUNDING_STARTS`.
+    For the contact fits' ``rounding`` from a model's outline (a fitted shell's). At a given rounding the
+    curve is linear in its seven numbers, fitted to the outline's points within `CONTACT_REACH` of the line
+    by least squares along u; the rounding is the one of least residual, over `ROUNDING_GRID` and then
+    refined between the best one's neighbours. (A rounding far above the reach trades against the cubics:
+    on a shell whose bending length is 60 px, 0 and 17 px fit alike, their contact points 0.002 px apart.)
 
     Parameters
     ----------
@@ -1353,22 +1356,26 @@ def outline_rounding(u, z):
         The rounding (px, 0 for a kink) and how far the rounded curve's contact point lies from the kinked
         curve's nearest to the outline (px, along u).
     """
-    from scipy.optimize import least_squares
+    from scipy.optimize import minimize_scalar
 
     u, z = np.asarray(u, float), np.asarray(z, float)
     near = np.abs(z) <= CONTACT_REACH
     u, z = u[near], z[near]
     if min(np.sum(z > 0), np.sum(z < 0)) < 8:
         raise ValueError("too few outline points near the contact point to fit its rounding")
-    start = [np.polyfit(z[upper] / CONTACT_REACH, u[upper], 3)[::-1] for upper in (z > 0, z < 0)]
-    p0 = np.concatenate([[0.5 * (start[0][0] + start[1][0])], start[0][1:], start[1][1:]])
-    # a rounding far above the reach trades against the cubics (on a shell whose bending length is 60 px, 0 and
-    # 17 px fit alike, their contact points 0.002 px apart): the best of a few starts
-    fits = [least_squares(lambda p: _curve_u(p[:7], z, p[7] ** 2) - u, np.append(p0, math.sqrt(rounding)),
-                          method="lm", xtol=1e-12, ftol=1e-12) for rounding in ROUNDING_STARTS]
-    best = min(fits, key=lambda fit: fit.cost).x
-    kink = np.linalg.lstsq(_curve_basis(z), u, rcond=None)[0]
-    return Corner(float(best[7] ** 2), float(best[0] - kink[0]))
+
+    def fitted(rounding):
+        return np.linalg.lstsq(_curve_basis(z, rounding), u, rcond=None)[0]
+
+    def cost(rounding):
+        return float(np.sum((_curve_basis(z, rounding) @ fitted(rounding) - u) ** 2))
+
+    costs = [cost(rounding) for rounding in ROUNDING_GRID]
+    best = int(np.argmin(costs))
+    low, high = ROUNDING_GRID[max(best - 1, 0)], ROUNDING_GRID[min(best + 1, ROUNDING_GRID.size - 1)]
+    refined = minimize_scalar(cost, bounds=(low, high), method="bounded", options={"xatol": 1e-6})
+    rounding = float(refined.x) if refined.fun <= costs[best] else float(ROUNDING_GRID[best])
+    return Corner(rounding, float(fitted(rounding)[0] - fitted(0.0)[0]))
 
 
 def _splice(outline_x, outline_y, line, fit, axis, half, offset):

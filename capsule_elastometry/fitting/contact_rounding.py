@@ -43,11 +43,14 @@ def shape_rounding(solution, rest_radius_px):
     """
     from scipy.interpolate import CubicHermiteSpline
 
-    from capsule_elastometry.contour.edges import outline_rounding
+    from capsule_elastometry.contour.edges import CONTACT_REACH, outline_rounding
 
     c = solution.contour
     s, unique = np.unique(c.s0, return_index=True)
-    fine = np.linspace(s[0], s[-1], int(math.ceil((s[-1] - s[0]) * rest_radius_px / RESAMPLING)) + 1)
+    # the arc within three reaches of the contact point holds all of the outline within a reach of the line
+    reach = 3.0 * CONTACT_REACH / rest_radius_px
+    start, end = max(s[0], solution.contact_arclength - reach), min(s[-1], solution.contact_arclength + reach)
+    fine = np.linspace(start, end, int(math.ceil((end - start) * rest_radius_px / RESAMPLING)) + 1)
     r = CubicHermiteSpline(s, c.r[unique], np.cos(c.psi[unique]))(fine)
     z = CubicHermiteSpline(s, c.z[unique], np.sin(c.psi[unique]))(fine)
     z_contact = float(np.interp(solution.contact_arclength, s, c.z[unique]))
