@@ -13,12 +13,13 @@ contact curves rounded so, and fits that.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 #: px: a shape whose kinked contact curve puts the contact point less than this from its rounded curve's is not
-#: extracted again (a large capsule: at R0 = 150 px this shell's 0.004 px, at 40 px 0.29 px); a sixth of the
-#: 0.1 % target at the least R0 the extractor takes (40 px: contact radius ~ 60 px)
+#: extracted again (a large capsule: the module's shell 0.008 px at R0 = 150 px, 0.22 px at 40 px); a sixth of
+#: the 0.1 % target at the least R0 the extractor takes (40 px: contact radius ~ 60 px)
 SMALLEST_OFFSET = 0.01
 #: spacing (px) at which the fitted shape's outline is resampled for `shape_rounding`
 RESAMPLING = 0.25
@@ -107,9 +108,7 @@ def refit_rounded(contour, fit, extract, refit):
             return rounded, refitted
         reason = refitted.message
     warning = (f"the contact points could not be refitted with the fitted shell's rounding ({rounding:.2g} px: "
-               f"{reason}); they are drawn as a kink, which puts them up to ~1 px out on a small capsule")
-    from dataclasses import replace
-
+               f"{reason}); they are drawn as a kink, which puts them up to ~0.5 px out on a small capsule")
     return replace(contour, warnings=tuple(contour.warnings) + (warning,)), fit
 
 
