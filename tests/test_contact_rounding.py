@@ -21,6 +21,7 @@ from capsule_elastometry.contour.extract import extract_contour
 from capsule_elastometry.contour.result import ContourResult
 from capsule_elastometry.fitting import contact_rounding
 from capsule_elastometry.fitting.pipeline import FitTask, run_task
+from capsule_elastometry.fitting.report import format_fit
 from capsule_elastometry.shape import ShapeParameters, solve_shape
 
 REST_RADIUS_PX = 40.0
@@ -166,7 +167,8 @@ def test_capsule_fit_refits_a_shell_with_its_rounding_and_its_bending_modulus_co
     """The whole pipeline on a noisy 8-bit image of the shell at R0 = 40 px: the record's rounding is the true
     shape's within 10 % (it comes from the first fit's E_B, which the kink puts 6-8 % low: the rounding goes as its
     square root), and E_B / (Y R0^2) within 2 total standard errors of the truth (with the kink alone it was
-    2.4 total SE low on this image: measured with this code)."""
+    2.4 total SE low on this image: measured with this code); the terminal says the contact points were
+    extracted again and with what rounding."""
     import cv2
 
     c = shell.contour
@@ -184,6 +186,11 @@ def test_capsule_fit_refits_a_shell_with_its_rounding_and_its_bending_modulus_co
     bending = record["reduced_bending"]
     assert abs(bending["value"] - 1e-3) <= 2 * bending["total_stderr"]
     assert result.contour.contact_rounding == record["fit"]["contact_rounding_px"]
+    shown = format_fit(record)
+    assert f"their corner rounded as the fitted shell's (apex radius {record['fit']['contact_rounding_px']:.3g} px)" in shown
+    # kinked (a contour file's fit, say): no such line
+    record["fit"]["contact_rounding_px"] = 0.0
+    assert "rounded as the fitted shell's" not in format_fit(record)
 
 
 class _Fit:

@@ -443,6 +443,9 @@ def _quality_lines(record):
                  + " (a smooth bias pattern, not in the errors)")
     lines.append(f"  {'residual RMS':<24s} {_formatted(record['residual_rms_px'], '.3f', 'px')} "
                  f"({fit['iterations']} evaluations, condition number {_formatted(fit['condition_number'], '.3g')})")
+    if fit.get("contact_rounding_px"):
+        lines.append(f"  {'contact points':<24s} extracted again, their corner rounded as the fitted shell's "
+                     f"(apex radius {fit['contact_rounding_px']:.3g} px)")
     return lines
 
 
