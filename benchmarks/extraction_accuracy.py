@@ -226,9 +226,9 @@ def run_grid(extract, solutions, cases, camera, rounded=False):
         for shapes, radius, edges, psfs in cases:
             if shape not in shapes:
                 continue
+            rounding = shell_rounding(shape, solution, radius) if rounded else 0.0
             for edge_name in edges:
                 for psf_name in psfs:
-                    rounding = shell_rounding(shape, solution, radius) if rounded else 0.0
                     row = measure(extract, solution, radius, rounding, edge=EDGES[edge_name], psf=PSFS[psf_name],
                                   camera=camera, seed=len(rows))
                     row.update(shape=shape, radius=radius, edge=edge_name, psf=psf_name)

@@ -26,7 +26,8 @@ noise seeds each (default 2) and the rest radii of --radii (default 40, 60 and 1
 each), it fits every image and counts, per modulus and radius, the fits whose truth lies within
 2 total standard errors (stderr and systematic in quadrature) and, for comparison, within 2
 standard errors alone; each shell is extracted and fitted again with its first fit's contact
-rounding, as `capsule-fit` does (tests/coverage_trials.py). Target (issue 10, part 4): >= 90 % for each modulus, here at each radius.
+rounding, as `capsule-fit` does (tests/coverage_trials.py). Target (issue 10, part 4): >= 90 % for
+each modulus, here at each radius.
 About 6 minutes; an image whose extraction and fit take longer than --fit-timeout seconds counts
 as failed (the extractor takes minutes on a few images).
 """
@@ -106,11 +107,13 @@ def calibrate(timeout):
     solutions = {name: truth_solution(parameters) for name, parameters in SHAPES.items()}
     print(f"{'shape':<9}{'R0':>4} {'edge':<7}{'psf':<9}{'camera':<7}{'appearance':<11}"
           + "".join(f"{mode:>9}" for mode in systematic.MODES) + "  (px, + outward) | the noise-free twin's")
+    roundings = {(shape, radius): shell_rounding(shape, solutions[shape], radius)
+                 for shape in SHAPES for radius in RADII}
     extract, found, twins = Extractor(timeout), {}, {}
     try:
         for label, shape, radius, options in calibration_images():
             twin = label.rsplit(maxsplit=1)[0]  # the twin is the same image without noise, whatever the camera
-            rounding = shell_rounding(shape, solutions[shape], radius)
+            rounding = roundings[shape, radius]
             if twin not in twins:
                 twins[twin] = _extracted_amplitudes(extract, solutions[shape], radius, dict(options, camera=NOISE_FREE),
                                                     rounding)

@@ -133,12 +133,15 @@ def test_a_shells_rounding_follows_its_bending_length_and_vanishes_with_it():
         assert 0.3 < exponent < 0.9, exponent
 
 
-def _shell_image(solution, edge, psf, seed):
+def _shell_image(solution, edge, psf, seed, camera=None):
+    """The microscope model's image of ``solution`` at R0 = 40 px (a margin of 0.4 R0 + 30 px), by default noise-free
+    (16 bit)."""
     c = solution.contour
     margin = 0.4 * REST_RADIUS_PX + 30
     size = (int(2 * c.r.max() * REST_RADIUS_PX + 2 * margin), int(np.ptp(c.z) * REST_RADIUS_PX + 2 * margin))
     return microscope_image(c.r, c.z, outline_psi=c.psi, rest_radius_px=REST_RADIUS_PX, size=size,
-                            edge=edge_cases.EDGES[edge], psf=edge_cases.PSFS[psf], camera=dict(bits=16), seed=seed)[0]
+                            edge=edge_cases.EDGES[edge], psf=edge_cases.PSFS[psf], camera=camera or dict(bits=16),
+                            seed=seed)[0]
 
 
 #: the edges whose contact radius the rounding brings within the target at R0 = 40 px (rims and Gaussian bands have
@@ -171,11 +174,7 @@ def test_capsule_fit_refits_a_shell_with_its_rounding_and_its_bending_modulus_co
     extracted again and with what rounding."""
     import cv2
 
-    c = shell.contour
-    image = _shell_image(shell, "dark", "gauss1.5", seed=3)
-    noisy = microscope_image(c.r, c.z, outline_psi=c.psi, rest_radius_px=REST_RADIUS_PX,
-                             size=(image.shape[1], image.shape[0]), edge=edge_cases.EDGES["dark"],
-                             psf=edge_cases.PSFS["gauss1.5"], camera={"bits": 8, "read_noise": 2.0}, seed=3)[0]
+    noisy = _shell_image(shell, "dark", "gauss1.5", seed=3, camera={"bits": 8, "read_noise": 2.0})
     path = tmp_path / "shell40.png"
     cv2.imwrite(str(path), np.asarray(noisy).astype(np.uint8))
     result = run_task(FitTask(str(path), sigma=0.5, gamma=0.1, model="shell"))
@@ -186,8 +185,8 @@ def test_capsule_fit_refits_a_shell_with_its_rounding_and_its_bending_modulus_co
     bending = record["reduced_bending"]
     assert abs(bending["value"] - 1e-3) <= 2 * bending["total_stderr"]
     assert result.contour.contact_rounding == record["fit"]["contact_rounding_px"]
-    shown = format_fit(record)
-    assert f"their corner rounded as the fitted shell's (apex radius {record['fit']['contact_rounding_px']:.3g} px)" in shown
+    rounding = record["fit"]["contact_rounding_px"]
+    assert f"their corner rounded as the fitted shell's (apex radius {rounding:.3g} px)" in format_fit(record)
     # kinked (a contour file's fit, say): no such line
     record["fit"]["contact_rounding_px"] = 0.0
     assert "rounded as the fitted shell's" not in format_fit(record)

@@ -65,11 +65,6 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         default 0 when ``interface_y`` is given, else searched.
     invert : bool
         A bright capsule on a dark background: the image is inverted first.
-    contact_rounding : float
-        Apex radius (px) with which the contact curves round the corner at the line
-        (`edges.fit_contacts`): 0 draws a kink, a membrane's or a liquid's corner; a shell
-        is smooth there on the scale of its bending length, which the image alone cannot
-        tell from the blur (`fitting.contact_rounding` takes it from a fitted shape).
     stages : dict, optional
         Filled with what each stage found, for `contour.debug_plot.plot_stages`:
         ``image`` (the region, as extracted), ``origin`` (its top-left pixel in
@@ -82,6 +77,11 @@ def extract_contour(source, roi=None, interface_y=None, interface_tilt=None, inv
         ((x, y) in region px) and, where a meniscus is traced, ``meniscus``
         (`MeniscusTrace.image_points`: the traced points and the contact
         points, region px).
+    contact_rounding : float
+        Apex radius (px) with which the contact curves round the corner at the line
+        (`edges.fit_contacts`): 0 draws a kink, a membrane's or a liquid's corner; a shell
+        is smooth there on the scale of its bending length, which the image alone cannot
+        tell from the blur (`fitting.contact_rounding` takes it from a fitted shape).
 
     Returns
     -------

@@ -446,8 +446,9 @@ def _full(task, key, contour, estimate, arrays, gravity=None):
                          notes=tuple(contour.warnings) + tuple(notes))
     fits = None
     if task.law == COMPARE:
-        fits = compare_laws(lambda law: _fit(task, contour, estimate, model, law, weight), task.poisson,
-                            task.mooney_rivlin_psi)
+        # the first law's fit of this contour is the one just made
+        fits = compare_laws(lambda law: fit if law == first_law else _fit(task, contour, estimate, model, law, weight),
+                            task.poisson, task.mooney_rivlin_psi)
         fit = fits[preferred_law(fits)]
     record = dict(fit_record(fit, context), source=task.path, estimate=estimate.record())
     if "fit" in record:
