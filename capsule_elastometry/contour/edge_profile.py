@@ -159,6 +159,32 @@ class EdgeProfile:
         return np.asarray(self.levels) @ columns
 
 
+def estimate_band(offsets, profile, psf, size, start_step=0.0):
+    """Fit the dark band without a step ('band') to a mean profile across the outline under a known PSF.
+
+    Without a step the band's width and the PSF's size are one (`estimate_profile`); a PSF measured
+    elsewhere (the interface line's step: `line_shape.fit_line_shape`) separates them.
+
+    Parameters
+    ----------
+    offsets, profile : ndarray of shape (K,)
+        As `estimate_profile`'s.
+    psf : str
+        A key of `PSF_SIZES`.
+    size : float
+        The PSF's size, px (held).
+    start_step : float
+        Start of the band's centre, px.
+
+    Returns
+    -------
+    EdgeProfile
+    """
+    offsets, profile = np.asarray(offsets, float), np.asarray(profile, float)
+    fit = _fit(offsets, profile, "band", psf, dict(STARTS, step=start_step, size=size), held_size=True)
+    return _best(offsets, [fit], ("band",))
+
+
 def estimate_profile(offsets, profile, start_step=0.0, start_sd=1.5):
     """Fit every hypothesis and PSF to a mean profile across the outline and keep the best by AIC.
 
@@ -206,14 +232,17 @@ def _best(offsets, fits, hypotheses):
     return problem.package(fit.x, float(aic[best]))
 
 
-def _fit(offsets, profile, hypothesis, psf, start):
-    """(problem, least-squares result) of one hypothesis and PSF from ``start`` (px; keys as in `STARTS`)."""
+def _fit(offsets, profile, hypothesis, psf, start, held_size=False):
+    """(problem, least-squares result) of one hypothesis and PSF from ``start`` (px; keys as in `STARTS`), the
+    PSF's size held at its start where ``held_size``."""
     from scipy.optimize import least_squares
 
     problem = _Problem(offsets, profile, hypothesis, psf)
     names = [name for name, _, _ in HYPOTHESES[hypothesis]]
     first = [start["step"], math.log(start["size"])] + [math.log(start[name]) for name in names]
     low, high = problem.bounds()
+    if held_size:  # a box too narrow to move in (the trust region needs one)
+        low[1], high[1] = first[1] - 1e-7, first[1] + 1e-7
     fit = least_squares(problem.residual, np.clip(first, low + 1e-9, high - 1e-9), jac=problem.jacobian,
                         bounds=(low, high), xtol=1e-4, max_nfev=MAX_EVALUATIONS)
     return problem, fit

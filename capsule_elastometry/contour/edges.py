@@ -41,7 +41,7 @@ import numpy as np
 from ._crossings_kernel import crossings_on_normals, nearest_crossings
 from ._grid_interpolation import interpolate_on_grid
 from ._least_squares import bounded_least_squares
-from .edge_profile import estimate_profile
+from .edge_profile import estimate_band, estimate_profile
 from .spline_sampling import sample_on_normals, spline_coefficients
 
 #: Gaussian smoothing applied to the image (and to the model) before sampling, px
@@ -378,7 +378,7 @@ def bridge_gaps(x, y, spacing):
     return x, y
 
 
-def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower, depth=None):
+def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower, depth=None, band_psf=None):
     """Fit the edge's blur, levels and (if any) rim from median profiles across the outline.
 
     Parameters
@@ -391,6 +391,9 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower, dept
         Points above and below the interface, away from it.
     depth : float, optional
         How far inside (px) the profiles reach (default ``PROFILE_REACH[0]``).
+    band_psf : tuple, optional
+        (kind, size px) of a PSF measured elsewhere: the edge is then a dark band without a step
+        (`edge_profile.estimate_band`), whose width the profiles alone do not tell from the blur.
 
     Returns
     -------
@@ -403,7 +406,10 @@ def estimate_edge_model(normalized, x, y, normal_x, normal_y, upper, lower, dept
     profiles = sample_profiles(coefficients, x, y, normal_x, normal_y, offsets, origin)
     both = upper | lower
     typical = _typical(profiles[both])
-    estimate = estimate_profile(offsets, typical, start_sd=_fit_dark(offsets, typical)[0].blur)
+    if band_psf is None:
+        estimate = estimate_profile(offsets, typical, start_sd=_fit_dark(offsets, typical)[0].blur)
+    else:
+        estimate = estimate_band(offsets, typical, *band_psf)
     if estimate.hypothesis == "band":
         overall = _band_model(estimate)
     else:
@@ -1199,7 +1205,7 @@ class _ContactProblem:
         self.interior = np.where(self.below, interior_low, interior_up)
         both = model.profile_interior if math.isfinite(model.profile_interior) else model.interior_level
         self.scale = self.interior / both
-        self.linearized = None
+        self.linearized, self.last_image = None, (None, None)
         self.relinearize(p0)
 
     def image(self, p):
@@ -1262,6 +1268,7 @@ class _ContactProblem:
         # moving the curve by du at the nearest point moves the distance by -du times the normal's u-component
         towards = -outside * (self.active_u - best_u) / np.maximum(best, 1e-9)
         self.linearized = (np.array(p, float), outside * best, towards[:, None] * _curve_basis(best_z, self.rounding))
+        self.last_image = (None, None)  # drawn with the distances before
         return True
 
     def signed_distance(self, p):
@@ -1276,10 +1283,16 @@ class _ContactProblem:
         return full
 
     def residual(self, p):
-        return self.image(p) - self.observed
+        here = self.image(p)
+        self.last_image = (np.array(p, float), here)
+        return here - self.observed
 
     def jacobian(self, p):
-        here = self.image(p)
+        """Forward differences of `image`; its value at ``p`` is `residual`'s where it was just evaluated there
+        (Levenberg-Marquardt asks for the Jacobian at the point it has accepted)."""
+        at, here = self.last_image
+        if not np.array_equal(at, p):
+            here = self.image(p)
         columns = []
         for k in range(p.size):
             shifted = np.array(p, float)

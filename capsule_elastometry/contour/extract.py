@@ -162,6 +162,9 @@ def _extract(image, hint, slope, stages, contact_rounding):
     stages.update(edge_model=model)
     relative = liquids.divided(image, out=scratch)
     line = _line_model(relative, line, seg.mask, model)
+    if model.locate == "minimum" and line.psf is not None:
+        model, line = _band_under_line_psf(normalized, (x, y, nx, ny), (upper, lower, depth), relative, line, seg.mask)
+        stages.update(edge_model=model)
     traced = _traced(relative, line, seg.mask, model)
     drawn = _drawn_line(line, traced, x, y)
     if drawn is not line:
@@ -182,6 +185,23 @@ def _extract(image, hint, slope, stages, contact_rounding):
     if result.meniscus is not None:
         stages.update(meniscus=result.meniscus.image_points(result.profile.axis_u, line))
     return result
+
+
+def _band_under_line_psf(normalized, points, profiled, relative, line, mask):
+    """The edge model of a dark band without a step estimated under the PSF its interface ``line`` measured
+    (`InterfaceLine.psf`), and the line's band fitted under that blur (its centre kept: the fit with the PSF free
+    placed it).
+
+    The band's own profile does not tell its width from the blur: a 2 px Gaussian band under a Gaussian PSF
+    of 1.5 px was estimated as 2.34 px under 0.88 px, and the contact radius came out 0.6-0.8 % small at
+    R0 = 40 px (the corner's pixels see the split). The liquids' step across the line is sharp, so the line's
+    profile tells the PSF.
+    """
+    from dataclasses import replace
+
+    model = edges.estimate_edge_model(normalized, *points, *profiled, band_psf=line.psf)
+    fitted = _line_model(relative, line, mask, model, free_blur=False)
+    return model, replace(fitted, intercept=line.intercept, psf=line.psf)
 
 
 def _traced(relative, line, mask, model):
@@ -442,10 +462,11 @@ def _fixed_level_crossing(profiles, offsets, level):
     return np.where(np.isfinite(found), found, np.nan)
 
 
-def _line_model(relative, line, mask, model):
+def _line_model(relative, line, mask, model, free_blur=None):
     """The line the edges are modelled with, the contour's frame and the meniscus trace's far field: its band (or
     step) fitted on ``relative`` (image / upper liquid's background) outside the capsule (the forward model of the
-    edges draws a dark or bright band).
+    edges draws a dark or bright band). Its centre is fitted with the blur free where ``free_blur`` (default: where
+    the edge ``model`` is a dark band without a step, which does not tell the blur).
 
     A bright line as found lay ~1.3 px off its centre, which put the apex heights 1.7 % off and the contact
     radius 0.33 % (shell, R0 = 150 px, `benchmarks/extraction_accuracy.py`'s bright-line variant); centred by
@@ -461,8 +482,8 @@ def _line_model(relative, line, mask, model):
     the contact points 0.55 px out (contact radius +0.25 % under shot noise; the contact
     fits' RMS 0.021, as the band 0.008), and as the band it is within 0.03 %.
     """
-    # a dark band without a step does not tell the blur (`edges._band_model`)
-    free_blur = model.locate == "minimum"
+    # a dark band without a step does not tell the blur (`edges._band_model`), unless measured on the line
+    free_blur = model.locate == "minimum" if free_blur is None else free_blur
     fitted = _followed_band_fit(relative, line, mask, model, centre_at_free_blur=free_blur)
     if fitted is None:
         return line

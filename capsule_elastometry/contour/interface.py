@@ -43,6 +43,10 @@ class InterfaceLine:
     kind : {'dark', 'bright', 'step'}
         Whether the line is darker or brighter than the liquids around it, or
         only the step between them.
+    psf : tuple or None
+        (kind, size px) of the PSF measured on the line's own profile
+        (`line_shape.fit_line_shape`, where `fit_line_profile` centres it with
+        the blur free), else None.
     """
 
     intercept: float
@@ -52,6 +56,7 @@ class InterfaceLine:
     width: float = math.nan
     darkness: float = math.nan
     kind: str = "dark"
+    psf: tuple | None = None
 
     @property
     def tilt(self) -> float:
@@ -742,18 +747,19 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     fits: a third faster, the same centres to 1e-6 px); the straight line's fits keep
     the finite differences their results were established with.
 
-    ``centre_at_free_blur``: the centre is taken from a second fit with the blur
-    free too (the width and darkness stay those at ``blur``), for a ``blur`` the
-    image's edges do not tell (`edges._band_model`). The centre moves by ~0.6 px
-    per px the blur is off (the liquids' step at the centre, blurred too much or
-    too little, trades off against it), and the step is what tells the blur. Not
-    well: the sharp band stands in for a line of another shape (a Gaussian line of
-    sd 1 px under a Gaussian PSF of 1.5 px gave blurs of 1.4-1.8 px), and the
-    centre is 0.03-0.07 px high on a noiseless 1D profile of that line (most under
-    the smallest PSF). On Gaussian-band images of the independent microscope model
-    the centres were within 0.11 px (ten images, R0 = 150 px) and 0.18 px (twelve,
-    R0 = 100 px, a Gaussian PSF of 1 px; -0.08 px on average) where the blur given
-    put them up to 0.69 and 0.22 px off.
+    ``centre_at_free_blur``: for a ``blur`` the image's edges do not tell
+    (`edges._band_model`), the centre is taken from fits with the PSF free (the
+    width and darkness stay those at ``blur``). The centre moves by ~0.6 px per px
+    the blur is off (the liquids' step at the centre, blurred too much or too
+    little, trades off against it), and the step is what tells the blur. This
+    sharp band under a free Gaussian blur stands in for a line of another shape:
+    a Gaussian line of sd 1 px under a Gaussian PSF of 1.5 px came out 0.05 px
+    high, and 0.1 px high in Gaussian-band images of the independent microscope
+    model at R0 = 40 px (the apex heights 0.36 % off). So the centre is
+    `line_shape.fit_line_shape`'s, whose bands are uniform or Gaussian and whose
+    PSFs are the edge profile's, started from this fit's centre and from the one
+    at ``blur``: within 0.01 px on noiseless 1D profiles of uniform and Gaussian
+    lines of 1-3 px under the three PSFs, started from a blur up to twice too small.
     """
     from ._least_squares import bounded_least_squares
 
@@ -771,11 +777,26 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     if not fit.success:
         return line
     centre, width, darkness, _, _ = fit.x
-    if centre_at_free_blur:
-        free = bounded_least_squares(lambda p: _band_model(p[:5], offsets, p[5]) - profile, [*fit.x, blur], None,
-                                     lower + [0.3], upper + [5.0])
-        centre = free.x[0] if free.success else centre
-    return _moved(line, centre, width=float(width), darkness=float(darkness))
+    if not centre_at_free_blur:
+        return _moved(line, centre, width=float(width), darkness=float(darkness))
+    shape = _shape_at_free_blur(offsets, profile, fit.x, blur, (lower, upper))
+    if shape is None:
+        return _moved(line, centre, width=float(width), darkness=float(darkness))
+    return _moved(line, shape.centre, width=float(width), darkness=float(darkness), psf=(shape.psf, shape.psf_size))
+
+
+def _shape_at_free_blur(offsets, profile, fitted, blur, bounds):
+    """`line_shape.fit_line_shape` of the profile, started from the sharp band's fit with the blur free and from
+    ``fitted`` (its fit at ``blur``, within ``bounds``); None where it does not converge."""
+    from ._least_squares import bounded_least_squares
+    from .line_shape import fit_line_shape
+
+    (lower, upper), centre, width, darkness = bounds, *fitted[:3]
+    free = bounded_least_squares(lambda p: _band_model(p[:5], offsets, p[5]) - profile, [*fitted, blur], None,
+                                 lower + [0.3], upper + [5.0])
+    starts = (free.x[0], centre) if free.success else (centre,)
+    return fit_line_shape(offsets, profile, starts, width, free.x[5] if free.success else blur,
+                          (darkness, lower[2], upper[2]))
 
 
 #: the most a bright band's level may exceed the liquids' (as -darkness)
