@@ -256,3 +256,17 @@ def test_a_rounded_refit_that_fails_keeps_the_first_fit_and_says_so(shell, faili
               "fit": "did not converge"}[failing]
     assert "could not be refitted with the fitted shell's rounding" in got_contour.warnings[-1]
     assert reason in got_contour.warnings[-1]
+
+
+def test_a_corner_rounded_beyond_the_contact_fits_reach_is_not_reextracted():
+    """A thick shell (E_B/(Y_2D R0^2) = 0.1, gamma/Y_2D = 0.1, sigma/Y_2D = 1; the coverage check's) has a bending
+    length sqrt(E_B/gamma) = R0, 40 px at R0 = 40 px: its corner is rounded over more than the 12 px reach, where
+    the curve's slopes' jump is lost among its other terms (an extraction so rounded took 580 s). The first fit
+    stands, and the contour's warning says why."""
+    thick = solve_shape(ShapeParameters("shell", 1.0, surface_tension=0.1, young_modulus=1.0, bending_modulus=0.1))
+    fit = _Fit(thick)
+    assert contact_rounding.fitted_rounding(fit) > contact_rounding.MAX_ROUNDING
+    contour = _contour()
+    got_contour, got_fit = contact_rounding.refit_rounded(contour, fit, pytest.fail, pytest.fail)
+    assert got_fit is fit and got_contour.warnings[0] == "first"
+    assert "more than the contact fits' reach" in got_contour.warnings[-1]

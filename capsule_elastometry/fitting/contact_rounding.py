@@ -23,6 +23,11 @@ import numpy as np
 SMALLEST_OFFSET = 0.01
 #: spacing (px) at which the fitted shape's outline is resampled for `shape_rounding`
 RESAMPLING = 0.25
+#: px: the largest rounding the contact curves are extracted again with, their reach (`contour.edges.CONTACT_REACH`,
+#: 12 px). Rounded over more, the corner is a parabola within the reach, whose slopes' jump the curve's other terms
+#: take up: a thick shell's 48 px at R0 = 40 px (E_B / (Y_2D R0^2) = 0.1) sent a contact fit's cubics off to huge
+#: polygons, and the extraction took 580 s
+MAX_ROUNDING = 12.0
 
 
 def shape_rounding(solution, rest_radius_px):
@@ -90,14 +95,19 @@ def refit_rounded(contour, fit, extract, refit):
     -------
     contour, fit : ContourResult, ShapeFit
         The rounded extraction and its fit; ``contour`` and ``fit`` themselves where `fitted_rounding` is 0
-        (a membrane; a shell whose corner a kink draws as well), the contour came from a file, or the
-        rounded extraction failed, fitted fewer contact points (a rounding near the contact fits' 12 px
-        reach sends their cubics astray) or its fit failed (then with a warning on the contour that
-        says so).
+        (a membrane; a shell whose corner a kink draws as well), the contour came from a file, the rounding
+        exceeds `MAX_ROUNDING`, or the rounded extraction failed, fitted fewer contact points (a rounding
+        near the contact fits' 12 px reach sends their cubics astray) or its fit failed (but for a membrane's,
+        a shell's kink or a file, with a warning on the contour that says so).
     """
     rounding = fitted_rounding(fit)
     if rounding == 0.0 or contour.source != "image":
         return contour, fit
+    if rounding > MAX_ROUNDING:
+        warning = (f"the fitted shell's corner is rounded over {rounding:.2g} px, more than the contact fits' reach "
+                   f"({MAX_ROUNDING:g} px): its contact points are drawn as a kink, which puts them up to ~0.5 px "
+                   "out on a small capsule")
+        return replace(contour, warnings=tuple(contour.warnings) + (warning,)), fit
     rounded = extract(rounding)
     reason = rounded.message
     if rounded.success and _contact_fits(rounded) < _contact_fits(contour):
