@@ -77,8 +77,7 @@ def blurred_columns(hypothesis, psf, size, parameters, at, grid, pixel, airy_x, 
     """The columns blurred and read at ``at`` (px from the step): array of shape (columns, len(at))."""
     spread = line_spread(psf, size, grid, pixel, airy_x, airy_y)
     reach = spread.size // 2
-    first = int(math.floor(np.min(at) / grid)) - 1
-    last = int(math.ceil(np.max(at) / grid)) + 1
+    first, last = fine_nodes(at, grid)
     count = _column_count(hypothesis)
     wide = last - first + 1 + 2 * reach
     scene = np.empty((count, wide))
@@ -104,19 +103,39 @@ def blurred_columns(hypothesis, psf, size, parameters, at, grid, pixel, airy_x, 
         blurred[0, n] = ahead + on
         blurred[inside, n] = 1.0 - blurred[0, n]
     for c in range(1, count):
-        if c == inside:
-            continue
-        for n in range(last - first + 1):
-            total = 0.0
-            for j in range(spread.size):
-                total += scene[c, n + j] * spread[spread.size - 1 - j]
-            blurred[c, n] = total
-    out = np.empty((count, at.size))
+        if c != inside:
+            convolve_row(scene[c], spread, blurred[c])
+    return read_at(blurred, at, grid, first)
+
+
+@njit(cache=True)
+def fine_nodes(at, grid):
+    """(first, last): the fine grid's nodes (spacing ``grid``) from one below ``at`` to one above it."""
+    return int(math.floor(np.min(at) / grid)) - 1, int(math.ceil(np.max(at) / grid)) + 1
+
+
+@njit(cache=True)
+def convolve_row(scene, spread, out):
+    """``out[n] = sum_j scene[n + j] spread[-1 - j]``: a row of scene nodes blurred by the line spread, on the
+    output nodes (the scene reaching half the spread beyond them on each side)."""
+    for n in range(out.size):
+        total = 0.0
+        for j in range(spread.size):
+            total += scene[n + j] * spread[spread.size - 1 - j]
+        out[n] = total
+
+
+@njit(cache=True)
+def read_at(blurred, at, grid, first):
+    """Each row of ``blurred`` (on the fine nodes from ``first``) interpolated linearly at ``at`` (px):
+    shape (rows, len(at))."""
+    count = blurred.shape[1]
+    out = np.empty((blurred.shape[0], at.size))
     for i in range(at.size):
         position = at[i] / grid - first
-        left = min(max(int(math.floor(position)), 0), last - first - 1)
+        left = min(max(int(math.floor(position)), 0), count - 2)
         weight = position - left
-        for c in range(count):
+        for c in range(blurred.shape[0]):
             out[c, i] = blurred[c, left] * (1.0 - weight) + blurred[c, left + 1] * weight
     return out
 

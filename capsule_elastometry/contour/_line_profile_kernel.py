@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._edge_profile_kernel import line_spread
+from ._edge_profile_kernel import convolve_row, fine_nodes, line_spread, read_at
 
 #: band shapes (codes)
 UNIFORM, GAUSSIAN = 0, 1
@@ -35,8 +35,7 @@ def line_columns(shape, width, psf, size, at, grid, pixel, airy_x, airy_y):
     """The four columns blurred and read at ``at`` (px from the line's centre): shape (4, len(at))."""
     spread = line_spread(psf, size, grid, pixel, airy_x, airy_y)
     reach = spread.size // 2
-    first = int(math.floor(np.min(at) / grid)) - 1
-    last = int(math.ceil(np.max(at) / grid)) + 1
+    first, last = fine_nodes(at, grid)
     wide = last - first + 1 + 2 * reach
     scene = np.empty((4, wide))
     for j in range(wide):
@@ -46,19 +45,7 @@ def line_columns(shape, width, psf, size, at, grid, pixel, airy_x, airy_y):
         band = _band(shape, width, index * grid, grid)
         scene[0, j], scene[1, j] = upper, 1.0 - upper
         scene[2, j], scene[3, j] = band * upper, band * (1.0 - upper)
-    count = last - first + 1
-    blurred = np.zeros((4, count))
+    blurred = np.zeros((4, last - first + 1))
     for c in range(4):
-        for n in range(count):
-            total = 0.0
-            for j in range(spread.size):
-                total += scene[c, n + j] * spread[spread.size - 1 - j]
-            blurred[c, n] = total
-    out = np.empty((4, at.size))
-    for i in range(at.size):
-        position = at[i] / grid - first
-        left = min(max(int(math.floor(position)), 0), count - 2)
-        weight = position - left
-        for c in range(4):
-            out[c, i] = blurred[c, left] * (1.0 - weight) + blurred[c, left + 1] * weight
-    return out
+        convolve_row(scene[c], spread, blurred[c])
+    return read_at(blurred, at, grid, first)
