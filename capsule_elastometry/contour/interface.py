@@ -777,17 +777,16 @@ def fit_line_profile(line, offsets, profile, blur, exact_jacobian=False, centre_
     if not fit.success:
         return line
     centre, width, darkness, _, _ = fit.x
-    if not centre_at_free_blur:
-        return _moved(line, centre, width=float(width), darkness=float(darkness))
-    shape = _shape_at_free_blur(offsets, profile, fit.x, blur, (lower, upper))
-    if shape is None:
-        return _moved(line, centre, width=float(width), darkness=float(darkness))
-    return _moved(line, shape.centre, width=float(width), darkness=float(darkness), psf=(shape.psf, shape.psf_size))
+    fields = dict(width=float(width), darkness=float(darkness))
+    if centre_at_free_blur:
+        centre, fields["psf"] = _centre_at_free_blur(offsets, profile, fit.x, blur, (lower, upper))
+    return _moved(line, centre, **fields)
 
 
-def _shape_at_free_blur(offsets, profile, fitted, blur, bounds):
-    """`line_shape.fit_line_shape` of the profile, started from the sharp band's fit with the blur free and from
-    ``fitted`` (its fit at ``blur``, within ``bounds``); None where it does not converge."""
+def _centre_at_free_blur(offsets, profile, fitted, blur, bounds):
+    """(centre px, PSF) of `line_shape.fit_line_shape`, started from the sharp band's fit with the blur free and
+    from ``fitted`` (its fit at ``blur``, within ``bounds``), the PSF as (kind, size px); where that does not
+    converge, the first start's centre and None."""
     from ._least_squares import bounded_least_squares
     from .line_shape import fit_line_shape
 
@@ -795,8 +794,9 @@ def _shape_at_free_blur(offsets, profile, fitted, blur, bounds):
     free = bounded_least_squares(lambda p: _band_model(p[:5], offsets, p[5]) - profile, [*fitted, blur], None,
                                  lower + [0.3], upper + [5.0])
     starts = (free.x[0], centre) if free.success else (centre,)
-    return fit_line_shape(offsets, profile, starts, width, free.x[5] if free.success else blur,
-                          (darkness, lower[2], upper[2]))
+    shape = fit_line_shape(offsets, profile, starts, width, free.x[5] if free.success else blur,
+                           (darkness, lower[2], upper[2]))
+    return (starts[0], None) if shape is None else (shape.centre, (shape.psf, shape.psf_size))
 
 
 #: the most a bright band's level may exceed the liquids' (as -darkness)
