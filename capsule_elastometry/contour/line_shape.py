@@ -120,6 +120,7 @@ def _residual(p, offsets, profile, band, psf):
 
 
 def _columns(p, offsets, band, psf):
+    """`_line_profile_kernel.line_columns` at (centre, log width, log PSF size, ...) ``p``, read at ``offsets``."""
     from ._line_profile_kernel import line_columns
     from .edge_profile import GRID, PSF_CODES, _airy_line_spread, _pixel
 
