@@ -68,6 +68,29 @@ def test_the_lines_centre_and_psf_under_a_blur_given_too_small(line_shape, width
     assert free.psf[0] == kind and free.psf[1] == pytest.approx(size, rel=0.03)
 
 
+#: sd of the noise added to the 1D profile (of the liquids' level): a median over ~75 columns of a camera's ~0.01
+NOISE_SD = 0.002
+NOISE_SEEDS = 20
+
+
+@pytest.mark.parametrize("psf", ["gaussian 1.5", "airy 2.5"])
+def test_under_noise_the_lines_centre_is_unbiased(psf):
+    # 20 seeds of a Gaussian line (sd 1 px) under a blur given 0.6 times too small; measured: mean -0.033 and
+    # -0.003 px, sd 0.078 and 0.031 px (the sharp band with the blur free, the fit before: -0.093 and -0.094 px,
+    # sd 0.046 and 0.011). The bound, 3 standard errors of the mean, is 0.052 px under the Gaussian PSF: a bias
+    # of 0.09 px is 5.2 standard errors from 0 and passes it with probability ~1.4% (power ~99%)
+    (kind, size), blur = LINE_PSFS[psf]
+    offsets, clean = _profile("gaussian", 1.0, (kind, size))
+    line = InterfaceLine(0.0, 0.0, 100, 0.0, kind="dark")
+    given = math.sqrt((0.6 * blur) ** 2 + 1.0 / 12.0)
+    centres = np.array([fit_line_profile(line, offsets, clean + np.random.default_rng(seed).normal(0, NOISE_SD,
+                                                                                                   clean.size),
+                                         given, centre_at_free_blur=True).intercept for seed in range(NOISE_SEEDS)])
+    standard_error = centres.std(ddof=1) / math.sqrt(NOISE_SEEDS)
+    assert abs(centres.mean()) < 3.0 * standard_error
+    assert centres.std(ddof=1) < 0.1  # px: a line's centre to a tenth of a px under this noise
+
+
 def test_a_line_fitted_at_a_known_blur_measures_no_psf():
     offsets, profile = _profile("gaussian", 1.0, ("gaussian", 1.5))
     line = fit_line_profile(InterfaceLine(0.0, 0.0, 100, 0.0, kind="dark"), offsets, profile, math.sqrt(1.5**2 + 1 / 12))
