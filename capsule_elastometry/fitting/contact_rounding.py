@@ -104,10 +104,8 @@ def refit_rounded(contour, fit, extract, refit):
     if rounding == 0.0 or contour.source != "image":
         return contour, fit
     if rounding > MAX_ROUNDING:
-        warning = (f"the fitted shell's corner is rounded over {rounding:.2g} px, more than the contact fits' reach "
-                   f"({MAX_ROUNDING:g} px): its contact points are drawn as a kink, which puts them up to ~0.5 px "
-                   "out on a small capsule")
-        return replace(contour, warnings=tuple(contour.warnings) + (warning,)), fit
+        return _kinked(contour, f"the fitted shell's corner is rounded over {rounding:.2g} px, more than the contact "
+                                f"fits' reach ({MAX_ROUNDING:g} px)"), fit
     rounded = extract(rounding)
     reason = rounded.message
     if rounded.success and _contact_fits(rounded) < _contact_fits(contour):
@@ -117,9 +115,14 @@ def refit_rounded(contour, fit, extract, refit):
         if refitted.success:
             return rounded, refitted
         reason = refitted.message
-    warning = (f"the contact points could not be refitted with the fitted shell's rounding ({rounding:.2g} px: "
-               f"{reason}); they are drawn as a kink, which puts them up to ~0.5 px out on a small capsule")
-    return replace(contour, warnings=tuple(contour.warnings) + (warning,)), fit
+    return _kinked(contour, f"the contact points could not be refitted with the fitted shell's rounding "
+                            f"({rounding:.2g} px: {reason})"), fit
+
+
+def _kinked(contour, why):
+    """``contour`` with a warning that its contact points stay drawn as a kink, and ``why``."""
+    warning = f"{why}; its contact points are drawn as a kink, which puts them up to ~0.5 px out on a small capsule"
+    return replace(contour, warnings=tuple(contour.warnings) + (warning,))
 
 
 def _contact_fits(contour):
